@@ -1,0 +1,547 @@
+//! Campaign files: parsing ([`spec`], serde, exactly the TOML) and validation into a typed
+//! [`Campaign`] whose invariants hold, so nothing downstream re-checks input. Every error names the
+//! field path (`plant.mass`, `scenario.commands[2].t_s`), the value and what is allowed, with the
+//! TOML line and column.
+
+pub mod spec;
+
+use std::path::Path;
+
+use nalgebra::{Vector3, Vector4};
+
+use crate::control::ControllerSettings;
+use crate::control::mrac::MracSettings;
+use crate::scenario::{Boundedness, CommandStep, FaultEvent, InitialConditions, Limits, Scenario};
+use crate::vehicle::{MOTORS, VehicleParams};
+use spec::{CampaignSpec, ScenarioSpec};
+
+/// A campaign file that cannot be used.
+#[derive(Debug, thiserror::Error)]
+pub enum CampaignError {
+    #[error("cannot read {path}: {source}")]
+    Io {
+        path: String,
+        source: std::io::Error,
+    },
+    /// Syntax, type, unknown or missing keys (the message carries the TOML location).
+    #[error("{file}: {message}")]
+    Parse { file: String, message: String },
+    /// A value outside what the model allows.
+    #[error("{file}{location}: {path} = {value}: {allowed}")]
+    Invalid {
+        file: String,
+        location: String,
+        path: String,
+        value: String,
+        allowed: String,
+    },
+}
+
+/// A semantic error before it is located in a file.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Invalid {
+    pub path: String,
+    pub value: String,
+    pub allowed: String,
+}
+
+impl Invalid {
+    fn new(path: impl Into<String>, value: impl ToString, allowed: impl Into<String>) -> Self {
+        Self {
+            path: path.into(),
+            value: value.to_string(),
+            allowed: allowed.into(),
+        }
+    }
+}
+
+/// One controller of the campaign, by name.
+#[derive(Debug, Clone, PartialEq)]
+pub struct NamedController {
+    pub name: String,
+    pub settings: ControllerSettings,
+}
+
+/// A validated campaign.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Campaign {
+    /// The file as parsed, with every default filled in (written out as `campaign.toml`).
+    pub spec: CampaignSpec,
+    pub name: String,
+    pub seed: u64,
+    pub samples: u64,
+    pub design: VehicleParams,
+    pub plant: VehicleParams,
+    pub scenario: Scenario,
+    pub record_every: usize,
+    pub controllers: Vec<NamedController>,
+}
+
+impl Campaign {
+    /// Reads, parses and validates a campaign file.
+    pub fn load(path: &Path) -> Result<Self, CampaignError> {
+        let text = std::fs::read_to_string(path).map_err(|source| CampaignError::Io {
+            path: path.display().to_string(),
+            source,
+        })?;
+        Self::parse(&text, &path.display().to_string())
+    }
+
+    /// Parses and validates campaign text; `file` names it in errors.
+    pub fn parse(text: &str, file: &str) -> Result<Self, CampaignError> {
+        let spec: CampaignSpec = toml::from_str(text).map_err(|e| CampaignError::Parse {
+            file: file.into(),
+            message: e.to_string().trim_end().to_string(),
+        })?;
+        Self::from_spec(spec).map_err(|inv| CampaignError::Invalid {
+            file: file.into(),
+            location: locate(text, &inv.path)
+                .map(|(l, c)| format!(":{l}:{c}"))
+                .unwrap_or_default(),
+            path: inv.path,
+            value: inv.value,
+            allowed: inv.allowed,
+        })
+    }
+
+    /// Validates a parsed spec.
+    pub fn from_spec(spec: CampaignSpec) -> Result<Self, Invalid> {
+        let c = &spec.campaign;
+        if c.name.is_empty()
+            || !c
+                .name
+                .chars()
+                .all(|ch| ch.is_ascii_alphanumeric() || "-_.".contains(ch))
+        {
+            return Err(Invalid::new(
+                "campaign.name",
+                format!("{:?}", c.name),
+                "must be non-empty and use only letters, digits, '-', '_', '.'",
+            ));
+        }
+        if c.samples == 0 {
+            return Err(Invalid::new("campaign.samples", 0, "must be at least 1"));
+        }
+        validate_vehicle("design", &spec.design)?;
+        validate_vehicle("plant", &spec.plant)?;
+        if spec.design.gamma != [1.0; MOTORS] {
+            return Err(Invalid::new(
+                "design.gamma",
+                format!("{:?}", spec.design.gamma),
+                "the design model has healthy motors: all 1",
+            ));
+        }
+        let scenario = scenario_from_spec(&spec.scenario, &spec.plant)?;
+        let controllers = controllers_from_spec(&spec)?;
+        Ok(Self {
+            name: c.name.clone(),
+            seed: c.seed,
+            samples: c.samples,
+            design: spec.design,
+            plant: spec.plant,
+            record_every: spec.scenario.record_every,
+            scenario,
+            controllers,
+            spec,
+        })
+    }
+
+    /// The campaign as resolved (every default filled in), as TOML.
+    pub fn resolved_toml(&self) -> String {
+        toml::to_string(&self.spec).expect("a campaign spec always serialises")
+    }
+}
+
+fn validate_vehicle(table: &str, p: &VehicleParams) -> Result<(), Invalid> {
+    p.validate()
+        .map_err(|e| Invalid::new(format!("{table}.{}", e.field), e.value, e.allowed))
+}
+
+fn finite_positive(path: &str, v: f64, unit: &str) -> Result<(), Invalid> {
+    if v.is_finite() && v > 0.0 {
+        Ok(())
+    } else {
+        Err(Invalid::new(
+            path,
+            v,
+            format!("must be a finite number > 0 ({unit})"),
+        ))
+    }
+}
+
+fn scenario_from_spec(s: &ScenarioSpec, plant: &VehicleParams) -> Result<Scenario, Invalid> {
+    finite_positive("scenario.duration_s", s.duration_s, "s")?;
+    finite_positive("scenario.dt_s", s.dt_s, "s")?;
+    if s.dt_s > s.duration_s {
+        return Err(Invalid::new(
+            "scenario.dt_s",
+            s.dt_s,
+            format!("must not exceed scenario.duration_s = {} s", s.duration_s),
+        ));
+    }
+    // RK4 is stable on the motor lag for dt < 2.78 tau, but accurate only well inside it.
+    let dt_max = plant.tau_motor / 10.0;
+    if s.dt_s > dt_max {
+        return Err(Invalid::new(
+            "scenario.dt_s",
+            s.dt_s,
+            format!(
+                "must be at most a tenth of the motor time constant (plant.tau_motor = {} s), i.e. <= {dt_max} s",
+                plant.tau_motor
+            ),
+        ));
+    }
+    if s.record_every == 0 {
+        return Err(Invalid::new(
+            "scenario.record_every",
+            0,
+            "must be at least 1",
+        ));
+    }
+    let lim = &s.limits;
+    if !(lim.max_tilt_deg > 0.0 && lim.max_tilt_deg < 89.0) {
+        return Err(Invalid::new(
+            "scenario.limits.max_tilt_deg",
+            lim.max_tilt_deg,
+            "must lie in (0, 89) degrees so the Euler angles stay defined",
+        ));
+    }
+    finite_positive(
+        "scenario.limits.max_altitude_error_m",
+        lim.max_altitude_error_m,
+        "m",
+    )?;
+    finite_positive(
+        "scenario.limits.max_rate_deg_s",
+        lim.max_rate_deg_s,
+        "deg/s",
+    )?;
+    finite_positive(
+        "scenario.limits.max_theta_hat_norm",
+        lim.max_theta_hat_norm,
+        "dimensionless",
+    )?;
+    let b = &s.boundedness;
+    if !(b.window_s > 0.0 && b.window_s <= s.duration_s) {
+        return Err(Invalid::new(
+            "scenario.boundedness.window_s",
+            b.window_s,
+            format!("must lie in (0, duration_s = {}] s", s.duration_s),
+        ));
+    }
+    finite_positive(
+        "scenario.boundedness.bound",
+        b.bound,
+        "norm of [m, rad, rad, rad]",
+    )?;
+
+    if s.commands.is_empty() {
+        return Err(Invalid::new(
+            "scenario.commands",
+            "[]",
+            "needs at least one command step (omit the key for the default profile)",
+        ));
+    }
+    let mut last_t = f64::NEG_INFINITY;
+    let mut commands = Vec::with_capacity(s.commands.len());
+    for (i, c) in s.commands.iter().enumerate() {
+        let p = format!("scenario.commands[{i}]");
+        if !(c.t_s >= 0.0 && c.t_s <= s.duration_s) {
+            return Err(Invalid::new(
+                format!("{p}.t_s"),
+                c.t_s,
+                format!("must lie in [0, duration_s = {}] s", s.duration_s),
+            ));
+        }
+        if c.t_s <= last_t {
+            return Err(Invalid::new(
+                format!("{p}.t_s"),
+                c.t_s,
+                "command times must increase strictly",
+            ));
+        }
+        last_t = c.t_s;
+        for (field, v) in [("phi_deg", c.phi_deg), ("theta_deg", c.theta_deg)] {
+            if !(v.is_finite() && v.abs() < lim.max_tilt_deg) {
+                return Err(Invalid::new(
+                    format!("{p}.{field}"),
+                    v,
+                    format!(
+                        "|{field}| must be below scenario.limits.max_tilt_deg = {}",
+                        lim.max_tilt_deg
+                    ),
+                ));
+            }
+        }
+        if !(c.psi_deg.is_finite() && c.psi_deg.abs() < 180.0) {
+            return Err(Invalid::new(
+                format!("{p}.psi_deg"),
+                c.psi_deg,
+                "must lie in (-180, 180) degrees",
+            ));
+        }
+        if !c.z_m.is_finite() {
+            return Err(Invalid::new(
+                format!("{p}.z_m"),
+                c.z_m,
+                "must be finite (m)",
+            ));
+        }
+        commands.push(CommandStep {
+            t_s: c.t_s,
+            y_c: Vector4::new(
+                c.z_m,
+                c.phi_deg.to_radians(),
+                c.theta_deg.to_radians(),
+                c.psi_deg.to_radians(),
+            ),
+        });
+    }
+    if s.commands[0].t_s != 0.0 {
+        return Err(Invalid::new(
+            "scenario.commands[0].t_s",
+            s.commands[0].t_s,
+            "the first command must start at t_s = 0",
+        ));
+    }
+    let mut faults = Vec::with_capacity(s.faults.len());
+    let mut last_t = f64::NEG_INFINITY;
+    for (i, f) in s.faults.iter().enumerate() {
+        let p = format!("scenario.faults[{i}]");
+        if !(f.t_s >= 0.0 && f.t_s <= s.duration_s) {
+            return Err(Invalid::new(
+                format!("{p}.t_s"),
+                f.t_s,
+                format!("must lie in [0, duration_s = {}] s", s.duration_s),
+            ));
+        }
+        if f.t_s < last_t {
+            return Err(Invalid::new(
+                format!("{p}.t_s"),
+                f.t_s,
+                "fault times must not decrease",
+            ));
+        }
+        last_t = f.t_s;
+        if !(1..=MOTORS).contains(&f.motor) {
+            return Err(Invalid::new(
+                format!("{p}.motor"),
+                f.motor,
+                "must be a motor number 1-4 (1 front-right, 2 front-left, 3 rear-left, 4 rear-right)",
+            ));
+        }
+        if !(0.0..=1.0).contains(&f.gamma) {
+            return Err(Invalid::new(
+                format!("{p}.gamma"),
+                f.gamma,
+                "motor effectiveness must lie in [0, 1]",
+            ));
+        }
+        faults.push(FaultEvent {
+            t_s: f.t_s,
+            motor: f.motor - 1,
+            gamma: f.gamma,
+        });
+    }
+    let init = &s.initial;
+    for (field, v) in [("phi_deg", init.phi_deg), ("theta_deg", init.theta_deg)] {
+        if !(v.is_finite() && v.abs() < lim.max_tilt_deg) {
+            return Err(Invalid::new(
+                format!("scenario.initial.{field}"),
+                v,
+                format!(
+                    "|{field}| must be below scenario.limits.max_tilt_deg = {}",
+                    lim.max_tilt_deg
+                ),
+            ));
+        }
+    }
+    let initial = InitialConditions {
+        euler: Vector3::new(init.phi_deg, init.theta_deg, init.psi_deg).map(f64::to_radians),
+        rates: Vector3::new(init.p_deg_s, init.q_deg_s, init.r_deg_s).map(f64::to_radians),
+        velocity: Vector3::new(init.u_m_s, init.v_m_s, init.w_m_s),
+    };
+    if !(initial
+        .euler
+        .iter()
+        .chain(initial.rates.iter())
+        .chain(initial.velocity.iter())
+        .all(|v| v.is_finite()))
+    {
+        return Err(Invalid::new(
+            "scenario.initial",
+            "non-finite",
+            "initial conditions must be finite",
+        ));
+    }
+    Ok(Scenario {
+        duration_s: s.duration_s,
+        dt_s: s.dt_s,
+        commands,
+        faults,
+        initial,
+        limits: Limits {
+            max_tilt_rad: lim.max_tilt_deg.to_radians(),
+            max_altitude_error_m: lim.max_altitude_error_m,
+            max_rate_rad_s: lim.max_rate_deg_s.to_radians(),
+            max_theta_hat_norm: lim.max_theta_hat_norm,
+        },
+        boundedness: Boundedness {
+            window_s: b.window_s,
+            bound: b.bound,
+        },
+    })
+}
+
+fn controllers_from_spec(spec: &CampaignSpec) -> Result<Vec<NamedController>, Invalid> {
+    if spec.controllers.is_empty() {
+        return Err(Invalid::new(
+            "controller",
+            "[]",
+            "at least one [[controller]] is needed",
+        ));
+    }
+    let mut out: Vec<NamedController> = Vec::new();
+    for (i, c) in spec.controllers.iter().enumerate() {
+        let p = format!("controller[{i}]");
+        if c.name.is_empty()
+            || !c
+                .name
+                .chars()
+                .all(|ch| ch.is_ascii_alphanumeric() || "-_.=".contains(ch))
+        {
+            return Err(Invalid::new(
+                format!("{p}.name"),
+                format!("{:?}", c.name),
+                "must be non-empty and use only letters, digits, '-', '_', '.', '='",
+            ));
+        }
+        if out.iter().any(|o| o.name == c.name) {
+            return Err(Invalid::new(
+                format!("{p}.name"),
+                format!("{:?}", c.name),
+                "controller names must be unique",
+            ));
+        }
+        validate_controller(&p, &c.settings)?;
+        // A controller that cannot be designed (no stabilising Riccati solution) is an input error.
+        c.settings.build(&spec.design).map_err(|e| {
+            Invalid::new(
+                format!("{p}.type"),
+                c.settings.kind(),
+                format!("cannot be designed on the design model: {e}"),
+            )
+        })?;
+        out.push(NamedController {
+            name: c.name.clone(),
+            settings: c.settings.clone(),
+        });
+    }
+    Ok(out)
+}
+
+fn validate_controller(p: &str, s: &ControllerSettings) -> Result<(), Invalid> {
+    let weights = match s {
+        ControllerSettings::Lqr(l) => &l.weights,
+        ControllerSettings::Mrac(m) => {
+            validate_mrac(p, m)?;
+            &m.baseline.weights
+        }
+    };
+    let wp = if matches!(s, ControllerSettings::Mrac(_)) {
+        format!("{p}.baseline.weights")
+    } else {
+        format!("{p}.weights")
+    };
+    for (name, vals) in [
+        ("q_integral", &weights.q_integral),
+        ("q_position", &weights.q_position),
+        ("q_rate", &weights.q_rate),
+    ] {
+        if let Some(v) = vals.iter().find(|v| !(v.is_finite() && **v >= 0.0)) {
+            return Err(Invalid::new(
+                format!("{wp}.{name}"),
+                v,
+                "LQR state weights must be finite and >= 0",
+            ));
+        }
+    }
+    if let Some(v) = weights.r.iter().find(|v| !(v.is_finite() && **v > 0.0)) {
+        return Err(Invalid::new(
+            format!("{wp}.r"),
+            v,
+            "LQR input weights must be finite and > 0",
+        ));
+    }
+    Ok(())
+}
+
+fn validate_mrac(p: &str, m: &MracSettings) -> Result<(), Invalid> {
+    if !(m.gamma.is_finite() && m.gamma >= 0.0) {
+        return Err(Invalid::new(
+            format!("{p}.gamma"),
+            m.gamma,
+            "the adaptation gain must be finite and >= 0",
+        ));
+    }
+    finite_positive(&format!("{p}.nu"), m.nu, "dimensionless")?;
+    for (name, v) in [("q0", m.q0), ("r0", m.r0)] {
+        if !(v.is_finite() && v >= 0.0) {
+            return Err(Invalid::new(
+                format!("{p}.{name}"),
+                v,
+                "must be finite and >= 0",
+            ));
+        }
+    }
+    if let Some(proj) = &m.projection {
+        finite_positive(
+            &format!("{p}.projection.theta_max"),
+            proj.theta_max,
+            "norm of a column of Theta_hat",
+        )?;
+        if !(proj.epsilon > 0.0 && proj.epsilon <= 1.0) {
+            return Err(Invalid::new(
+                format!("{p}.projection.epsilon"),
+                proj.epsilon,
+                "must lie in (0, 1]",
+            ));
+        }
+    }
+    Ok(())
+}
+
+/// Line and column (1-based) of the value at a field path such as `controller[1].gamma` in TOML
+/// text, falling back to the nearest enclosing item that exists.
+pub fn locate(text: &str, path: &str) -> Option<(usize, usize)> {
+    use toml::de::{DeTable, DeValue};
+    let doc = DeTable::parse(text).ok()?;
+    let mut span = None;
+    let mut table: Option<&DeTable> = Some(doc.get_ref());
+    let mut value: Option<&DeValue> = None;
+    for segment in path.split('.') {
+        let (key, index) = match segment.split_once('[') {
+            Some((k, rest)) => (k, rest.trim_end_matches(']').parse::<usize>().ok()),
+            None => (segment, None),
+        };
+        let t = table.or_else(|| value.and_then(|v| v.as_table()))?;
+        let Some((_, v)) = t.iter().find(|(k, _)| k.get_ref().as_ref() == key) else {
+            break;
+        };
+        span = Some(v.span());
+        value = Some(v.get_ref());
+        table = None;
+        if let Some(i) = index {
+            let Some(item) = v.get_ref().as_array().and_then(|a| a.get(i)) else {
+                break;
+            };
+            span = Some(item.span());
+            value = Some(item.get_ref());
+        }
+    }
+    let offset = span?.start;
+    let before = &text[..offset.min(text.len())];
+    let line = before.matches('\n').count() + 1;
+    let col = before.len() - before.rfind('\n').map(|i| i + 1).unwrap_or(0) + 1;
+    Some((line, col))
+}

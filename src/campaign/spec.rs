@@ -1,0 +1,185 @@
+//! The campaign file exactly as written: serde types that mirror the TOML, with defaults and
+//! `deny_unknown_fields` everywhere. Semantic checks and unit conversion happen in
+//! [`super::Campaign::from_spec`]; nothing here interprets values.
+
+use serde::{Deserialize, Serialize};
+
+use crate::control::ControllerSettings;
+use crate::vehicle::VehicleParams;
+
+/// A whole campaign file.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CampaignSpec {
+    pub campaign: CampaignSection,
+    /// The nominal model the controllers are designed on (Table 1 "initial values" by default).
+    #[serde(default = "VehicleParams::paper_nominal")]
+    pub design: VehicleParams,
+    /// The vehicle that flies (Table 1 "true values" by default). Sampled uncertainties replace its
+    /// entries sample by sample; `simulate` flies it as given.
+    #[serde(default = "VehicleParams::paper_true")]
+    pub plant: VehicleParams,
+    #[serde(default)]
+    pub scenario: ScenarioSpec,
+    /// The controllers to compare (`[[controller]]`); every one flies every sample.
+    #[serde(rename = "controller")]
+    pub controllers: Vec<ControllerSpec>,
+}
+
+/// `[campaign]`
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CampaignSection {
+    /// Name; also the output folder `reports/<name>/`. Letters, digits, `-`, `_`, `.`.
+    pub name: String,
+    #[serde(default)]
+    pub description: String,
+    /// Master seed of the campaign's random streams.
+    #[serde(default)]
+    pub seed: u64,
+    /// Number of uncertainty samples.
+    #[serde(default = "one")]
+    pub samples: u64,
+}
+
+fn one() -> u64 {
+    1
+}
+
+/// `[scenario]`
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ScenarioSpec {
+    /// Simulated time (s).
+    pub duration_s: f64,
+    /// RK4 step (s).
+    pub dt_s: f64,
+    /// Keep every n-th grid point in recorded time series.
+    pub record_every: usize,
+    /// Piecewise-constant command profile; defaults to the profile of `docs/model.md` §5.
+    pub commands: Vec<CommandSpec>,
+    /// Motor faults.
+    pub faults: Vec<FaultSpec>,
+    pub initial: InitialSpec,
+    pub limits: LimitsSpec,
+    pub boundedness: BoundednessSpec,
+}
+
+impl Default for ScenarioSpec {
+    fn default() -> Self {
+        Self {
+            duration_s: 20.0,
+            dt_s: 0.001,
+            record_every: 10,
+            commands: crate::scenario::default_command_profile()
+                .iter()
+                .map(|c| CommandSpec {
+                    t_s: c.t_s,
+                    z_m: c.y_c[0],
+                    phi_deg: round9(c.y_c[1].to_degrees()),
+                    theta_deg: round9(c.y_c[2].to_degrees()),
+                    psi_deg: round9(c.y_c[3].to_degrees()),
+                })
+                .collect(),
+            faults: Vec::new(),
+            initial: InitialSpec::default(),
+            limits: LimitsSpec::default(),
+            boundedness: BoundednessSpec::default(),
+        }
+    }
+}
+
+fn round9(x: f64) -> f64 {
+    (x * 1e9).round() / 1e9
+}
+
+/// One step of the command profile: from `t_s` on, track these values.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CommandSpec {
+    pub t_s: f64,
+    /// Altitude above the start point, positive up (m).
+    #[serde(default)]
+    pub z_m: f64,
+    #[serde(default)]
+    pub phi_deg: f64,
+    #[serde(default)]
+    pub theta_deg: f64,
+    #[serde(default)]
+    pub psi_deg: f64,
+}
+
+/// A loss of effectiveness: from `t_s` on, motor `motor` (1-4) produces `gamma` of its thrust.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FaultSpec {
+    pub t_s: f64,
+    pub motor: usize,
+    pub gamma: f64,
+}
+
+/// `[scenario.initial]`: the vehicle starts at the origin with these attitude, rates and velocity.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, Default)]
+#[serde(deny_unknown_fields, default)]
+pub struct InitialSpec {
+    pub phi_deg: f64,
+    pub theta_deg: f64,
+    pub psi_deg: f64,
+    pub p_deg_s: f64,
+    pub q_deg_s: f64,
+    pub r_deg_s: f64,
+    pub u_m_s: f64,
+    pub v_m_s: f64,
+    pub w_m_s: f64,
+}
+
+/// `[scenario.limits]`: a run that crosses one ends as diverged.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct LimitsSpec {
+    pub max_tilt_deg: f64,
+    pub max_altitude_error_m: f64,
+    pub max_rate_deg_s: f64,
+    pub max_theta_hat_norm: f64,
+}
+
+impl Default for LimitsSpec {
+    fn default() -> Self {
+        let l = crate::scenario::Limits::default();
+        Self {
+            max_tilt_deg: round9(l.max_tilt_rad.to_degrees()),
+            max_altitude_error_m: l.max_altitude_error_m,
+            max_rate_deg_s: round9(l.max_rate_rad_s.to_degrees()),
+            max_theta_hat_norm: l.max_theta_hat_norm,
+        }
+    }
+}
+
+/// `[scenario.boundedness]`
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct BoundednessSpec {
+    /// Final window (s).
+    pub window_s: f64,
+    /// Bound on |[e_z (m), e_phi, e_theta, e_psi (rad)]| over the window.
+    pub bound: f64,
+}
+
+impl Default for BoundednessSpec {
+    fn default() -> Self {
+        let b = crate::scenario::Boundedness::default();
+        Self {
+            window_s: b.window_s,
+            bound: b.bound,
+        }
+    }
+}
+
+/// `[[controller]]`: a name, `type = "lqr" | "mrac"` and that controller's settings.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ControllerSpec {
+    /// Unique label used in outputs. Letters, digits, `-`, `_`, `.`, `=`.
+    pub name: String,
+    #[serde(flatten)]
+    pub settings: ControllerSettings,
+}

@@ -1,0 +1,44 @@
+//! The work of each subcommand, composed from the library's modules. Errors carry the exit code
+//! they map to.
+
+pub mod simulate;
+pub mod single;
+
+use std::process::ExitCode;
+
+use crate::cli::{Cli, Command};
+
+/// A failure and the exit code it maps to.
+#[derive(Debug, thiserror::Error)]
+pub enum CliError {
+    /// Bad arguments or input files: exit code 2.
+    #[error("{0:#}")]
+    Input(anyhow::Error),
+    /// Outputs could not be produced: exit code 3.
+    #[error("{0:#}")]
+    Runtime(anyhow::Error),
+}
+
+impl CliError {
+    pub fn exit_code(&self) -> ExitCode {
+        match self {
+            CliError::Input(_) => ExitCode::from(2),
+            CliError::Runtime(_) => ExitCode::from(3),
+        }
+    }
+}
+
+pub fn input(e: impl Into<anyhow::Error>) -> CliError {
+    CliError::Input(e.into())
+}
+
+pub fn runtime(e: impl Into<anyhow::Error>) -> CliError {
+    CliError::Runtime(e.into())
+}
+
+/// Runs a parsed command line.
+pub fn run(cli: Cli) -> Result<ExitCode, CliError> {
+    match cli.command {
+        Command::Simulate(args) => simulate::run(&args),
+    }
+}

@@ -1,0 +1,39 @@
+//! `quadmc simulate <campaign.toml>`: the campaign's nominal vehicle under every controller.
+
+use std::process::ExitCode;
+
+use super::single::{fly_all, metrics_table, write_outputs};
+use super::{CliError, input};
+use crate::campaign::Campaign;
+use crate::cli::SimulateArgs;
+use crate::output::provenance::Provenance;
+
+pub fn run(args: &SimulateArgs) -> Result<ExitCode, CliError> {
+    let text = std::fs::read_to_string(&args.campaign).map_err(|e| {
+        input(anyhow::anyhow!(
+            "cannot read {}: {e}",
+            args.campaign.display()
+        ))
+    })?;
+    let campaign = Campaign::parse(&text, &args.campaign.display().to_string()).map_err(input)?;
+    let dir = args
+        .output
+        .out
+        .clone()
+        .unwrap_or_else(|| args.output.reports.join(&campaign.name).join("simulate"));
+    let flights = fly_all(&campaign, &campaign.plant, &campaign.scenario)?;
+    for f in flights.iter().filter(|f| f.panic.is_some()) {
+        eprintln!(
+            "warning: controller {} panicked: {}",
+            f.controller,
+            f.panic.as_deref().unwrap_or("")
+        );
+    }
+    let provenance = Provenance::new(&campaign.name, &text, campaign.seed);
+    let files = write_outputs(&dir, &campaign.name, &flights, &provenance, !args.no_plots)?;
+    if !args.output.quiet {
+        println!("{}", metrics_table(&flights, false));
+        println!("wrote {} files to {}", files.len(), dir.display());
+    }
+    Ok(ExitCode::SUCCESS)
+}

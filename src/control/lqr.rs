@@ -1,0 +1,77 @@
+//! LQR with integral action (eq. 12-21): u_bl = -K_LQR x on the extended state of eq. 15, with
+//! integrators e_I_dot = y - y_c on the four tracked outputs.
+
+use nalgebra::Vector4;
+use serde::{Deserialize, Serialize};
+
+use super::design::{DesignModel, LqrWeights, Mat4x12, k_lqr_paper};
+use super::{ControlOutput, Controller, design_state};
+use crate::linalg::LinalgError;
+use crate::plant::Measurement;
+use crate::vehicle::VehicleParams;
+
+/// Where K_LQR comes from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum GainSource {
+    /// From the CARE with the weights (default; eq. 18-20).
+    #[default]
+    Computed,
+    /// The printed matrix of eq. 21 (which eq. 18 does not produce).
+    Paper,
+}
+
+/// Settings of the LQR baseline.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, Default)]
+#[serde(deny_unknown_fields, default)]
+pub struct LqrSettings {
+    pub gain: GainSource,
+    pub weights: LqrWeights,
+}
+
+/// The LQR-with-integral-action controller designed on one nominal model.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Lqr {
+    pub design: DesignModel,
+    pub k_lqr: Mat4x12,
+}
+
+impl Lqr {
+    pub fn new(nominal: &VehicleParams, settings: &LqrSettings) -> Result<Self, LinalgError> {
+        let design = DesignModel::new(nominal);
+        let k_lqr = match settings.gain {
+            GainSource::Computed => design.lqr_gain(&settings.weights)?,
+            GainSource::Paper => k_lqr_paper(),
+        };
+        Ok(Self { design, k_lqr })
+    }
+
+    /// u_bl = -K x for integrator state `e_i`, and e_I_dot = y - y_c.
+    pub fn baseline(
+        &self,
+        meas: &Measurement,
+        y_c: &Vector4<f64>,
+        e_i: &Vector4<f64>,
+    ) -> (Vector4<f64>, Vector4<f64>) {
+        let x = design_state(e_i, meas);
+        (-(self.k_lqr * x), meas.outputs() - y_c)
+    }
+}
+
+impl Controller for Lqr {
+    type State = Vector4<f64>;
+
+    fn initial_state(&self, _meas: &Measurement) -> Self::State {
+        Vector4::zeros()
+    }
+
+    fn evaluate(
+        &self,
+        meas: &Measurement,
+        y_c: &Vector4<f64>,
+        e_i: &Self::State,
+    ) -> (ControlOutput, Self::State) {
+        let (u_bl, e_i_dot) = self.baseline(meas, y_c, e_i);
+        (ControlOutput { u: u_bl, u_bl }, e_i_dot)
+    }
+}

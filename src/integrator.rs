@@ -1,0 +1,97 @@
+//! Fixed-step classical Runge-Kutta (RK4) over any state that can be scaled and added. States are
+//! fixed-size nalgebra types or plain structs of them, so a step allocates nothing.
+
+use nalgebra::SMatrix;
+
+/// A state an explicit Runge-Kutta method can integrate: copyable, with the linear combinations RK4
+/// needs.
+pub trait OdeState: Copy {
+    /// self + h k.
+    fn scaled_add(&self, h: f64, k: &Self) -> Self;
+    /// self + h/6 (k1 + 2 k2 + 2 k3 + k4).
+    fn rk4_combine(&self, h: f64, k1: &Self, k2: &Self, k3: &Self, k4: &Self) -> Self;
+    /// True when every component is finite.
+    fn is_finite(&self) -> bool;
+}
+
+impl<const R: usize, const C: usize> OdeState for SMatrix<f64, R, C> {
+    #[inline]
+    fn scaled_add(&self, h: f64, k: &Self) -> Self {
+        self + k * h
+    }
+
+    #[inline]
+    fn rk4_combine(&self, h: f64, k1: &Self, k2: &Self, k3: &Self, k4: &Self) -> Self {
+        let mut out = *self;
+        let h6 = h / 6.0;
+        for i in 0..R * C {
+            out[i] += h6 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
+        }
+        out
+    }
+
+    #[inline]
+    fn is_finite(&self) -> bool {
+        self.iter().all(|v| v.is_finite())
+    }
+}
+
+/// One RK4 step of x_dot = f(x) from `x` with step `h`; `k1` is f(x), already evaluated by the caller
+/// (the simulation reads its diagnostics from that evaluation).
+#[inline]
+pub fn rk4_step_with_k1<S: OdeState>(x: &S, k1: &S, h: f64, mut f: impl FnMut(&S) -> S) -> S {
+    let k2 = f(&x.scaled_add(0.5 * h, k1));
+    let k3 = f(&x.scaled_add(0.5 * h, &k2));
+    let k4 = f(&x.scaled_add(h, &k3));
+    x.rk4_combine(h, k1, &k2, &k3, &k4)
+}
+
+/// One RK4 step of x_dot = f(x).
+#[inline]
+pub fn rk4_step<S: OdeState>(x: &S, h: f64, mut f: impl FnMut(&S) -> S) -> S {
+    let k1 = f(x);
+    rk4_step_with_k1(x, &k1, h, f)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use nalgebra::{Matrix2, Vector2};
+
+    /// Global error at t = 2 of the damped oscillator x'' + 0.4 x' + 4 x = 0 against its closed form.
+    fn global_error(h: f64) -> f64 {
+        let a = Matrix2::new(0.0, 1.0, -4.0, -0.4);
+        let steps = (2.0 / h).round() as usize;
+        let mut x = Vector2::new(1.0, 0.0);
+        for _ in 0..steps {
+            x = rk4_step(&x, h, |s| a * s);
+        }
+        // x(t) = e^{-0.2 t} (cos(wd t) + 0.2/wd sin(wd t)), wd = sqrt(4 - 0.04)
+        let wd = (4.0f64 - 0.04).sqrt();
+        let t = 2.0f64;
+        let exact = (-0.2 * t).exp() * ((wd * t).cos() + 0.2 / wd * (wd * t).sin());
+        (x[0] - exact).abs()
+    }
+
+    #[test]
+    fn rk4_global_error_falls_as_h_to_the_fourth() {
+        let e1 = global_error(0.02);
+        let e2 = global_error(0.01);
+        let e3 = global_error(0.005);
+        let order12 = (e1 / e2).log2();
+        let order23 = (e2 / e3).log2();
+        assert!((order12 - 4.0).abs() < 0.1, "observed order {order12}");
+        assert!((order23 - 4.0).abs() < 0.1, "observed order {order23}");
+        assert!(e3 < 1e-9);
+    }
+
+    #[test]
+    fn rk4_is_exact_for_cubic_polynomials_in_time() {
+        // x' = 3 t^2 written autonomously as [x, t]' = [3 t^2, 1]: RK4 integrates cubics exactly.
+        let mut s = Vector2::new(0.0, 0.0);
+        for _ in 0..10 {
+            s = rk4_step(&s, 0.1, |v| Vector2::new(3.0 * v[1] * v[1], 1.0));
+        }
+        assert!((s[0] - 1.0).abs() < 1e-14);
+    }
+}

@@ -1,0 +1,22 @@
+//! quadmc: Monte Carlo robustness analysis of quadrotor flight controllers.
+//!
+//! Data flows one way, one module per step:
+//! campaign file ([`campaign`]) -> sampled parameters -> one simulation ([`sim`]: [`plant`],
+//! [`control`], [`integrator`]) -> per-run [`metrics`] -> outputs.
+//!
+//! The model is the one of "Closed-Loop MRAC Augmented LQR with Integral Action for Quadrotor UAV
+//! under the Uncertainties", with the corrections documented in `docs/model.md`.
+
+pub mod campaign;
+pub mod cli;
+pub mod commands;
+pub mod control;
+pub mod integrator;
+pub mod linalg;
+pub mod metrics;
+pub mod output;
+pub mod plant;
+pub mod report;
+pub mod scenario;
+pub mod sim;
+pub mod vehicle;

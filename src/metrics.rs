@@ -1,0 +1,328 @@
+//! Per-run metrics, accumulated in O(1) memory while a simulation runs, and the run outcome.
+//!
+//! Tracking errors are e = y - y_c against the command (not the reference model), sampled at every
+//! integration grid point t_k = k dt, k = 0..N, including the grid points of a step change.
+//! z errors are in metres, angle errors in degrees.
+
+use nalgebra::Vector4;
+use serde::{Deserialize, Serialize};
+
+/// Why a run was stopped early.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum DivergenceReason {
+    /// A state, derivative or command became NaN or infinite.
+    NonFinite,
+    /// |phi| or |theta| exceeded the scenario's tilt limit.
+    AttitudeLimit,
+    /// |z - z_c| exceeded the scenario's altitude-error limit.
+    AltitudeErrorLimit,
+    /// |omega| exceeded the scenario's rate limit.
+    RateLimit,
+    /// |Theta_hat| exceeded the scenario's parameter limit.
+    ParameterLimit,
+    /// The simulation code panicked (a bug); the message is kept by the campaign runner.
+    Panic,
+}
+
+impl DivergenceReason {
+    pub fn as_str(&self) -> &'static str {
+        match self {
+            DivergenceReason::NonFinite => "non_finite",
+            DivergenceReason::AttitudeLimit => "attitude_limit",
+            DivergenceReason::AltitudeErrorLimit => "altitude_error_limit",
+            DivergenceReason::RateLimit => "rate_limit",
+            DivergenceReason::ParameterLimit => "parameter_limit",
+            DivergenceReason::Panic => "panic",
+        }
+    }
+}
+
+/// How a run ended.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "outcome", rename_all = "snake_case")]
+pub enum Outcome {
+    Completed,
+    Diverged { reason: DivergenceReason, t_s: f64 },
+}
+
+impl Outcome {
+    pub fn is_completed(&self) -> bool {
+        matches!(self, Outcome::Completed)
+    }
+    pub fn as_str(&self) -> &'static str {
+        match self {
+            Outcome::Completed => "completed",
+            Outcome::Diverged { .. } => "diverged",
+        }
+    }
+    pub fn reason(&self) -> Option<DivergenceReason> {
+        match self {
+            Outcome::Completed => None,
+            Outcome::Diverged { reason, .. } => Some(*reason),
+        }
+    }
+    pub fn divergence_time_s(&self) -> Option<f64> {
+        match self {
+            Outcome::Completed => None,
+            Outcome::Diverged { t_s, .. } => Some(*t_s),
+        }
+    }
+}
+
+/// Metrics of one run. Over the part actually flown when the run diverged.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct RunMetrics {
+    /// RMSE of [z (m), phi, theta, psi (deg)] over the run.
+    pub rmse: [f64; 4],
+    /// Largest |error| of [z (m), phi, theta, psi (deg)].
+    pub max_abs_error: [f64; 4],
+    /// RMSE from the first fault to the end; NaN when the scenario has no fault or the run ended
+    /// before it.
+    pub rmse_post_fault: [f64; 4],
+    /// RMS over time and motors of the motor thrust command minus the nominal trim (N).
+    pub thrust_cmd_rms_dev_n: f64,
+    /// Mean over time of sum_i |d T_cmd,i / dt| (N/s): how busy the motor commands are (Fig. 6).
+    pub thrust_cmd_variation_n_per_s: f64,
+    /// Fraction of grid points at which any motor command was clipped.
+    pub saturation_fraction: f64,
+    /// Peak Frobenius norm of Theta_hat (0 for LQR).
+    pub theta_hat_norm_max: f64,
+    /// Largest |[e_z (m), e_phi, e_theta, e_psi (rad)]| over the final window (NaN if not reached).
+    pub final_window_error_max: f64,
+    /// Completed and `final_window_error_max <= bound`.
+    pub bounded: bool,
+    /// Simulated time (s): the duration, or the divergence time.
+    pub flown_s: f64,
+}
+
+/// Column names of [`RunMetrics::values`], snake_case with unit suffixes; the one list every table,
+/// Parquet file and threshold check uses.
+pub const METRIC_COLUMNS: [&str; 19] = [
+    "rmse_z_m",
+    "rmse_phi_deg",
+    "rmse_theta_deg",
+    "rmse_psi_deg",
+    "max_abs_err_z_m",
+    "max_abs_err_phi_deg",
+    "max_abs_err_theta_deg",
+    "max_abs_err_psi_deg",
+    "rmse_post_fault_z_m",
+    "rmse_post_fault_phi_deg",
+    "rmse_post_fault_theta_deg",
+    "rmse_post_fault_psi_deg",
+    "thrust_cmd_rms_dev_n",
+    "thrust_cmd_variation_n_per_s",
+    "saturation_fraction",
+    "theta_hat_norm_max",
+    "final_window_error_max",
+    "flown_s",
+    "bounded",
+];
+
+impl RunMetrics {
+    /// Values in the order of [`METRIC_COLUMNS`] (`bounded` as 0/1).
+    pub fn values(&self) -> [f64; 19] {
+        let [a, b, c, d] = self.rmse;
+        let [e, f, g, h] = self.max_abs_error;
+        let [i, j, k, l] = self.rmse_post_fault;
+        [
+            a,
+            b,
+            c,
+            d,
+            e,
+            f,
+            g,
+            h,
+            i,
+            j,
+            k,
+            l,
+            self.thrust_cmd_rms_dev_n,
+            self.thrust_cmd_variation_n_per_s,
+            self.saturation_fraction,
+            self.theta_hat_norm_max,
+            self.final_window_error_max,
+            self.flown_s,
+            self.bounded as u8 as f64,
+        ]
+    }
+}
+
+/// What the accumulator sees at one grid point.
+#[derive(Debug, Clone, Copy)]
+pub struct GridObservation {
+    pub k: usize,
+    /// y - y_c in m and rad.
+    pub error: Vector4<f64>,
+    /// Clipped motor thrust commands (N).
+    pub thrust_cmd: Vector4<f64>,
+    pub saturated: bool,
+    pub theta_hat_norm: f64,
+}
+
+/// Streaming accumulator of [`RunMetrics`].
+#[derive(Debug, Clone)]
+pub struct MetricsAccumulator {
+    dt: f64,
+    trim: Vector4<f64>,
+    fault_k: Option<usize>,
+    window_k: usize,
+    bound: f64,
+    count: usize,
+    sum_sq: Vector4<f64>,
+    max_abs: Vector4<f64>,
+    count_pf: usize,
+    sum_sq_pf: Vector4<f64>,
+    effort_sq: f64,
+    variation: f64,
+    last_cmd: Option<Vector4<f64>>,
+    saturated: usize,
+    theta_max: f64,
+    window_max: f64,
+    window_seen: bool,
+    last_k: usize,
+}
+
+impl MetricsAccumulator {
+    /// `fault_k`: grid index of the first fault; `window_k`: first grid index of the boundedness window.
+    pub fn new(
+        dt: f64,
+        trim: Vector4<f64>,
+        fault_k: Option<usize>,
+        window_k: usize,
+        bound: f64,
+    ) -> Self {
+        Self {
+            dt,
+            trim,
+            fault_k,
+            window_k,
+            bound,
+            count: 0,
+            sum_sq: Vector4::zeros(),
+            max_abs: Vector4::zeros(),
+            count_pf: 0,
+            sum_sq_pf: Vector4::zeros(),
+            effort_sq: 0.0,
+            variation: 0.0,
+            last_cmd: None,
+            saturated: 0,
+            theta_max: 0.0,
+            window_max: 0.0,
+            window_seen: false,
+            last_k: 0,
+        }
+    }
+
+    #[inline]
+    pub fn observe(&mut self, o: &GridObservation) {
+        let e2 = o.error.component_mul(&o.error);
+        self.count += 1;
+        self.sum_sq += e2;
+        self.max_abs = self.max_abs.zip_map(&o.error, |m, e| m.max(e.abs()));
+        if self.fault_k.is_some_and(|kf| o.k >= kf) {
+            self.count_pf += 1;
+            self.sum_sq_pf += e2;
+        }
+        let dev = o.thrust_cmd - self.trim;
+        self.effort_sq += dev.norm_squared();
+        if let Some(last) = self.last_cmd {
+            self.variation += (o.thrust_cmd - last).abs().sum();
+        }
+        self.last_cmd = Some(o.thrust_cmd);
+        self.saturated += o.saturated as usize;
+        self.theta_max = self.theta_max.max(o.theta_hat_norm);
+        if o.k >= self.window_k {
+            self.window_seen = true;
+            self.window_max = self.window_max.max(o.error.norm());
+        }
+        self.last_k = o.k;
+    }
+
+    pub fn finish(&self, outcome: &Outcome) -> RunMetrics {
+        let n = self.count.max(1) as f64;
+        let to_units = |v: Vector4<f64>| {
+            [
+                v[0],
+                v[1].to_degrees(),
+                v[2].to_degrees(),
+                v[3].to_degrees(),
+            ]
+        };
+        let rmse = to_units((self.sum_sq / n).map(f64::sqrt));
+        let rmse_post_fault = if self.count_pf > 0 {
+            to_units((self.sum_sq_pf / self.count_pf as f64).map(f64::sqrt))
+        } else {
+            [f64::NAN; 4]
+        };
+        let flown_s = self.last_k as f64 * self.dt;
+        let final_window_error_max = if self.window_seen {
+            self.window_max
+        } else {
+            f64::NAN
+        };
+        RunMetrics {
+            rmse,
+            max_abs_error: to_units(self.max_abs),
+            rmse_post_fault,
+            thrust_cmd_rms_dev_n: (self.effort_sq / (4.0 * n)).sqrt(),
+            thrust_cmd_variation_n_per_s: if flown_s > 0.0 {
+                self.variation / flown_s
+            } else {
+                0.0
+            },
+            saturation_fraction: self.saturated as f64 / n,
+            theta_hat_norm_max: self.theta_max,
+            final_window_error_max,
+            bounded: outcome.is_completed() && final_window_error_max <= self.bound,
+            flown_s,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn rmse_and_window_of_a_known_error_sequence() {
+        let trim = Vector4::repeat(1.0);
+        let mut acc = MetricsAccumulator::new(0.5, trim, Some(2), 3, 0.25);
+        let errors = [0.0, 0.3, 0.4, 0.2, 0.1];
+        for (k, &e) in errors.iter().enumerate() {
+            acc.observe(&GridObservation {
+                k,
+                error: Vector4::new(e, 0.0, e.to_radians(), 0.0),
+                thrust_cmd: trim + Vector4::new(e, 0.0, 0.0, 0.0),
+                saturated: k == 1,
+                theta_hat_norm: k as f64,
+            });
+        }
+        let m = acc.finish(&Outcome::Completed);
+        let rms = ((0.09 + 0.16 + 0.04 + 0.01) / 5.0f64).sqrt();
+        assert!((m.rmse[0] - rms).abs() < 1e-15);
+        assert!(
+            (m.rmse[2] - rms).abs() < 1e-12,
+            "angles are reported in degrees"
+        );
+        assert_eq!(m.max_abs_error[0], 0.4);
+        assert!((m.rmse_post_fault[0] - ((0.16 + 0.04 + 0.01) / 3.0f64).sqrt()).abs() < 1e-15);
+        assert!((m.saturation_fraction - 0.2).abs() < 1e-15);
+        assert_eq!(m.theta_hat_norm_max, 4.0);
+        let window = (0.2f64.powi(2) + 0.2f64.to_radians().powi(2)).sqrt();
+        assert!((m.final_window_error_max - window).abs() < 1e-15);
+        assert!(m.bounded);
+        assert_eq!(m.flown_s, 2.0);
+        // variation: |0.3| + |0.1| + |0.2| + |0.1| over 2 s
+        assert!((m.thrust_cmd_variation_n_per_s - 0.7 / 2.0).abs() < 1e-15);
+        assert!(
+            !acc.finish(&Outcome::Diverged {
+                reason: DivergenceReason::RateLimit,
+                t_s: 2.0
+            })
+            .bounded
+        );
+    }
+}

@@ -1,0 +1,147 @@
+//! DataFrames built from simulation results. Column names are snake_case with unit suffixes; angles
+//! in degrees, rates in deg/s.
+
+use polars::prelude::*;
+
+use crate::metrics::METRIC_COLUMNS;
+use crate::sim::{RunResult, TraceRow};
+
+/// Column-wise accumulator of f64 columns.
+struct Columns {
+    names: Vec<String>,
+    data: Vec<Vec<f64>>,
+}
+
+impl Columns {
+    fn new() -> Self {
+        Self {
+            names: Vec::new(),
+            data: Vec::new(),
+        }
+    }
+
+    fn push(&mut self, name: &str, v: f64) {
+        match self.names.iter().position(|n| n == name) {
+            Some(i) => self.data[i].push(v),
+            None => {
+                self.names.push(name.to_string());
+                self.data.push(vec![v]);
+            }
+        }
+    }
+
+    fn into_columns(self) -> Vec<Column> {
+        self.names
+            .into_iter()
+            .zip(self.data)
+            .map(|(n, d)| Column::new(n.into(), d))
+            .collect()
+    }
+}
+
+/// One row per recorded grid point and controller: time, states, commands, reference model
+/// outputs, virtual input, motor commands, thrusts, PWM and motor effectiveness.
+pub fn timeseries(runs: &[(&str, &[TraceRow])]) -> PolarsResult<DataFrame> {
+    let mut controller: Vec<&str> = Vec::new();
+    let mut cols = Columns::new();
+    for (name, rows) in runs {
+        for r in rows.iter() {
+            controller.push(name);
+            cols.push("t_s", r.t_s);
+            cols.push("pos_n_m", r.pos_ned.x);
+            cols.push("pos_e_m", r.pos_ned.y);
+            cols.push("pos_d_m", r.pos_ned.z);
+            cols.push("u_m_s", r.vel_body.x);
+            cols.push("v_m_s", r.vel_body.y);
+            cols.push("w_m_s", r.vel_body.z);
+            cols.push("z_m", r.z);
+            cols.push("z_dot_m_s", r.z_dot);
+            cols.push("phi_deg", r.euler.x.to_degrees());
+            cols.push("theta_deg", r.euler.y.to_degrees());
+            cols.push("psi_deg", r.euler.z.to_degrees());
+            cols.push("p_deg_s", r.rates.x.to_degrees());
+            cols.push("q_deg_s", r.rates.y.to_degrees());
+            cols.push("r_deg_s", r.rates.z.to_degrees());
+            cols.push("z_cmd_m", r.y_c[0]);
+            cols.push("phi_cmd_deg", r.y_c[1].to_degrees());
+            cols.push("theta_cmd_deg", r.y_c[2].to_degrees());
+            cols.push("psi_cmd_deg", r.y_c[3].to_degrees());
+            cols.push("z_ref_m", r.y_ref[0]);
+            cols.push("phi_ref_deg", r.y_ref[1].to_degrees());
+            cols.push("theta_ref_deg", r.y_ref[2].to_degrees());
+            cols.push("psi_ref_deg", r.y_ref[3].to_degrees());
+            cols.push("u_thrust_dev_n", r.u[0]);
+            cols.push("u_mx_n_m", r.u[1]);
+            cols.push("u_my_n_m", r.u[2]);
+            cols.push("u_mz_n_m", r.u[3]);
+            cols.push("u_bl_thrust_dev_n", r.u_bl[0]);
+            cols.push("u_bl_mx_n_m", r.u_bl[1]);
+            cols.push("u_bl_my_n_m", r.u_bl[2]);
+            cols.push("u_bl_mz_n_m", r.u_bl[3]);
+            for i in 0..4 {
+                cols.push(&format!("thrust_cmd_{}_n", i + 1), r.thrust_cmd[i]);
+            }
+            for i in 0..4 {
+                cols.push(&format!("thrust_{}_n", i + 1), r.thrust[i]);
+            }
+            for i in 0..4 {
+                cols.push(&format!("pwm_{}_us", i + 1), r.pwm[i]);
+            }
+            for i in 0..4 {
+                cols.push(&format!("gamma_{}", i + 1), r.gamma[i]);
+            }
+            cols.push("theta_hat_norm", r.theta_hat_norm);
+        }
+    }
+    let mut columns = vec![Column::new("controller".into(), controller)];
+    columns.extend(cols.into_columns());
+    DataFrame::new_infer_height(columns)
+}
+
+/// One row per controller: name, kind, outcome, divergence reason and time, and every metric.
+pub fn metrics(rows: &[(&str, &str, &RunResult)]) -> PolarsResult<DataFrame> {
+    let mut columns = vec![
+        Column::new(
+            "controller".into(),
+            rows.iter().map(|r| r.0).collect::<Vec<_>>(),
+        ),
+        Column::new(
+            "controller_type".into(),
+            rows.iter().map(|r| r.1).collect::<Vec<_>>(),
+        ),
+        Column::new(
+            "outcome".into(),
+            rows.iter()
+                .map(|r| r.2.outcome.as_str())
+                .collect::<Vec<_>>(),
+        ),
+        Column::new(
+            "divergence_reason".into(),
+            rows.iter()
+                .map(|r| r.2.outcome.reason().map(|x| x.as_str()))
+                .collect::<Vec<Option<&str>>>(),
+        ),
+        Column::new(
+            "divergence_time_s".into(),
+            rows.iter()
+                .map(|r| r.2.outcome.divergence_time_s())
+                .collect::<Vec<_>>(),
+        ),
+    ];
+    for (j, name) in METRIC_COLUMNS.iter().enumerate() {
+        if *name == "bounded" {
+            columns.push(Column::new(
+                (*name).into(),
+                rows.iter().map(|r| r.2.metrics.bounded).collect::<Vec<_>>(),
+            ));
+        } else {
+            columns.push(Column::new(
+                (*name).into(),
+                rows.iter()
+                    .map(|r| r.2.metrics.values()[j])
+                    .collect::<Vec<_>>(),
+            ));
+        }
+    }
+    DataFrame::new_infer_height(columns)
+}

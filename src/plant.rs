@@ -1,0 +1,547 @@
+//! The quadrotor plant: 6-DOF rigid body with a centre-of-gravity offset, gravity, quadratic drag,
+//! X-frame thrust allocation with per-motor loss of effectiveness, first-order motor lag and thrust
+//! saturation. It knows nothing of controllers, scenarios or files.
+//!
+//! Frames and conventions (`docs/model.md` §2):
+//! - inertial frame NED (x north, y east, z down); body frame FRD (x forward, y right, z down), with
+//!   its origin at the geometric centre of the airframe; the centre of gravity sits at r_G from it;
+//! - attitude is integrated as a unit quaternion q = (q0, q1, q2, q3), scalar first, rotating body
+//!   vectors into NED; Euler angles (ZYX: yaw psi, pitch theta, roll phi) are read from it;
+//! - motors: 1 front-right, 2 front-left, 3 rear-left, 4 rear-right (the order of eq. 7); 1 and 3
+//!   spin counter-clockwise seen from above, 2 and 4 clockwise, so a positive yaw moment (nose right)
+//!   comes from speeding up 1 and 3.
+//!
+//! The rigid-body equations are the origin-referenced Newton-Euler equations (Fossen's form, of which
+//! the paper's eq. 9 is the expansion):
+//!   M [v_dot; w_dot] = [F - m (w x v) - m w x (w x r_G);  M_O - w x (I_O w) - m r_G x (w x v)]
+//! with the constant generalized mass matrix M = [[m I, -m S(r_G)], [m S(r_G), I_O]].
+
+use nalgebra::{Matrix3, Matrix4, Matrix6, SVector, Vector3, Vector4, Vector6};
+
+use crate::vehicle::{MOTORS, ParamError, VehicleParams};
+
+/// Number of plant states: position (3), body velocity (3), quaternion (4), body rates (3), motor
+/// thrusts (4).
+pub const PLANT_STATES: usize = 17;
+
+/// The plant state vector; see the index constants for its layout.
+pub type PlantState = SVector<f64, PLANT_STATES>;
+
+/// Index of the NED position (m) in [`PlantState`].
+pub const POS: usize = 0;
+/// Index of the body velocity [u, v, w] (m/s).
+pub const VEL: usize = 3;
+/// Index of the attitude quaternion [q0, q1, q2, q3] (body to NED, scalar first).
+pub const QUAT: usize = 6;
+/// Index of the body rates [p, q, r] (rad/s).
+pub const RATE: usize = 10;
+/// Index of the four motor thrusts T_1..T_4 (N), the motor-lag outputs before loss of effectiveness.
+pub const THRUST: usize = 13;
+
+/// Linear map from the four motor thrusts to [total thrust F (N, along -z_body), M_x, M_y, M_z (N m)]
+/// for healthy motors (eq. 7 with gamma = 1).
+pub fn allocation_matrix(params: &VehicleParams) -> Matrix4<f64> {
+    let (dx, dy, ct) = (params.d_x(), params.d_y(), params.c_t());
+    Matrix4::new(
+        1.0, 1.0, 1.0, 1.0, //
+        -dy, dy, dy, -dy, //
+        dx, dx, -dx, -dx, //
+        ct, -ct, ct, -ct,
+    )
+}
+
+/// Positions of the rotor hubs in the body frame (m), in motor order; the rotors lie in the body
+/// x-y plane through the origin.
+pub fn rotor_positions(params: &VehicleParams) -> [Vector3<f64>; MOTORS] {
+    let (dx, dy) = (params.d_x(), params.d_y());
+    [
+        Vector3::new(dx, dy, 0.0),
+        Vector3::new(dx, -dy, 0.0),
+        Vector3::new(-dx, -dy, 0.0),
+        Vector3::new(-dx, dy, 0.0),
+    ]
+}
+
+/// Skew-symmetric matrix S(a) with S(a) b = a x b.
+pub fn skew(a: &Vector3<f64>) -> Matrix3<f64> {
+    Matrix3::new(0.0, -a.z, a.y, a.z, 0.0, -a.x, -a.y, a.x, 0.0)
+}
+
+/// Rotation matrix body -> NED from a quaternion (normalised on the fly is not needed: the
+/// integrator renormalises after every step).
+pub fn rotation(q: &Vector4<f64>) -> Matrix3<f64> {
+    let (q0, q1, q2, q3) = (q[0], q[1], q[2], q[3]);
+    Matrix3::new(
+        1.0 - 2.0 * (q2 * q2 + q3 * q3),
+        2.0 * (q1 * q2 - q0 * q3),
+        2.0 * (q1 * q3 + q0 * q2),
+        2.0 * (q1 * q2 + q0 * q3),
+        1.0 - 2.0 * (q1 * q1 + q3 * q3),
+        2.0 * (q2 * q3 - q0 * q1),
+        2.0 * (q1 * q3 - q0 * q2),
+        2.0 * (q2 * q3 + q0 * q1),
+        1.0 - 2.0 * (q1 * q1 + q2 * q2),
+    )
+}
+
+/// ZYX Euler angles [phi, theta, psi] (rad) of a body -> NED rotation matrix.
+pub fn euler_from_rotation(r: &Matrix3<f64>) -> Vector3<f64> {
+    let phi = r[(2, 1)].atan2(r[(2, 2)]);
+    let theta = -r[(2, 0)].clamp(-1.0, 1.0).asin();
+    let psi = r[(1, 0)].atan2(r[(0, 0)]);
+    Vector3::new(phi, theta, psi)
+}
+
+/// Unit quaternion (body -> NED) of ZYX Euler angles (rad).
+pub fn quaternion_from_euler(phi: f64, theta: f64, psi: f64) -> Vector4<f64> {
+    let (sf, cf) = (0.5 * phi).sin_cos();
+    let (st, ct) = (0.5 * theta).sin_cos();
+    let (sp, cp) = (0.5 * psi).sin_cos();
+    Vector4::new(
+        cf * ct * cp + sf * st * sp,
+        sf * ct * cp - cf * st * sp,
+        cf * st * cp + sf * ct * sp,
+        cf * ct * sp - sf * st * cp,
+    )
+}
+
+/// Rigid-body part of the plant derivative at one state, plus the quantities a controller measures.
+#[derive(Debug, Clone, Copy)]
+pub struct RigidBodyRates {
+    /// Rotation body -> NED at this state.
+    pub rotation: Matrix3<f64>,
+    /// d/dt of the NED position (m/s).
+    pub pos_dot: Vector3<f64>,
+    /// d/dt of the body velocity (m/s^2).
+    pub vel_dot: Vector3<f64>,
+    /// d/dt of the quaternion (1/s).
+    pub quat_dot: Vector4<f64>,
+    /// d/dt of the body rates (rad/s^2).
+    pub rate_dot: Vector3<f64>,
+    /// Specific force at the body origin in body axes, a_O - g_b = v_dot + w x v - g_b (m/s^2):
+    /// what an accelerometer at the origin reads, and the CoG entries of the regressor (eq. 16).
+    pub specific_force: Vector3<f64>,
+}
+
+/// A plant built for one vehicle: parameters plus the constant matrices derived from them.
+#[derive(Debug, Clone)]
+pub struct Plant {
+    params: VehicleParams,
+    r_g: Vector3<f64>,
+    inertia: Matrix3<f64>,
+    /// Inverse of the generalized mass matrix, formed once per vehicle from its Cholesky factor.
+    mass_matrix_inv: Matrix6<f64>,
+    mass_matrix: Matrix6<f64>,
+    rotor_pos: [Vector3<f64>; MOTORS],
+    max_thrust: f64,
+}
+
+impl Plant {
+    /// Builds the plant, validating the parameters and factorising the mass matrix.
+    pub fn new(params: VehicleParams) -> Result<Self, ParamError> {
+        params.validate()?;
+        let m = params.mass;
+        let r_g = params.r_g();
+        let inertia = params.inertia();
+        let s = skew(&r_g);
+        let mut mass_matrix = Matrix6::zeros();
+        mass_matrix
+            .fixed_view_mut::<3, 3>(0, 0)
+            .copy_from(&(Matrix3::identity() * m));
+        mass_matrix
+            .fixed_view_mut::<3, 3>(0, 3)
+            .copy_from(&(-m * s));
+        mass_matrix.fixed_view_mut::<3, 3>(3, 0).copy_from(&(m * s));
+        mass_matrix.fixed_view_mut::<3, 3>(3, 3).copy_from(&inertia);
+        let chol = mass_matrix.cholesky().ok_or_else(|| ParamError {
+            field: "ixx/iyy/izz".into(),
+            value: params.ixx,
+            allowed: "the generalized mass matrix must be positive definite".into(),
+        })?;
+        Ok(Self {
+            params,
+            r_g,
+            inertia,
+            mass_matrix_inv: chol.inverse(),
+            mass_matrix,
+            rotor_pos: rotor_positions(&params),
+            max_thrust: params.max_thrust(),
+        })
+    }
+
+    pub fn params(&self) -> &VehicleParams {
+        &self.params
+    }
+
+    /// The 6x6 generalized mass matrix [[m I, -m S(r_G)], [m S(r_G), I_O]].
+    pub fn mass_matrix(&self) -> &Matrix6<f64> {
+        &self.mass_matrix
+    }
+
+    /// Per-motor thrust limit (N).
+    pub fn max_thrust(&self) -> f64 {
+        self.max_thrust
+    }
+
+    /// Initial plant state: at the NED origin, the given attitude (rad), body rates (rad/s) and body
+    /// velocity (m/s), each motor producing `thrust` (N).
+    pub fn initial_state(
+        euler: Vector3<f64>,
+        rates: Vector3<f64>,
+        velocity: Vector3<f64>,
+        thrust: Vector4<f64>,
+    ) -> PlantState {
+        let mut x = PlantState::zeros();
+        x.fixed_rows_mut::<3>(VEL).copy_from(&velocity);
+        x.fixed_rows_mut::<4>(QUAT)
+            .copy_from(&quaternion_from_euler(euler.x, euler.y, euler.z));
+        x.fixed_rows_mut::<3>(RATE).copy_from(&rates);
+        x.fixed_rows_mut::<4>(THRUST).copy_from(&thrust);
+        x
+    }
+
+    /// Clips each motor thrust command to [0, T_max]; returns the clipped commands and whether any
+    /// motor was at a limit.
+    pub fn saturate(&self, thrust_cmd: &Vector4<f64>) -> (Vector4<f64>, bool) {
+        let clipped = thrust_cmd.map(|t| t.clamp(0.0, self.max_thrust));
+        // NaN commands propagate (clamp keeps NaN); the simulation reports them as non-finite.
+        (clipped, clipped != *thrust_cmd)
+    }
+
+    /// PWM pulse width (us, 1000-2000) of a thrust command, for plots: the ESC is taken to set rotor
+    /// speed linearly in pulse width, w = w_max (pwm - 1000) / 1000, and T = k_t w^2.
+    pub fn pwm(&self, thrust: f64) -> f64 {
+        let w = (thrust.max(0.0) / self.params.k_t).sqrt();
+        1000.0 + 1000.0 * (w / self.params.max_rotor_speed).min(1.0)
+    }
+
+    /// Motor-lag derivative: T_i_dot = (T_cmd,i - T_i) / tau, unit DC gain (erratum E4 on eq. 8).
+    pub fn motor_rates(&self, x: &PlantState, thrust_cmd_clipped: &Vector4<f64>) -> Vector4<f64> {
+        (thrust_cmd_clipped - x.fixed_rows::<4>(THRUST)) / self.params.tau_motor
+    }
+
+    /// Body-frame force (N) and moment about the origin (N m) of the rotors, eq. 7 with gamma:
+    /// each rotor pushes -gamma_i T_i along z_body at its hub, and reacts a yaw torque
+    /// +/- c_T gamma_i T_i.
+    pub fn thrust_wrench(
+        &self,
+        thrust: &Vector4<f64>,
+        gamma: &Vector4<f64>,
+    ) -> (Vector3<f64>, Vector3<f64>) {
+        let ct = self.params.c_t();
+        let mut force = Vector3::zeros();
+        let mut moment = Vector3::zeros();
+        for i in 0..MOTORS {
+            let t = gamma[i] * thrust[i];
+            let f = Vector3::new(0.0, 0.0, -t);
+            force += f;
+            moment += self.rotor_pos[i].cross(&f);
+            moment.z += if i % 2 == 0 { ct * t } else { -ct * t };
+        }
+        (force, moment)
+    }
+
+    /// Gravity force in body axes, m g [-sin(theta), sin(phi) cos(theta), cos(phi) cos(theta)] (N),
+    /// and its moment about the origin, r_G x F_g (N m): eq. 5 with the sign of the x component
+    /// corrected (erratum E5).
+    pub fn gravity_wrench(&self, rotation: &Matrix3<f64>) -> (Vector3<f64>, Vector3<f64>) {
+        // g_b = R^T [0, 0, g]: the third row of the body -> NED rotation.
+        let g_b = Vector3::new(rotation[(2, 0)], rotation[(2, 1)], rotation[(2, 2)])
+            * self.params.gravity;
+        let f = g_b * self.params.mass;
+        (f, self.r_g.cross(&f))
+    }
+
+    /// Rigid-body derivative of a state with motor effectiveness `gamma`.
+    pub fn rigid_body_rates(&self, x: &PlantState, gamma: &Vector4<f64>) -> RigidBodyRates {
+        let p = &self.params;
+        let v = x.fixed_rows::<3>(VEL).into_owned();
+        let q = x.fixed_rows::<4>(QUAT).into_owned();
+        let w = x.fixed_rows::<3>(RATE).into_owned();
+        let thrust = x.fixed_rows::<4>(THRUST).into_owned();
+        let rot = rotation(&q);
+
+        let (f_g, m_g) = self.gravity_wrench(&rot);
+        let (f_t, m_t) = self.thrust_wrench(&thrust, gamma);
+        let f_a = Vector3::new(
+            -p.k_f_u * v.x.abs() * v.x,
+            -p.k_f_v * v.y.abs() * v.y,
+            -p.k_f_w * v.z.abs() * v.z,
+        );
+        let m_a = Vector3::new(
+            -p.k_m_p * w.x.abs() * w.x,
+            -p.k_m_q * w.y.abs() * w.y,
+            -p.k_m_r * w.z.abs() * w.z,
+        );
+
+        let m = p.mass;
+        let w_x_v = w.cross(&v);
+        let force = f_g + f_t + f_a - m * w_x_v - m * w.cross(&w.cross(&self.r_g));
+        let moment = m_g + m_t + m_a - w.cross(&(self.inertia * w)) - m * self.r_g.cross(&w_x_v);
+        let rhs = Vector6::new(force.x, force.y, force.z, moment.x, moment.y, moment.z);
+        let acc = self.mass_matrix_inv * rhs;
+        let vel_dot = acc.fixed_rows::<3>(0).into_owned();
+        let rate_dot = acc.fixed_rows::<3>(3).into_owned();
+
+        let quat_dot = 0.5
+            * Vector4::new(
+                -q[1] * w.x - q[2] * w.y - q[3] * w.z,
+                q[0] * w.x + q[2] * w.z - q[3] * w.y,
+                q[0] * w.y - q[1] * w.z + q[3] * w.x,
+                q[0] * w.z + q[1] * w.y - q[2] * w.x,
+            );
+        let g_b = f_g / m;
+        RigidBodyRates {
+            rotation: rot,
+            pos_dot: rot * v,
+            vel_dot,
+            quat_dot,
+            rate_dot,
+            specific_force: vel_dot + w_x_v - g_b,
+        }
+    }
+
+    /// Full plant derivative for given motor effectiveness and clipped thrust commands.
+    pub fn derivative(
+        &self,
+        x: &PlantState,
+        gamma: &Vector4<f64>,
+        thrust_cmd_clipped: &Vector4<f64>,
+    ) -> PlantState {
+        let rb = self.rigid_body_rates(x, gamma);
+        assemble_derivative(&rb, &self.motor_rates(x, thrust_cmd_clipped))
+    }
+}
+
+/// Stacks the rigid-body and motor derivatives into a plant-state derivative.
+pub fn assemble_derivative(rb: &RigidBodyRates, motor_rates: &Vector4<f64>) -> PlantState {
+    let mut dx = PlantState::zeros();
+    dx.fixed_rows_mut::<3>(POS).copy_from(&rb.pos_dot);
+    dx.fixed_rows_mut::<3>(VEL).copy_from(&rb.vel_dot);
+    dx.fixed_rows_mut::<4>(QUAT).copy_from(&rb.quat_dot);
+    dx.fixed_rows_mut::<3>(RATE).copy_from(&rb.rate_dot);
+    dx.fixed_rows_mut::<4>(THRUST).copy_from(motor_rates);
+    dx
+}
+
+/// Renormalises the quaternion of a state (done after every integration step; the drift per 1 ms
+/// RK4 step is of order 1e-13).
+pub fn normalize_attitude(x: &mut PlantState) {
+    let n = x.fixed_rows::<4>(QUAT).norm();
+    if n > 0.0 && n.is_finite() {
+        x.fixed_rows_mut::<4>(QUAT).unscale_mut(n);
+    }
+}
+
+/// What a controller sees of the plant: the outputs and rates of the design model (altitude
+/// positive up, see `docs/model.md` §3.1) and the specific force at the body origin.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Measurement {
+    /// Altitude above the start point, positive up, z = -z_NED (m).
+    pub z: f64,
+    /// Euler angles [phi, theta, psi] (rad).
+    pub euler: Vector3<f64>,
+    /// Climb rate, d/dt of `z` (m/s).
+    pub z_dot: f64,
+    /// Body velocity [u, v, w] (m/s).
+    pub velocity: Vector3<f64>,
+    /// Body rates [p, q, r] (rad/s).
+    pub rates: Vector3<f64>,
+    /// Specific force at the body origin (m/s^2).
+    pub specific_force: Vector3<f64>,
+}
+
+impl Measurement {
+    /// Reads the measurement from a state and its rigid-body rates.
+    pub fn new(x: &PlantState, rb: &RigidBodyRates) -> Self {
+        Self {
+            z: -x[POS + 2],
+            euler: euler_from_rotation(&rb.rotation),
+            z_dot: -rb.pos_dot.z,
+            velocity: x.fixed_rows::<3>(VEL).into_owned(),
+            rates: x.fixed_rows::<3>(RATE).into_owned(),
+            specific_force: rb.specific_force,
+        }
+    }
+
+    /// The tracked outputs y = [z, phi, theta, psi] (m, rad).
+    pub fn outputs(&self) -> Vector4<f64> {
+        Vector4::new(self.z, self.euler.x, self.euler.y, self.euler.z)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn hover_state(thrust: f64) -> PlantState {
+        Plant::initial_state(
+            Vector3::zeros(),
+            Vector3::zeros(),
+            Vector3::zeros(),
+            Vector4::repeat(thrust),
+        )
+    }
+
+    #[test]
+    fn allocation_matrix_matches_the_wrench_of_eq7() {
+        let p = VehicleParams::paper_true();
+        let plant = Plant::new(p).unwrap();
+        let thrust = Vector4::new(3.1, 4.2, 2.7, 5.3);
+        let gamma = Vector4::new(0.75, 0.8, 1.0, 0.9);
+        let (f, m) = plant.thrust_wrench(&thrust, &gamma);
+        let eff = thrust.component_mul(&gamma);
+        let w = allocation_matrix(&p) * eff;
+        assert!((f.z + w[0]).abs() < 1e-14 && f.x == 0.0 && f.y == 0.0);
+        // eq. 7 written out
+        let (dx, dy, ct) = (p.d_x(), p.d_y(), p.c_t());
+        let (t1, t2, t3, t4) = (eff[0], eff[1], eff[2], eff[3]);
+        assert!((m.x - dy * (-t1 + t2 + t3 - t4)).abs() < 1e-14);
+        assert!((m.y - dx * (t1 + t2 - t3 - t4)).abs() < 1e-14);
+        assert!((m.z - ct * (t1 - t2 + t3 - t4)).abs() < 1e-14);
+        assert!((w.fixed_rows::<3>(1) - m).norm() < 1e-14);
+    }
+
+    #[test]
+    fn quaternion_and_euler_round_trip() {
+        for &(phi, theta, psi) in &[
+            (0.3, -0.4, 2.5),
+            (-1.2, 1.1, -3.0),
+            (0.0, 0.0, 0.0),
+            (0.01, 1.5, 0.2),
+        ] {
+            let q = quaternion_from_euler(phi, theta, psi);
+            assert!((q.norm() - 1.0).abs() < 1e-15);
+            let e = euler_from_rotation(&rotation(&q));
+            assert!((e - Vector3::new(phi, theta, psi)).norm() < 1e-12, "{e:?}");
+        }
+    }
+
+    #[test]
+    fn rotation_matches_the_transpose_of_eq1() {
+        let (phi, theta, psi) = (0.2f64, -0.3f64, 0.7f64);
+        let (sf, cf) = phi.sin_cos();
+        let (st, ct) = theta.sin_cos();
+        let (sp, cp) = psi.sin_cos();
+        // eq. 1: R_I^B, inertial -> body.
+        let r_ib = Matrix3::new(
+            ct * cp,
+            ct * sp,
+            -st,
+            -cf * sp + sf * st * cp,
+            cf * cp + sf * st * sp,
+            sf * ct,
+            sf * sp + cf * st * cp,
+            -sf * cp + cf * st * sp,
+            cf * ct,
+        );
+        let r = rotation(&quaternion_from_euler(phi, theta, psi));
+        assert!((r.transpose() - r_ib).norm() < 1e-15);
+    }
+
+    #[test]
+    fn mass_matrix_is_symmetric_positive_definite() {
+        let plant = Plant::new(VehicleParams::paper_true()).unwrap();
+        let m = plant.mass_matrix();
+        assert!((m - m.transpose()).norm() == 0.0);
+        let ev = m.symmetric_eigenvalues();
+        assert!(ev.min() > 0.0, "{ev:?}");
+        // Schur complement of the m I block is the inertia about the CoG.
+        let s = m.fixed_view::<3, 3>(3, 3)
+            - m.fixed_view::<3, 3>(3, 0) * m.fixed_view::<3, 3>(0, 3) / plant.params().mass;
+        assert!((s - plant.params().inertia_about_cog()).norm() < 1e-15);
+    }
+
+    #[test]
+    fn gravity_moment_is_eq5_with_corrected_signs() {
+        let plant = Plant::new(VehicleParams::paper_true()).unwrap();
+        let p = plant.params();
+        let (phi, theta) = (0.3f64, -0.2f64);
+        let rot = rotation(&quaternion_from_euler(phi, theta, 0.4));
+        let (f, m) = plant.gravity_wrench(&rot);
+        let mg = p.mass * p.gravity;
+        let (sf, cf) = phi.sin_cos();
+        let (st, ct) = theta.sin_cos();
+        assert!((f - mg * Vector3::new(-st, sf * ct, cf * ct)).norm() < 1e-13);
+        let expected = Vector3::new(
+            -p.z_g * mg * ct * sf + p.y_g * mg * ct * cf,
+            -p.z_g * mg * st - p.x_g * mg * ct * cf,
+            p.y_g * mg * st + p.x_g * mg * ct * sf,
+        );
+        assert!((m - expected).norm() < 1e-13, "{m} vs {expected}");
+    }
+
+    #[test]
+    fn free_fall_translates_without_rotating_even_with_cog_offset() {
+        let mut p = VehicleParams::paper_true();
+        (p.k_f_u, p.k_f_v, p.k_f_w, p.k_m_p, p.k_m_q, p.k_m_r) = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0);
+        let plant = Plant::new(p).unwrap();
+        let x = Plant::initial_state(
+            Vector3::new(0.3, -0.2, 0.5),
+            Vector3::zeros(),
+            Vector3::zeros(),
+            Vector4::zeros(),
+        );
+        let rb = plant.rigid_body_rates(&x, &Vector4::repeat(1.0));
+        let g_ned = rb.rotation * rb.vel_dot;
+        assert!(
+            (g_ned - Vector3::new(0.0, 0.0, p.gravity)).norm() < 1e-13,
+            "{g_ned}"
+        );
+        assert!(rb.rate_dot.norm() < 1e-13);
+        assert!(
+            rb.specific_force.norm() < 1e-13,
+            "an accelerometer in free fall reads zero"
+        );
+    }
+
+    #[test]
+    fn thrust_moment_gives_inverse_inertia_about_cog_times_moment_about_cog() {
+        // In (near) zero gravity and at rest, the rigid body obeys a_G = F / m and
+        // w_dot = I_G^-1 (M_O - r_G x F): a check of the origin-referenced mass matrix.
+        let mut p = VehicleParams::paper_true();
+        p.gravity = 1e-300;
+        p.ixy = 0.001;
+        p.ixz = -0.0005;
+        let plant = Plant::new(p).unwrap();
+        let (t, dt) = (2.0, 0.5);
+        let thrust = Vector4::new(t - dt, t + dt, t + dt, t - dt); // roll moment: left motors harder
+        let x = hover_state(0.0);
+        let mut xs = x;
+        xs.fixed_rows_mut::<4>(THRUST).copy_from(&thrust);
+        let rb = plant.rigid_body_rates(&xs, &Vector4::repeat(1.0));
+        let (f, m_o) = plant.thrust_wrench(&thrust, &Vector4::repeat(1.0));
+        let m_cog = m_o - p.r_g().cross(&f);
+        let expected_rate_dot = p.inertia_about_cog().try_inverse().unwrap() * m_cog;
+        assert!(
+            (rb.rate_dot - expected_rate_dot).norm() < 1e-12,
+            "{} vs {}",
+            rb.rate_dot,
+            expected_rate_dot
+        );
+        let a_cog = rb.vel_dot + rb.rate_dot.cross(&p.r_g());
+        assert!((a_cog - f / p.mass).norm() < 1e-12);
+        // No CoG offset, diagonal inertia: w_dot = M / I elementwise, M_x = 2 * 2 dt * d_y.
+        let mut p0 = VehicleParams::paper_nominal();
+        p0.gravity = 1e-300;
+        let plant0 = Plant::new(p0).unwrap();
+        let rb0 = plant0.rigid_body_rates(&xs, &Vector4::repeat(1.0));
+        let (_, m0) = plant0.thrust_wrench(&thrust, &Vector4::repeat(1.0));
+        assert!((m0.x - 4.0 * dt * p0.d_y()).abs() < 1e-12 && m0.y.abs() < 1e-15);
+        assert!((rb0.rate_dot.x - m0.x / p0.ixx).abs() < 1e-12);
+        assert!(rb0.rate_dot.y.abs() < 1e-12 && rb0.rate_dot.z.abs() < 1e-12);
+    }
+
+    #[test]
+    fn saturation_and_pwm() {
+        let plant = Plant::new(VehicleParams::paper_nominal()).unwrap();
+        let tmax = plant.max_thrust();
+        let (c, sat) = plant.saturate(&Vector4::new(-1.0, 1.0, tmax + 1.0, 2.0));
+        assert!(sat);
+        assert_eq!(c, Vector4::new(0.0, 1.0, tmax, 2.0));
+        assert!(!plant.saturate(&Vector4::repeat(1.0)).1);
+        assert_eq!(plant.pwm(0.0), 1000.0);
+        assert!((plant.pwm(tmax) - 2000.0).abs() < 1e-9);
+        assert!((plant.pwm(tmax / 4.0) - 1500.0).abs() < 1e-9);
+    }
+}

@@ -1,0 +1,4 @@
+//! Reports: figures and (later) the HTML report, drawn from result tables only.
+
+pub mod figures;
+pub mod plot;

@@ -1,0 +1,417 @@
+//! Drawing primitives on plotters: grids of line panels and of bar panels, written as PNG. They take
+//! prepared data and only draw. Text uses DejaVu Sans embedded in the binary (no fontconfig).
+
+use std::path::Path;
+use std::sync::Once;
+
+use plotters::prelude::*;
+use plotters::style::FontStyle;
+
+use crate::output::OutputError;
+
+static FONT_REGULAR: &[u8] = include_bytes!("../../assets/fonts/DejaVuSans.ttf");
+static FONT_BOLD: &[u8] = include_bytes!("../../assets/fonts/DejaVuSans-Bold.ttf");
+static REGISTER: Once = Once::new();
+
+/// Registers the embedded font under the family name plotters' default styles look up.
+pub fn register_fonts() {
+    REGISTER.call_once(|| {
+        // The font bytes are part of the binary and known to parse.
+        let _ = plotters::style::register_font("sans-serif", FontStyle::Normal, FONT_REGULAR);
+        let _ = plotters::style::register_font("sans-serif", FontStyle::Bold, FONT_BOLD);
+    });
+}
+
+/// Colours for successive controllers (Tableau 10), command in black.
+pub const PALETTE: [RGBColor; 8] = [
+    RGBColor(31, 119, 180),
+    RGBColor(255, 127, 14),
+    RGBColor(44, 160, 44),
+    RGBColor(214, 39, 40),
+    RGBColor(148, 103, 189),
+    RGBColor(140, 86, 75),
+    RGBColor(227, 119, 194),
+    RGBColor(127, 127, 127),
+];
+
+pub fn color(i: usize) -> RGBColor {
+    PALETTE[i % PALETTE.len()]
+}
+
+/// Line style of a series.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum LineStyle {
+    Solid,
+    Dashed,
+}
+
+/// One line in a panel.
+#[derive(Debug, Clone)]
+pub struct Series {
+    pub label: String,
+    pub color: RGBColor,
+    pub style: LineStyle,
+    pub width: u32,
+    pub points: Vec<(f64, f64)>,
+}
+
+/// One panel of line series sharing axes.
+#[derive(Debug, Clone)]
+pub struct LinePanel {
+    pub title: String,
+    pub x_label: String,
+    pub y_label: String,
+    pub series: Vec<Series>,
+}
+
+/// One panel of labelled bars.
+#[derive(Debug, Clone)]
+pub struct BarPanel {
+    pub title: String,
+    pub y_label: String,
+    /// (category label, value, colour); NaN values are drawn as "n/a".
+    pub bars: Vec<(String, f64, RGBColor)>,
+}
+
+/// Figure size in pixels for a grid of `rows` x `cols` panels.
+fn figure_size(rows: usize, cols: usize) -> (u32, u32) {
+    (cols as u32 * 800, rows as u32 * 460 + 70)
+}
+
+fn tmp_path(path: &Path) -> std::path::PathBuf {
+    let name = path
+        .file_name()
+        .and_then(|n| n.to_str())
+        .unwrap_or("plot.png");
+    path.with_file_name(format!(".{name}.{}.tmp.png", std::process::id()))
+}
+
+/// Draws into a temporary PNG next to `path` and renames it into place (atomic like every output).
+fn draw_png(
+    path: &Path,
+    size: (u32, u32),
+    draw: impl FnOnce(&DrawingArea<BitMapBackend<'_>, plotters::coord::Shift>) -> Result<(), String>,
+) -> Result<(), OutputError> {
+    register_fonts();
+    if let Some(dir) = path.parent() {
+        std::fs::create_dir_all(dir).map_err(|e| OutputError::io(dir, e))?;
+    }
+    let tmp = tmp_path(path);
+    let result = {
+        let root = BitMapBackend::new(&tmp, size).into_drawing_area();
+        root.fill(&WHITE)
+            .map_err(|e| e.to_string())
+            .and_then(|_| draw(&root))
+            .and_then(|_| root.present().map_err(|e| e.to_string()))
+    };
+    match result {
+        Ok(()) => std::fs::rename(&tmp, path).map_err(|e| OutputError::io(path, e)),
+        Err(message) => {
+            let _ = std::fs::remove_file(&tmp);
+            Err(OutputError::format(path, message))
+        }
+    }
+}
+
+fn finite_range(values: impl Iterator<Item = f64>) -> Option<(f64, f64)> {
+    let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+    for v in values.filter(|v| v.is_finite()) {
+        lo = lo.min(v);
+        hi = hi.max(v);
+    }
+    (lo <= hi).then_some((lo, hi))
+}
+
+/// Pads a range by 5% (and makes a degenerate range visible).
+pub fn padded(lo: f64, hi: f64) -> (f64, f64) {
+    let span = hi - lo;
+    if span <= 1e-12 * hi.abs().max(1.0) {
+        let d = if lo.abs() > 0.0 { lo.abs() * 0.1 } else { 1.0 };
+        (lo - d, hi + d)
+    } else {
+        (lo - 0.05 * span, hi + 0.05 * span)
+    }
+}
+
+/// Tick label with a sensible number of decimals for the axis span.
+pub fn tick_label(v: f64, span: f64) -> String {
+    let decimals = if span >= 50.0 {
+        0
+    } else if span >= 5.0 {
+        1
+    } else if span >= 0.5 {
+        2
+    } else {
+        3
+    };
+    let s = format!("{v:.decimals$}");
+    if s.starts_with("-0")
+        && s.trim_start_matches('-')
+            .chars()
+            .all(|c| c == '0' || c == '.')
+    {
+        s[1..].to_string()
+    } else {
+        s
+    }
+}
+
+/// A figure of line panels in a grid with `cols` columns and a figure title.
+pub fn line_grid(
+    path: &Path,
+    title: &str,
+    panels: &[LinePanel],
+    cols: usize,
+) -> Result<(), OutputError> {
+    let cols = cols.max(1);
+    let rows = panels.len().div_ceil(cols);
+    draw_png(path, figure_size(rows, cols), |root| {
+        let (top, body) = root.split_vertically(60);
+        top.titled(title, ("sans-serif", 30).into_font().style(FontStyle::Bold))
+            .map_err(|e| e.to_string())?;
+        let areas = body.split_evenly((rows, cols));
+        for (panel, area) in panels.iter().zip(areas.iter()) {
+            draw_line_panel(area, panel)?;
+        }
+        Ok(())
+    })
+}
+
+fn draw_line_panel(
+    area: &DrawingArea<BitMapBackend<'_>, plotters::coord::Shift>,
+    panel: &LinePanel,
+) -> Result<(), String> {
+    let xs = finite_range(
+        panel
+            .series
+            .iter()
+            .flat_map(|s| s.points.iter().map(|p| p.0)),
+    )
+    .unwrap_or((0.0, 1.0));
+    let ys = finite_range(
+        panel
+            .series
+            .iter()
+            .flat_map(|s| s.points.iter().map(|p| p.1)),
+    )
+    .unwrap_or((0.0, 1.0));
+    let (y0, y1) = padded(ys.0, ys.1);
+    let (x0, x1) = if xs.1 > xs.0 { xs } else { padded(xs.0, xs.1) };
+    let mut chart = ChartBuilder::on(area)
+        .margin(14)
+        .caption(&panel.title, ("sans-serif", 24))
+        .x_label_area_size(48)
+        .y_label_area_size(78)
+        .build_cartesian_2d(x0..x1, y0..y1)
+        .map_err(|e| e.to_string())?;
+    let (xspan, yspan) = (x1 - x0, y1 - y0);
+    chart
+        .configure_mesh()
+        .x_desc(&panel.x_label)
+        .y_desc(&panel.y_label)
+        .axis_desc_style(("sans-serif", 20))
+        .label_style(("sans-serif", 17))
+        .x_label_formatter(&|v| tick_label(*v, xspan))
+        .y_label_formatter(&|v| tick_label(*v, yspan))
+        .light_line_style(RGBColor(235, 235, 235))
+        .bold_line_style(RGBColor(210, 210, 210))
+        .draw()
+        .map_err(|e| e.to_string())?;
+    for s in &panel.series {
+        let style = ShapeStyle {
+            color: s.color.to_rgba(),
+            filled: false,
+            stroke_width: s.width,
+        };
+        let pts = s
+            .points
+            .iter()
+            .copied()
+            .filter(|p| p.0.is_finite() && p.1.is_finite());
+        let legend_color = s.color;
+        let legend_width = s.width;
+        let anno = match s.style {
+            // Wide polylines in plotters are polygons with miter joins, which spike far outside the
+            // panel at sharp turns (chattering signals); drawing segments separately avoids joins.
+            LineStyle::Solid if s.width > 1 => {
+                let pts: Vec<(f64, f64)> = pts.collect();
+                chart
+                    .draw_series(
+                        pts.windows(2)
+                            .map(|w| PathElement::new(vec![w[0], w[1]], style)),
+                    )
+                    .map_err(|e| e.to_string())?
+            }
+            LineStyle::Solid => chart
+                .draw_series(LineSeries::new(pts, style))
+                .map_err(|e| e.to_string())?,
+            LineStyle::Dashed => chart
+                .draw_series(DashedLineSeries::new(pts, 8, 5, style))
+                .map_err(|e| e.to_string())?,
+        };
+        anno.label(&s.label).legend(move |(x, y)| {
+            PathElement::new(
+                vec![(x, y), (x + 24, y)],
+                ShapeStyle {
+                    color: legend_color.to_rgba(),
+                    filled: false,
+                    stroke_width: legend_width.max(2),
+                },
+            )
+        });
+    }
+    chart
+        .configure_series_labels()
+        .position(SeriesLabelPosition::UpperRight)
+        .background_style(WHITE.mix(0.85))
+        .border_style(RGBColor(180, 180, 180))
+        .label_font(("sans-serif", 17))
+        .draw()
+        .map_err(|e| e.to_string())?;
+    Ok(())
+}
+
+/// A figure of bar panels (one bar per category, value printed above it).
+pub fn bar_grid(
+    path: &Path,
+    title: &str,
+    panels: &[BarPanel],
+    cols: usize,
+) -> Result<(), OutputError> {
+    let cols = cols.max(1);
+    let rows = panels.len().div_ceil(cols);
+    draw_png(path, figure_size(rows, cols), |root| {
+        let (top, body) = root.split_vertically(60);
+        top.titled(title, ("sans-serif", 30).into_font().style(FontStyle::Bold))
+            .map_err(|e| e.to_string())?;
+        for (panel, area) in panels.iter().zip(body.split_evenly((rows, cols)).iter()) {
+            draw_bar_panel(area, panel)?;
+        }
+        Ok(())
+    })
+}
+
+fn draw_bar_panel(
+    area: &DrawingArea<BitMapBackend<'_>, plotters::coord::Shift>,
+    panel: &BarPanel,
+) -> Result<(), String> {
+    let n = panel.bars.len().max(1);
+    let max = panel
+        .bars
+        .iter()
+        .map(|b| b.1)
+        .filter(|v| v.is_finite())
+        .fold(0.0f64, f64::max);
+    let top = if max > 0.0 { max * 1.22 } else { 1.0 };
+    let mut chart = ChartBuilder::on(area)
+        .margin(14)
+        .caption(&panel.title, ("sans-serif", 24))
+        .x_label_area_size(44)
+        .y_label_area_size(78)
+        .build_cartesian_2d(0f64..n as f64, 0f64..top)
+        .map_err(|e| e.to_string())?;
+    let labels: Vec<String> = panel.bars.iter().map(|b| b.0.clone()).collect();
+    chart
+        .configure_mesh()
+        .disable_x_mesh()
+        .x_labels(n * 2 + 1)
+        .x_label_formatter(&|v| {
+            let i = v.floor() as usize;
+            if (v - v.floor() - 0.5).abs() < 0.26 && i < labels.len() {
+                labels[i].clone()
+            } else {
+                String::new()
+            }
+        })
+        .y_desc(&panel.y_label)
+        .y_label_formatter(&|v| tick_label(*v, top))
+        .axis_desc_style(("sans-serif", 20))
+        .label_style(("sans-serif", 17))
+        .light_line_style(RGBColor(235, 235, 235))
+        .draw()
+        .map_err(|e| e.to_string())?;
+    for (i, (_, v, c)) in panel.bars.iter().enumerate() {
+        let x0 = i as f64 + 0.18;
+        let x1 = i as f64 + 0.82;
+        if v.is_finite() {
+            chart
+                .draw_series(std::iter::once(Rectangle::new(
+                    [(x0, 0.0), (x1, *v)],
+                    c.filled(),
+                )))
+                .map_err(|e| e.to_string())?;
+        }
+        let text = if v.is_finite() {
+            format_value(*v)
+        } else {
+            "n/a".to_string()
+        };
+        let y = if v.is_finite() { *v } else { 0.0 };
+        chart
+            .draw_series(std::iter::once(Text::new(
+                text,
+                (i as f64 + 0.5, y + top * 0.02),
+                ("sans-serif", 18).into_font().color(&BLACK).pos(
+                    plotters::style::text_anchor::Pos::new(
+                        plotters::style::text_anchor::HPos::Center,
+                        plotters::style::text_anchor::VPos::Bottom,
+                    ),
+                ),
+            )))
+            .map_err(|e| e.to_string())?;
+    }
+    Ok(())
+}
+
+/// Number with 3 significant digits for labels.
+pub fn format_value(v: f64) -> String {
+    if v == 0.0 {
+        return "0".into();
+    }
+    let mag = v.abs().log10().floor() as i32;
+    if !(-3..5).contains(&mag) {
+        return format!("{v:.2e}");
+    }
+    let decimals = (2 - mag).max(0) as usize;
+    format!("{v:.decimals$}")
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn labels_are_compact() {
+        assert_eq!(tick_label(1600.0, 2000.0), "1600");
+        assert_eq!(tick_label(-0.0001, 2.0), "0.00");
+        assert_eq!(format_value(0.29954), "0.300");
+        assert_eq!(format_value(2.504), "2.50");
+        assert_eq!(format_value(123.4), "123");
+    }
+
+    #[test]
+    fn a_line_grid_renders_to_png() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("f.png");
+        let panel = LinePanel {
+            title: "t".into(),
+            x_label: "time (s)".into(),
+            y_label: "y".into(),
+            series: vec![Series {
+                label: "a".into(),
+                color: color(0),
+                style: LineStyle::Dashed,
+                width: 2,
+                points: vec![(0.0, 0.0), (1.0, 1.0)],
+            }],
+        };
+        line_grid(&path, "title", &[panel.clone(), panel], 2).unwrap();
+        let bytes = std::fs::read(&path).unwrap();
+        assert_eq!(&bytes[1..4], b"PNG");
+        assert_eq!(
+            std::fs::read_dir(dir.path()).unwrap().count(),
+            1,
+            "no temporary file left"
+        );
+    }
+}
