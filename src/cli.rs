@@ -36,10 +36,21 @@ pub struct OutputArgs {
     pub quiet: bool,
 }
 
-#[derive(Debug, Args)]
-pub struct SimulateArgs {
+/// A campaign file and overrides of its values.
+#[derive(Debug, Clone, Args)]
+pub struct CampaignArgs {
     /// Campaign file (TOML).
     pub campaign: PathBuf,
+    /// Override a campaign value, e.g. `--set scenario.dt_s=0.0005` or
+    /// `--set 'controller[1].gamma=10.0'` (repeatable; the value is read as TOML).
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    pub overrides: Vec<String>,
+}
+
+#[derive(Debug, Args)]
+pub struct SimulateArgs {
+    #[command(flatten)]
+    pub campaign: CampaignArgs,
     #[command(flatten)]
     pub output: OutputArgs,
     /// Skip the PNG figures.

@@ -45,10 +45,7 @@ pub fn solve_lyapunov(a: &DMatrix<f64>, q: &DMatrix<f64>) -> Result<DMatrix<f64>
     let eye = DMatrix::<f64>::identity(n, n);
     let big = eye.kronecker(&at) + at.kronecker(&eye);
     let rhs = -DMatrix::from_column_slice(n * n, 1, q.as_slice());
-    let sol = big
-        .lu()
-        .solve(&rhs)
-        .ok_or(LinalgError::Singular("Lyapunov"))?;
+    let sol = big.lu().solve(&rhs).ok_or(LinalgError::Singular("Lyapunov"))?;
     let x = DMatrix::from_column_slice(n, n, sol.as_slice());
     Ok(symmetrize(&x))
 }
@@ -71,10 +68,7 @@ pub fn solve_care(
             r.shape()
         )));
     }
-    let r_inv = r
-        .clone()
-        .try_inverse()
-        .ok_or(LinalgError::Singular("R inverse"))?;
+    let r_inv = r.clone().try_inverse().ok_or(LinalgError::Singular("R inverse"))?;
     let g = b * &r_inv * b.transpose();
 
     // Hamiltonian H = [[A, -G], [-Q, -A^T]]; its stable invariant subspace spans [I; P].
@@ -88,15 +82,12 @@ pub fn solve_care(
     // sign(H) = [[W11, W12], [W21, W22]]; P solves [W12; W22 + I] P = -[W11 + I; W21].
     let eye = DMatrix::<f64>::identity(n, n);
     let mut lhs = DMatrix::<f64>::zeros(2 * n, n);
-    lhs.view_mut((0, 0), (n, n))
-        .copy_from(&w.view((0, n), (n, n)));
-    lhs.view_mut((n, 0), (n, n))
-        .copy_from(&(w.view((n, n), (n, n)) + &eye));
+    lhs.view_mut((0, 0), (n, n)).copy_from(&w.view((0, n), (n, n)));
+    lhs.view_mut((n, 0), (n, n)).copy_from(&(w.view((n, n), (n, n)) + &eye));
     let mut rhs = DMatrix::<f64>::zeros(2 * n, n);
     rhs.view_mut((0, 0), (n, n))
         .copy_from(&(-(w.view((0, 0), (n, n)) + &eye)));
-    rhs.view_mut((n, 0), (n, n))
-        .copy_from(&(-w.view((n, 0), (n, n))));
+    rhs.view_mut((n, 0), (n, n)).copy_from(&(-w.view((n, 0), (n, n))));
     let svd = lhs.svd(true, true);
     let p0 = svd
         .solve(&rhs, 1e-14)
@@ -132,13 +123,7 @@ pub fn solve_care(
 }
 
 /// Max-abs residual of the CARE, max |A^T P + P A - P B R^-1 B^T P + Q|.
-pub fn care_residual(
-    a: &DMatrix<f64>,
-    b: &DMatrix<f64>,
-    q: &DMatrix<f64>,
-    r: &DMatrix<f64>,
-    p: &DMatrix<f64>,
-) -> f64 {
+pub fn care_residual(a: &DMatrix<f64>, b: &DMatrix<f64>, q: &DMatrix<f64>, r: &DMatrix<f64>, p: &DMatrix<f64>) -> f64 {
     let r_inv = r.clone().try_inverse().expect("R invertible");
     let res = a.transpose() * p + p * a - p * b * r_inv * b.transpose() * p + q;
     res.amax()
@@ -188,12 +173,7 @@ fn symmetrize(x: &DMatrix<f64>) -> DMatrix<f64> {
 /// Eigenvalues of a real square matrix, as (real, imaginary) pairs sorted by real part then
 /// imaginary part.
 pub fn eigenvalues(a: &DMatrix<f64>) -> Vec<(f64, f64)> {
-    let mut ev: Vec<(f64, f64)> = a
-        .clone()
-        .complex_eigenvalues()
-        .iter()
-        .map(|c| (c.re, c.im))
-        .collect();
+    let mut ev: Vec<(f64, f64)> = a.clone().complex_eigenvalues().iter().map(|c| (c.re, c.im)).collect();
     ev.sort_by(|x, y| x.0.total_cmp(&y.0).then(x.1.total_cmp(&y.1)));
     ev
 }
@@ -210,11 +190,7 @@ mod tests {
     #[test]
     fn lyapunov_of_a_scalar_and_a_known_2x2() {
         // a x + x a + q = 0 -> x = -q / (2 a)
-        let x = solve_lyapunov(
-            &DMatrix::from_element(1, 1, -2.0),
-            &DMatrix::from_element(1, 1, 3.0),
-        )
-        .unwrap();
+        let x = solve_lyapunov(&DMatrix::from_element(1, 1, -2.0), &DMatrix::from_element(1, 1, 3.0)).unwrap();
         assert!((x[(0, 0)] - 0.75).abs() < 1e-15);
         let a = DMatrix::from_row_slice(2, 2, &[0.0, 1.0, -2.0, -3.0]);
         let q = DMatrix::identity(2, 2);
@@ -240,9 +216,7 @@ mod tests {
         let p12 = (q1 * r).sqrt();
         let p22 = r * s;
         assert!(
-            (p[(0, 0)] - p11).abs() < 1e-12
-                && (p[(0, 1)] - p12).abs() < 1e-12
-                && (p[(1, 1)] - p22).abs() < 1e-12,
+            (p[(0, 0)] - p11).abs() < 1e-12 && (p[(0, 1)] - p12).abs() < 1e-12 && (p[(1, 1)] - p22).abs() < 1e-12,
             "{p}"
         );
         assert!(care_residual(&a, &b, &q, &rm, &p) < 1e-12);

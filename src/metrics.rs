@@ -187,13 +187,7 @@ pub struct MetricsAccumulator {
 
 impl MetricsAccumulator {
     /// `fault_k`: grid index of the first fault; `window_k`: first grid index of the boundedness window.
-    pub fn new(
-        dt: f64,
-        trim: Vector4<f64>,
-        fault_k: Option<usize>,
-        window_k: usize,
-        bound: f64,
-    ) -> Self {
+    pub fn new(dt: f64, trim: Vector4<f64>, fault_k: Option<usize>, window_k: usize, bound: f64) -> Self {
         Self {
             dt,
             trim,
@@ -243,14 +237,7 @@ impl MetricsAccumulator {
 
     pub fn finish(&self, outcome: &Outcome) -> RunMetrics {
         let n = self.count.max(1) as f64;
-        let to_units = |v: Vector4<f64>| {
-            [
-                v[0],
-                v[1].to_degrees(),
-                v[2].to_degrees(),
-                v[3].to_degrees(),
-            ]
-        };
+        let to_units = |v: Vector4<f64>| [v[0], v[1].to_degrees(), v[2].to_degrees(), v[3].to_degrees()];
         let rmse = to_units((self.sum_sq / n).map(f64::sqrt));
         let rmse_post_fault = if self.count_pf > 0 {
             to_units((self.sum_sq_pf / self.count_pf as f64).map(f64::sqrt))
@@ -258,21 +245,13 @@ impl MetricsAccumulator {
             [f64::NAN; 4]
         };
         let flown_s = self.last_k as f64 * self.dt;
-        let final_window_error_max = if self.window_seen {
-            self.window_max
-        } else {
-            f64::NAN
-        };
+        let final_window_error_max = if self.window_seen { self.window_max } else { f64::NAN };
         RunMetrics {
             rmse,
             max_abs_error: to_units(self.max_abs),
             rmse_post_fault,
             thrust_cmd_rms_dev_n: (self.effort_sq / (4.0 * n)).sqrt(),
-            thrust_cmd_variation_n_per_s: if flown_s > 0.0 {
-                self.variation / flown_s
-            } else {
-                0.0
-            },
+            thrust_cmd_variation_n_per_s: if flown_s > 0.0 { self.variation / flown_s } else { 0.0 },
             saturation_fraction: self.saturated as f64 / n,
             theta_hat_norm_max: self.theta_max,
             final_window_error_max,
@@ -303,10 +282,7 @@ mod tests {
         let m = acc.finish(&Outcome::Completed);
         let rms = ((0.09 + 0.16 + 0.04 + 0.01) / 5.0f64).sqrt();
         assert!((m.rmse[0] - rms).abs() < 1e-15);
-        assert!(
-            (m.rmse[2] - rms).abs() < 1e-12,
-            "angles are reported in degrees"
-        );
+        assert!((m.rmse[2] - rms).abs() < 1e-12, "angles are reported in degrees");
         assert_eq!(m.max_abs_error[0], 0.4);
         assert!((m.rmse_post_fault[0] - ((0.16 + 0.04 + 0.01) / 3.0f64).sqrt()).abs() < 1e-15);
         assert!((m.saturation_fraction - 0.2).abs() < 1e-15);

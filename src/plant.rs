@@ -148,9 +148,7 @@ impl Plant {
         mass_matrix
             .fixed_view_mut::<3, 3>(0, 0)
             .copy_from(&(Matrix3::identity() * m));
-        mass_matrix
-            .fixed_view_mut::<3, 3>(0, 3)
-            .copy_from(&(-m * s));
+        mass_matrix.fixed_view_mut::<3, 3>(0, 3).copy_from(&(-m * s));
         mass_matrix.fixed_view_mut::<3, 3>(3, 0).copy_from(&(m * s));
         mass_matrix.fixed_view_mut::<3, 3>(3, 3).copy_from(&inertia);
         let chol = mass_matrix.cholesky().ok_or_else(|| ParamError {
@@ -223,11 +221,7 @@ impl Plant {
     /// Body-frame force (N) and moment about the origin (N m) of the rotors, eq. 7 with gamma:
     /// each rotor pushes -gamma_i T_i along z_body at its hub, and reacts a yaw torque
     /// +/- c_T gamma_i T_i.
-    pub fn thrust_wrench(
-        &self,
-        thrust: &Vector4<f64>,
-        gamma: &Vector4<f64>,
-    ) -> (Vector3<f64>, Vector3<f64>) {
+    pub fn thrust_wrench(&self, thrust: &Vector4<f64>, gamma: &Vector4<f64>) -> (Vector3<f64>, Vector3<f64>) {
         let ct = self.params.c_t();
         let mut force = Vector3::zeros();
         let mut moment = Vector3::zeros();
@@ -246,8 +240,7 @@ impl Plant {
     /// corrected (erratum E5).
     pub fn gravity_wrench(&self, rotation: &Matrix3<f64>) -> (Vector3<f64>, Vector3<f64>) {
         // g_b = R^T [0, 0, g]: the third row of the body -> NED rotation.
-        let g_b = Vector3::new(rotation[(2, 0)], rotation[(2, 1)], rotation[(2, 2)])
-            * self.params.gravity;
+        let g_b = Vector3::new(rotation[(2, 0)], rotation[(2, 1)], rotation[(2, 2)]) * self.params.gravity;
         let f = g_b * self.params.mass;
         (f, self.r_g.cross(&f))
     }
@@ -302,12 +295,7 @@ impl Plant {
     }
 
     /// Full plant derivative for given motor effectiveness and clipped thrust commands.
-    pub fn derivative(
-        &self,
-        x: &PlantState,
-        gamma: &Vector4<f64>,
-        thrust_cmd_clipped: &Vector4<f64>,
-    ) -> PlantState {
+    pub fn derivative(&self, x: &PlantState, gamma: &Vector4<f64>, thrust_cmd_clipped: &Vector4<f64>) -> PlantState {
         let rb = self.rigid_body_rates(x, gamma);
         assemble_derivative(&rb, &self.motor_rates(x, thrust_cmd_clipped))
     }
@@ -404,12 +392,7 @@ mod tests {
 
     #[test]
     fn quaternion_and_euler_round_trip() {
-        for &(phi, theta, psi) in &[
-            (0.3, -0.4, 2.5),
-            (-1.2, 1.1, -3.0),
-            (0.0, 0.0, 0.0),
-            (0.01, 1.5, 0.2),
-        ] {
+        for &(phi, theta, psi) in &[(0.3, -0.4, 2.5), (-1.2, 1.1, -3.0), (0.0, 0.0, 0.0), (0.01, 1.5, 0.2)] {
             let q = quaternion_from_euler(phi, theta, psi);
             assert!((q.norm() - 1.0).abs() < 1e-15);
             let e = euler_from_rotation(&rotation(&q));
@@ -447,8 +430,8 @@ mod tests {
         let ev = m.symmetric_eigenvalues();
         assert!(ev.min() > 0.0, "{ev:?}");
         // Schur complement of the m I block is the inertia about the CoG.
-        let s = m.fixed_view::<3, 3>(3, 3)
-            - m.fixed_view::<3, 3>(3, 0) * m.fixed_view::<3, 3>(0, 3) / plant.params().mass;
+        let s =
+            m.fixed_view::<3, 3>(3, 3) - m.fixed_view::<3, 3>(3, 0) * m.fixed_view::<3, 3>(0, 3) / plant.params().mass;
         assert!((s - plant.params().inertia_about_cog()).norm() < 1e-15);
     }
 
@@ -484,10 +467,7 @@ mod tests {
         );
         let rb = plant.rigid_body_rates(&x, &Vector4::repeat(1.0));
         let g_ned = rb.rotation * rb.vel_dot;
-        assert!(
-            (g_ned - Vector3::new(0.0, 0.0, p.gravity)).norm() < 1e-13,
-            "{g_ned}"
-        );
+        assert!((g_ned - Vector3::new(0.0, 0.0, p.gravity)).norm() < 1e-13, "{g_ned}");
         assert!(rb.rate_dot.norm() < 1e-13);
         assert!(
             rb.specific_force.norm() < 1e-13,

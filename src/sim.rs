@@ -33,12 +33,8 @@ impl<S: OdeState> OdeState for ClosedLoopState<S> {
     #[inline]
     fn rk4_combine(&self, h: f64, k1: &Self, k2: &Self, k3: &Self, k4: &Self) -> Self {
         Self {
-            plant: self
-                .plant
-                .rk4_combine(h, &k1.plant, &k2.plant, &k3.plant, &k4.plant),
-            ctrl: self
-                .ctrl
-                .rk4_combine(h, &k1.ctrl, &k2.ctrl, &k3.ctrl, &k4.ctrl),
+            plant: self.plant.rk4_combine(h, &k1.plant, &k2.plant, &k3.plant, &k4.plant),
+            ctrl: self.ctrl.rk4_combine(h, &k1.ctrl, &k2.ctrl, &k3.ctrl, &k4.ctrl),
         }
     }
 
@@ -137,11 +133,7 @@ fn check_limits(
 ) -> Option<DivergenceReason> {
     let lim = &scenario.limits;
     let m = &eval.meas;
-    if !finite
-        || !eval.deriv_plant.is_finite()
-        || !eval.thrust_cmd_raw.is_finite()
-        || !theta_norm.is_finite()
-    {
+    if !finite || !eval.deriv_plant.is_finite() || !eval.thrust_cmd_raw.is_finite() || !theta_norm.is_finite() {
         return Some(DivergenceReason::NonFinite);
     }
     if m.euler.x.abs() > lim.max_tilt_rad || m.euler.y.abs() > lim.max_tilt_rad {
@@ -188,15 +180,11 @@ pub fn simulate<C: Controller, R: Recorder>(
     let mut outcome = Outcome::Completed;
 
     for k in 0..=n_steps {
-        while next_cmd < scenario.commands.len()
-            && scenario.step_of(scenario.commands[next_cmd].t_s) <= k
-        {
+        while next_cmd < scenario.commands.len() && scenario.step_of(scenario.commands[next_cmd].t_s) <= k {
             y_c = scenario.commands[next_cmd].y_c;
             next_cmd += 1;
         }
-        while next_fault < scenario.faults.len()
-            && scenario.step_of(scenario.faults[next_fault].t_s) <= k
-        {
+        while next_fault < scenario.faults.len() && scenario.step_of(scenario.faults[next_fault].t_s) <= k {
             let f = &scenario.faults[next_fault];
             gamma[f.motor] = f.gamma;
             next_fault += 1;
@@ -232,10 +220,9 @@ pub fn simulate<C: Controller, R: Recorder>(
         if k == n_steps {
             break;
         }
-        x = rk4_step_with_k1(&x, &k1, dt, |s| {
-            evaluate(plant, mixer, ctrl, s, &y_c, &gamma).0
-        });
+        x = rk4_step_with_k1(&x, &k1, dt, |s| evaluate(plant, mixer, ctrl, s, &y_c, &gamma).0);
         plant::normalize_attitude(&mut x.plant);
+        ctrl.after_step(&mut x.ctrl);
     }
     RunResult {
         outcome,
@@ -252,7 +239,7 @@ pub fn simulate_built<R: Recorder>(
     recorder: &mut R,
 ) -> RunResult {
     match ctrl {
-        BuiltController::Lqr(c) => simulate(plant, mixer, c, scenario, recorder),
+        BuiltController::Lqr(c) => simulate(plant, mixer, c.as_ref(), scenario, recorder),
         BuiltController::Mrac(c) => simulate(plant, mixer, c.as_ref(), scenario, recorder),
     }
 }
@@ -309,7 +296,7 @@ impl<'p> TraceRecorder<'p> {
 
 impl Recorder for TraceRecorder<'_> {
     fn record(&mut self, g: &GridPoint<'_>) {
-        if g.k % self.every != 0 {
+        if !g.k.is_multiple_of(self.every) {
             return;
         }
         self.rows.push(TraceRow {

@@ -165,8 +165,7 @@ impl VehicleParams {
     /// Inertia tensor about the body origin (kg m^2).
     pub fn inertia(&self) -> nalgebra::Matrix3<f64> {
         nalgebra::Matrix3::new(
-            self.ixx, self.ixy, self.ixz, self.ixy, self.iyy, self.iyz, self.ixz, self.iyz,
-            self.izz,
+            self.ixx, self.ixy, self.ixz, self.ixy, self.iyy, self.iyz, self.ixz, self.iyz, self.izz,
         )
     }
 
@@ -179,8 +178,7 @@ impl VehicleParams {
     /// I_G = I_O - m (|r_G|^2 I - r_G r_G^T).
     pub fn inertia_about_cog(&self) -> nalgebra::Matrix3<f64> {
         let r = self.r_g();
-        self.inertia()
-            - self.mass * (r.norm_squared() * nalgebra::Matrix3::identity() - r * r.transpose())
+        self.inertia() - self.mass * (r.norm_squared() * nalgebra::Matrix3::identity() - r * r.transpose())
     }
 
     /// Checks every parameter against the range the model is defined for. Errors name the field as
@@ -232,25 +230,14 @@ impl VehicleParams {
                 return Err(ParamError {
                     field: field.into(),
                     value,
-                    allowed: format!(
-                        "|{field}| must be below the arm length {} m",
-                        self.arm_length
-                    ),
+                    allowed: format!("|{field}| must be below the arm length {} m", self.arm_length),
                 });
             }
         }
-        for (field, value) in [
-            ("k_f_u", self.k_f_u),
-            ("k_f_v", self.k_f_v),
-            ("k_f_w", self.k_f_w),
-        ] {
+        for (field, value) in [("k_f_u", self.k_f_u), ("k_f_v", self.k_f_v), ("k_f_w", self.k_f_w)] {
             non_negative(field, value, "N s^2/m^2")?;
         }
-        for (field, value) in [
-            ("k_m_p", self.k_m_p),
-            ("k_m_q", self.k_m_q),
-            ("k_m_r", self.k_m_r),
-        ] {
+        for (field, value) in [("k_m_p", self.k_m_p), ("k_m_q", self.k_m_q), ("k_m_r", self.k_m_r)] {
             non_negative(field, value, "N m s^2/rad^2")?;
         }
         positive("arm_length", self.arm_length, "m")?;

@@ -19,10 +19,7 @@ use spec::{CampaignSpec, ScenarioSpec};
 #[derive(Debug, thiserror::Error)]
 pub enum CampaignError {
     #[error("cannot read {path}: {source}")]
-    Io {
-        path: String,
-        source: std::io::Error,
-    },
+    Io { path: String, source: std::io::Error },
     /// Syntax, type, unknown or missing keys (the message carries the TOML location).
     #[error("{file}: {message}")]
     Parse { file: String, message: String },
@@ -89,10 +86,38 @@ impl Campaign {
 
     /// Parses and validates campaign text; `file` names it in errors.
     pub fn parse(text: &str, file: &str) -> Result<Self, CampaignError> {
-        let spec: CampaignSpec = toml::from_str(text).map_err(|e| CampaignError::Parse {
+        Self::parse_with_overrides(text, file, &[])
+    }
+
+    /// Like [`Campaign::parse`], with `path = value` overrides applied on top of the file (as
+    /// `--set` gives them). Errors in overridden values carry no line number.
+    pub fn parse_with_overrides(
+        text: &str,
+        file: &str,
+        overrides: &[(String, toml::Value)],
+    ) -> Result<Self, CampaignError> {
+        let parse_error = |e: toml::de::Error| CampaignError::Parse {
             file: file.into(),
             message: e.to_string().trim_end().to_string(),
-        })?;
+        };
+        let spec: CampaignSpec = if overrides.is_empty() {
+            toml::from_str(text).map_err(parse_error)?
+        } else {
+            let mut doc = toml::Value::Table(text.parse::<toml::Table>().map_err(parse_error)?);
+            for (path, value) in overrides {
+                set_path(&mut doc, path, value.clone()).map_err(|e| CampaignError::Invalid {
+                    file: file.into(),
+                    location: String::new(),
+                    path: path.clone(),
+                    value: value.to_string(),
+                    allowed: format!("cannot override: {e}"),
+                })?;
+            }
+            doc.try_into().map_err(|e: toml::de::Error| CampaignError::Parse {
+                file: format!("{file} (with --set overrides)"),
+                message: e.message().to_string(),
+            })?
+        };
         Self::from_spec(spec).map_err(|inv| CampaignError::Invalid {
             file: file.into(),
             location: locate(text, &inv.path)
@@ -161,11 +186,7 @@ fn finite_positive(path: &str, v: f64, unit: &str) -> Result<(), Invalid> {
     if v.is_finite() && v > 0.0 {
         Ok(())
     } else {
-        Err(Invalid::new(
-            path,
-            v,
-            format!("must be a finite number > 0 ({unit})"),
-        ))
+        Err(Invalid::new(path, v, format!("must be a finite number > 0 ({unit})")))
     }
 }
 
@@ -192,11 +213,7 @@ fn scenario_from_spec(s: &ScenarioSpec, plant: &VehicleParams) -> Result<Scenari
         ));
     }
     if s.record_every == 0 {
-        return Err(Invalid::new(
-            "scenario.record_every",
-            0,
-            "must be at least 1",
-        ));
+        return Err(Invalid::new("scenario.record_every", 0, "must be at least 1"));
     }
     let lim = &s.limits;
     if !(lim.max_tilt_deg > 0.0 && lim.max_tilt_deg < 89.0) {
@@ -206,16 +223,8 @@ fn scenario_from_spec(s: &ScenarioSpec, plant: &VehicleParams) -> Result<Scenari
             "must lie in (0, 89) degrees so the Euler angles stay defined",
         ));
     }
-    finite_positive(
-        "scenario.limits.max_altitude_error_m",
-        lim.max_altitude_error_m,
-        "m",
-    )?;
-    finite_positive(
-        "scenario.limits.max_rate_deg_s",
-        lim.max_rate_deg_s,
-        "deg/s",
-    )?;
+    finite_positive("scenario.limits.max_altitude_error_m", lim.max_altitude_error_m, "m")?;
+    finite_positive("scenario.limits.max_rate_deg_s", lim.max_rate_deg_s, "deg/s")?;
     finite_positive(
         "scenario.limits.max_theta_hat_norm",
         lim.max_theta_hat_norm,
@@ -229,11 +238,7 @@ fn scenario_from_spec(s: &ScenarioSpec, plant: &VehicleParams) -> Result<Scenari
             format!("must lie in (0, duration_s = {}] s", s.duration_s),
         ));
     }
-    finite_positive(
-        "scenario.boundedness.bound",
-        b.bound,
-        "norm of [m, rad, rad, rad]",
-    )?;
+    finite_positive("scenario.boundedness.bound", b.bound, "norm of [m, rad, rad, rad]")?;
 
     if s.commands.is_empty() {
         return Err(Invalid::new(
@@ -281,11 +286,7 @@ fn scenario_from_spec(s: &ScenarioSpec, plant: &VehicleParams) -> Result<Scenari
             ));
         }
         if !c.z_m.is_finite() {
-            return Err(Invalid::new(
-                format!("{p}.z_m"),
-                c.z_m,
-                "must be finite (m)",
-            ));
+            return Err(Invalid::new(format!("{p}.z_m"), c.z_m, "must be finite (m)"));
         }
         commands.push(CommandStep {
             t_s: c.t_s,
@@ -316,11 +317,7 @@ fn scenario_from_spec(s: &ScenarioSpec, plant: &VehicleParams) -> Result<Scenari
             ));
         }
         if f.t_s < last_t {
-            return Err(Invalid::new(
-                format!("{p}.t_s"),
-                f.t_s,
-                "fault times must not decrease",
-            ));
+            return Err(Invalid::new(format!("{p}.t_s"), f.t_s, "fault times must not decrease"));
         }
         last_t = f.t_s;
         if !(1..=MOTORS).contains(&f.motor) {
@@ -416,28 +413,145 @@ fn controllers_from_spec(spec: &CampaignSpec) -> Result<Vec<NamedController>, In
                 "must be non-empty and use only letters, digits, '-', '_', '.', '='",
             ));
         }
-        if out.iter().any(|o| o.name == c.name) {
-            return Err(Invalid::new(
-                format!("{p}.name"),
-                format!("{:?}", c.name),
-                "controller names must be unique",
-            ));
+        for (name, settings) in expand_sweep(&p, c)? {
+            if out.iter().any(|o| o.name == name) {
+                return Err(Invalid::new(
+                    format!("{p}.name"),
+                    format!("{name:?}"),
+                    "controller names must be unique",
+                ));
+            }
+            validate_controller(&p, &settings)?;
+            // A controller that cannot be designed (no stabilising Riccati solution) is an input error.
+            settings.build(&spec.design).map_err(|e| {
+                Invalid::new(
+                    format!("{p}.type"),
+                    &name,
+                    format!("cannot be designed on the design model: {e}"),
+                )
+            })?;
+            out.push(NamedController { name, settings });
         }
-        validate_controller(&p, &c.settings)?;
-        // A controller that cannot be designed (no stabilising Riccati solution) is an input error.
-        c.settings.build(&spec.design).map_err(|e| {
-            Invalid::new(
-                format!("{p}.type"),
-                c.settings.kind(),
-                format!("cannot be designed on the design model: {e}"),
-            )
-        })?;
-        out.push(NamedController {
-            name: c.name.clone(),
-            settings: c.settings.clone(),
-        });
     }
     Ok(out)
+}
+
+/// Expands a controller's `sweep` table into the cartesian product of its values, in key order of
+/// the file, the last key varying fastest.
+fn expand_sweep(p: &str, c: &spec::ControllerSpec) -> Result<Vec<(String, ControllerSettings)>, Invalid> {
+    if c.sweep.is_empty() {
+        return Ok(vec![(c.name.clone(), c.settings.clone())]);
+    }
+    let base = toml::Value::try_from(&c.settings).expect("controller settings serialise");
+    let mut combos: Vec<(Vec<String>, toml::Value)> = vec![(Vec::new(), base)];
+    for (key, values) in &c.sweep {
+        let kp = format!("{p}.sweep.{key}");
+        if key == "type" {
+            return Err(Invalid::new(
+                kp,
+                key,
+                "the controller type cannot be swept; use another [[controller]]",
+            ));
+        }
+        let list = values.as_array().filter(|a| !a.is_empty()).ok_or_else(|| {
+            Invalid::new(
+                &kp,
+                values.to_string(),
+                "a sweep value must be a non-empty list, e.g. [0.1, 1.0, 10.0]",
+            )
+        })?;
+        let mut next = Vec::with_capacity(combos.len() * list.len());
+        for (labels, table) in &combos {
+            for v in list {
+                let mut t = table.clone();
+                set_path(&mut t, key, v.clone()).map_err(|e| Invalid::new(&kp, v.to_string(), e))?;
+                let mut labels = labels.clone();
+                labels.push(format!("{key}={}", sweep_label(v)));
+                next.push((labels, t));
+            }
+        }
+        combos = next;
+    }
+    combos
+        .into_iter()
+        .map(|(labels, table)| {
+            let settings: ControllerSettings = table.try_into().map_err(|e: toml::de::Error| {
+                Invalid::new(
+                    format!("{p}.sweep"),
+                    labels.join(","),
+                    format!("gives invalid settings: {}", e.message()),
+                )
+            })?;
+            Ok((format!("{}[{}]", c.name, labels.join(",")), settings))
+        })
+        .collect()
+}
+
+fn sweep_label(v: &toml::Value) -> String {
+    match v {
+        toml::Value::String(s) => s.clone(),
+        other => other.to_string(),
+    }
+}
+
+/// Sets a dotted path (`a.b`, `controller[1].gamma`) in a TOML value, creating intermediate tables.
+/// Fails when an index is out of range or a segment is not a table.
+fn set_path(root: &mut toml::Value, path: &str, value: toml::Value) -> Result<(), String> {
+    let parts: Vec<&str> = path.split('.').collect();
+    let mut cur = root;
+    for (i, part) in parts.iter().enumerate() {
+        let (key, index) = match part.split_once('[') {
+            Some((k, rest)) => {
+                let idx = rest
+                    .trim_end_matches(']')
+                    .parse::<usize>()
+                    .map_err(|_| format!("bad index in `{part}`"))?;
+                (k, Some(idx))
+            }
+            None => (*part, None),
+        };
+        let toml::Value::Table(table) = cur else {
+            return Err(format!("`{key}` is not inside a table"));
+        };
+        let last = i + 1 == parts.len();
+        if last && index.is_none() {
+            table.insert(key.to_string(), value);
+            return Ok(());
+        }
+        let entry = table
+            .entry(key.to_string())
+            .or_insert_with(|| toml::Value::Table(toml::Table::new()));
+        cur = match index {
+            Some(idx) => {
+                let arr = entry.as_array_mut().ok_or_else(|| format!("`{key}` is not a list"))?;
+                let len = arr.len();
+                let item = arr
+                    .get_mut(idx)
+                    .ok_or_else(|| format!("`{key}` has {len} entries, no index {idx}"))?;
+                if last {
+                    *item = value;
+                    return Ok(());
+                }
+                item
+            }
+            None => entry,
+        };
+    }
+    Ok(())
+}
+
+/// Parses a command-line override `path=value`; the value is read as a TOML value (number, string,
+/// list, inline table), and as a bare string when it is not one.
+pub fn parse_override(s: &str) -> Result<(String, toml::Value), String> {
+    let (path, raw) = s
+        .split_once('=')
+        .ok_or_else(|| format!("`{s}`: an override is KEY=VALUE, e.g. scenario.dt_s=0.0005"))?;
+    let value = format!("v = {raw}")
+        .parse::<toml::Table>()
+        .ok()
+        .and_then(|mut t| t.remove("v"))
+        .unwrap_or_else(|| toml::Value::String(raw.to_string()));
+    Ok((path.trim().to_string(), value))
 }
 
 fn validate_controller(p: &str, s: &ControllerSettings) -> Result<(), Invalid> {
@@ -487,11 +601,7 @@ fn validate_mrac(p: &str, m: &MracSettings) -> Result<(), Invalid> {
     finite_positive(&format!("{p}.nu"), m.nu, "dimensionless")?;
     for (name, v) in [("q0", m.q0), ("r0", m.r0)] {
         if !(v.is_finite() && v >= 0.0) {
-            return Err(Invalid::new(
-                format!("{p}.{name}"),
-                v,
-                "must be finite and >= 0",
-            ));
+            return Err(Invalid::new(format!("{p}.{name}"), v, "must be finite and >= 0"));
         }
     }
     if let Some(proj) = &m.projection {

@@ -180,6 +180,11 @@ impl Default for BoundednessSpec {
 pub struct ControllerSpec {
     /// Unique label used in outputs. Letters, digits, `-`, `_`, `.`, `=`.
     pub name: String,
+    /// Settings to sweep: each key is a settings field (dotted for nested ones, e.g.
+    /// `projection.theta_max`), each value a list. The controller expands into the cartesian
+    /// product, named `name[key=value,...]`, all flying the same samples.
+    #[serde(default, skip_serializing_if = "toml::Table::is_empty")]
+    pub sweep: toml::Table,
     #[serde(flatten)]
     pub settings: ControllerSettings,
 }

@@ -36,6 +36,26 @@ pub fn runtime(e: impl Into<anyhow::Error>) -> CliError {
     CliError::Runtime(e.into())
 }
 
+/// Loads and validates the campaign of the command line, with its `--set` overrides. Returns the
+/// campaign and the text its provenance hash is computed from (file plus overrides).
+pub fn load_campaign(args: &crate::cli::CampaignArgs) -> Result<(crate::campaign::Campaign, String), CliError> {
+    let path = &args.campaign;
+    let mut text =
+        std::fs::read_to_string(path).map_err(|e| input(anyhow::anyhow!("cannot read {}: {e}", path.display())))?;
+    let overrides = args
+        .overrides
+        .iter()
+        .map(|o| crate::campaign::parse_override(o))
+        .collect::<Result<Vec<_>, _>>()
+        .map_err(|e| input(anyhow::anyhow!(e)))?;
+    let campaign = crate::campaign::Campaign::parse_with_overrides(&text, &path.display().to_string(), &overrides)
+        .map_err(input)?;
+    for o in &args.overrides {
+        text.push_str(&format!("\n# --set {o}"));
+    }
+    Ok((campaign, text))
+}
+
 /// Runs a parsed command line.
 pub fn run(cli: Cli) -> Result<ExitCode, CliError> {
     match cli.command {

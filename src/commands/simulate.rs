@@ -2,20 +2,13 @@
 
 use std::process::ExitCode;
 
+use super::CliError;
 use super::single::{fly_all, metrics_table, write_outputs};
-use super::{CliError, input};
-use crate::campaign::Campaign;
 use crate::cli::SimulateArgs;
 use crate::output::provenance::Provenance;
 
 pub fn run(args: &SimulateArgs) -> Result<ExitCode, CliError> {
-    let text = std::fs::read_to_string(&args.campaign).map_err(|e| {
-        input(anyhow::anyhow!(
-            "cannot read {}: {e}",
-            args.campaign.display()
-        ))
-    })?;
-    let campaign = Campaign::parse(&text, &args.campaign.display().to_string()).map_err(input)?;
+    let (campaign, text) = super::load_campaign(&args.campaign)?;
     let dir = args
         .output
         .out

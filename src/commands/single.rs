@@ -31,8 +31,7 @@ pub fn fly_all(
     plant_params: &VehicleParams,
     scenario: &Scenario,
 ) -> Result<Vec<Flight>, CliError> {
-    let plant =
-        Plant::new(*plant_params).map_err(|e| super::input(anyhow::anyhow!("plant.{e}")))?;
+    let plant = Plant::new(*plant_params).map_err(|e| super::input(anyhow::anyhow!("plant.{e}")))?;
     let mixer = Mixer::new(&campaign.design);
     let mut flights = Vec::new();
     for c in &campaign.controllers {

@@ -150,29 +150,15 @@ pub struct ObserverDesign {
 
 /// Solves eq. 24 with Q_v = Q_0 + (nu + 1)/nu I, R_v = R_0 + nu/(nu + 1) I, taking Q_0 = q0 I and
 /// R_0 = r0 I (the paper leaves Q_0, R_0 unspecified; the defaults q0 = r0 = 0 are erratum E12).
-pub fn observer_design(
-    a_ref: &Mat12,
-    nu: f64,
-    q0: f64,
-    r0: f64,
-) -> Result<ObserverDesign, LinalgError> {
+pub fn observer_design(a_ref: &Mat12, nu: f64, q0: f64, r0: f64) -> Result<ObserverDesign, LinalgError> {
     let eye = Mat12::identity();
     let q_v = eye * (q0 + (nu + 1.0) / nu);
     let r_v = eye * (r0 + nu / (nu + 1.0));
     // The filter-form equation is the CARE of (A_ref^T, I).
-    let p = linalg::solve_care(
-        &dyn_of(&a_ref.transpose()),
-        &dyn_of(&eye),
-        &dyn_of(&q_v),
-        &dyn_of(&r_v),
-    )?;
+    let p = linalg::solve_care(&dyn_of(&a_ref.transpose()), &dyn_of(&eye), &dyn_of(&q_v), &dyn_of(&r_v))?;
     let p_v: Mat12 = static_of(&p);
-    let r_v_inv = r_v
-        .try_inverse()
-        .ok_or(LinalgError::Singular("R_v inverse"))?;
-    let p_tilde = p_v
-        .try_inverse()
-        .ok_or(LinalgError::Singular("P_v inverse"))?;
+    let r_v_inv = r_v.try_inverse().ok_or(LinalgError::Singular("R_v inverse"))?;
+    let p_tilde = p_v.try_inverse().ok_or(LinalgError::Singular("P_v inverse"))?;
     Ok(ObserverDesign {
         p_v,
         l_v: p_v * r_v_inv,

@@ -47,12 +47,7 @@ impl Lqr {
     }
 
     /// u_bl = -K x for integrator state `e_i`, and e_I_dot = y - y_c.
-    pub fn baseline(
-        &self,
-        meas: &Measurement,
-        y_c: &Vector4<f64>,
-        e_i: &Vector4<f64>,
-    ) -> (Vector4<f64>, Vector4<f64>) {
+    pub fn baseline(&self, meas: &Measurement, y_c: &Vector4<f64>, e_i: &Vector4<f64>) -> (Vector4<f64>, Vector4<f64>) {
         let x = design_state(e_i, meas);
         (-(self.k_lqr * x), meas.outputs() - y_c)
     }
@@ -65,12 +60,7 @@ impl Controller for Lqr {
         Vector4::zeros()
     }
 
-    fn evaluate(
-        &self,
-        meas: &Measurement,
-        y_c: &Vector4<f64>,
-        e_i: &Self::State,
-    ) -> (ControlOutput, Self::State) {
+    fn evaluate(&self, meas: &Measurement, y_c: &Vector4<f64>, e_i: &Self::State) -> (ControlOutput, Self::State) {
         let (u_bl, e_i_dot) = self.baseline(meas, y_c, e_i);
         (ControlOutput { u: u_bl, u_bl }, e_i_dot)
     }

@@ -38,12 +38,12 @@ pub trait Controller {
 
     /// Control output and the controller-state derivative for a measurement and the command
     /// y_c = [z (m), phi, theta, psi (rad)].
-    fn evaluate(
-        &self,
-        meas: &Measurement,
-        y_c: &Vector4<f64>,
-        state: &Self::State,
-    ) -> (ControlOutput, Self::State);
+    fn evaluate(&self, meas: &Measurement, y_c: &Vector4<f64>, state: &Self::State) -> (ControlOutput, Self::State);
+
+    /// Applied to the controller state after every integration step (default: nothing). The MRAC
+    /// clamps Theta_hat to its projection bound here, which makes the bound hold exactly in
+    /// discrete time.
+    fn after_step(&self, _state: &mut Self::State) {}
 
     /// Frobenius norm of the adaptive parameters (0 for a non-adaptive controller).
     fn theta_hat_norm(&self, _state: &Self::State) -> f64 {
@@ -111,7 +111,7 @@ pub enum ControllerSettings {
 /// A controller built for one design model; dispatches the simulation to the concrete type.
 #[derive(Debug, Clone)]
 pub enum BuiltController {
-    Lqr(lqr::Lqr),
+    Lqr(Box<lqr::Lqr>),
     Mrac(Box<mrac::Mrac>),
 }
 
@@ -119,10 +119,8 @@ impl ControllerSettings {
     /// Designs the controller on the nominal parameters.
     pub fn build(&self, nominal: &VehicleParams) -> Result<BuiltController, LinalgError> {
         Ok(match self {
-            ControllerSettings::Lqr(s) => BuiltController::Lqr(lqr::Lqr::new(nominal, s)?),
-            ControllerSettings::Mrac(s) => {
-                BuiltController::Mrac(Box::new(mrac::Mrac::new(nominal, s)?))
-            }
+            ControllerSettings::Lqr(s) => BuiltController::Lqr(Box::new(lqr::Lqr::new(nominal, s)?)),
+            ControllerSettings::Mrac(s) => BuiltController::Mrac(Box::new(mrac::Mrac::new(nominal, s)?)),
         })
     }
 

@@ -54,7 +54,9 @@ pub enum RegressorStructure {
     Dense,
 }
 
-/// Projection operator bounding each column of Theta_hat (Lavretsky and Wise, ch. 11).
+/// Projection operator bounding each column of Theta_hat (Lavretsky and Wise, ch. 11), applied in
+/// the adaptive law and, after every integration step, as a radial clamp of each column onto
+/// |column| <= theta_max.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ProjectionSettings {
@@ -124,16 +126,10 @@ impl OdeState for MracState {
     fn rk4_combine(&self, h: f64, k1: &Self, k2: &Self, k3: &Self, k4: &Self) -> Self {
         Self {
             e_i: self.e_i.rk4_combine(h, &k1.e_i, &k2.e_i, &k3.e_i, &k4.e_i),
-            x_ref: self
-                .x_ref
-                .rk4_combine(h, &k1.x_ref, &k2.x_ref, &k3.x_ref, &k4.x_ref),
-            theta_hat: self.theta_hat.rk4_combine(
-                h,
-                &k1.theta_hat,
-                &k2.theta_hat,
-                &k3.theta_hat,
-                &k4.theta_hat,
-            ),
+            x_ref: self.x_ref.rk4_combine(h, &k1.x_ref, &k2.x_ref, &k3.x_ref, &k4.x_ref),
+            theta_hat: self
+                .theta_hat
+                .rk4_combine(h, &k1.theta_hat, &k2.theta_hat, &k3.theta_hat, &k4.theta_hat),
         }
     }
 
@@ -241,10 +237,7 @@ impl Mrac {
                 let l_v = l_v_paper();
                 (l_v, design::lyapunov(&(a_ref - l_v), &Mat12::identity())?)
             }
-            LvSource::Zero => (
-                Mat12::zeros(),
-                design::lyapunov(&a_ref, &Mat12::identity())?,
-            ),
+            LvSource::Zero => (Mat12::zeros(), design::lyapunov(&a_ref, &Mat12::identity())?),
         };
         if !linalg::is_hurwitz(&design::dyn_of(&(a_ref - l_v))) {
             return Err(LinalgError::NoStabilisingSolution);
@@ -275,12 +268,7 @@ impl Controller for Mrac {
         }
     }
 
-    fn evaluate(
-        &self,
-        meas: &Measurement,
-        y_c: &Vector4<f64>,
-        s: &Self::State,
-    ) -> (ControlOutput, Self::State) {
+    fn evaluate(&self, meas: &Measurement, y_c: &Vector4<f64>, s: &Self::State) -> (ControlOutput, Self::State) {
         let x = design_state(&s.e_i, meas);
         let u_bl = -(self.baseline.k_lqr * x);
         let e_i_dot = meas.outputs() - y_c;
@@ -309,16 +297,26 @@ impl Controller for Mrac {
             }
         }
         (
-            ControlOutput {
-                u: u_bl + u_ad,
-                u_bl,
-            },
+            ControlOutput { u: u_bl + u_ad, u_bl },
             MracState {
                 e_i: e_i_dot,
                 x_ref: x_ref_dot,
                 theta_hat: theta_dot,
             },
         )
+    }
+
+    fn after_step(&self, s: &mut Self::State) {
+        // The projection operator bounds Theta_hat in continuous time only; a high-gain RK4 step
+        // can still leave the ball, so each column is pulled back radially onto it.
+        if let Some(proj) = &self.projection {
+            for j in 0..4 {
+                let n = s.theta_hat.column(j).norm();
+                if n > proj.theta_max {
+                    s.theta_hat.column_mut(j).scale_mut(proj.theta_max / n);
+                }
+            }
+        }
     }
 
     fn theta_hat_norm(&self, s: &Self::State) -> f64 {

@@ -101,19 +101,11 @@ pub fn timeseries(runs: &[(&str, &[TraceRow])]) -> PolarsResult<DataFrame> {
 /// One row per controller: name, kind, outcome, divergence reason and time, and every metric.
 pub fn metrics(rows: &[(&str, &str, &RunResult)]) -> PolarsResult<DataFrame> {
     let mut columns = vec![
-        Column::new(
-            "controller".into(),
-            rows.iter().map(|r| r.0).collect::<Vec<_>>(),
-        ),
-        Column::new(
-            "controller_type".into(),
-            rows.iter().map(|r| r.1).collect::<Vec<_>>(),
-        ),
+        Column::new("controller".into(), rows.iter().map(|r| r.0).collect::<Vec<_>>()),
+        Column::new("controller_type".into(), rows.iter().map(|r| r.1).collect::<Vec<_>>()),
         Column::new(
             "outcome".into(),
-            rows.iter()
-                .map(|r| r.2.outcome.as_str())
-                .collect::<Vec<_>>(),
+            rows.iter().map(|r| r.2.outcome.as_str()).collect::<Vec<_>>(),
         ),
         Column::new(
             "divergence_reason".into(),
@@ -123,9 +115,7 @@ pub fn metrics(rows: &[(&str, &str, &RunResult)]) -> PolarsResult<DataFrame> {
         ),
         Column::new(
             "divergence_time_s".into(),
-            rows.iter()
-                .map(|r| r.2.outcome.divergence_time_s())
-                .collect::<Vec<_>>(),
+            rows.iter().map(|r| r.2.outcome.divergence_time_s()).collect::<Vec<_>>(),
         ),
     ];
     for (j, name) in METRIC_COLUMNS.iter().enumerate() {
@@ -137,9 +127,7 @@ pub fn metrics(rows: &[(&str, &str, &RunResult)]) -> PolarsResult<DataFrame> {
         } else {
             columns.push(Column::new(
                 (*name).into(),
-                rows.iter()
-                    .map(|r| r.2.metrics.values()[j])
-                    .collect::<Vec<_>>(),
+                rows.iter().map(|r| r.2.metrics.values()[j]).collect::<Vec<_>>(),
             ));
         }
     }

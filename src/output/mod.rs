@@ -12,10 +12,7 @@ use std::path::Path;
 #[derive(Debug, thiserror::Error)]
 pub enum OutputError {
     #[error("{path}: {source}")]
-    Io {
-        path: String,
-        source: std::io::Error,
-    },
+    Io { path: String, source: std::io::Error },
     #[error("{path}: {source}")]
     Polars {
         path: String,
@@ -67,14 +64,9 @@ pub fn write_atomic(
         .tempfile_in(dir)
         .map_err(|e| OutputError::io(path, e))?;
     write(tmp.as_file_mut()).map_err(|e| OutputError::io(path, e))?;
-    tmp.as_file_mut()
-        .flush()
-        .map_err(|e| OutputError::io(path, e))?;
-    tmp.as_file()
-        .sync_all()
-        .map_err(|e| OutputError::io(path, e))?;
-    tmp.persist(path)
-        .map_err(|e| OutputError::io(path, e.error))?;
+    tmp.as_file_mut().flush().map_err(|e| OutputError::io(path, e))?;
+    tmp.as_file().sync_all().map_err(|e| OutputError::io(path, e))?;
+    tmp.persist(path).map_err(|e| OutputError::io(path, e.error))?;
     Ok(())
 }
 

@@ -21,11 +21,7 @@ pub fn encode(df: &mut DataFrame, metadata: &[(String, String)]) -> PolarsResult
 }
 
 /// Writes `df` to `path` atomically with the given key-value metadata.
-pub fn write(
-    path: &Path,
-    df: &mut DataFrame,
-    metadata: &[(String, String)],
-) -> Result<(), OutputError> {
+pub fn write(path: &Path, df: &mut DataFrame, metadata: &[(String, String)]) -> Result<(), OutputError> {
     let bytes = encode(df, metadata).map_err(|e| OutputError::polars(path, e))?;
     write_bytes_atomic(path, &bytes)
 }
@@ -42,9 +38,7 @@ pub fn read(path: &Path) -> Result<DataFrame, OutputError> {
 pub fn read_metadata(path: &Path) -> Result<Vec<(String, String)>, OutputError> {
     let file = std::fs::File::open(path).map_err(|e| OutputError::io(path, e))?;
     let mut reader = ParquetReader::new(file);
-    let md = reader
-        .get_metadata()
-        .map_err(|e| OutputError::polars(path, e))?;
+    let md = reader.get_metadata().map_err(|e| OutputError::polars(path, e))?;
     Ok(md
         .key_value_metadata()
         .as_ref()

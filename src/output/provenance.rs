@@ -39,10 +39,7 @@ impl Provenance {
             ("quadmc_version".into(), self.tool_version.clone()),
             ("quadmc_git_revision".into(), self.git_revision.clone()),
             ("quadmc_campaign_name".into(), self.campaign_name.clone()),
-            (
-                "quadmc_campaign_sha256".into(),
-                self.campaign_sha256.clone(),
-            ),
+            ("quadmc_campaign_sha256".into(), self.campaign_sha256.clone()),
             ("quadmc_master_seed".into(), self.master_seed.to_string()),
         ]
     }

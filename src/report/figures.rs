@@ -72,10 +72,7 @@ impl Traces {
 
     fn series(&self, ts: &DataFrame, column: &str, ctrl: usize) -> PolarsResult<Vec<(f64, f64)>> {
         let v = f64_column(ts, column)?;
-        Ok(self.rows_of[ctrl]
-            .iter()
-            .map(|&i| (self.t[i], v[i]))
-            .collect())
+        Ok(self.rows_of[ctrl].iter().map(|&i| (self.t[i], v[i])).collect())
     }
 }
 
@@ -137,12 +134,7 @@ pub fn single_run_figures(
         });
     }
     let path = dir.join("fig_tracking.png");
-    plot::line_grid(
-        &path,
-        &format!("{title}: altitude and attitude tracking"),
-        &panels,
-        2,
-    )?;
+    plot::line_grid(&path, &format!("{title}: altitude and attitude tracking"), &panels, 2)?;
     written.push(path);
 
     // Figs 4 and 7: RMSE per channel and controller (over the flown part for a diverged run).
@@ -177,12 +169,7 @@ pub fn single_run_figures(
         });
     }
     let path = dir.join("fig_rmse.png");
-    plot::bar_grid(
-        &path,
-        &format!("{title}: RMSE against the command"),
-        &bar_panels,
-        2,
-    )?;
+    plot::bar_grid(&path, &format!("{title}: RMSE against the command"), &bar_panels, 2)?;
     written.push(path);
 
     // Fig 6: PWM of each motor.
@@ -232,12 +219,7 @@ pub fn single_run_figures(
             series,
         };
         let path = dir.join("fig_adaptation.png");
-        plot::line_grid(
-            &path,
-            &format!("{title}: adaptive parameter norm"),
-            &[panel],
-            1,
-        )?;
+        plot::line_grid(&path, &format!("{title}: adaptive parameter norm"), &[panel], 1)?;
         written.push(path);
     }
     Ok(written)

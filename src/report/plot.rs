@@ -79,10 +79,7 @@ fn figure_size(rows: usize, cols: usize) -> (u32, u32) {
 }
 
 fn tmp_path(path: &Path) -> std::path::PathBuf {
-    let name = path
-        .file_name()
-        .and_then(|n| n.to_str())
-        .unwrap_or("plot.png");
+    let name = path.file_name().and_then(|n| n.to_str()).unwrap_or("plot.png");
     path.with_file_name(format!(".{name}.{}.tmp.png", std::process::id()))
 }
 
@@ -145,11 +142,7 @@ pub fn tick_label(v: f64, span: f64) -> String {
         3
     };
     let s = format!("{v:.decimals$}");
-    if s.starts_with("-0")
-        && s.trim_start_matches('-')
-            .chars()
-            .all(|c| c == '0' || c == '.')
-    {
+    if s.starts_with("-0") && s.trim_start_matches('-').chars().all(|c| c == '0' || c == '.') {
         s[1..].to_string()
     } else {
         s
@@ -157,12 +150,7 @@ pub fn tick_label(v: f64, span: f64) -> String {
 }
 
 /// A figure of line panels in a grid with `cols` columns and a figure title.
-pub fn line_grid(
-    path: &Path,
-    title: &str,
-    panels: &[LinePanel],
-    cols: usize,
-) -> Result<(), OutputError> {
+pub fn line_grid(path: &Path, title: &str, panels: &[LinePanel], cols: usize) -> Result<(), OutputError> {
     let cols = cols.max(1);
     let rows = panels.len().div_ceil(cols);
     draw_png(path, figure_size(rows, cols), |root| {
@@ -181,20 +169,8 @@ fn draw_line_panel(
     area: &DrawingArea<BitMapBackend<'_>, plotters::coord::Shift>,
     panel: &LinePanel,
 ) -> Result<(), String> {
-    let xs = finite_range(
-        panel
-            .series
-            .iter()
-            .flat_map(|s| s.points.iter().map(|p| p.0)),
-    )
-    .unwrap_or((0.0, 1.0));
-    let ys = finite_range(
-        panel
-            .series
-            .iter()
-            .flat_map(|s| s.points.iter().map(|p| p.1)),
-    )
-    .unwrap_or((0.0, 1.0));
+    let xs = finite_range(panel.series.iter().flat_map(|s| s.points.iter().map(|p| p.0))).unwrap_or((0.0, 1.0));
+    let ys = finite_range(panel.series.iter().flat_map(|s| s.points.iter().map(|p| p.1))).unwrap_or((0.0, 1.0));
     let (y0, y1) = padded(ys.0, ys.1);
     let (x0, x1) = if xs.1 > xs.0 { xs } else { padded(xs.0, xs.1) };
     let mut chart = ChartBuilder::on(area)
@@ -223,11 +199,7 @@ fn draw_line_panel(
             filled: false,
             stroke_width: s.width,
         };
-        let pts = s
-            .points
-            .iter()
-            .copied()
-            .filter(|p| p.0.is_finite() && p.1.is_finite());
+        let pts = s.points.iter().copied().filter(|p| p.0.is_finite() && p.1.is_finite());
         let legend_color = s.color;
         let legend_width = s.width;
         let anno = match s.style {
@@ -236,10 +208,7 @@ fn draw_line_panel(
             LineStyle::Solid if s.width > 1 => {
                 let pts: Vec<(f64, f64)> = pts.collect();
                 chart
-                    .draw_series(
-                        pts.windows(2)
-                            .map(|w| PathElement::new(vec![w[0], w[1]], style)),
-                    )
+                    .draw_series(pts.windows(2).map(|w| PathElement::new(vec![w[0], w[1]], style)))
                     .map_err(|e| e.to_string())?
             }
             LineStyle::Solid => chart
@@ -272,12 +241,7 @@ fn draw_line_panel(
 }
 
 /// A figure of bar panels (one bar per category, value printed above it).
-pub fn bar_grid(
-    path: &Path,
-    title: &str,
-    panels: &[BarPanel],
-    cols: usize,
-) -> Result<(), OutputError> {
+pub fn bar_grid(path: &Path, title: &str, panels: &[BarPanel], cols: usize) -> Result<(), OutputError> {
     let cols = cols.max(1);
     let rows = panels.len().div_ceil(cols);
     draw_png(path, figure_size(rows, cols), |root| {
@@ -335,10 +299,7 @@ fn draw_bar_panel(
         let x1 = i as f64 + 0.82;
         if v.is_finite() {
             chart
-                .draw_series(std::iter::once(Rectangle::new(
-                    [(x0, 0.0), (x1, *v)],
-                    c.filled(),
-                )))
+                .draw_series(std::iter::once(Rectangle::new([(x0, 0.0), (x1, *v)], c.filled())))
                 .map_err(|e| e.to_string())?;
         }
         let text = if v.is_finite() {
@@ -351,12 +312,13 @@ fn draw_bar_panel(
             .draw_series(std::iter::once(Text::new(
                 text,
                 (i as f64 + 0.5, y + top * 0.02),
-                ("sans-serif", 18).into_font().color(&BLACK).pos(
-                    plotters::style::text_anchor::Pos::new(
+                ("sans-serif", 18)
+                    .into_font()
+                    .color(&BLACK)
+                    .pos(plotters::style::text_anchor::Pos::new(
                         plotters::style::text_anchor::HPos::Center,
                         plotters::style::text_anchor::VPos::Bottom,
-                    ),
-                ),
+                    )),
             )))
             .map_err(|e| e.to_string())?;
     }

@@ -1,0 +1,208 @@
+//! Campaign parsing and validation: every bundled campaign is valid; bad input is rejected before
+//! any simulation with the field path, the value, what is allowed, and the TOML location.
+
+use quadmc::campaign::{Campaign, CampaignError, locate};
+
+fn parse(text: &str) -> Result<Campaign, CampaignError> {
+    Campaign::parse(text, "test.toml")
+}
+
+const MINIMAL: &str = r#"
+[campaign]
+name = "t"
+
+[[controller]]
+name = "lqr"
+type = "lqr"
+"#;
+
+fn with(extra: &str) -> String {
+    format!("{MINIMAL}\n{extra}")
+}
+
+fn invalid_message(text: &str) -> String {
+    match parse(text) {
+        Err(e @ CampaignError::Invalid { .. }) => e.to_string(),
+        Err(e) => panic!("expected a validation error, got {e}"),
+        Ok(_) => panic!("accepted invalid campaign:\n{text}"),
+    }
+}
+
+#[test]
+fn every_bundled_campaign_is_valid() {
+    let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/campaigns");
+    let mut n = 0;
+    for entry in std::fs::read_dir(dir).unwrap() {
+        let path = entry.unwrap().path();
+        if path.extension().is_some_and(|e| e == "toml") {
+            let c = Campaign::load(&path).unwrap_or_else(|e| panic!("{e}"));
+            assert_eq!(
+                path.file_stem().unwrap().to_str().unwrap(),
+                c.name,
+                "file name and campaign name agree"
+            );
+            n += 1;
+        }
+    }
+    assert!(n >= 4);
+}
+
+#[test]
+fn defaults_are_the_paper_tables_and_the_default_profile() {
+    let c = parse(MINIMAL).unwrap();
+    assert_eq!(c.design, quadmc::vehicle::VehicleParams::paper_nominal());
+    assert_eq!(c.plant, quadmc::vehicle::VehicleParams::paper_true());
+    assert_eq!(c.scenario.commands, quadmc::scenario::default_command_profile());
+    assert_eq!(c.scenario.dt_s, 0.001);
+    // The resolved campaign parses back to the same campaign.
+    let again = parse(&c.resolved_toml()).unwrap();
+    assert_eq!(again.spec, c.spec);
+}
+
+#[test]
+fn unknown_keys_are_rejected_with_their_location() {
+    let e = parse(&with("[plant]\nmass = 1.9\nmas = 2.0\n"))
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("unknown field `mas`"), "{e}");
+    assert!(e.contains("line 11"), "{e}");
+    let e = parse(&MINIMAL.replace("type = \"lqr\"", "type = \"lqr\"\ngama = 1"))
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("gama"), "{e}");
+    let e = parse(&MINIMAL.replace("type = \"lqr\"", "type = \"pid\""))
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("pid"), "{e}");
+}
+
+#[test]
+fn a_missing_field_is_named() {
+    let e = parse("[campaign]\nname = \"t\"\n").unwrap_err().to_string();
+    assert!(e.contains("controller"), "{e}");
+    let e = parse(&with("[scenario]\nfaults = [{ motor = 1, gamma = 0.5 }]\n"))
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("t_s"), "{e}");
+}
+
+#[test]
+fn negative_mass_names_the_field_the_value_the_range_and_the_line() {
+    let e = invalid_message(&with("[plant]\nmass = -1.95\n"));
+    assert!(e.contains("plant.mass = -1.95"), "{e}");
+    assert!(e.contains("> 0 (kg)"), "{e}");
+    assert!(e.starts_with("test.toml:10:8"), "{e}");
+}
+
+#[test]
+fn efficiency_outside_zero_one_is_rejected() {
+    let e = invalid_message(&with("[plant]\ngamma = [1.0, 1.2, 1.0, 1.0]\n"));
+    assert!(e.contains("plant.gamma[1] = 1.2") && e.contains("[0, 1]"), "{e}");
+    let e = invalid_message(&with(
+        "[scenario]\nfaults = [{ t_s = 10.0, motor = 1, gamma = -0.1 }]\n",
+    ));
+    assert!(e.contains("scenario.faults[0].gamma = -0.1"), "{e}");
+    let e = invalid_message(&with("[scenario]\nfaults = [{ t_s = 10.0, motor = 5, gamma = 0.5 }]\n"));
+    assert!(e.contains("scenario.faults[0].motor = 5") && e.contains("1-4"), "{e}");
+}
+
+#[test]
+fn a_step_too_large_for_the_motor_time_constant_is_rejected() {
+    let e = invalid_message(&with("[scenario]\ndt_s = 0.01\n"));
+    assert!(e.contains("scenario.dt_s = 0.01") && e.contains("tau_motor"), "{e}");
+}
+
+#[test]
+fn unphysical_inertia_and_cog_are_rejected() {
+    let e = invalid_message(&with("[plant]\nixx = 0.001\nz_g = 0.2\ny_g = 0.2\n"));
+    assert!(e.contains("positive definite"), "{e}");
+    let e = invalid_message(&with("[plant]\nx_g = 0.3\n"));
+    assert!(e.contains("plant.x_g = 0.3"), "{e}");
+}
+
+#[test]
+fn command_profile_errors_name_the_entry() {
+    let e = invalid_message(&with(
+        "[scenario]\ncommands = [{ t_s = 0.0 }, { t_s = 5.0, phi_deg = 75.0 }]\n",
+    ));
+    assert!(e.contains("scenario.commands[1].phi_deg = 75"), "{e}");
+    let e = invalid_message(&with(
+        "[scenario]\ncommands = [{ t_s = 0.0 }, { t_s = 5.0 }, { t_s = 4.0 }]\n",
+    ));
+    assert!(
+        e.contains("scenario.commands[2].t_s = 4") && e.contains("increase"),
+        "{e}"
+    );
+    let e = invalid_message(&with("[scenario]\ncommands = [{ t_s = 1.0 }]\n"));
+    assert!(e.contains("scenario.commands[0].t_s"), "{e}");
+}
+
+#[test]
+fn controller_settings_are_validated() {
+    let e = invalid_message(&format!(
+        "{MINIMAL}\n[[controller]]\nname = \"m\"\ntype = \"mrac\"\ngamma = -5.0\n"
+    ));
+    assert!(e.contains("controller[1].gamma = -5"), "{e}");
+    let e = invalid_message(&format!("{MINIMAL}\n[[controller]]\nname = \"lqr\"\ntype = \"mrac\"\n"));
+    assert!(e.contains("unique"), "{e}");
+    let e = invalid_message(&format!(
+        "{MINIMAL}\n[[controller]]\nname = \"m\"\ntype = \"mrac\"\nprojection = {{ theta_max = 0.0 }}\n"
+    ));
+    assert!(e.contains("controller[1].projection.theta_max = 0"), "{e}");
+}
+
+#[test]
+fn a_sweep_expands_into_named_controllers_in_file_order() {
+    let c = parse(&format!(
+        "{MINIMAL}\n[[controller]]\nname = \"mrac\"\ntype = \"mrac\"\nsweep.gamma = [0.1, 10.0]\nsweep.l_v = [\"computed\", \"zero\"]\n"
+    ))
+    .unwrap();
+    let names: Vec<&str> = c.controllers.iter().map(|c| c.name.as_str()).collect();
+    assert_eq!(
+        names,
+        [
+            "lqr",
+            "mrac[gamma=0.1,l_v=computed]",
+            "mrac[gamma=0.1,l_v=zero]",
+            "mrac[gamma=10.0,l_v=computed]",
+            "mrac[gamma=10.0,l_v=zero]"
+        ]
+    );
+    let e = parse(&format!(
+        "{MINIMAL}\n[[controller]]\nname = \"m\"\ntype = \"mrac\"\nsweep.gama = [1.0]\n"
+    ))
+    .unwrap_err()
+    .to_string();
+    assert!(e.contains("gama"), "{e}");
+}
+
+#[test]
+fn overrides_apply_on_top_of_the_file() {
+    let c = Campaign::parse_with_overrides(
+        MINIMAL,
+        "t",
+        &[
+            quadmc::campaign::parse_override("scenario.dt_s=0.0005").unwrap(),
+            quadmc::campaign::parse_override("plant.mass=2.5").unwrap(),
+        ],
+    )
+    .unwrap();
+    assert_eq!(c.scenario.dt_s, 0.0005);
+    assert_eq!(c.plant.mass, 2.5);
+    assert!(
+        Campaign::parse_with_overrides(
+            MINIMAL,
+            "t",
+            &[quadmc::campaign::parse_override("plant.mass=-1").unwrap()]
+        )
+        .is_err()
+    );
+}
+
+#[test]
+fn locate_finds_nested_and_indexed_paths() {
+    let text = "[campaign]\nname = \"x\"\n\n[scenario]\nfaults = [\n  { t_s = 1.0, motor = 1, gamma = 0.5 },\n  { t_s = 2.0, motor = 7, gamma = 0.5 },\n]\n";
+    assert_eq!(locate(text, "campaign.name"), Some((2, 8)));
+    assert_eq!(locate(text, "scenario.faults[1].motor"), Some((7, 24)));
+    assert_eq!(locate(text, "scenario.faults[1]"), Some((7, 3)));
+}
