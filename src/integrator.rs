@@ -17,22 +17,29 @@ pub trait OdeState: Copy {
 impl<const R: usize, const C: usize> OdeState for SMatrix<f64, R, C> {
     #[inline]
     fn scaled_add(&self, h: f64, k: &Self) -> Self {
-        self + k * h
+        let mut out = *self;
+        for (o, k) in out.as_mut_slice().iter_mut().zip(k.as_slice()) {
+            *o += h * k;
+        }
+        out
     }
 
     #[inline]
     fn rk4_combine(&self, h: f64, k1: &Self, k2: &Self, k3: &Self, k4: &Self) -> Self {
         let mut out = *self;
         let h6 = h / 6.0;
-        for i in 0..R * C {
-            out[i] += h6 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
+        let (k1, k2, k3, k4) = (k1.as_slice(), k2.as_slice(), k3.as_slice(), k4.as_slice());
+        for (i, o) in out.as_mut_slice().iter_mut().enumerate() {
+            *o += h6 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
         }
         out
     }
 
     #[inline]
     fn is_finite(&self) -> bool {
-        self.iter().all(|v| v.is_finite())
+        // A NaN or infinite entry makes the sum non-finite (finite entries near f64::MAX could
+        // overflow it, far outside anything a simulation holds).
+        self.as_slice().iter().sum::<f64>().is_finite()
     }
 }
 

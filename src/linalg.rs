@@ -27,6 +27,8 @@ pub enum LinalgError {
     Singular(&'static str),
     #[error("the {0} iteration did not converge")]
     NoConvergence(&'static str),
+    #[error("the {0} couples the z, roll, pitch and yaw channels, which the design model keeps apart")]
+    Coupled(&'static str),
 }
 
 /// Solves A^T X + X A + Q = 0 for X. A is n x n, Q n x n symmetric. The solution is unique when no

@@ -63,12 +63,14 @@ pub fn rotor_positions(params: &VehicleParams) -> [Vector3<f64>; MOTORS] {
 }
 
 /// Skew-symmetric matrix S(a) with S(a) b = a x b.
+#[inline]
 pub fn skew(a: &Vector3<f64>) -> Matrix3<f64> {
     Matrix3::new(0.0, -a.z, a.y, a.z, 0.0, -a.x, -a.y, a.x, 0.0)
 }
 
 /// Rotation matrix body -> NED from a quaternion (normalised on the fly is not needed: the
 /// integrator renormalises after every step).
+#[inline]
 pub fn rotation(q: &Vector4<f64>) -> Matrix3<f64> {
     let (q0, q1, q2, q3) = (q[0], q[1], q[2], q[3]);
     Matrix3::new(
@@ -85,6 +87,7 @@ pub fn rotation(q: &Vector4<f64>) -> Matrix3<f64> {
 }
 
 /// ZYX Euler angles [phi, theta, psi] (rad) of a body -> NED rotation matrix.
+#[inline]
 pub fn euler_from_rotation(r: &Matrix3<f64>) -> Vector3<f64> {
     let phi = r[(2, 1)].atan2(r[(2, 2)]);
     let theta = -r[(2, 0)].clamp(-1.0, 1.0).asin();
@@ -132,7 +135,8 @@ pub struct Plant {
     /// Inverse of the generalized mass matrix, formed once per vehicle from its Cholesky factor.
     mass_matrix_inv: Matrix6<f64>,
     mass_matrix: Matrix6<f64>,
-    rotor_pos: [Vector3<f64>; MOTORS],
+    /// Healthy allocation matrix [F; M] = A_alloc T.
+    allocation: Matrix4<f64>,
     max_thrust: f64,
 }
 
@@ -162,7 +166,7 @@ impl Plant {
             inertia,
             mass_matrix_inv: chol.inverse(),
             mass_matrix,
-            rotor_pos: rotor_positions(&params),
+            allocation: allocation_matrix(&params),
             max_thrust: params.max_thrust(),
         })
     }
@@ -200,6 +204,7 @@ impl Plant {
 
     /// Clips each motor thrust command to [0, T_max]; returns the clipped commands and whether any
     /// motor was at a limit.
+    #[inline]
     pub fn saturate(&self, thrust_cmd: &Vector4<f64>) -> (Vector4<f64>, bool) {
         let clipped = thrust_cmd.map(|t| t.clamp(0.0, self.max_thrust));
         // NaN commands propagate (clamp keeps NaN); the simulation reports them as non-finite.
@@ -214,30 +219,24 @@ impl Plant {
     }
 
     /// Motor-lag derivative: T_i_dot = (T_cmd,i - T_i) / tau, unit DC gain (erratum E4 on eq. 8).
+    #[inline]
     pub fn motor_rates(&self, x: &PlantState, thrust_cmd_clipped: &Vector4<f64>) -> Vector4<f64> {
         (thrust_cmd_clipped - x.fixed_rows::<4>(THRUST)) / self.params.tau_motor
     }
 
     /// Body-frame force (N) and moment about the origin (N m) of the rotors, eq. 7 with gamma:
-    /// each rotor pushes -gamma_i T_i along z_body at its hub, and reacts a yaw torque
-    /// +/- c_T gamma_i T_i.
+    /// each rotor pushes -gamma_i T_i along z_body at its hub (so M = r_i x F_i) and reacts a yaw
+    /// torque +/- c_T gamma_i T_i; together, [F; M] = A_alloc (gamma .* T).
+    #[inline]
     pub fn thrust_wrench(&self, thrust: &Vector4<f64>, gamma: &Vector4<f64>) -> (Vector3<f64>, Vector3<f64>) {
-        let ct = self.params.c_t();
-        let mut force = Vector3::zeros();
-        let mut moment = Vector3::zeros();
-        for i in 0..MOTORS {
-            let t = gamma[i] * thrust[i];
-            let f = Vector3::new(0.0, 0.0, -t);
-            force += f;
-            moment += self.rotor_pos[i].cross(&f);
-            moment.z += if i % 2 == 0 { ct * t } else { -ct * t };
-        }
-        (force, moment)
+        let w = self.allocation * thrust.component_mul(gamma);
+        (Vector3::new(0.0, 0.0, -w[0]), Vector3::new(w[1], w[2], w[3]))
     }
 
     /// Gravity force in body axes, m g [-sin(theta), sin(phi) cos(theta), cos(phi) cos(theta)] (N),
     /// and its moment about the origin, r_G x F_g (N m): eq. 5 with the sign of the x component
     /// corrected (erratum E5).
+    #[inline]
     pub fn gravity_wrench(&self, rotation: &Matrix3<f64>) -> (Vector3<f64>, Vector3<f64>) {
         // g_b = R^T [0, 0, g]: the third row of the body -> NED rotation.
         let g_b = Vector3::new(rotation[(2, 0)], rotation[(2, 1)], rotation[(2, 2)]) * self.params.gravity;
@@ -246,6 +245,7 @@ impl Plant {
     }
 
     /// Rigid-body derivative of a state with motor effectiveness `gamma`.
+    #[inline]
     pub fn rigid_body_rates(&self, x: &PlantState, gamma: &Vector4<f64>) -> RigidBodyRates {
         let p = &self.params;
         let v = x.fixed_rows::<3>(VEL).into_owned();
@@ -302,6 +302,7 @@ impl Plant {
 }
 
 /// Stacks the rigid-body and motor derivatives into a plant-state derivative.
+#[inline]
 pub fn assemble_derivative(rb: &RigidBodyRates, motor_rates: &Vector4<f64>) -> PlantState {
     let mut dx = PlantState::zeros();
     dx.fixed_rows_mut::<3>(POS).copy_from(&rb.pos_dot);
@@ -314,6 +315,7 @@ pub fn assemble_derivative(rb: &RigidBodyRates, motor_rates: &Vector4<f64>) -> P
 
 /// Renormalises the quaternion of a state (done after every integration step; the drift per 1 ms
 /// RK4 step is of order 1e-13).
+#[inline]
 pub fn normalize_attitude(x: &mut PlantState) {
     let n = x.fixed_rows::<4>(QUAT).norm();
     if n > 0.0 && n.is_finite() {
@@ -341,6 +343,7 @@ pub struct Measurement {
 
 impl Measurement {
     /// Reads the measurement from a state and its rigid-body rates.
+    #[inline]
     pub fn new(x: &PlantState, rb: &RigidBodyRates) -> Self {
         Self {
             z: -x[POS + 2],
@@ -353,6 +356,7 @@ impl Measurement {
     }
 
     /// The tracked outputs y = [z, phi, theta, psi] (m, rad).
+    #[inline]
     pub fn outputs(&self) -> Vector4<f64> {
         Vector4::new(self.z, self.euler.x, self.euler.y, self.euler.z)
     }
@@ -372,22 +376,27 @@ mod tests {
     }
 
     #[test]
-    fn allocation_matrix_matches_the_wrench_of_eq7() {
+    fn thrust_wrench_is_eq7_and_the_sum_of_rotor_forces_at_their_hubs() {
         let p = VehicleParams::paper_true();
         let plant = Plant::new(p).unwrap();
         let thrust = Vector4::new(3.1, 4.2, 2.7, 5.3);
         let gamma = Vector4::new(0.75, 0.8, 1.0, 0.9);
         let (f, m) = plant.thrust_wrench(&thrust, &gamma);
-        let eff = thrust.component_mul(&gamma);
-        let w = allocation_matrix(&p) * eff;
-        assert!((f.z + w[0]).abs() < 1e-14 && f.x == 0.0 && f.y == 0.0);
         // eq. 7 written out
+        let eff = thrust.component_mul(&gamma);
         let (dx, dy, ct) = (p.d_x(), p.d_y(), p.c_t());
         let (t1, t2, t3, t4) = (eff[0], eff[1], eff[2], eff[3]);
+        assert!((f - Vector3::new(0.0, 0.0, -(t1 + t2 + t3 + t4))).norm() < 1e-14);
         assert!((m.x - dy * (-t1 + t2 + t3 - t4)).abs() < 1e-14);
         assert!((m.y - dx * (t1 + t2 - t3 - t4)).abs() < 1e-14);
         assert!((m.z - ct * (t1 - t2 + t3 - t4)).abs() < 1e-14);
-        assert!((w.fixed_rows::<3>(1) - m).norm() < 1e-14);
+        // the same from the geometry: r_i x F_i plus the rotor reaction torques
+        let mut m_geo = Vector3::zeros();
+        for (i, r) in rotor_positions(&p).iter().enumerate() {
+            m_geo += r.cross(&Vector3::new(0.0, 0.0, -eff[i]));
+            m_geo.z += if i % 2 == 0 { ct * eff[i] } else { -ct * eff[i] };
+        }
+        assert!((m - m_geo).norm() < 1e-14);
     }
 
     #[test]

@@ -124,6 +124,7 @@ fn evaluate<C: Controller>(
     )
 }
 
+#[inline]
 fn check_limits(
     scenario: &Scenario,
     eval: &Evaluation,

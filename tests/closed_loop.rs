@@ -158,7 +158,7 @@ fn adaptive_law_makes_a_matched_linear_plant_follow_the_reference_model() {
             x = x.rk4_combine(dt, &dx1, &dx2, &dx3, &dx4);
             s = s.rk4_combine(dt, &ds1, &ds2, &ds3, &ds4);
             if k >= 250_000 {
-                let e = (x - s.x_ref.fixed_rows::<8>(4)).norm();
+                let e = (x - s.x_ref().fixed_rows::<8>(4)).norm();
                 worst = worst.max(e);
             }
         }

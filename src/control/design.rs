@@ -7,7 +7,7 @@
 //! have the altitude sign). Inputs u = [dF, M_x, M_y, M_z]: thrust deviation from the nominal hover
 //! thrust (N, positive up) and body moments (N m).
 
-use nalgebra::{DMatrix, SMatrix};
+use nalgebra::{DMatrix, SMatrix, SVector, Vector4};
 use serde::{Deserialize, Serialize};
 
 use crate::linalg::{self, LinalgError};
@@ -132,6 +132,35 @@ impl DesignModel {
     pub fn a_ref(&self, k_lqr: &Mat4x12) -> Mat12 {
         self.a - self.b * k_lqr
     }
+
+    /// A x using the structure of A (two shifted identity blocks): what the simulation loop uses
+    /// instead of a dense 12 x 12 product. Equal to `self.a * x` exactly.
+    #[inline]
+    pub fn a_times(&self, x: &SVector<f64, N_X>) -> SVector<f64, N_X> {
+        let mut out = SVector::<f64, N_X>::zeros();
+        for i in 0..8 {
+            out[i] = x[i + 4];
+        }
+        out
+    }
+
+    /// B u using the structure of B (diagonal in the rate rows). Equal to `self.b * u` exactly.
+    #[inline]
+    pub fn b_times(&self, u: &Vector4<f64>) -> SVector<f64, N_X> {
+        let mut out = SVector::<f64, N_X>::zeros();
+        for i in 0..4 {
+            out[8 + i] = self.b[(8 + i, i)] * u[i];
+        }
+        out
+    }
+
+    /// B_ref y_c = [-y_c; 0]. Equal to `self.b_ref * y_c` exactly.
+    #[inline]
+    pub fn b_ref_times(&self, y_c: &Vector4<f64>) -> SVector<f64, N_X> {
+        let mut out = SVector::<f64, N_X>::zeros();
+        out.fixed_rows_mut::<4>(0).copy_from(&(-y_c));
+        out
+    }
 }
 
 /// Result of the closed-loop reference model design of eq. 24.
@@ -194,6 +223,19 @@ mod tests {
         assert_eq!(k[(0, 8)], 5.4);
         assert_eq!(k[(3, 11)], 0.68);
         assert_eq!(k.iter().filter(|v| **v != 0.0).count(), 12);
+    }
+
+    #[test]
+    fn structured_products_equal_the_dense_ones_exactly() {
+        let d = DesignModel::new(&VehicleParams::paper_true());
+        let x = SVector::<f64, N_X>::from_fn(|i, _| (i as f64 * 0.37).sin() * 3.0);
+        let u = Vector4::new(0.3, -1.7, 2.2, 0.01);
+        assert_eq!(d.a_times(&x), d.a * x);
+        assert_eq!(d.b_times(&u), d.b * u);
+        assert_eq!(d.b_ref_times(&u), d.b_ref * u);
+        // A (the design has no structure beyond these entries)
+        assert_eq!(d.a.iter().filter(|v| **v != 0.0).count(), 8);
+        assert_eq!(d.b.iter().filter(|v| **v != 0.0).count(), 4);
     }
 
     #[test]

@@ -4,6 +4,7 @@
 use nalgebra::Vector4;
 use serde::{Deserialize, Serialize};
 
+use super::blocks::ChannelGain;
 use super::design::{DesignModel, LqrWeights, Mat4x12, k_lqr_paper};
 use super::{ControlOutput, Controller, design_state};
 use crate::linalg::LinalgError;
@@ -34,6 +35,8 @@ pub struct LqrSettings {
 pub struct Lqr {
     pub design: DesignModel,
     pub k_lqr: Mat4x12,
+    /// K_LQR by channel, for the simulation loop.
+    pub k_blocks: ChannelGain,
 }
 
 impl Lqr {
@@ -43,13 +46,19 @@ impl Lqr {
             GainSource::Computed => design.lqr_gain(&settings.weights)?,
             GainSource::Paper => k_lqr_paper(),
         };
-        Ok(Self { design, k_lqr })
+        let k_blocks = ChannelGain::from_dense(&k_lqr).ok_or(LinalgError::Coupled("LQR gain"))?;
+        Ok(Self {
+            design,
+            k_lqr,
+            k_blocks,
+        })
     }
 
     /// u_bl = -K x for integrator state `e_i`, and e_I_dot = y - y_c.
+    #[inline]
     pub fn baseline(&self, meas: &Measurement, y_c: &Vector4<f64>, e_i: &Vector4<f64>) -> (Vector4<f64>, Vector4<f64>) {
         let x = design_state(e_i, meas);
-        (-(self.k_lqr * x), meas.outputs() - y_c)
+        (-self.k_blocks.mul(&x), meas.outputs() - y_c)
     }
 }
 
@@ -60,6 +69,7 @@ impl Controller for Lqr {
         Vector4::zeros()
     }
 
+    #[inline]
     fn evaluate(&self, meas: &Measurement, y_c: &Vector4<f64>, e_i: &Self::State) -> (ControlOutput, Self::State) {
         let (u_bl, e_i_dot) = self.baseline(meas, y_c, e_i);
         (ControlOutput { u: u_bl, u_bl }, e_i_dot)

@@ -6,6 +6,7 @@
 //! - [`lqr`]: LQR with integral action (eq. 13-21), the baseline.
 //! - [`mrac`]: closed-loop reference model MRAC augmenting that LQR (eq. 22-36).
 
+pub mod blocks;
 pub mod design;
 pub mod lqr;
 pub mod mrac;
@@ -58,6 +59,7 @@ pub trait Controller {
 
 /// Design state x = [e_I; z, phi, theta, psi; z_dot, p, q, r] of eq. 15 from a measurement and the
 /// integrated tracking errors.
+#[inline]
 pub fn design_state(e_i: &Vector4<f64>, meas: &Measurement) -> SVector<f64, N_X> {
     let mut x = SVector::<f64, N_X>::zeros();
     x.fixed_rows_mut::<4>(0).copy_from(e_i);
@@ -88,6 +90,7 @@ impl Mixer {
     }
 
     /// Motor thrust commands (N) for a virtual input, before saturation.
+    #[inline]
     pub fn thrusts(&self, u: &Vector4<f64>) -> Vector4<f64> {
         self.alloc_inv * Vector4::new(self.hover_thrust_total + u[0], u[1], u[2], u[3])
     }

@@ -12,6 +12,7 @@
 use nalgebra::{SMatrix, SVector, Vector4};
 use serde::{Deserialize, Serialize};
 
+use super::blocks::{ChannelBlocks, ChannelGain};
 use super::design::{self, DesignModel, Mat12, Mat12x4, N_X, l_v_paper};
 use super::lqr::{Lqr, LqrSettings};
 use super::{ControlOutput, Controller, design_state};
@@ -106,35 +107,67 @@ impl Default for MracSettings {
     }
 }
 
-/// MRAC controller state: integrators, reference model state, adaptive parameters.
+/// Length of the MRAC controller state: e_I (4), x_ref (12), Theta_hat (17 x 4, column-major).
+pub const N_MRAC_STATE: usize = 4 + N_X + N_PHI_BAR * 4;
+const X_REF: usize = 4;
+const THETA: usize = 4 + N_X;
+
+/// MRAC controller state: integrators, reference model state and adaptive parameters, stored as one
+/// contiguous vector so the integrator works on it in single loops.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct MracState {
-    pub e_i: Vector4<f64>,
-    pub x_ref: SVector<f64, N_X>,
-    pub theta_hat: ThetaHat,
+pub struct MracState(pub SVector<f64, N_MRAC_STATE>);
+
+impl MracState {
+    pub fn new(e_i: &Vector4<f64>, x_ref: &SVector<f64, N_X>, theta_hat: &ThetaHat) -> Self {
+        let mut v = SVector::<f64, N_MRAC_STATE>::zeros();
+        v.fixed_rows_mut::<4>(0).copy_from(e_i);
+        v.fixed_rows_mut::<N_X>(X_REF).copy_from(x_ref);
+        v.as_mut_slice()[THETA..].copy_from_slice(theta_hat.as_slice());
+        Self(v)
+    }
+
+    /// Integrated tracking errors e_I.
+    pub fn e_i(&self) -> Vector4<f64> {
+        self.0.fixed_rows::<4>(0).into_owned()
+    }
+
+    /// Reference model state x_ref.
+    pub fn x_ref(&self) -> SVector<f64, N_X> {
+        self.0.fixed_rows::<N_X>(X_REF).into_owned()
+    }
+
+    /// Theta_hat (17 x 4), a view into the state.
+    pub fn theta_hat(&self) -> nalgebra::SMatrixView<'_, f64, N_PHI_BAR, 4> {
+        nalgebra::SMatrixView::<f64, N_PHI_BAR, 4>::from_slice_generic(
+            &self.0.as_slice()[THETA..],
+            nalgebra::Const,
+            nalgebra::Const,
+        )
+    }
+
+    fn theta_hat_mut(&mut self) -> nalgebra::SMatrixViewMut<'_, f64, N_PHI_BAR, 4> {
+        nalgebra::SMatrixViewMut::<f64, N_PHI_BAR, 4>::from_slice_generic(
+            &mut self.0.as_mut_slice()[THETA..],
+            nalgebra::Const,
+            nalgebra::Const,
+        )
+    }
 }
 
 impl OdeState for MracState {
+    #[inline]
     fn scaled_add(&self, h: f64, k: &Self) -> Self {
-        Self {
-            e_i: self.e_i.scaled_add(h, &k.e_i),
-            x_ref: self.x_ref.scaled_add(h, &k.x_ref),
-            theta_hat: self.theta_hat.scaled_add(h, &k.theta_hat),
-        }
+        Self(self.0.scaled_add(h, &k.0))
     }
 
+    #[inline]
     fn rk4_combine(&self, h: f64, k1: &Self, k2: &Self, k3: &Self, k4: &Self) -> Self {
-        Self {
-            e_i: self.e_i.rk4_combine(h, &k1.e_i, &k2.e_i, &k3.e_i, &k4.e_i),
-            x_ref: self.x_ref.rk4_combine(h, &k1.x_ref, &k2.x_ref, &k3.x_ref, &k4.x_ref),
-            theta_hat: self
-                .theta_hat
-                .rk4_combine(h, &k1.theta_hat, &k2.theta_hat, &k3.theta_hat, &k4.theta_hat),
-        }
+        Self(self.0.rk4_combine(h, &k1.0, &k2.0, &k3.0, &k4.0))
     }
 
+    #[inline]
     fn is_finite(&self) -> bool {
-        self.e_i.is_finite() && self.x_ref.is_finite() && self.theta_hat.is_finite()
+        self.0.is_finite()
     }
 }
 
@@ -142,6 +175,7 @@ impl OdeState for MracState {
 /// [g, |p|p, qr, f_z, f_y, |q|q, rp, f_x, f_z, |r|r, pq, f_y, f_x], where f is the specific force at
 /// the body origin, f = [u_dot - vr + wq + g sin(theta), v_dot - wp + ur - g cos(theta) sin(phi),
 /// w_dot - uq + vp - g cos(theta) cos(phi)] (the brackets of eq. 9 and 16).
+#[inline]
 pub fn regressor(meas: &Measurement, gravity: f64) -> SVector<f64, N_PHI> {
     let (p, q, r) = (meas.rates.x, meas.rates.y, meas.rates.z);
     let f = &meas.specific_force;
@@ -191,6 +225,7 @@ pub fn structure_mask(structure: RegressorStructure) -> ThetaHat {
 /// The projection operator Proj(theta, y) for the convex function
 /// f(theta) = ((1 + eps) |theta|^2 - theta_max^2) / (eps theta_max^2): where f > 0 and y points
 /// outward, the outward component of y is scaled down by f, so |theta| never exceeds theta_max.
+#[inline]
 pub fn project(
     theta: &SVector<f64, N_PHI_BAR>,
     y: &SVector<f64, N_PHI_BAR>,
@@ -217,6 +252,9 @@ pub struct Mrac {
     pub p: Mat12,
     /// P B, precomputed (12 x 4).
     pub p_b: Mat12x4,
+    /// L_v and (P B)ᵀ by channel, for the simulation loop.
+    l_v_blocks: ChannelBlocks,
+    p_b_t_blocks: ChannelGain,
     pub gamma: f64,
     pub mask: ThetaHat,
     pub projection: Option<ProjectionSettings>,
@@ -242,8 +280,12 @@ impl Mrac {
         if !linalg::is_hurwitz(&design::dyn_of(&(a_ref - l_v))) {
             return Err(LinalgError::NoStabilisingSolution);
         }
+        let p_b = p * design.b;
         Ok(Self {
-            p_b: p * design.b,
+            l_v_blocks: ChannelBlocks::from_dense(&l_v).ok_or(LinalgError::Coupled("observer-like gain L_v"))?,
+            p_b_t_blocks: ChannelGain::from_dense_transpose(&p_b)
+                .ok_or(LinalgError::Coupled("adaptive-law matrix P B"))?,
+            p_b,
             baseline,
             a_ref,
             l_v,
@@ -261,70 +303,71 @@ impl Controller for Mrac {
 
     fn initial_state(&self, meas: &Measurement) -> Self::State {
         // The reference model starts where the plant is, so e(0) = 0.
-        MracState {
-            e_i: Vector4::zeros(),
-            x_ref: design_state(&Vector4::zeros(), meas),
-            theta_hat: ThetaHat::zeros(),
-        }
+        MracState::new(
+            &Vector4::zeros(),
+            &design_state(&Vector4::zeros(), meas),
+            &ThetaHat::zeros(),
+        )
     }
 
+    #[inline]
     fn evaluate(&self, meas: &Measurement, y_c: &Vector4<f64>, s: &Self::State) -> (ControlOutput, Self::State) {
-        let x = design_state(&s.e_i, meas);
-        let u_bl = -(self.baseline.k_lqr * x);
-        let e_i_dot = meas.outputs() - y_c;
+        let x = design_state(&s.e_i(), meas);
+        let x_ref = s.x_ref();
+        let theta_hat = s.theta_hat();
+        let k = &self.baseline.k_blocks;
+        let u_bl = -k.mul(&x);
 
         let mut phi_bar = SVector::<f64, N_PHI_BAR>::zeros();
         phi_bar.fixed_rows_mut::<4>(0).copy_from(&u_bl);
         phi_bar
             .fixed_rows_mut::<N_PHI>(4)
             .copy_from(&regressor(meas, self.gravity));
-        let u_ad = -(s.theta_hat.tr_mul(&phi_bar));
+        let u_ad = -(theta_hat.tr_mul(&phi_bar));
 
-        let e = x - s.x_ref;
-        let x_ref_dot = self.a_ref * s.x_ref + self.baseline.design.b_ref * y_c + self.l_v * e;
+        let e = x - x_ref;
+        // A_ref x_ref = A x_ref - B (K x_ref), with the structured products of the design model.
+        let design = &self.baseline.design;
+        let x_ref_dot =
+            design.a_times(&x_ref) - design.b_times(&k.mul(&x_ref)) + design.b_ref_times(y_c) + self.l_v_blocks.mul(&e);
 
-        // Theta_hat_dot = Gamma Phi_bar (e^T P B), column j scaled by (B^T P e)_j.
-        let e_pb = self.p_b.tr_mul(&e);
-        let mut theta_dot = (phi_bar * e_pb.transpose() * self.gamma).component_mul(&self.mask);
-        if let Some(proj) = &self.projection {
-            for j in 0..4 {
-                let col = project(
-                    &s.theta_hat.column(j).into_owned(),
-                    &theta_dot.column(j).into_owned(),
-                    proj,
-                );
-                theta_dot.set_column(j, &col);
+        // Theta_hat_dot = Gamma Phi_bar (e^T P B): column j is Gamma (B^T P e)_j Phi_bar, masked.
+        let e_pb = self.p_b_t_blocks.mul(&e) * self.gamma;
+        let mut d = SVector::<f64, N_MRAC_STATE>::zeros();
+        d.fixed_rows_mut::<4>(0).copy_from(&(meas.outputs() - y_c));
+        d.fixed_rows_mut::<N_X>(X_REF).copy_from(&x_ref_dot);
+        for j in 0..4 {
+            let mut col = phi_bar.component_mul(&self.mask.column(j)) * e_pb[j];
+            if let Some(proj) = &self.projection {
+                col = project(&theta_hat.column(j).into_owned(), &col, proj);
             }
+            d.fixed_rows_mut::<N_PHI_BAR>(THETA + j * N_PHI_BAR).copy_from(&col);
         }
-        (
-            ControlOutput { u: u_bl + u_ad, u_bl },
-            MracState {
-                e_i: e_i_dot,
-                x_ref: x_ref_dot,
-                theta_hat: theta_dot,
-            },
-        )
+        (ControlOutput { u: u_bl + u_ad, u_bl }, MracState(d))
     }
 
+    #[inline]
     fn after_step(&self, s: &mut Self::State) {
         // The projection operator bounds Theta_hat in continuous time only; a high-gain RK4 step
         // can still leave the ball, so each column is pulled back radially onto it.
         if let Some(proj) = &self.projection {
+            let mut theta = s.theta_hat_mut();
             for j in 0..4 {
-                let n = s.theta_hat.column(j).norm();
+                let n = theta.column(j).norm();
                 if n > proj.theta_max {
-                    s.theta_hat.column_mut(j).scale_mut(proj.theta_max / n);
+                    theta.column_mut(j).scale_mut(proj.theta_max / n);
                 }
             }
         }
     }
 
+    #[inline]
     fn theta_hat_norm(&self, s: &Self::State) -> f64 {
-        s.theta_hat.norm()
+        s.theta_hat().norm()
     }
 
     fn reference_outputs(&self, s: &Self::State) -> Option<Vector4<f64>> {
-        Some(s.x_ref.fixed_rows::<4>(4).into_owned())
+        Some(s.0.fixed_rows::<4>(X_REF + 4).into_owned())
     }
 }
 
