@@ -3,36 +3,39 @@
 
 use nalgebra::SMatrix;
 
-/// A state an explicit Runge-Kutta method can integrate: copyable, with the linear combinations RK4
-/// needs.
+/// A state an explicit Runge-Kutta method can integrate: copyable, with the in-place linear
+/// combinations RK4 needs.
 pub trait OdeState: Copy {
-    /// self + h k.
-    fn scaled_add(&self, h: f64, k: &Self) -> Self;
-    /// self + h/6 (k1 + 2 k2 + 2 k3 + k4).
-    fn rk4_combine(&self, h: f64, k1: &Self, k2: &Self, k3: &Self, k4: &Self) -> Self;
+    /// self = x + h k.
+    fn set_axpy(&mut self, x: &Self, h: f64, k: &Self);
+    /// self += h/6 (k1 + 2 k2 + 2 k3 + k4).
+    fn add_rk4(&mut self, h: f64, k1: &Self, k2: &Self, k3: &Self, k4: &Self);
     /// True when every component is finite.
     fn is_finite(&self) -> bool;
+
+    /// x + h k, by value (for tests and setup code).
+    fn scaled_add(&self, h: f64, k: &Self) -> Self {
+        let mut out = *self;
+        out.set_axpy(self, h, k);
+        out
+    }
 }
 
 impl<const R: usize, const C: usize> OdeState for SMatrix<f64, R, C> {
     #[inline]
-    fn scaled_add(&self, h: f64, k: &Self) -> Self {
-        let mut out = *self;
-        for (o, k) in out.as_mut_slice().iter_mut().zip(k.as_slice()) {
-            *o += h * k;
+    fn set_axpy(&mut self, x: &Self, h: f64, k: &Self) {
+        for ((o, x), k) in self.as_mut_slice().iter_mut().zip(x.as_slice()).zip(k.as_slice()) {
+            *o = x + h * k;
         }
-        out
     }
 
     #[inline]
-    fn rk4_combine(&self, h: f64, k1: &Self, k2: &Self, k3: &Self, k4: &Self) -> Self {
-        let mut out = *self;
+    fn add_rk4(&mut self, h: f64, k1: &Self, k2: &Self, k3: &Self, k4: &Self) {
         let h6 = h / 6.0;
         let (k1, k2, k3, k4) = (k1.as_slice(), k2.as_slice(), k3.as_slice(), k4.as_slice());
-        for (i, o) in out.as_mut_slice().iter_mut().enumerate() {
+        for (i, o) in self.as_mut_slice().iter_mut().enumerate() {
             *o += h6 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
         }
-        out
     }
 
     #[inline]
@@ -43,21 +46,46 @@ impl<const R: usize, const C: usize> OdeState for SMatrix<f64, R, C> {
     }
 }
 
-/// One RK4 step of x_dot = f(x) from `x` with step `h`; `k1` is f(x), already evaluated by the caller
-/// (the simulation reads its diagnostics from that evaluation).
-#[inline]
-pub fn rk4_step_with_k1<S: OdeState>(x: &S, k1: &S, h: f64, mut f: impl FnMut(&S) -> S) -> S {
-    let k2 = f(&x.scaled_add(0.5 * h, k1));
-    let k3 = f(&x.scaled_add(0.5 * h, &k2));
-    let k4 = f(&x.scaled_add(h, &k3));
-    x.rk4_combine(h, k1, &k2, &k3, &k4)
+/// Scratch space of the classical RK4 method, allocated once per simulation on the stack.
+pub struct Rk4<S> {
+    tmp: S,
+    k2: S,
+    k3: S,
+    k4: S,
 }
 
-/// One RK4 step of x_dot = f(x).
-#[inline]
+impl<S: OdeState> Rk4<S> {
+    /// Scratch states shaped like `x`.
+    pub fn new(x: &S) -> Self {
+        Self {
+            tmp: *x,
+            k2: *x,
+            k3: *x,
+            k4: *x,
+        }
+    }
+
+    /// One step of x_dot = f(x) from `x` (updated in place) with step `h`; `k1` is f(x), already
+    /// evaluated by the caller (the simulation reads its diagnostics from that evaluation).
+    /// `f(state, derivative)` writes the derivative.
+    #[inline]
+    pub fn step(&mut self, x: &mut S, k1: &S, h: f64, mut f: impl FnMut(&S, &mut S)) {
+        self.tmp.set_axpy(x, 0.5 * h, k1);
+        f(&self.tmp, &mut self.k2);
+        self.tmp.set_axpy(x, 0.5 * h, &self.k2);
+        f(&self.tmp, &mut self.k3);
+        self.tmp.set_axpy(x, h, &self.k3);
+        f(&self.tmp, &mut self.k4);
+        x.add_rk4(h, k1, &self.k2, &self.k3, &self.k4);
+    }
+}
+
+/// One RK4 step of x_dot = f(x), by value (tests, benchmarks, setup code).
 pub fn rk4_step<S: OdeState>(x: &S, h: f64, mut f: impl FnMut(&S) -> S) -> S {
     let k1 = f(x);
-    rk4_step_with_k1(x, &k1, h, f)
+    let mut out = *x;
+    Rk4::new(x).step(&mut out, &k1, h, |s, d| *d = f(s));
+    out
 }
 
 #[cfg(test)]

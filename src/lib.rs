@@ -19,4 +19,5 @@ pub mod plant;
 pub mod report;
 pub mod scenario;
 pub mod sim;
+pub mod small;
 pub mod vehicle;

@@ -18,6 +18,7 @@
 
 use nalgebra::{Matrix3, Matrix4, Matrix6, SVector, Vector3, Vector4, Vector6};
 
+use crate::small::{put, rows};
 use crate::vehicle::{MOTORS, ParamError, VehicleParams};
 
 /// Number of plant states: position (3), body velocity (3), quaternion (4), body rates (3), motor
@@ -89,9 +90,10 @@ pub fn rotation(q: &Vector4<f64>) -> Matrix3<f64> {
 /// ZYX Euler angles [phi, theta, psi] (rad) of a body -> NED rotation matrix.
 #[inline]
 pub fn euler_from_rotation(r: &Matrix3<f64>) -> Vector3<f64> {
-    let phi = r[(2, 1)].atan2(r[(2, 2)]);
-    let theta = -r[(2, 0)].clamp(-1.0, 1.0).asin();
-    let psi = r[(1, 0)].atan2(r[(0, 0)]);
+    // libm (a port of musl) rather than the platform's libm: the same bits on every machine.
+    let phi = libm::atan2(r[(2, 1)], r[(2, 2)]);
+    let theta = -libm::asin(r[(2, 0)].clamp(-1.0, 1.0));
+    let psi = libm::atan2(r[(1, 0)], r[(0, 0)]);
     Vector3::new(phi, theta, psi)
 }
 
@@ -221,7 +223,7 @@ impl Plant {
     /// Motor-lag derivative: T_i_dot = (T_cmd,i - T_i) / tau, unit DC gain (erratum E4 on eq. 8).
     #[inline]
     pub fn motor_rates(&self, x: &PlantState, thrust_cmd_clipped: &Vector4<f64>) -> Vector4<f64> {
-        (thrust_cmd_clipped - x.fixed_rows::<4>(THRUST)) / self.params.tau_motor
+        (thrust_cmd_clipped - rows::<4>(x.as_slice(), THRUST)) / self.params.tau_motor
     }
 
     /// Body-frame force (N) and moment about the origin (N m) of the rotors, eq. 7 with gamma:
@@ -248,10 +250,11 @@ impl Plant {
     #[inline]
     pub fn rigid_body_rates(&self, x: &PlantState, gamma: &Vector4<f64>) -> RigidBodyRates {
         let p = &self.params;
-        let v = x.fixed_rows::<3>(VEL).into_owned();
-        let q = x.fixed_rows::<4>(QUAT).into_owned();
-        let w = x.fixed_rows::<3>(RATE).into_owned();
-        let thrust = x.fixed_rows::<4>(THRUST).into_owned();
+        let xs = x.as_slice();
+        let v = rows::<3>(xs, VEL);
+        let q = rows::<4>(xs, QUAT);
+        let w = rows::<3>(xs, RATE);
+        let thrust = rows::<4>(xs, THRUST);
         let rot = rotation(&q);
 
         let (f_g, m_g) = self.gravity_wrench(&rot);
@@ -273,8 +276,8 @@ impl Plant {
         let moment = m_g + m_t + m_a - w.cross(&(self.inertia * w)) - m * self.r_g.cross(&w_x_v);
         let rhs = Vector6::new(force.x, force.y, force.z, moment.x, moment.y, moment.z);
         let acc = self.mass_matrix_inv * rhs;
-        let vel_dot = acc.fixed_rows::<3>(0).into_owned();
-        let rate_dot = acc.fixed_rows::<3>(3).into_owned();
+        let vel_dot = rows::<3>(acc.as_slice(), 0);
+        let rate_dot = rows::<3>(acc.as_slice(), 3);
 
         let quat_dot = 0.5
             * Vector4::new(
@@ -297,20 +300,21 @@ impl Plant {
     /// Full plant derivative for given motor effectiveness and clipped thrust commands.
     pub fn derivative(&self, x: &PlantState, gamma: &Vector4<f64>, thrust_cmd_clipped: &Vector4<f64>) -> PlantState {
         let rb = self.rigid_body_rates(x, gamma);
-        assemble_derivative(&rb, &self.motor_rates(x, thrust_cmd_clipped))
+        let mut dx = PlantState::zeros();
+        assemble_derivative(&rb, &self.motor_rates(x, thrust_cmd_clipped), &mut dx);
+        dx
     }
 }
 
 /// Stacks the rigid-body and motor derivatives into a plant-state derivative.
 #[inline]
-pub fn assemble_derivative(rb: &RigidBodyRates, motor_rates: &Vector4<f64>) -> PlantState {
-    let mut dx = PlantState::zeros();
-    dx.fixed_rows_mut::<3>(POS).copy_from(&rb.pos_dot);
-    dx.fixed_rows_mut::<3>(VEL).copy_from(&rb.vel_dot);
-    dx.fixed_rows_mut::<4>(QUAT).copy_from(&rb.quat_dot);
-    dx.fixed_rows_mut::<3>(RATE).copy_from(&rb.rate_dot);
-    dx.fixed_rows_mut::<4>(THRUST).copy_from(motor_rates);
-    dx
+pub fn assemble_derivative(rb: &RigidBodyRates, motor_rates: &Vector4<f64>, dx: &mut PlantState) {
+    let d = dx.as_mut_slice();
+    put(d, POS, &rb.pos_dot);
+    put(d, VEL, &rb.vel_dot);
+    put(d, QUAT, &rb.quat_dot);
+    put(d, RATE, &rb.rate_dot);
+    put(d, THRUST, motor_rates);
 }
 
 /// Renormalises the quaternion of a state (done after every integration step; the drift per 1 ms
@@ -349,8 +353,8 @@ impl Measurement {
             z: -x[POS + 2],
             euler: euler_from_rotation(&rb.rotation),
             z_dot: -rb.pos_dot.z,
-            velocity: x.fixed_rows::<3>(VEL).into_owned(),
-            rates: x.fixed_rows::<3>(RATE).into_owned(),
+            velocity: rows::<3>(x.as_slice(), VEL),
+            rates: rows::<3>(x.as_slice(), RATE),
             specific_force: rb.specific_force,
         }
     }

@@ -9,7 +9,7 @@
 use nalgebra::{Vector3, Vector4};
 
 use crate::control::{BuiltController, ControlOutput, Controller, Mixer};
-use crate::integrator::{OdeState, rk4_step_with_k1};
+use crate::integrator::{OdeState, Rk4};
 use crate::metrics::{DivergenceReason, GridObservation, MetricsAccumulator, Outcome, RunMetrics};
 use crate::plant::{self, Measurement, Plant, PlantState};
 use crate::scenario::Scenario;
@@ -23,21 +23,18 @@ pub struct ClosedLoopState<S> {
 
 impl<S: OdeState> OdeState for ClosedLoopState<S> {
     #[inline]
-    fn scaled_add(&self, h: f64, k: &Self) -> Self {
-        Self {
-            plant: self.plant.scaled_add(h, &k.plant),
-            ctrl: self.ctrl.scaled_add(h, &k.ctrl),
-        }
+    fn set_axpy(&mut self, x: &Self, h: f64, k: &Self) {
+        self.plant.set_axpy(&x.plant, h, &k.plant);
+        self.ctrl.set_axpy(&x.ctrl, h, &k.ctrl);
     }
 
     #[inline]
-    fn rk4_combine(&self, h: f64, k1: &Self, k2: &Self, k3: &Self, k4: &Self) -> Self {
-        Self {
-            plant: self.plant.rk4_combine(h, &k1.plant, &k2.plant, &k3.plant, &k4.plant),
-            ctrl: self.ctrl.rk4_combine(h, &k1.ctrl, &k2.ctrl, &k3.ctrl, &k4.ctrl),
-        }
+    fn add_rk4(&mut self, h: f64, k1: &Self, k2: &Self, k3: &Self, k4: &Self) {
+        self.plant.add_rk4(h, &k1.plant, &k2.plant, &k3.plant, &k4.plant);
+        self.ctrl.add_rk4(h, &k1.ctrl, &k2.ctrl, &k3.ctrl, &k4.ctrl);
     }
 
+    #[inline]
     fn is_finite(&self) -> bool {
         self.plant.is_finite() && self.ctrl.is_finite()
     }
@@ -83,7 +80,6 @@ pub struct RunResult {
 }
 
 struct Evaluation {
-    deriv_plant: PlantState,
     meas: Measurement,
     control: ControlOutput,
     thrust_cmd_raw: Vector4<f64>,
@@ -91,6 +87,7 @@ struct Evaluation {
     saturated: bool,
 }
 
+/// The closed-loop derivative at `x`, written into `dx`, and what the metrics see of it.
 #[inline]
 fn evaluate<C: Controller>(
     plant: &Plant,
@@ -99,29 +96,23 @@ fn evaluate<C: Controller>(
     x: &ClosedLoopState<C::State>,
     y_c: &Vector4<f64>,
     gamma: &Vector4<f64>,
-) -> (ClosedLoopState<C::State>, Evaluation) {
+    dx: &mut ClosedLoopState<C::State>,
+) -> Evaluation {
     // The rigid-body accelerations depend on the motor-lag state only, so the specific force the
     // regressor needs is known before the controller runs: no algebraic loop.
     let rb = plant.rigid_body_rates(&x.plant, gamma);
     let meas = Measurement::new(&x.plant, &rb);
-    let (control, d_ctrl) = ctrl.evaluate(&meas, y_c, &x.ctrl);
+    let control = ctrl.evaluate(&meas, y_c, &x.ctrl, &mut dx.ctrl);
     let thrust_cmd_raw = mixer.thrusts(&control.u);
     let (thrust_cmd, saturated) = plant.saturate(&thrust_cmd_raw);
-    let deriv_plant = plant::assemble_derivative(&rb, &plant.motor_rates(&x.plant, &thrust_cmd));
-    (
-        ClosedLoopState {
-            plant: deriv_plant,
-            ctrl: d_ctrl,
-        },
-        Evaluation {
-            deriv_plant,
-            meas,
-            control,
-            thrust_cmd_raw,
-            thrust_cmd,
-            saturated,
-        },
-    )
+    plant::assemble_derivative(&rb, &plant.motor_rates(&x.plant, &thrust_cmd), &mut dx.plant);
+    Evaluation {
+        meas,
+        control,
+        thrust_cmd_raw,
+        thrust_cmd,
+        saturated,
+    }
 }
 
 #[inline]
@@ -134,7 +125,7 @@ fn check_limits(
 ) -> Option<DivergenceReason> {
     let lim = &scenario.limits;
     let m = &eval.meas;
-    if !finite || !eval.deriv_plant.is_finite() || !eval.thrust_cmd_raw.is_finite() || !theta_norm.is_finite() {
+    if !finite || !eval.thrust_cmd_raw.is_finite() || !theta_norm.is_finite() {
         return Some(DivergenceReason::NonFinite);
     }
     if m.euler.x.abs() > lim.max_tilt_rad || m.euler.y.abs() > lim.max_tilt_rad {
@@ -171,6 +162,8 @@ pub fn simulate<C: Controller, R: Recorder>(
         plant: plant0,
         ctrl: ctrl.initial_state(&Measurement::new(&plant0, &rb0)),
     };
+    let mut k1 = x;
+    let mut rk4 = Rk4::new(&x);
 
     let mut gamma = Vector4::from(plant.params().gamma);
     let mut y_c = Vector4::zeros();
@@ -191,7 +184,7 @@ pub fn simulate<C: Controller, R: Recorder>(
             next_fault += 1;
         }
         let t_s = k as f64 * dt;
-        let (k1, eval) = evaluate(plant, mixer, ctrl, &x, &y_c, &gamma);
+        let eval = evaluate(plant, mixer, ctrl, &x, &y_c, &gamma, &mut k1);
         let theta_hat_norm = ctrl.theta_hat_norm(&x.ctrl);
         let error = eval.meas.outputs() - y_c;
         acc.observe(&GridObservation {
@@ -214,14 +207,16 @@ pub fn simulate<C: Controller, R: Recorder>(
             gamma,
             theta_hat_norm,
         });
-        if let Some(reason) = check_limits(scenario, &eval, &y_c, theta_hat_norm, x.is_finite()) {
+        if let Some(reason) = check_limits(scenario, &eval, &y_c, theta_hat_norm, x.is_finite() && k1.is_finite()) {
             outcome = Outcome::Diverged { reason, t_s };
             break;
         }
         if k == n_steps {
             break;
         }
-        x = rk4_step_with_k1(&x, &k1, dt, |s| evaluate(plant, mixer, ctrl, s, &y_c, &gamma).0);
+        rk4.step(&mut x, &k1, dt, |s, d| {
+            evaluate(plant, mixer, ctrl, s, &y_c, &gamma, d);
+        });
         plant::normalize_attitude(&mut x.plant);
         ctrl.after_step(&mut x.ctrl);
     }
@@ -241,7 +236,8 @@ pub fn simulate_built<R: Recorder>(
 ) -> RunResult {
     match ctrl {
         BuiltController::Lqr(c) => simulate(plant, mixer, c.as_ref(), scenario, recorder),
-        BuiltController::Mrac(c) => simulate(plant, mixer, c.as_ref(), scenario, recorder),
+        BuiltController::MracBlock(c) => simulate(plant, mixer, c.as_ref(), scenario, recorder),
+        BuiltController::MracDense(c) => simulate(plant, mixer, c.as_ref(), scenario, recorder),
     }
 }
 

@@ -7,9 +7,9 @@ use nalgebra::{SVector, Vector3, Vector4};
 use quadmc::campaign::Campaign;
 use quadmc::control::design::DesignModel;
 use quadmc::control::lqr::{GainSource, Lqr, LqrSettings};
-use quadmc::control::mrac::{LvSource, Mrac, MracSettings, ProjectionSettings, RegressorStructure};
+use quadmc::control::mrac::{LvSource, MracBlock, MracSettings, ProjectionSettings, RegressorStructure};
 use quadmc::control::{Controller, ControllerSettings, Mixer};
-use quadmc::integrator::OdeState;
+use quadmc::integrator::{OdeState, rk4_step};
 use quadmc::metrics::{DivergenceReason, Outcome};
 use quadmc::plant::{Measurement, Plant};
 use quadmc::scenario::Scenario;
@@ -105,6 +105,24 @@ fn simulation_is_deterministic_to_the_bit() {
     assert_eq!(format!("{a:?}"), format!("{b:?}"));
 }
 
+/// Plant and controller state of the linear test plant, integrated as one.
+#[derive(Clone, Copy)]
+struct Pair<S>(SVector<f64, 8>, S);
+
+impl<S: OdeState> OdeState for Pair<S> {
+    fn set_axpy(&mut self, x: &Self, h: f64, k: &Self) {
+        self.0.set_axpy(&x.0, h, &k.0);
+        self.1.set_axpy(&x.1, h, &k.1);
+    }
+    fn add_rk4(&mut self, h: f64, k1: &Self, k2: &Self, k3: &Self, k4: &Self) {
+        self.0.add_rk4(h, &k1.0, &k2.0, &k3.0, &k4.0);
+        self.1.add_rk4(h, &k1.1, &k2.1, &k3.1, &k4.1);
+    }
+    fn is_finite(&self) -> bool {
+        self.0.is_finite() && self.1.is_finite()
+    }
+}
+
 /// The linear design plant with a matched uncertainty (the assumptions of eq. 11-13) and no motor
 /// lag: the adaptive law must drive the plant onto its reference model.
 #[test]
@@ -124,7 +142,7 @@ fn adaptive_law_makes_a_matched_linear_plant_follow_the_reference_model() {
     };
     // Tracking error of the plant against the reference model over the last 5 s of 30 s.
     let run = |gamma: f64| -> f64 {
-        let m = Mrac::new(
+        let m = MracBlock::new(
             &nominal,
             &MracSettings {
                 gamma,
@@ -142,21 +160,20 @@ fn adaptive_law_makes_a_matched_linear_plant_follow_the_reference_model() {
             } else {
                 Vector4::zeros()
             };
-            let f = |x: &SVector<f64, 8>, s: &<Mrac as Controller>::State| {
-                let (out, ds) = m.evaluate(&meas(x), &y_c, s);
+            // Plant and controller integrated together with the crate's RK4.
+            let f = |z: &(SVector<f64, 8>, <MracBlock as Controller>::State)| {
+                let (x, s) = (&z.0, &z.1);
+                let mut ds = *s;
+                let out = m.evaluate(&meas(x), &y_c, s, &mut ds);
                 let mut dx = SVector::<f64, 8>::zeros();
                 for i in 0..4 {
                     dx[i] = x[4 + i];
                     dx[4 + i] = b_p[i] * lambda[i] * (out.u[i] + bias[i]);
                 }
-                (dx, ds)
+                Pair(dx, ds)
             };
-            let (dx1, ds1) = f(&x, &s);
-            let (dx2, ds2) = f(&x.scaled_add(dt / 2.0, &dx1), &s.scaled_add(dt / 2.0, &ds1));
-            let (dx3, ds3) = f(&x.scaled_add(dt / 2.0, &dx2), &s.scaled_add(dt / 2.0, &ds2));
-            let (dx4, ds4) = f(&x.scaled_add(dt, &dx3), &s.scaled_add(dt, &ds3));
-            x = x.rk4_combine(dt, &dx1, &dx2, &dx3, &dx4);
-            s = s.rk4_combine(dt, &ds1, &ds2, &ds3, &ds4);
+            let next = rk4_step(&Pair(x, s), dt, |p| f(&(p.0, p.1)));
+            (x, s) = (next.0, next.1);
             if k >= 250_000 {
                 let e = (x - s.x_ref().fixed_rows::<8>(4)).norm();
                 worst = worst.max(e);

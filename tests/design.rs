@@ -3,7 +3,7 @@
 
 use nalgebra::DMatrix;
 use quadmc::control::design::{self, DesignModel, LqrWeights, Mat12, dyn_of, k_lqr_paper, observer_design};
-use quadmc::control::mrac::{LvSource, Mrac, MracSettings};
+use quadmc::control::mrac::{LvSource, MracBlock, MracSettings};
 use quadmc::linalg;
 use quadmc::vehicle::VehicleParams;
 use serde_json::Value;
@@ -154,7 +154,7 @@ fn lyapunov_solution_for_classical_mrac_matches_scipy() {
     assert!(res < 1e-10, "Lyapunov residual {res:e}");
     assert!((dyn_of(&x) - matrix(&r["lyap_classical"]["X"])).amax() < 1e-8);
     // The MRAC with L_v = 0 uses exactly this P.
-    let m = Mrac::new(
+    let m = MracBlock::new(
         &VehicleParams::paper_nominal(),
         &MracSettings {
             l_v: LvSource::Zero,

@@ -70,8 +70,15 @@ impl Controller for Lqr {
     }
 
     #[inline]
-    fn evaluate(&self, meas: &Measurement, y_c: &Vector4<f64>, e_i: &Self::State) -> (ControlOutput, Self::State) {
+    fn evaluate(
+        &self,
+        meas: &Measurement,
+        y_c: &Vector4<f64>,
+        e_i: &Self::State,
+        d_e_i: &mut Self::State,
+    ) -> ControlOutput {
         let (u_bl, e_i_dot) = self.baseline(meas, y_c, e_i);
-        (ControlOutput { u: u_bl, u_bl }, e_i_dot)
+        *d_e_i = e_i_dot;
+        ControlOutput { u: u_bl, u_bl }
     }
 }

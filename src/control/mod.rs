@@ -37,9 +37,15 @@ pub trait Controller {
     /// Controller state at t = 0 for the first measurement.
     fn initial_state(&self, meas: &Measurement) -> Self::State;
 
-    /// Control output and the controller-state derivative for a measurement and the command
-    /// y_c = [z (m), phi, theta, psi (rad)].
-    fn evaluate(&self, meas: &Measurement, y_c: &Vector4<f64>, state: &Self::State) -> (ControlOutput, Self::State);
+    /// Control output for a measurement and the command y_c = [z (m), phi, theta, psi (rad)];
+    /// writes the controller-state derivative into `d_state`.
+    fn evaluate(
+        &self,
+        meas: &Measurement,
+        y_c: &Vector4<f64>,
+        state: &Self::State,
+        d_state: &mut Self::State,
+    ) -> ControlOutput;
 
     /// Applied to the controller state after every integration step (default: nothing). The MRAC
     /// clamps Theta_hat to its projection bound here, which makes the bound hold exactly in
@@ -61,13 +67,10 @@ pub trait Controller {
 /// integrated tracking errors.
 #[inline]
 pub fn design_state(e_i: &Vector4<f64>, meas: &Measurement) -> SVector<f64, N_X> {
-    let mut x = SVector::<f64, N_X>::zeros();
-    x.fixed_rows_mut::<4>(0).copy_from(e_i);
-    x[4] = meas.z;
-    x.fixed_rows_mut::<3>(5).copy_from(&meas.euler);
-    x[8] = meas.z_dot;
-    x.fixed_rows_mut::<3>(9).copy_from(&meas.rates);
-    x
+    let (e, r) = (&meas.euler, &meas.rates);
+    SVector::<f64, N_X>::from([
+        e_i[0], e_i[1], e_i[2], e_i[3], meas.z, e.x, e.y, e.z, meas.z_dot, r.x, r.y, r.z,
+    ])
 }
 
 /// Maps the virtual input to motor thrust commands through the inverse of the nominal (healthy,
@@ -115,7 +118,8 @@ pub enum ControllerSettings {
 #[derive(Debug, Clone)]
 pub enum BuiltController {
     Lqr(Box<lqr::Lqr>),
-    Mrac(Box<mrac::Mrac>),
+    MracBlock(Box<mrac::MracBlock>),
+    MracDense(Box<mrac::MracDense>),
 }
 
 impl ControllerSettings {
@@ -123,7 +127,14 @@ impl ControllerSettings {
     pub fn build(&self, nominal: &VehicleParams) -> Result<BuiltController, LinalgError> {
         Ok(match self {
             ControllerSettings::Lqr(s) => BuiltController::Lqr(Box::new(lqr::Lqr::new(nominal, s)?)),
-            ControllerSettings::Mrac(s) => BuiltController::Mrac(Box::new(mrac::Mrac::new(nominal, s)?)),
+            ControllerSettings::Mrac(s) => match s.regressor {
+                mrac::RegressorStructure::Block => {
+                    BuiltController::MracBlock(Box::new(mrac::MracBlock::new(nominal, s)?))
+                }
+                mrac::RegressorStructure::Dense => {
+                    BuiltController::MracDense(Box::new(mrac::MracDense::new(nominal, s)?))
+                }
+            },
         })
     }
 

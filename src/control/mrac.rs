@@ -19,6 +19,7 @@ use super::{ControlOutput, Controller, design_state};
 use crate::integrator::OdeState;
 use crate::linalg::{self, LinalgError};
 use crate::plant::Measurement;
+use crate::small::{put, rows};
 use crate::vehicle::VehicleParams;
 
 /// Number of regressor entries Phi(x) (eq. 16).
@@ -107,67 +108,47 @@ impl Default for MracSettings {
     }
 }
 
-/// Length of the MRAC controller state: e_I (4), x_ref (12), Theta_hat (17 x 4, column-major).
-pub const N_MRAC_STATE: usize = 4 + N_X + N_PHI_BAR * 4;
-const X_REF: usize = 4;
-const THETA: usize = 4 + N_X;
+/// Number of adaptive parameters in the block structure of eq. 16 (16 u_bl entries + 1 + 3 x 4).
+pub const N_BLOCK_PARAMS: usize = 29;
+/// Number of adaptive parameters without structure (17 x 4).
+pub const N_DENSE_PARAMS: usize = N_PHI_BAR * 4;
 
-/// MRAC controller state: integrators, reference model state and adaptive parameters, stored as one
-/// contiguous vector so the integrator works on it in single loops.
+/// MRAC controller state: e_I (4) and x_ref (12) in `core`, and the `P` free entries of Theta_hat
+/// in `theta` (the others are structurally zero and never integrated).
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct MracState(pub SVector<f64, N_MRAC_STATE>);
+pub struct MracState<const P: usize> {
+    pub core: SVector<f64, { 4 + N_X }>,
+    pub theta: SVector<f64, P>,
+}
 
-impl MracState {
-    pub fn new(e_i: &Vector4<f64>, x_ref: &SVector<f64, N_X>, theta_hat: &ThetaHat) -> Self {
-        let mut v = SVector::<f64, N_MRAC_STATE>::zeros();
-        v.fixed_rows_mut::<4>(0).copy_from(e_i);
-        v.fixed_rows_mut::<N_X>(X_REF).copy_from(x_ref);
-        v.as_mut_slice()[THETA..].copy_from_slice(theta_hat.as_slice());
-        Self(v)
-    }
-
+impl<const P: usize> MracState<P> {
     /// Integrated tracking errors e_I.
     pub fn e_i(&self) -> Vector4<f64> {
-        self.0.fixed_rows::<4>(0).into_owned()
+        rows::<4>(self.core.as_slice(), 0)
     }
 
     /// Reference model state x_ref.
     pub fn x_ref(&self) -> SVector<f64, N_X> {
-        self.0.fixed_rows::<N_X>(X_REF).into_owned()
-    }
-
-    /// Theta_hat (17 x 4), a view into the state.
-    pub fn theta_hat(&self) -> nalgebra::SMatrixView<'_, f64, N_PHI_BAR, 4> {
-        nalgebra::SMatrixView::<f64, N_PHI_BAR, 4>::from_slice_generic(
-            &self.0.as_slice()[THETA..],
-            nalgebra::Const,
-            nalgebra::Const,
-        )
-    }
-
-    fn theta_hat_mut(&mut self) -> nalgebra::SMatrixViewMut<'_, f64, N_PHI_BAR, 4> {
-        nalgebra::SMatrixViewMut::<f64, N_PHI_BAR, 4>::from_slice_generic(
-            &mut self.0.as_mut_slice()[THETA..],
-            nalgebra::Const,
-            nalgebra::Const,
-        )
+        rows::<N_X>(self.core.as_slice(), 4)
     }
 }
 
-impl OdeState for MracState {
+impl<const P: usize> OdeState for MracState<P> {
     #[inline]
-    fn scaled_add(&self, h: f64, k: &Self) -> Self {
-        Self(self.0.scaled_add(h, &k.0))
+    fn set_axpy(&mut self, x: &Self, h: f64, k: &Self) {
+        self.core.set_axpy(&x.core, h, &k.core);
+        self.theta.set_axpy(&x.theta, h, &k.theta);
     }
 
     #[inline]
-    fn rk4_combine(&self, h: f64, k1: &Self, k2: &Self, k3: &Self, k4: &Self) -> Self {
-        Self(self.0.rk4_combine(h, &k1.0, &k2.0, &k3.0, &k4.0))
+    fn add_rk4(&mut self, h: f64, k1: &Self, k2: &Self, k3: &Self, k4: &Self) {
+        self.core.add_rk4(h, &k1.core, &k2.core, &k3.core, &k4.core);
+        self.theta.add_rk4(h, &k1.theta, &k2.theta, &k3.theta, &k4.theta);
     }
 
     #[inline]
     fn is_finite(&self) -> bool {
-        self.0.is_finite()
+        (self.core.sum() + self.theta.sum()).is_finite()
     }
 }
 
@@ -242,9 +223,10 @@ pub fn project(
     }
 }
 
-/// The MRAC controller designed on one nominal model.
+/// The MRAC controller designed on one nominal model, with `P` adaptive parameters: the free
+/// entries of Theta_hat, [`N_BLOCK_PARAMS`] for the block structure, [`N_DENSE_PARAMS`] dense.
 #[derive(Debug, Clone, PartialEq)]
-pub struct Mrac {
+pub struct Mrac<const P: usize> {
     pub baseline: Lqr,
     pub a_ref: Mat12,
     pub l_v: Mat12,
@@ -256,13 +238,44 @@ pub struct Mrac {
     l_v_blocks: ChannelBlocks,
     p_b_t_blocks: ChannelGain,
     pub gamma: f64,
-    pub mask: ThetaHat,
+    /// Entry (row of Phi_bar, column = input channel) of Theta_hat that each parameter is, in
+    /// column-major order.
+    pub slots: [(usize, usize); P],
+    /// Row of Phi_bar of each parameter, and where each column's parameters start (slots are
+    /// column-major): the loops below run column by column without scattered accumulation.
+    rows: [usize; P],
+    col_start: [usize; 5],
     pub projection: Option<ProjectionSettings>,
     gravity: f64,
 }
 
-impl Mrac {
+/// The MRAC with the block structure of eq. 16.
+pub type MracBlock = Mrac<N_BLOCK_PARAMS>;
+/// The MRAC with every entry of Theta_hat adapting.
+pub type MracDense = Mrac<N_DENSE_PARAMS>;
+
+impl<const P: usize> Mrac<P> {
+    /// Designs the MRAC; `settings.regressor` must have exactly `P` free entries.
     pub fn new(nominal: &VehicleParams, settings: &MracSettings) -> Result<Self, LinalgError> {
+        let mask = structure_mask(settings.regressor);
+        let mut slots = [(0usize, 0usize); P];
+        let mut n = 0;
+        for col in 0..4 {
+            for row in 0..N_PHI_BAR {
+                if mask[(row, col)] != 0.0 {
+                    if n < P {
+                        slots[n] = (row, col);
+                    }
+                    n += 1;
+                }
+            }
+        }
+        if n != P {
+            return Err(LinalgError::Dimensions(format!(
+                "{:?} has {n} adaptive parameters, not {P}",
+                settings.regressor
+            )));
+        }
         let baseline = Lqr::new(nominal, &settings.baseline)?;
         let design: &DesignModel = &baseline.design;
         let a_ref = design.a_ref(&baseline.k_lqr);
@@ -281,7 +294,14 @@ impl Mrac {
             return Err(LinalgError::NoStabilisingSolution);
         }
         let p_b = p * design.b;
+        let rows = slots.map(|(row, _)| row);
+        let mut col_start = [P; 5];
+        for col in (0..4).rev() {
+            col_start[col] = slots.iter().position(|&(_, c)| c >= col).unwrap_or(P);
+        }
         Ok(Self {
+            rows,
+            col_start,
             l_v_blocks: ChannelBlocks::from_dense(&l_v).ok_or(LinalgError::Coupled("observer-like gain L_v"))?,
             p_b_t_blocks: ChannelGain::from_dense_transpose(&p_b)
                 .ok_or(LinalgError::Coupled("adaptive-law matrix P B"))?,
@@ -291,59 +311,108 @@ impl Mrac {
             l_v,
             p,
             gamma: settings.gamma,
-            mask: structure_mask(settings.regressor),
+            slots,
             projection: settings.projection,
             gravity: nominal.gravity,
         })
     }
+
+    /// Theta_hat (17 x 4) of a state, structural zeros included.
+    pub fn theta_hat(&self, s: &MracState<P>) -> ThetaHat {
+        let mut m = ThetaHat::zeros();
+        for (p, &(row, col)) in self.slots.iter().enumerate() {
+            m[(row, col)] = s.theta[p];
+        }
+        m
+    }
+
+    /// Squared norm of each column of Theta_hat.
+    #[inline]
+    fn column_norms_squared(&self, theta: &SVector<f64, P>) -> [f64; 4] {
+        let mut n2 = [0.0; 4];
+        for (t, &(_, col)) in theta.as_slice().iter().zip(&self.slots) {
+            n2[col] += t * t;
+        }
+        n2
+    }
 }
 
-impl Controller for Mrac {
-    type State = MracState;
+impl<const P: usize> Controller for Mrac<P> {
+    type State = MracState<P>;
 
     fn initial_state(&self, meas: &Measurement) -> Self::State {
-        // The reference model starts where the plant is, so e(0) = 0.
-        MracState::new(
-            &Vector4::zeros(),
-            &design_state(&Vector4::zeros(), meas),
-            &ThetaHat::zeros(),
-        )
+        // The reference model starts where the plant is, so e(0) = 0; Theta_hat starts at 0.
+        let mut core = SVector::<f64, { 4 + N_X }>::zeros();
+        core.fixed_rows_mut::<N_X>(4)
+            .copy_from(&design_state(&Vector4::zeros(), meas));
+        MracState {
+            core,
+            theta: SVector::zeros(),
+        }
     }
 
     #[inline]
-    fn evaluate(&self, meas: &Measurement, y_c: &Vector4<f64>, s: &Self::State) -> (ControlOutput, Self::State) {
+    fn evaluate(&self, meas: &Measurement, y_c: &Vector4<f64>, s: &Self::State, ds: &mut Self::State) -> ControlOutput {
         let x = design_state(&s.e_i(), meas);
         let x_ref = s.x_ref();
-        let theta_hat = s.theta_hat();
         let k = &self.baseline.k_blocks;
         let u_bl = -k.mul(&x);
 
         let mut phi_bar = SVector::<f64, N_PHI_BAR>::zeros();
-        phi_bar.fixed_rows_mut::<4>(0).copy_from(&u_bl);
-        phi_bar
-            .fixed_rows_mut::<N_PHI>(4)
-            .copy_from(&regressor(meas, self.gravity));
-        let u_ad = -(theta_hat.tr_mul(&phi_bar));
+        put(phi_bar.as_mut_slice(), 0, &u_bl);
+        put(phi_bar.as_mut_slice(), 4, &regressor(meas, self.gravity));
+
+        // u_ad = -Theta_hat^T Phi_bar over the free entries, column by column (the hot loop).
+        let phi: &[f64] = phi_bar.as_slice();
+        let theta: &[f64] = s.theta.as_slice();
+        let mut u_ad = [0.0; 4];
+        for (col, u) in u_ad.iter_mut().enumerate() {
+            let range = self.col_start[col]..self.col_start[col + 1];
+            let mut acc = 0.0;
+            for (t, &row) in theta[range.clone()].iter().zip(&self.rows[range]) {
+                acc += t * phi[row];
+            }
+            *u = -acc;
+        }
 
         let e = x - x_ref;
         // A_ref x_ref = A x_ref - B (K x_ref), with the structured products of the design model.
         let design = &self.baseline.design;
         let x_ref_dot =
             design.a_times(&x_ref) - design.b_times(&k.mul(&x_ref)) + design.b_ref_times(y_c) + self.l_v_blocks.mul(&e);
+        put(ds.core.as_mut_slice(), 0, &(meas.outputs() - y_c));
+        put(ds.core.as_mut_slice(), 4, &x_ref_dot);
 
-        // Theta_hat_dot = Gamma Phi_bar (e^T P B): column j is Gamma (B^T P e)_j Phi_bar, masked.
-        let e_pb = self.p_b_t_blocks.mul(&e) * self.gamma;
-        let mut d = SVector::<f64, N_MRAC_STATE>::zeros();
-        d.fixed_rows_mut::<4>(0).copy_from(&(meas.outputs() - y_c));
-        d.fixed_rows_mut::<N_X>(X_REF).copy_from(&x_ref_dot);
-        for j in 0..4 {
-            let mut col = phi_bar.component_mul(&self.mask.column(j)) * e_pb[j];
-            if let Some(proj) = &self.projection {
-                col = project(&theta_hat.column(j).into_owned(), &col, proj);
+        // Theta_hat_dot = Gamma Phi_bar (e^T P B): entry (row, col) is Gamma Phi_bar[row] (B^T P e)[col].
+        let e_pb: [f64; 4] = (self.p_b_t_blocks.mul(&e) * self.gamma).into();
+        let d_theta: &mut [f64] = ds.theta.as_mut_slice();
+        for (col, g) in e_pb.iter().enumerate() {
+            let range = self.col_start[col]..self.col_start[col + 1];
+            for (d, &row) in d_theta[range.clone()].iter_mut().zip(&self.rows[range]) {
+                *d = phi[row] * g;
             }
-            d.fixed_rows_mut::<N_PHI_BAR>(THETA + j * N_PHI_BAR).copy_from(&col);
         }
-        (ControlOutput { u: u_bl + u_ad, u_bl }, MracState(d))
+        if let Some(proj) = &self.projection {
+            // The projection operator of `project`, column by column over the free entries.
+            let n2 = self.column_norms_squared(&s.theta);
+            let mut outward = [0.0; 4];
+            for ((t, d), &(_, col)) in theta.iter().zip(d_theta.iter()).zip(&self.slots) {
+                outward[col] += t * d;
+            }
+            let tmax2 = proj.theta_max * proj.theta_max;
+            let mut scale = [0.0; 4];
+            for j in 0..4 {
+                let f = ((1.0 + proj.epsilon) * n2[j] - tmax2) / (proj.epsilon * tmax2);
+                if f > 0.0 && outward[j] > 0.0 {
+                    scale[j] = f * outward[j] / n2[j];
+                }
+            }
+            for ((d, t), &(_, col)) in d_theta.iter_mut().zip(theta).zip(&self.slots) {
+                *d -= scale[col] * t;
+            }
+        }
+        let u_ad = Vector4::from(u_ad);
+        ControlOutput { u: u_bl + u_ad, u_bl }
     }
 
     #[inline]
@@ -351,23 +420,27 @@ impl Controller for Mrac {
         // The projection operator bounds Theta_hat in continuous time only; a high-gain RK4 step
         // can still leave the ball, so each column is pulled back radially onto it.
         if let Some(proj) = &self.projection {
-            let mut theta = s.theta_hat_mut();
-            for j in 0..4 {
-                let n = theta.column(j).norm();
-                if n > proj.theta_max {
-                    theta.column_mut(j).scale_mut(proj.theta_max / n);
+            let n2 = self.column_norms_squared(&s.theta);
+            let shrink = n2.map(|n2| {
+                if n2.sqrt() > proj.theta_max {
+                    proj.theta_max / n2.sqrt()
+                } else {
+                    1.0
                 }
+            });
+            for (t, &(_, col)) in s.theta.as_mut_slice().iter_mut().zip(&self.slots) {
+                *t *= shrink[col];
             }
         }
     }
 
     #[inline]
     fn theta_hat_norm(&self, s: &Self::State) -> f64 {
-        s.theta_hat().norm()
+        s.theta.norm()
     }
 
     fn reference_outputs(&self, s: &Self::State) -> Option<Vector4<f64>> {
-        Some(s.0.fixed_rows::<4>(X_REF + 4).into_owned())
+        Some(s.core.fixed_rows::<4>(8).into_owned())
     }
 }
 
@@ -413,7 +486,7 @@ mod tests {
     fn mrac_design_builds_for_every_lv_source() {
         let p = VehicleParams::paper_nominal();
         for l_v in [LvSource::Computed, LvSource::Paper, LvSource::Zero] {
-            let m = Mrac::new(
+            let m = MracBlock::new(
                 &p,
                 &MracSettings {
                     l_v,
