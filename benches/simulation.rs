@@ -9,9 +9,9 @@ use criterion::{Criterion, criterion_group, criterion_main};
 use nalgebra::{Vector3, Vector4};
 use quadmc::campaign::Campaign;
 use quadmc::control::{BuiltController, Controller, ControllerSettings, Mixer};
-use quadmc::integrator::rk4_step;
-use quadmc::plant::{self, Measurement, Plant};
-use quadmc::sim::{ClosedLoopState, NoRecorder, simulate_built};
+use quadmc::integrator::Rk4;
+use quadmc::plant::{Measurement, Plant};
+use quadmc::sim::{ClosedLoopState, NoRecorder, closed_loop_derivative, simulate_built};
 
 fn campaign() -> Campaign {
     Campaign::load(std::path::Path::new(concat!(
@@ -19,26 +19,6 @@ fn campaign() -> Campaign {
         "/campaigns/paper_scenario2.toml"
     )))
     .unwrap()
-}
-
-/// The closed-loop derivative as the simulation evaluates it (rigid body, measurement, controller,
-/// mixer, saturation, motors).
-fn derivative<C: Controller>(
-    plant: &Plant,
-    mixer: &Mixer,
-    ctrl: &C,
-    x: &ClosedLoopState<C::State>,
-    y_c: &Vector4<f64>,
-) -> ClosedLoopState<C::State> {
-    let gamma = Vector4::repeat(1.0);
-    let rb = plant.rigid_body_rates(&x.plant, &gamma);
-    let meas = Measurement::new(&x.plant, &rb);
-    let (out, d_ctrl) = ctrl.evaluate(&meas, y_c, &x.ctrl);
-    let (cmd, _) = plant.saturate(&mixer.thrusts(&out.u));
-    ClosedLoopState {
-        plant: plant::assemble_derivative(&rb, &plant.motor_rates(&x.plant, &cmd)),
-        ctrl: d_ctrl,
-    }
 }
 
 fn bench_controller<C: Controller>(c: &mut Criterion, name: &str, plant: &Plant, mixer: &Mixer, ctrl: &C) {
@@ -54,11 +34,25 @@ fn bench_controller<C: Controller>(c: &mut Criterion, name: &str, plant: &Plant,
         ctrl: ctrl.initial_state(&Measurement::new(&x0, &rb)),
     };
     let y_c = Vector4::new(1.0, 0.1, 0.0, 0.0);
+    let gamma = Vector4::repeat(1.0);
+    let mut dx = x;
     c.bench_function(&format!("derivative/{name}"), |b| {
-        b.iter(|| derivative(plant, mixer, ctrl, black_box(&x), &y_c))
+        b.iter(|| {
+            closed_loop_derivative(plant, mixer, ctrl, black_box(&x), &y_c, &gamma, &mut dx);
+            dx.plant[0]
+        })
     });
+    let mut rk4 = Rk4::new(&x);
     c.bench_function(&format!("rk4_step/{name}"), |b| {
-        b.iter(|| rk4_step(black_box(&x), 0.001, |s| derivative(plant, mixer, ctrl, s, &y_c)))
+        b.iter(|| {
+            let mut state = *black_box(&x);
+            let mut k1 = state;
+            closed_loop_derivative(plant, mixer, ctrl, &state, &y_c, &gamma, &mut k1);
+            rk4.step(&mut state, &k1, 0.001, |s, d| {
+                closed_loop_derivative(plant, mixer, ctrl, s, &y_c, &gamma, d)
+            });
+            state.plant[0]
+        })
     });
 }
 
@@ -70,7 +64,8 @@ fn benches(c: &mut Criterion) {
         let built = nc.settings.build(&campaign.design).unwrap();
         match &built {
             BuiltController::Lqr(l) => bench_controller(c, &nc.name, &plant, &mixer, l.as_ref()),
-            BuiltController::Mrac(m) => bench_controller(c, &nc.name, &plant, &mixer, m.as_ref()),
+            BuiltController::MracBlock(m) => bench_controller(c, &nc.name, &plant, &mixer, m.as_ref()),
+            BuiltController::MracDense(m) => bench_controller(c, &nc.name, &plant, &mixer, m.as_ref()),
         }
     }
     // Full 20 s runs. The MRAC uses gamma = 0.1, which completes the scenario (the paper's 500

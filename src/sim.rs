@@ -59,6 +59,21 @@ pub struct GridPoint<'a> {
     pub theta_hat_norm: f64,
 }
 
+/// The closed-loop derivative at `x` (plant, motors and controller state) with command `y_c` and
+/// motor effectiveness `gamma`, written into `dx`: what the integrator evaluates four times a step.
+#[inline]
+pub fn closed_loop_derivative<C: Controller>(
+    plant: &Plant,
+    mixer: &Mixer,
+    ctrl: &C,
+    x: &ClosedLoopState<C::State>,
+    y_c: &Vector4<f64>,
+    gamma: &Vector4<f64>,
+    dx: &mut ClosedLoopState<C::State>,
+) {
+    evaluate(plant, mixer, ctrl, x, y_c, gamma, dx);
+}
+
 /// Receives every grid point of a run (and decides itself what to keep).
 pub trait Recorder {
     fn record(&mut self, point: &GridPoint<'_>);
