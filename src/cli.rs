@@ -17,9 +17,86 @@ pub struct Cli {
 
 #[derive(Debug, Subcommand)]
 pub enum Command {
+    /// Run a Monte Carlo campaign: every controller flies every sampled vehicle; writes
+    /// samples.parquet, summary.parquet, the resolved campaign and a manifest.
+    Run(RunArgs),
+    /// Fly one sample of a campaign again, alone, with full time series and figures (its metrics
+    /// equal its row of the campaign bit for bit).
+    Rerun(RerunArgs),
+    /// Merge the outputs of sharded runs into the outputs of the whole campaign.
+    Merge(MergeArgs),
     /// Fly the campaign's nominal vehicle (its [plant] table, no sampling) under every controller and
     /// write time series, metrics and figures.
     Simulate(SimulateArgs),
+}
+
+/// Which part of a campaign a run covers: `K/N` runs shard K (0-based) of N.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Shard {
+    pub index: u64,
+    pub count: u64,
+}
+
+impl std::str::FromStr for Shard {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        let (k, n) = s
+            .split_once('/')
+            .ok_or_else(|| format!("`{s}`: a shard is K/N, e.g. 0/4 (K from 0 to N-1)"))?;
+        let index: u64 = k.trim().parse().map_err(|_| format!("`{k}` is not a shard index"))?;
+        let count: u64 = n.trim().parse().map_err(|_| format!("`{n}` is not a shard count"))?;
+        if count == 0 || index >= count {
+            return Err(format!("shard {index}/{count}: K must lie in 0..N-1 and N >= 1"));
+        }
+        Ok(Shard { index, count })
+    }
+}
+
+#[derive(Debug, Args)]
+pub struct RunArgs {
+    #[command(flatten)]
+    pub campaign: CampaignArgs,
+    #[command(flatten)]
+    pub output: OutputArgs,
+    /// Worker threads (default: all cores).
+    #[arg(long, value_name = "N")]
+    pub threads: Option<usize>,
+    /// Run only shard K of N (0-based): a disjoint range of chunks; combine shards with `quadmc merge`.
+    #[arg(long, value_name = "K/N")]
+    pub shard: Option<Shard>,
+    /// Keep the chunks an interrupted run already finished and run only the rest.
+    #[arg(long)]
+    pub resume: bool,
+}
+
+#[derive(Debug, Args)]
+pub struct RerunArgs {
+    #[command(flatten)]
+    pub campaign: CampaignArgs,
+    /// The sample to fly (0-based).
+    #[arg(long, value_name = "N")]
+    pub sample: u64,
+    #[command(flatten)]
+    pub output: OutputArgs,
+    /// Skip the PNG figures.
+    #[arg(long)]
+    pub no_plots: bool,
+}
+
+#[derive(Debug, Args)]
+pub struct MergeArgs {
+    /// Output folders of the shards (each written by `quadmc run --shard K/N --out DIR`).
+    #[arg(required = true)]
+    pub dirs: Vec<PathBuf>,
+    /// Where the merged campaign goes (default: <reports>/<campaign name>/).
+    #[arg(long, value_name = "DIR")]
+    pub out: Option<PathBuf>,
+    /// Root folder of reports.
+    #[arg(long, default_value = "reports", value_name = "DIR")]
+    pub reports: PathBuf,
+    /// Print nothing but errors.
+    #[arg(long, short)]
+    pub quiet: bool,
 }
 
 /// Where outputs go.

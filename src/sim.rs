@@ -149,7 +149,7 @@ fn check_limits(
     if (m.z - y_c[0]).abs() > lim.max_altitude_error_m {
         return Some(DivergenceReason::AltitudeErrorLimit);
     }
-    if m.rates.norm() > lim.max_rate_rad_s {
+    if m.rates.norm_squared() > lim.max_rate_rad_s * lim.max_rate_rad_s {
         return Some(DivergenceReason::RateLimit);
     }
     if theta_norm > lim.max_theta_hat_norm {

@@ -4,6 +4,7 @@
 //! TOML line and column.
 
 pub mod spec;
+pub mod uncertainty;
 
 use std::path::Path;
 
@@ -11,9 +12,11 @@ use nalgebra::{Vector3, Vector4};
 
 use crate::control::ControllerSettings;
 use crate::control::mrac::MracSettings;
+use crate::sampling::{SOBOL_MAX_SAMPLES, SamplingMethod};
 use crate::scenario::{Boundedness, CommandStep, FaultEvent, InitialConditions, Limits, Scenario};
 use crate::vehicle::{MOTORS, VehicleParams};
 use spec::{CampaignSpec, ScenarioSpec};
+use uncertainty::{Distribution, ParamDef, Target, UncertaintySpec, check_support};
 
 /// A campaign file that cannot be used.
 #[derive(Debug, thiserror::Error)]
@@ -43,7 +46,7 @@ pub struct Invalid {
 }
 
 impl Invalid {
-    fn new(path: impl Into<String>, value: impl ToString, allowed: impl Into<String>) -> Self {
+    pub(crate) fn new(path: impl Into<String>, value: impl ToString, allowed: impl Into<String>) -> Self {
         Self {
             path: path.into(),
             value: value.to_string(),
@@ -59,6 +62,41 @@ pub struct NamedController {
     pub settings: ControllerSettings,
 }
 
+/// An uncertain parameter and its validated distribution.
+#[derive(Debug, Clone, PartialEq)]
+pub struct UncertainParam {
+    pub def: ParamDef,
+    pub distribution: Distribution,
+}
+
+/// The validated `[uncertainty]` table.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct Uncertainty {
+    /// In the order of [`uncertainty::PARAMETERS`], then the payload parameters.
+    pub parameters: Vec<UncertainParam>,
+    /// Sets of failing motors (1-based) and their cumulative probabilities.
+    pub fault_motors: Option<(Vec<Vec<usize>>, Vec<f64>)>,
+    /// Payload box size when the payload model is used.
+    pub payload_size: Option<[f64; 3]>,
+}
+
+impl Uncertainty {
+    /// Number of dimensions of a sample's uniform vector.
+    pub fn dimensions(&self) -> usize {
+        self.parameters.iter().filter(|p| p.distribution.is_random()).count()
+            + self.fault_motors.as_ref().is_some_and(|(sets, _)| sets.len() > 1) as usize
+    }
+
+    /// Whether the campaign samples a motor fault (which then replaces `[scenario].faults`).
+    pub fn samples_fault(&self) -> bool {
+        self.fault_motors.is_some()
+            || self
+                .parameters
+                .iter()
+                .any(|p| matches!(p.def.target, Target::FaultGamma(_) | Target::FaultTime))
+    }
+}
+
 /// A validated campaign.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Campaign {
@@ -67,6 +105,15 @@ pub struct Campaign {
     pub name: String,
     pub seed: u64,
     pub samples: u64,
+    pub sampling: SamplingMethod,
+    pub chunk_size: u64,
+    pub trace_samples: Vec<u64>,
+    /// Name of the baseline controller of paired comparisons.
+    pub baseline: String,
+    pub uncertainty: Uncertainty,
+    /// Things worth saying that do not stop the campaign (e.g. a Sobol' count that is not a
+    /// power of two).
+    pub warnings: Vec<String>,
     pub design: VehicleParams,
     pub plant: VehicleParams,
     pub scenario: Scenario,
@@ -158,10 +205,71 @@ impl Campaign {
         }
         let scenario = scenario_from_spec(&spec.scenario, &spec.plant)?;
         let controllers = controllers_from_spec(&spec)?;
+        let uncertainty = uncertainty_from_spec(&spec.uncertainty, &scenario, &spec.plant)?;
+        let mut warnings = Vec::new();
+        if c.sampling == SamplingMethod::Sobol {
+            if c.samples > SOBOL_MAX_SAMPLES {
+                return Err(Invalid::new(
+                    "campaign.samples",
+                    c.samples,
+                    format!(
+                        "the Sobol' design supports at most {SOBOL_MAX_SAMPLES} samples; use latin_hypercube or random"
+                    ),
+                ));
+            }
+            if !c.samples.is_power_of_two() {
+                warnings.push(format!(
+                    "campaign.samples = {} is not a power of two: a Sobol' design is balanced only for powers of two (e.g. {})",
+                    c.samples,
+                    c.samples.next_power_of_two()
+                ));
+            }
+        }
+        if c.chunk_size == 0 {
+            return Err(Invalid::new("campaign.chunk_size", 0, "must be at least 1"));
+        }
+        if let Some(&s) = c.trace_samples.iter().find(|s| **s >= c.samples) {
+            return Err(Invalid::new(
+                "campaign.trace_samples",
+                s,
+                format!("sample indices run from 0 to {}", c.samples - 1),
+            ));
+        }
+        let baseline = match &c.baseline {
+            Some(b) => {
+                if !controllers.iter().any(|n| &n.name == b) {
+                    return Err(Invalid::new(
+                        "campaign.baseline",
+                        format!("{b:?}"),
+                        format!(
+                            "must name a controller: {}",
+                            controllers
+                                .iter()
+                                .map(|n| n.name.as_str())
+                                .collect::<Vec<_>>()
+                                .join(", ")
+                        ),
+                    ));
+                }
+                b.clone()
+            }
+            None => controllers
+                .iter()
+                .find(|n| matches!(n.settings, ControllerSettings::Lqr(_)))
+                .unwrap_or(&controllers[0])
+                .name
+                .clone(),
+        };
         Ok(Self {
             name: c.name.clone(),
             seed: c.seed,
             samples: c.samples,
+            sampling: c.sampling,
+            chunk_size: c.chunk_size,
+            trace_samples: c.trace_samples.clone(),
+            baseline,
+            uncertainty,
+            warnings,
             design: spec.design,
             plant: spec.plant,
             record_every: spec.scenario.record_every,
@@ -552,6 +660,172 @@ pub fn parse_override(s: &str) -> Result<(String, toml::Value), String> {
         .and_then(|mut t| t.remove("v"))
         .unwrap_or_else(|| toml::Value::String(raw.to_string()));
     Ok((path.trim().to_string(), value))
+}
+
+fn uncertainty_from_spec(
+    spec: &UncertaintySpec,
+    scenario: &Scenario,
+    plant: &VehicleParams,
+) -> Result<Uncertainty, Invalid> {
+    use uncertainty::{PARAMETERS, PAYLOAD_PARAMETERS};
+    for key in spec.parameters.keys() {
+        if !PARAMETERS.iter().any(|p| p.key == key) {
+            let allowed: Vec<&str> = PARAMETERS.iter().map(|p| p.key).collect();
+            return Err(Invalid::new(
+                format!("uncertainty.{key}"),
+                key,
+                format!(
+                    "unknown parameter; the parameters that can be sampled are {}, and the tables fault_motors and payload",
+                    allowed.join(", ")
+                ),
+            ));
+        }
+    }
+    let mut parameters = Vec::new();
+    for def in PARAMETERS {
+        let Some(dspec) = spec.parameters.get(def.key) else {
+            continue;
+        };
+        let path = format!("uncertainty.{}", def.key);
+        let distribution = Distribution::from_spec(dspec, &path, def.unit)?;
+        check_support(def, &path, &distribution, dspec)?;
+        let (lo, hi) = distribution.support();
+        if def.target == Target::FaultTime && hi > scenario.duration_s {
+            return Err(Invalid::new(
+                format!("{path}.high"),
+                hi,
+                format!(
+                    "a fault must strike within the run, [0, duration_s = {}] s",
+                    scenario.duration_s
+                ),
+            ));
+        }
+        if def.target == Target::Vehicle(uncertainty::VehicleField::TauMotor) && scenario.dt_s > lo / 10.0 {
+            return Err(Invalid::new(
+                format!("{path}.low"),
+                lo,
+                format!(
+                    "scenario.dt_s = {} s must be at most a tenth of the smallest motor time constant the distribution allows",
+                    scenario.dt_s
+                ),
+            ));
+        }
+        if let Target::InitialAngle(i) = def.target {
+            let max_tilt = scenario.limits.max_tilt_rad.to_degrees();
+            if i < 2 && (lo <= -max_tilt || hi >= max_tilt) {
+                return Err(Invalid::new(
+                    path.to_string(),
+                    format!("[{lo}, {hi}]"),
+                    format!("initial roll and pitch must stay below scenario.limits.max_tilt_deg = {max_tilt}"),
+                ));
+            }
+        }
+        parameters.push(UncertainParam {
+            def: *def,
+            distribution,
+        });
+    }
+    let mut payload_size = None;
+    if let Some(payload) = &spec.payload {
+        for key in ["mass", "ixx", "iyy", "izz", "ixy", "ixz", "iyz", "x_g", "y_g", "z_g"] {
+            if spec.parameters.contains_key(key) {
+                return Err(Invalid::new(
+                    format!("uncertainty.{key}"),
+                    key,
+                    "the payload model derives mass, inertia and centre of gravity: sample either the payload or these parameters, not both",
+                ));
+            }
+        }
+        for (i, s) in payload.size.iter().enumerate() {
+            if !(s.is_finite() && *s >= 0.0) {
+                return Err(Invalid::new(
+                    format!("uncertainty.payload.size[{i}]"),
+                    s,
+                    "box dimensions must be finite and >= 0 (m)",
+                ));
+            }
+        }
+        for (def, dspec) in PAYLOAD_PARAMETERS
+            .iter()
+            .zip([&payload.mass, &payload.x, &payload.y, &payload.z])
+        {
+            let path = format!("uncertainty.{}", def.key);
+            let distribution = Distribution::from_spec(dspec, &path, def.unit)?;
+            check_support(def, &path, &distribution, dspec)?;
+            if let Target::PayloadPosition(_) = def.target {
+                let (lo, hi) = distribution.support();
+                if lo.abs().max(hi.abs()) > 2.0 * plant.arm_length {
+                    return Err(Invalid::new(
+                        path,
+                        format!("[{lo}, {hi}]"),
+                        format!(
+                            "the payload must be mounted within two arm lengths ({} m) of the origin",
+                            2.0 * plant.arm_length
+                        ),
+                    ));
+                }
+            }
+            parameters.push(UncertainParam {
+                def: *def,
+                distribution,
+            });
+        }
+        payload_size = Some(payload.size);
+    }
+    let gamma_motor = |m: usize| spec.parameters.contains_key(&format!("gamma_{m}"));
+    let fault_motors = match &spec.fault_motors {
+        Some(fm) => {
+            if fm.sets.is_empty() {
+                return Err(Invalid::new(
+                    "uncertainty.fault_motors.sets",
+                    "[]",
+                    "needs at least one set of motors (an empty set [] means no motor fails)",
+                ));
+            }
+            for (i, set) in fm.sets.iter().enumerate() {
+                for (j, &m) in set.iter().enumerate() {
+                    if !(1..=MOTORS).contains(&m) {
+                        return Err(Invalid::new(
+                            format!("uncertainty.fault_motors.sets[{i}][{j}]"),
+                            m,
+                            "motor numbers are 1-4",
+                        ));
+                    }
+                    if set[..j].contains(&m) {
+                        return Err(Invalid::new(
+                            format!("uncertainty.fault_motors.sets[{i}]"),
+                            format!("{set:?}"),
+                            "lists a motor twice",
+                        ));
+                    }
+                    if !gamma_motor(m) {
+                        return Err(Invalid::new(
+                            format!("uncertainty.fault_motors.sets[{i}][{j}]"),
+                            m,
+                            format!(
+                                "motor {m} can fail but uncertainty.gamma_{m} (its effectiveness after the fault) is not given"
+                            ),
+                        ));
+                    }
+                }
+            }
+            let cumulative = uncertainty::choice_cumulative("uncertainty.fault_motors", fm.sets.len(), &fm.weights)?;
+            Some((fm.sets.clone(), cumulative))
+        }
+        None => None,
+    };
+    if spec.parameters.contains_key("fault_time") && !(1..=MOTORS).any(gamma_motor) {
+        return Err(Invalid::new(
+            "uncertainty.fault_time",
+            "given",
+            "a fault time needs at least one uncertainty.gamma_i (the effectiveness after the fault)",
+        ));
+    }
+    Ok(Uncertainty {
+        parameters,
+        fault_motors,
+        payload_size,
+    })
 }
 
 fn validate_controller(p: &str, s: &ControllerSettings) -> Result<(), Invalid> {

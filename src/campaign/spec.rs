@@ -4,7 +4,9 @@
 
 use serde::{Deserialize, Serialize};
 
+use super::uncertainty::UncertaintySpec;
 use crate::control::ControllerSettings;
+use crate::sampling::SamplingMethod;
 use crate::vehicle::VehicleParams;
 
 /// A whole campaign file.
@@ -24,6 +26,9 @@ pub struct CampaignSpec {
     /// The controllers to compare (`[[controller]]`); every one flies every sample.
     #[serde(rename = "controller")]
     pub controllers: Vec<ControllerSpec>,
+    /// Sampled parameters; without it every sample flies the `[plant]` as given.
+    #[serde(default)]
+    pub uncertainty: UncertaintySpec,
 }
 
 /// `[campaign]`
@@ -40,6 +45,23 @@ pub struct CampaignSection {
     /// Number of uncertainty samples.
     #[serde(default = "one")]
     pub samples: u64,
+    /// How the samples' uniforms are laid out: `random`, `latin_hypercube` or `sobol`.
+    #[serde(default)]
+    pub sampling: SamplingMethod,
+    /// The controller the paired comparisons are against; default the first LQR.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub baseline: Option<String>,
+    /// Samples per chunk: the unit of parallel work, of output files and of `--resume`.
+    #[serde(default = "default_chunk_size")]
+    pub chunk_size: u64,
+    /// Samples whose full time series are kept (`traces.parquet`); any sample can be flown again
+    /// with `quadmc rerun`.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub trace_samples: Vec<u64>,
+}
+
+fn default_chunk_size() -> u64 {
+    256
 }
 
 fn one() -> u64 {

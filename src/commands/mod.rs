@@ -1,6 +1,9 @@
 //! The work of each subcommand, composed from the library's modules. Errors carry the exit code
 //! they map to.
 
+pub mod merge;
+pub mod rerun;
+pub mod run;
 pub mod simulate;
 pub mod single;
 
@@ -59,6 +62,9 @@ pub fn load_campaign(args: &crate::cli::CampaignArgs) -> Result<(crate::campaign
 /// Runs a parsed command line.
 pub fn run(cli: Cli) -> Result<ExitCode, CliError> {
     match cli.command {
+        Command::Run(args) => run::run(&args),
+        Command::Rerun(args) => rerun::run(&args),
+        Command::Merge(args) => merge::run(&args),
         Command::Simulate(args) => simulate::run(&args),
     }
 }

@@ -4,6 +4,7 @@
 pub mod frames;
 pub mod parquet;
 pub mod provenance;
+pub mod samples;
 
 use std::io::Write;
 use std::path::Path;
@@ -67,6 +68,16 @@ pub fn write_atomic(
     tmp.as_file_mut().flush().map_err(|e| OutputError::io(path, e))?;
     tmp.as_file().sync_all().map_err(|e| OutputError::io(path, e))?;
     tmp.persist(path).map_err(|e| OutputError::io(path, e.error))?;
+    make_readable(path)
+}
+
+/// Temporary files are created private (0600); outputs are ordinary files (0644).
+pub fn make_readable(path: &Path) -> Result<(), OutputError> {
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::PermissionsExt;
+        std::fs::set_permissions(path, std::fs::Permissions::from_mode(0o644)).map_err(|e| OutputError::io(path, e))?;
+    }
     Ok(())
 }
 

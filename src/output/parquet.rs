@@ -26,6 +26,57 @@ pub fn write(path: &Path, df: &mut DataFrame, metadata: &[(String, String)]) -> 
     write_bytes_atomic(path, &bytes)
 }
 
+/// Concatenates Parquet files with the same schema into one, atomically, one input in memory at a
+/// time (memory stays flat in the number of inputs).
+pub fn concat_files(
+    inputs: &[std::path::PathBuf],
+    out: &Path,
+    metadata: &[(String, String)],
+) -> Result<u64, OutputError> {
+    let dir = out
+        .parent()
+        .filter(|p| !p.as_os_str().is_empty())
+        .unwrap_or(Path::new("."));
+    std::fs::create_dir_all(dir).map_err(|e| OutputError::io(dir, e))?;
+    let mut tmp = tempfile::Builder::new()
+        .prefix(".concat.")
+        .suffix(".tmp")
+        .tempfile_in(dir)
+        .map_err(|e| OutputError::io(out, e))?;
+    let mut rows = 0u64;
+    {
+        let mut writer = None;
+        for input in inputs {
+            let df = read(input)?;
+            if writer.is_none() {
+                writer = Some(
+                    ParquetWriter::new(tmp.as_file_mut())
+                        .with_compression(ParquetCompression::Zstd(None))
+                        .with_key_value_metadata(Some(KeyValueMetadata::from_static(metadata.to_vec())))
+                        .batched(df.schema())
+                        .map_err(|e| OutputError::polars(out, e))?,
+                );
+            }
+            writer
+                .as_mut()
+                .expect("created above")
+                .write_batch(&df)
+                .map_err(|e| OutputError::polars(input, e))?;
+            rows += df.height() as u64;
+        }
+        match writer {
+            Some(w) => {
+                w.finish().map_err(|e| OutputError::polars(out, e))?;
+            }
+            None => return Err(OutputError::format(out, "nothing to concatenate")),
+        }
+    }
+    tmp.as_file().sync_all().map_err(|e| OutputError::io(out, e))?;
+    tmp.persist(out).map_err(|e| OutputError::io(out, e.error))?;
+    super::make_readable(out)?;
+    Ok(rows)
+}
+
 /// Reads a whole Parquet file.
 pub fn read(path: &Path) -> Result<DataFrame, OutputError> {
     let file = std::fs::File::open(path).map_err(|e| OutputError::io(path, e))?;

@@ -1,0 +1,693 @@
+//! Uncertainty declarations: the `[uncertainty]` table (spec types), the registry of parameters a
+//! campaign can sample (key, unit, allowed range, output column), and the validated distributions
+//! with their quantile functions. Every distribution is sampled through its quantile function of a
+//! uniform number, so plain random, Latin hypercube and Sobol' designs share one path.
+
+use std::collections::BTreeMap;
+
+use serde::{Deserialize, Serialize};
+use statrs::distribution::{Beta, ContinuousCDF, Normal};
+
+use super::Invalid;
+
+/// A distribution as the campaign file writes it: `{ dist = "normal", mean = 1.9, sd = 0.1 }`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "dist", rename_all = "snake_case", deny_unknown_fields)]
+pub enum DistributionSpec {
+    /// Always `value`.
+    Fixed { value: f64 },
+    /// Uniform on [low, high].
+    Uniform { low: f64, high: f64 },
+    /// Normal with mean and standard deviation (unbounded: only for parameters that allow any value).
+    Normal { mean: f64, sd: f64 },
+    /// Normal restricted to [low, high] by true truncation (renormalised density, never clamping).
+    TruncatedNormal { mean: f64, sd: f64, low: f64, high: f64 },
+    /// exp(N(mu, sigma^2)): mu and sigma are of the logarithm; the median is exp(mu).
+    Lognormal { mu: f64, sigma: f64 },
+    /// Beta(alpha, beta) scaled to [low, high] (default [0, 1]).
+    Beta {
+        alpha: f64,
+        beta: f64,
+        #[serde(default)]
+        low: f64,
+        #[serde(default = "one")]
+        high: f64,
+    },
+    /// One of `values`, with probabilities proportional to `weights` (default equal).
+    Choice {
+        values: Vec<f64>,
+        #[serde(default)]
+        weights: Vec<f64>,
+    },
+}
+
+fn one() -> f64 {
+    1.0
+}
+
+/// `[uncertainty.fault_motors]`: which motors fail, as a choice among sets of motor numbers.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FaultMotorsSpec {
+    pub sets: Vec<Vec<usize>>,
+    #[serde(default)]
+    pub weights: Vec<f64>,
+}
+
+/// `[uncertainty.payload]`: a payload of sampled mass and mounting position on the `[plant]`
+/// vehicle; mass, centre of gravity and inertia (parallel-axis, products included) are derived.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PayloadSpec {
+    /// Payload mass (kg).
+    pub mass: DistributionSpec,
+    /// Position of the payload's centre in the body frame (m); default 0.
+    #[serde(default = "zero_dist")]
+    pub x: DistributionSpec,
+    #[serde(default = "zero_dist")]
+    pub y: DistributionSpec,
+    #[serde(default = "zero_dist")]
+    pub z: DistributionSpec,
+    /// Dimensions of the payload as a uniform box (m), for its own inertia; default a point mass.
+    #[serde(default)]
+    pub size: [f64; 3],
+}
+
+fn zero_dist() -> DistributionSpec {
+    DistributionSpec::Fixed { value: 0.0 }
+}
+
+/// `[uncertainty]`
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
+pub struct UncertaintySpec {
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub fault_motors: Option<FaultMotorsSpec>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub payload: Option<PayloadSpec>,
+    /// Parameter key (see [`PARAMETERS`]) to distribution.
+    #[serde(flatten)]
+    pub parameters: BTreeMap<String, DistributionSpec>,
+}
+
+/// What a sampled value sets.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Target {
+    /// A field of the plant's [`crate::vehicle::VehicleParams`].
+    Vehicle(VehicleField),
+    /// Effectiveness motor i (0-based) drops to at the fault.
+    FaultGamma(usize),
+    /// Time of the fault (s).
+    FaultTime,
+    /// Initial Euler angle i (deg) or body rate i (deg/s).
+    InitialAngle(usize),
+    InitialRate(usize),
+    /// Payload mass (kg) and position component i (m).
+    PayloadMass,
+    PayloadPosition(usize),
+}
+
+/// The vehicle fields a campaign can sample.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum VehicleField {
+    Mass,
+    Ixx,
+    Iyy,
+    Izz,
+    Ixy,
+    Ixz,
+    Iyz,
+    XG,
+    YG,
+    ZG,
+    KFu,
+    KFv,
+    KFw,
+    KMp,
+    KMq,
+    KMr,
+    ArmLength,
+    KT,
+    KQ,
+    TauMotor,
+    MaxRotorSpeed,
+}
+
+impl VehicleField {
+    pub fn set(self, p: &mut crate::vehicle::VehicleParams, v: f64) {
+        use VehicleField::*;
+        match self {
+            Mass => p.mass = v,
+            Ixx => p.ixx = v,
+            Iyy => p.iyy = v,
+            Izz => p.izz = v,
+            Ixy => p.ixy = v,
+            Ixz => p.ixz = v,
+            Iyz => p.iyz = v,
+            XG => p.x_g = v,
+            YG => p.y_g = v,
+            ZG => p.z_g = v,
+            KFu => p.k_f_u = v,
+            KFv => p.k_f_v = v,
+            KFw => p.k_f_w = v,
+            KMp => p.k_m_p = v,
+            KMq => p.k_m_q = v,
+            KMr => p.k_m_r = v,
+            ArmLength => p.arm_length = v,
+            KT => p.k_t = v,
+            KQ => p.k_q = v,
+            TauMotor => p.tau_motor = v,
+            MaxRotorSpeed => p.max_rotor_speed = v,
+        }
+    }
+}
+
+/// A parameter a campaign can sample.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ParamDef {
+    /// Key under `[uncertainty]`.
+    pub key: &'static str,
+    pub unit: &'static str,
+    pub target: Target,
+    /// Allowed values: `low <= v <= high`, strict where `*_open`.
+    pub low: f64,
+    pub low_open: bool,
+    pub high: f64,
+}
+
+const INF: f64 = f64::INFINITY;
+
+macro_rules! param {
+    ($key:literal, $unit:literal, $target:expr, $low:expr, $open:expr, $high:expr) => {
+        ParamDef {
+            key: $key,
+            unit: $unit,
+            target: $target,
+            low: $low,
+            low_open: $open,
+            high: $high,
+        }
+    };
+}
+
+/// Every parameter a campaign can sample, in the order dimensions are assigned.
+pub const PARAMETERS: &[ParamDef] = {
+    use Target::*;
+    use VehicleField::*;
+    &[
+        param!("mass", "kg", Vehicle(Mass), 0.0, true, INF),
+        param!("ixx", "kg m^2", Vehicle(Ixx), 0.0, true, INF),
+        param!("iyy", "kg m^2", Vehicle(Iyy), 0.0, true, INF),
+        param!("izz", "kg m^2", Vehicle(Izz), 0.0, true, INF),
+        param!("ixy", "kg m^2", Vehicle(Ixy), -INF, false, INF),
+        param!("ixz", "kg m^2", Vehicle(Ixz), -INF, false, INF),
+        param!("iyz", "kg m^2", Vehicle(Iyz), -INF, false, INF),
+        param!("x_g", "m", Vehicle(XG), -INF, false, INF),
+        param!("y_g", "m", Vehicle(YG), -INF, false, INF),
+        param!("z_g", "m", Vehicle(ZG), -INF, false, INF),
+        param!("k_f_u", "N s^2/m^2", Vehicle(KFu), 0.0, false, INF),
+        param!("k_f_v", "N s^2/m^2", Vehicle(KFv), 0.0, false, INF),
+        param!("k_f_w", "N s^2/m^2", Vehicle(KFw), 0.0, false, INF),
+        param!("k_m_p", "N m s^2/rad^2", Vehicle(KMp), 0.0, false, INF),
+        param!("k_m_q", "N m s^2/rad^2", Vehicle(KMq), 0.0, false, INF),
+        param!("k_m_r", "N m s^2/rad^2", Vehicle(KMr), 0.0, false, INF),
+        param!("arm_length", "m", Vehicle(ArmLength), 0.0, true, INF),
+        param!("k_t", "N s^2/rad^2", Vehicle(KT), 0.0, true, INF),
+        param!("k_q", "N m s^2/rad^2", Vehicle(KQ), 0.0, true, INF),
+        param!("tau_motor", "s", Vehicle(TauMotor), 0.0, true, INF),
+        param!("max_rotor_speed", "rad/s", Vehicle(MaxRotorSpeed), 0.0, true, INF),
+        param!(
+            "gamma_1",
+            "effectiveness after the fault",
+            FaultGamma(0),
+            0.0,
+            false,
+            1.0
+        ),
+        param!(
+            "gamma_2",
+            "effectiveness after the fault",
+            FaultGamma(1),
+            0.0,
+            false,
+            1.0
+        ),
+        param!(
+            "gamma_3",
+            "effectiveness after the fault",
+            FaultGamma(2),
+            0.0,
+            false,
+            1.0
+        ),
+        param!(
+            "gamma_4",
+            "effectiveness after the fault",
+            FaultGamma(3),
+            0.0,
+            false,
+            1.0
+        ),
+        param!("fault_time", "s", FaultTime, 0.0, false, INF),
+        param!("phi0", "deg", InitialAngle(0), -89.0, false, 89.0),
+        param!("theta0", "deg", InitialAngle(1), -89.0, false, 89.0),
+        param!("psi0", "deg", InitialAngle(2), -180.0, false, 180.0),
+        param!("p0", "deg/s", InitialRate(0), -INF, false, INF),
+        param!("q0", "deg/s", InitialRate(1), -INF, false, INF),
+        param!("r0", "deg/s", InitialRate(2), -INF, false, INF),
+    ]
+};
+
+/// Payload parameters, keyed `payload.<name>`.
+pub const PAYLOAD_PARAMETERS: &[ParamDef] = &[
+    param!("payload.mass", "kg", Target::PayloadMass, 0.0, false, INF),
+    param!("payload.x", "m", Target::PayloadPosition(0), -INF, false, INF),
+    param!("payload.y", "m", Target::PayloadPosition(1), -INF, false, INF),
+    param!("payload.z", "m", Target::PayloadPosition(2), -INF, false, INF),
+];
+
+/// A validated distribution, ready to map uniforms to values.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Distribution {
+    Fixed(f64),
+    Uniform {
+        low: f64,
+        high: f64,
+    },
+    Normal {
+        mean: f64,
+        sd: f64,
+    },
+    TruncatedNormal {
+        mean: f64,
+        sd: f64,
+        a: f64,
+        b: f64,
+        upper_tail: bool,
+        p_a: f64,
+        p_b: f64,
+    },
+    Lognormal {
+        mu: f64,
+        sigma: f64,
+    },
+    Beta {
+        dist: Beta,
+        low: f64,
+        high: f64,
+    },
+    Choice {
+        values: Vec<f64>,
+        cumulative: Vec<f64>,
+    },
+}
+
+fn std_normal() -> Normal {
+    Normal::new(0.0, 1.0).expect("standard normal")
+}
+
+/// Standard normal quantile, defined on (0, 1).
+fn probit(u: f64) -> f64 {
+    std_normal().inverse_cdf(u)
+}
+
+impl Distribution {
+    /// Validates a spec; `path` names it in errors and `unit` is the parameter's unit.
+    pub fn from_spec(spec: &DistributionSpec, path: &str, unit: &str) -> Result<Self, Invalid> {
+        let finite = |field: &str, v: f64| -> Result<(), Invalid> {
+            if v.is_finite() {
+                Ok(())
+            } else {
+                Err(Invalid::new(
+                    format!("{path}.{field}"),
+                    v,
+                    format!("must be a finite number ({unit})"),
+                ))
+            }
+        };
+        let positive = |field: &str, v: f64, what: &str| -> Result<(), Invalid> {
+            if v.is_finite() && v > 0.0 {
+                Ok(())
+            } else {
+                Err(Invalid::new(
+                    format!("{path}.{field}"),
+                    v,
+                    format!("must be > 0 ({what})"),
+                ))
+            }
+        };
+        let ordered = |low: f64, high: f64| -> Result<(), Invalid> {
+            if low < high {
+                Ok(())
+            } else {
+                Err(Invalid::new(
+                    format!("{path}.high"),
+                    high,
+                    format!("must be greater than {path}.low = {low}: the bounds leave no probability mass"),
+                ))
+            }
+        };
+        Ok(match spec {
+            DistributionSpec::Fixed { value } => {
+                finite("value", *value)?;
+                Distribution::Fixed(*value)
+            }
+            DistributionSpec::Uniform { low, high } => {
+                finite("low", *low)?;
+                finite("high", *high)?;
+                ordered(*low, *high)?;
+                Distribution::Uniform { low: *low, high: *high }
+            }
+            DistributionSpec::Normal { mean, sd } => {
+                finite("mean", *mean)?;
+                positive("sd", *sd, unit)?;
+                Distribution::Normal { mean: *mean, sd: *sd }
+            }
+            DistributionSpec::TruncatedNormal { mean, sd, low, high } => {
+                finite("mean", *mean)?;
+                positive("sd", *sd, unit)?;
+                finite("low", *low)?;
+                finite("high", *high)?;
+                ordered(*low, *high)?;
+                let (a, b) = ((low - mean) / sd, (high - mean) / sd);
+                // Work in the upper tail when the interval lies above the mean, so the probabilities
+                // keep their precision far out.
+                let upper_tail = a > 0.0;
+                let n = std_normal();
+                let (p_a, p_b) = if upper_tail {
+                    (n.sf(a), n.sf(b))
+                } else {
+                    (n.cdf(a), n.cdf(b))
+                };
+                let mass = (p_b - p_a).abs();
+                if mass.is_nan() || mass <= 1e-15 {
+                    return Err(Invalid::new(
+                        format!("{path}.low"),
+                        low,
+                        format!(
+                            "[{low}, {high}] is {:.1} to {:.1} standard deviations from the mean: the bounds leave no probability mass ({mass:.1e})",
+                            a, b
+                        ),
+                    ));
+                }
+                Distribution::TruncatedNormal {
+                    mean: *mean,
+                    sd: *sd,
+                    a,
+                    b,
+                    upper_tail,
+                    p_a,
+                    p_b,
+                }
+            }
+            DistributionSpec::Lognormal { mu, sigma } => {
+                finite("mu", *mu)?;
+                positive("sigma", *sigma, "of the logarithm")?;
+                Distribution::Lognormal { mu: *mu, sigma: *sigma }
+            }
+            DistributionSpec::Beta { alpha, beta, low, high } => {
+                positive("alpha", *alpha, "shape")?;
+                positive("beta", *beta, "shape")?;
+                finite("low", *low)?;
+                finite("high", *high)?;
+                ordered(*low, *high)?;
+                Distribution::Beta {
+                    dist: Beta::new(*alpha, *beta).expect("validated shapes"),
+                    low: *low,
+                    high: *high,
+                }
+            }
+            DistributionSpec::Choice { values, weights } => {
+                let cumulative = choice_cumulative(path, values.len(), weights)?;
+                for (i, v) in values.iter().enumerate() {
+                    finite(&format!("values[{i}]"), *v)?;
+                }
+                Distribution::Choice {
+                    values: values.clone(),
+                    cumulative,
+                }
+            }
+        })
+    }
+
+    /// Smallest and largest value the distribution can produce.
+    pub fn support(&self) -> (f64, f64) {
+        match self {
+            Distribution::Fixed(v) => (*v, *v),
+            Distribution::Uniform { low, high } => (*low, *high),
+            Distribution::Normal { .. } => (f64::NEG_INFINITY, f64::INFINITY),
+            Distribution::TruncatedNormal { mean, sd, a, b, .. } => (mean + sd * a, mean + sd * b),
+            Distribution::Lognormal { .. } => (0.0, f64::INFINITY),
+            Distribution::Beta { low, high, .. } => (*low, *high),
+            Distribution::Choice { values, .. } => {
+                values.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| {
+                    (lo.min(*v), hi.max(*v))
+                })
+            }
+        }
+    }
+
+    /// Whether the value of a draw depends on the uniform (a fixed value uses no dimension).
+    pub fn is_random(&self) -> bool {
+        !matches!(self, Distribution::Fixed(_))
+    }
+
+    /// The value at probability `u` in (0, 1) (the quantile function).
+    pub fn quantile(&self, u: f64) -> f64 {
+        match self {
+            Distribution::Fixed(v) => *v,
+            Distribution::Uniform { low, high } => low + u * (high - low),
+            Distribution::Normal { mean, sd } => mean + sd * probit(u),
+            Distribution::TruncatedNormal {
+                mean,
+                sd,
+                a,
+                b,
+                upper_tail,
+                p_a,
+                p_b,
+            } => {
+                let z = if *upper_tail {
+                    -probit(p_a - u * (p_a - p_b))
+                } else {
+                    probit(p_a + u * (p_b - p_a))
+                };
+                mean + sd * z.clamp(*a, *b)
+            }
+            Distribution::Lognormal { mu, sigma } => (mu + sigma * probit(u)).exp(),
+            Distribution::Beta { dist, low, high } => low + (high - low) * dist.inverse_cdf(u),
+            Distribution::Choice { values, cumulative } => values[choice_index(cumulative, u)],
+        }
+    }
+}
+
+/// Normalised cumulative weights of a choice among `n` items.
+pub fn choice_cumulative(path: &str, n: usize, weights: &[f64]) -> Result<Vec<f64>, Invalid> {
+    if n == 0 {
+        return Err(Invalid::new(format!("{path}.values"), "[]", "needs at least one value"));
+    }
+    let w: Vec<f64> = if weights.is_empty() {
+        vec![1.0; n]
+    } else {
+        weights.to_vec()
+    };
+    if w.len() != n {
+        return Err(Invalid::new(
+            format!("{path}.weights"),
+            format!("{} weights", w.len()),
+            format!("needs one weight per value ({n})"),
+        ));
+    }
+    if let Some((i, v)) = w.iter().enumerate().find(|(_, v)| !(v.is_finite() && **v >= 0.0)) {
+        return Err(Invalid::new(
+            format!("{path}.weights[{i}]"),
+            v,
+            "weights must be finite and >= 0",
+        ));
+    }
+    let total: f64 = w.iter().sum();
+    if total.is_nan() || total <= 0.0 {
+        return Err(Invalid::new(
+            format!("{path}.weights"),
+            format!("{w:?}"),
+            "weights must not all be 0: they leave no probability mass",
+        ));
+    }
+    let mut acc = 0.0;
+    Ok(w.iter()
+        .map(|x| {
+            acc += x / total;
+            acc
+        })
+        .collect())
+}
+
+/// Index chosen by probability `u` from normalised cumulative weights.
+pub fn choice_index(cumulative: &[f64], u: f64) -> usize {
+    cumulative.iter().position(|c| u < *c).unwrap_or(cumulative.len() - 1)
+}
+
+/// Checks a distribution's support against the parameter's allowed range.
+pub fn check_support(def: &ParamDef, path: &str, dist: &Distribution, spec: &DistributionSpec) -> Result<(), Invalid> {
+    let (lo, hi) = dist.support();
+    let low_ok = if def.low_open { lo > def.low } else { lo >= def.low };
+    let high_ok = hi <= def.high;
+    if low_ok && high_ok {
+        return Ok(());
+    }
+    let range = format!(
+        "{}{}, {}]",
+        if def.low_open { "(" } else { "[" },
+        def.low,
+        if def.high.is_finite() {
+            def.high.to_string()
+        } else {
+            "inf".into()
+        }
+    );
+    let hint = match spec {
+        DistributionSpec::Normal { .. } => {
+            "; a normal distribution is unbounded: use truncated_normal with bounds inside the range (or lognormal for a positive quantity)"
+        }
+        _ => "",
+    };
+    let (field, value) = match spec {
+        DistributionSpec::Fixed { value } => ("value", *value),
+        DistributionSpec::Choice { .. } => ("values", if low_ok { hi } else { lo }),
+        DistributionSpec::Normal { mean, .. } => ("mean", *mean),
+        _ => {
+            if low_ok {
+                ("high", hi)
+            } else {
+                ("low", lo)
+            }
+        }
+    };
+    Err(Invalid::new(
+        format!("{path}.{field}"),
+        value,
+        format!("{} must stay within {range} ({}){hint}", def.key, def.unit),
+    ))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn dist(spec: DistributionSpec) -> Distribution {
+        Distribution::from_spec(&spec, "u.x", "kg").unwrap()
+    }
+
+    #[test]
+    fn quantiles_of_known_distributions() {
+        let n = dist(DistributionSpec::Normal { mean: 2.0, sd: 0.5 });
+        assert!((n.quantile(0.5) - 2.0).abs() < 1e-15);
+        assert!((n.quantile(0.975) - (2.0 + 0.5 * 1.959963984540054)).abs() < 1e-9);
+        let u = dist(DistributionSpec::Uniform { low: 1.0, high: 3.0 });
+        assert_eq!(u.quantile(0.25), 1.5);
+        let l = dist(DistributionSpec::Lognormal { mu: 0.5, sigma: 0.2 });
+        assert!((l.quantile(0.5) - 0.5f64.exp()).abs() < 1e-12);
+        let b = dist(DistributionSpec::Beta {
+            alpha: 2.0,
+            beta: 2.0,
+            low: 0.5,
+            high: 1.0,
+        });
+        assert!((b.quantile(0.5) - 0.75).abs() < 1e-9);
+        let c = dist(DistributionSpec::Choice {
+            values: vec![1.0, 2.0, 3.0],
+            weights: vec![1.0, 0.0, 3.0],
+        });
+        assert_eq!(c.quantile(0.2), 1.0);
+        assert_eq!(c.quantile(0.3), 3.0);
+    }
+
+    #[test]
+    fn truncated_normal_is_truly_truncated_not_clamped() {
+        let t = dist(DistributionSpec::TruncatedNormal {
+            mean: 0.0,
+            sd: 1.0,
+            low: -1.0,
+            high: 2.0,
+        });
+        // The median of N(0,1) restricted to [-1, 2]: Phi^-1((Phi(-1) + Phi(2)) / 2)
+        let n = std_normal();
+        let expected = n.inverse_cdf((n.cdf(-1.0) + n.cdf(2.0)) / 2.0);
+        assert!((t.quantile(0.5) - expected).abs() < 1e-12);
+        // The bounds are reached only at u = 0 and 1: no probability piles up on them.
+        assert!(t.quantile(1e-6) > -1.0 && t.quantile(1.0 - 1e-6) < 2.0);
+        // Far in the upper tail the quantiles stay accurate and inside.
+        let far = dist(DistributionSpec::TruncatedNormal {
+            mean: 0.0,
+            sd: 1.0,
+            low: 8.0,
+            high: 9.0,
+        });
+        let m = far.quantile(0.5);
+        assert!(m > 8.0 && m < 8.2, "{m}");
+    }
+
+    #[test]
+    fn impossible_bounds_are_rejected() {
+        let e = Distribution::from_spec(
+            &DistributionSpec::Uniform { low: 2.0, high: 1.0 },
+            "uncertainty.mass",
+            "kg",
+        )
+        .unwrap_err();
+        assert_eq!(e.path, "uncertainty.mass.high");
+        let e = Distribution::from_spec(
+            &DistributionSpec::TruncatedNormal {
+                mean: 0.0,
+                sd: 1.0,
+                low: 40.0,
+                high: 41.0,
+            },
+            "uncertainty.x",
+            "m",
+        )
+        .unwrap_err();
+        assert!(e.allowed.contains("no probability mass"), "{}", e.allowed);
+        let e = Distribution::from_spec(
+            &DistributionSpec::Normal { mean: 1.0, sd: -0.1 },
+            "uncertainty.mass",
+            "kg",
+        )
+        .unwrap_err();
+        assert_eq!(e.path, "uncertainty.mass.sd");
+        let e = Distribution::from_spec(
+            &DistributionSpec::Choice {
+                values: vec![1.0],
+                weights: vec![0.0],
+            },
+            "u.c",
+            "",
+        )
+        .unwrap_err();
+        assert!(e.allowed.contains("probability mass"));
+    }
+
+    #[test]
+    fn supports_are_checked_against_the_parameter_range() {
+        let mass = PARAMETERS.iter().find(|p| p.key == "mass").unwrap();
+        let spec = DistributionSpec::Normal { mean: 1.9, sd: 0.1 };
+        let e = check_support(
+            mass,
+            "uncertainty.mass",
+            &Distribution::from_spec(&spec, "uncertainty.mass", "kg").unwrap(),
+            &spec,
+        )
+        .unwrap_err();
+        assert!(e.allowed.contains("truncated_normal"), "{}", e.allowed);
+        let g = PARAMETERS.iter().find(|p| p.key == "gamma_1").unwrap();
+        let spec = DistributionSpec::Uniform { low: 0.5, high: 1.1 };
+        let e = check_support(
+            g,
+            "uncertainty.gamma_1",
+            &Distribution::from_spec(&spec, "", "").unwrap(),
+            &spec,
+        )
+        .unwrap_err();
+        assert_eq!(e.path, "uncertainty.gamma_1.high");
+        assert!(e.allowed.contains("[0, 1]"), "{}", e.allowed);
+    }
+}

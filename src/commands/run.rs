@@ -1,0 +1,444 @@
+//! `quadmc run <campaign.toml>`: the campaign runner. Samples are processed in chunks of
+//! `campaign.chunk_size`; each finished chunk is written atomically to `chunks/chunk-NNNNNN.parquet`
+//! (so memory stays flat and an interrupted run can `--resume`), and when every chunk exists the
+//! chunks are concatenated into `samples.parquet` and summarised.
+
+use std::io::IsTerminal;
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+use std::sync::Mutex;
+use std::time::{Duration, Instant, SystemTime};
+
+use anyhow::{Context, anyhow};
+use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+use serde::{Deserialize, Serialize};
+
+use super::{CliError, input, runtime};
+use crate::campaign::Campaign;
+use crate::cli::{RunArgs, Shard};
+use crate::output::provenance::Provenance;
+use crate::output::{self, parquet, samples};
+use crate::runner::{Fleet, run_samples};
+
+/// Name of chunk `c`'s file.
+pub fn chunk_file(dir: &Path, c: u64) -> PathBuf {
+    dir.join("chunks").join(format!("chunk-{c:06}.parquet"))
+}
+
+/// Number of chunks of a campaign.
+pub fn chunk_count(campaign: &Campaign) -> u64 {
+    campaign.samples.div_ceil(campaign.chunk_size)
+}
+
+/// Samples of chunk `c`.
+pub fn chunk_samples(campaign: &Campaign, c: u64) -> std::ops::Range<u64> {
+    let start = c * campaign.chunk_size;
+    start..(start + campaign.chunk_size).min(campaign.samples)
+}
+
+/// Chunks of shard K/N: a contiguous range, the shards together covering every chunk once.
+pub fn shard_chunks(n_chunks: u64, shard: Shard) -> std::ops::Range<u64> {
+    (shard.index * n_chunks / shard.count)..((shard.index + 1) * n_chunks / shard.count)
+}
+
+/// Whether a finished chunk file belongs to this campaign (same campaign hash, same rows).
+fn chunk_is_valid(path: &Path, provenance: &Provenance, expected_rows: usize) -> bool {
+    let Ok(md) = parquet::read_metadata(path) else {
+        return false;
+    };
+    let hash_ok = md
+        .iter()
+        .any(|(k, v)| k == "quadmc_campaign_sha256" && *v == provenance.campaign_sha256);
+    let rows_ok = md
+        .iter()
+        .any(|(k, v)| k == "quadmc_chunk_rows" && v.parse::<usize>() == Ok(expected_rows));
+    hash_ok && rows_ok
+}
+
+/// Timings and counts of one run, for the manifest.
+#[derive(Debug, Clone, Default, Serialize, Deserialize, PartialEq)]
+pub struct RunStats {
+    pub threads: usize,
+    pub shard: String,
+    pub chunks_total: u64,
+    pub chunks_run: u64,
+    pub chunks_reused: u64,
+    pub samples_run: u64,
+    pub simulations: u64,
+    /// Wall time spent simulating (s), excluding output writing.
+    pub simulation_s: f64,
+    pub simulations_per_s: f64,
+    pub simulations_per_s_per_thread: f64,
+    pub started: String,
+    pub finished: String,
+    pub wall_s: f64,
+}
+
+/// `manifest.json`.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+pub struct Manifest {
+    pub provenance: Provenance,
+    pub samples: u64,
+    pub sampling: String,
+    pub chunk_size: u64,
+    pub controllers: Vec<String>,
+    pub baseline: String,
+    /// One entry per run (several after a merge of shards or a resume).
+    pub runs: Vec<RunStats>,
+    pub outputs: Vec<String>,
+}
+
+fn timestamp(t: SystemTime) -> String {
+    humantime::format_rfc3339_seconds(t).to_string()
+}
+
+/// Reports progress on a terminal with a bar, otherwise with a log line every 10 s.
+struct Progress {
+    bar: Option<ProgressBar>,
+    log: Option<Mutex<(Instant, u64)>>,
+    total: u64,
+    per_sample: u64,
+    start: Instant,
+}
+
+impl Progress {
+    fn new(total_samples: u64, per_sample: u64, quiet: bool) -> Self {
+        let tty = std::io::stderr().is_terminal();
+        let bar = (!quiet && tty).then(|| {
+            let bar = ProgressBar::with_draw_target(Some(total_samples), ProgressDrawTarget::stderr_with_hz(4));
+            let per = per_sample as f64;
+            bar.set_style(
+                ProgressStyle::with_template(
+                    "{elapsed_precise} [{bar:30}] {pos}/{len} samples, {sims} sims/s, ETA {eta}",
+                )
+                .expect("valid template")
+                .with_key(
+                    "sims",
+                    move |s: &indicatif::ProgressState, w: &mut dyn std::fmt::Write| {
+                        let _ = write!(w, "{:.0}", s.per_sec() * per);
+                    },
+                )
+                .progress_chars("=> "),
+            );
+            bar
+        });
+        let log = (!quiet && !tty).then(|| Mutex::new((Instant::now(), 0)));
+        Self {
+            bar,
+            log,
+            total: total_samples,
+            per_sample,
+            start: Instant::now(),
+        }
+    }
+
+    fn inc(&self) {
+        if let Some(bar) = &self.bar {
+            bar.inc(1);
+        }
+        if let Some(log) = &self.log {
+            let mut g = log.lock().expect("progress lock");
+            g.1 += 1;
+            if g.0.elapsed() >= Duration::from_secs(10) || g.1 == self.total {
+                let elapsed = self.start.elapsed().as_secs_f64();
+                let rate = g.1 as f64 / elapsed.max(1e-9);
+                let eta = (self.total - g.1) as f64 / rate.max(1e-9);
+                eprintln!(
+                    "quadmc: {}/{} samples, {:.0} simulations/s, ETA {:.0} s",
+                    g.1,
+                    self.total,
+                    rate * self.per_sample as f64,
+                    eta
+                );
+                g.0 = Instant::now();
+            }
+        }
+    }
+
+    fn finish(&self) {
+        if let Some(bar) = &self.bar {
+            bar.finish_and_clear();
+        }
+    }
+}
+
+pub fn run(args: &RunArgs) -> Result<ExitCode, CliError> {
+    let (campaign, text) = super::load_campaign(&args.campaign)?;
+    for w in &campaign.warnings {
+        eprintln!("warning: {w}");
+    }
+    let out = args
+        .output
+        .out
+        .clone()
+        .unwrap_or_else(|| args.output.reports.join(&campaign.name));
+    let provenance = Provenance::new(&campaign.name, &text, campaign.seed);
+    let fleet = Fleet::new(&campaign).map_err(|e| input(anyhow!("designing the controllers: {e}")))?;
+    let threads = args
+        .threads
+        .unwrap_or_else(|| std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1));
+    if threads == 0 {
+        return Err(input(anyhow!("--threads must be at least 1")));
+    }
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .map_err(runtime)?;
+    let shard = args.shard.unwrap_or(Shard { index: 0, count: 1 });
+    let n_chunks = chunk_count(&campaign);
+    let chunks = shard_chunks(n_chunks, shard);
+    if chunks.is_empty() {
+        return Err(input(anyhow!(
+            "shard {}/{} has no chunks: the campaign has only {n_chunks}",
+            shard.index,
+            shard.count
+        )));
+    }
+    let started = SystemTime::now();
+    let t_wall = Instant::now();
+
+    // Start over unless resuming: remove this run's chunk files (derived data only).
+    let chunk_dir = out.join("chunks");
+    std::fs::create_dir_all(&chunk_dir)
+        .with_context(|| format!("creating {}", chunk_dir.display()))
+        .map_err(runtime)?;
+    let n_ctrl = campaign.controllers.len();
+    let mut todo = Vec::new();
+    let mut reused = 0;
+    for c in chunks.clone() {
+        let path = chunk_file(&out, c);
+        let rows = (chunk_samples(&campaign, c).end - chunk_samples(&campaign, c).start) as usize * n_ctrl;
+        if path.exists() {
+            if args.resume && chunk_is_valid(&path, &provenance, rows) {
+                reused += 1;
+                continue;
+            }
+            if args.resume {
+                return Err(input(anyhow!(
+                    "{} does not belong to this campaign (different campaign file, overrides or chunk size): run without --resume to start over",
+                    path.display()
+                )));
+            }
+            std::fs::remove_file(&path)
+                .with_context(|| format!("removing {}", path.display()))
+                .map_err(runtime)?;
+        }
+        todo.push(c);
+    }
+    output::write_bytes_atomic(&out.join("campaign.toml"), campaign.resolved_toml().as_bytes()).map_err(runtime)?;
+
+    let samples_todo: u64 = todo
+        .iter()
+        .map(|&c| chunk_samples(&campaign, c).end - chunk_samples(&campaign, c).start)
+        .sum();
+    let progress = Progress::new(samples_todo, n_ctrl as u64, args.output.quiet);
+    let mut sim_time = Duration::ZERO;
+    let kv = provenance.key_values();
+    for &c in &todo {
+        let range = chunk_samples(&campaign, c);
+        let t = Instant::now();
+        let results = pool.install(|| run_samples(&campaign, &fleet, range.clone(), &|| progress.inc()));
+        sim_time += t.elapsed();
+        let mut df = samples::samples_frame(&campaign.controllers, &results)
+            .context("building a chunk table")
+            .map_err(runtime)?;
+        let mut md = kv.clone();
+        md.push(("quadmc_chunk_index".into(), c.to_string()));
+        md.push(("quadmc_chunk_first_sample".into(), range.start.to_string()));
+        md.push(("quadmc_chunk_rows".into(), df.height().to_string()));
+        parquet::write(&chunk_file(&out, c), &mut df, &md).map_err(runtime)?;
+    }
+    progress.finish();
+
+    let simulations = samples_todo * n_ctrl as u64;
+    let secs = sim_time.as_secs_f64();
+    let stats = RunStats {
+        threads,
+        shard: format!("{}/{}", shard.index, shard.count),
+        chunks_total: n_chunks,
+        chunks_run: todo.len() as u64,
+        chunks_reused: reused,
+        samples_run: samples_todo,
+        simulations,
+        simulation_s: secs,
+        simulations_per_s: if secs > 0.0 { simulations as f64 / secs } else { 0.0 },
+        simulations_per_s_per_thread: if secs > 0.0 {
+            simulations as f64 / secs / threads as f64
+        } else {
+            0.0
+        },
+        started: timestamp(started),
+        finished: timestamp(SystemTime::now()),
+        wall_s: t_wall.elapsed().as_secs_f64(),
+    };
+    let complete = chunks.start == 0 && chunks.end == n_chunks;
+    let mut manifest = Manifest {
+        provenance: provenance.clone(),
+        samples: campaign.samples,
+        sampling: format!("{:?}", campaign.sampling),
+        chunk_size: campaign.chunk_size,
+        controllers: campaign.controllers.iter().map(|c| c.name.clone()).collect(),
+        baseline: campaign.baseline.clone(),
+        runs: vec![stats.clone()],
+        outputs: Vec::new(),
+    };
+    if complete {
+        let all: Vec<PathBuf> = (0..n_chunks).map(|c| chunk_file(&out, c)).collect();
+        let files = finalize(&out, &campaign, &provenance, &mut manifest, &all, args.output.quiet)?;
+        if !args.output.quiet {
+            println!(
+                "{} samples x {} controllers: {} simulations in {:.1} s, {:.0} simulations/s ({:.0} per thread, {} threads)",
+                campaign.samples,
+                n_ctrl,
+                simulations,
+                secs,
+                stats.simulations_per_s,
+                stats.simulations_per_s_per_thread,
+                threads
+            );
+            println!("wrote {} files to {}", files.len(), out.display());
+        }
+    } else {
+        manifest.outputs = todo.iter().map(|&c| format!("chunks/chunk-{c:06}.parquet")).collect();
+        write_manifest(&out, &manifest)?;
+        if !args.output.quiet {
+            println!(
+                "shard {}/{}: chunks {}..{} of {} ({} simulations, {:.0} simulations/s) in {}; combine the shards with `quadmc merge`",
+                shard.index,
+                shard.count,
+                chunks.start,
+                chunks.end,
+                n_chunks,
+                simulations,
+                stats.simulations_per_s,
+                out.display()
+            );
+        }
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+pub fn write_manifest(dir: &Path, manifest: &Manifest) -> Result<(), CliError> {
+    let json = serde_json::to_string_pretty(manifest).map_err(runtime)?;
+    output::write_bytes_atomic(&dir.join("manifest.json"), json.as_bytes()).map_err(runtime)
+}
+
+/// With every chunk of the campaign in `dir/chunks`: writes `samples.parquet`, `summary.parquet`,
+/// `traces.parquet` (for `trace_samples`) and `manifest.json`; prints the summary table.
+pub fn finalize(
+    dir: &Path,
+    campaign: &Campaign,
+    provenance: &Provenance,
+    manifest: &mut Manifest,
+    chunks: &[PathBuf],
+    quiet: bool,
+) -> Result<Vec<PathBuf>, CliError> {
+    if let Some(missing) = chunks.iter().find(|p| !p.exists()) {
+        return Err(input(anyhow!(
+            "{} is missing: the campaign is incomplete",
+            missing.display()
+        )));
+    }
+    let kv = provenance.key_values();
+    let samples_path = dir.join("samples.parquet");
+    parquet::concat_files(chunks, &samples_path, &kv).map_err(runtime)?;
+    let names: Vec<String> = campaign.controllers.iter().map(|c| c.name.clone()).collect();
+    let mut summary = crate::summary::summarize(&samples_path, &names, &campaign.baseline).map_err(runtime)?;
+    let summary_path = dir.join("summary.parquet");
+    parquet::write(&summary_path, &mut summary, &kv).map_err(runtime)?;
+    let mut files = vec![samples_path, summary_path];
+    if !campaign.trace_samples.is_empty() {
+        files.push(write_traces(dir, campaign, &kv)?);
+    }
+    files.push(dir.join("campaign.toml"));
+    files.push(dir.join("manifest.json"));
+    manifest.outputs = files
+        .iter()
+        .filter_map(|f| f.file_name().map(|n| n.to_string_lossy().to_string()))
+        .collect();
+    write_manifest(dir, manifest)?;
+    if !quiet {
+        println!("{}", summary_table(&summary, &names).map_err(runtime)?);
+    }
+    Ok(files)
+}
+
+/// Flies the campaign's `trace_samples` again with full time series (`traces.parquet`).
+fn write_traces(dir: &Path, campaign: &Campaign, kv: &[(String, String)]) -> Result<PathBuf, CliError> {
+    use polars::prelude::*;
+    let mut frames = Vec::new();
+    for &i in &campaign.trace_samples {
+        let case = crate::sampling::draw_case(campaign, i);
+        let flights = super::single::fly_all(campaign, &case.plant, &case.scenario)?;
+        let runs: Vec<(&str, &[crate::sim::TraceRow])> = flights
+            .iter()
+            .map(|f| (f.controller.as_str(), f.trace.as_slice()))
+            .collect();
+        let mut df = output::frames::timeseries(&runs).map_err(runtime)?;
+        let n = df.height();
+        df.insert_column(0, Column::new("sample".into(), vec![i; n]))
+            .map_err(runtime)?;
+        frames.push(df.lazy());
+    }
+    let mut all = concat(frames, UnionArgs::default())
+        .and_then(|l| l.collect())
+        .map_err(runtime)?;
+    let path = dir.join("traces.parquet");
+    parquet::write(&path, &mut all, kv).map_err(runtime)?;
+    Ok(path)
+}
+
+/// The terminal summary: per controller, divergence and bounded rates with intervals and the
+/// median and p95 of the RMSEs.
+pub fn summary_table(
+    summary: &polars::prelude::DataFrame,
+    controllers: &[String],
+) -> polars::prelude::PolarsResult<String> {
+    use crate::report::figures::{f64_column, str_column};
+    let kind = str_column(summary, "kind")?;
+    let ctrl = str_column(summary, "controller")?;
+    let metric = str_column(summary, "metric")?;
+    let est = f64_column(summary, "estimate")?;
+    let lo = f64_column(summary, "ci_low")?;
+    let hi = f64_column(summary, "ci_high")?;
+    let p50 = f64_column(summary, "p50")?;
+    let p95 = f64_column(summary, "p95")?;
+    let n = f64_column(summary, "n")?;
+    let find = |k: &str, c: &str, m: &str| (0..kind.len()).find(|&i| kind[i] == k && ctrl[i] == c && metric[i] == m);
+    let mut t = comfy_table::Table::new();
+    t.load_style(comfy_table::presets::UTF8_FULL_CONDENSED);
+    t.set_header(vec![
+        "controller",
+        "runs",
+        "diverged (95% CI)",
+        "bounded (95% CI)",
+        "RMSE z m p50 / p95",
+        "φ deg",
+        "θ deg",
+        "ψ deg",
+    ]);
+    let pct = |i: Option<usize>| {
+        i.map(|i| format!("{:.1}% [{:.1}, {:.1}]", 100.0 * est[i], 100.0 * lo[i], 100.0 * hi[i]))
+            .unwrap_or_default()
+    };
+    for c in controllers {
+        let d = find("rate", c, "divergence_rate");
+        let b = find("rate", c, "bounded_rate");
+        let q = |m: &str| {
+            find("distribution", c, m)
+                .map(|i| format!("{:.3} / {:.3}", p50[i], p95[i]))
+                .unwrap_or_default()
+        };
+        t.add_row(vec![
+            c.clone(),
+            d.map(|i| format!("{}", n[i])).unwrap_or_default(),
+            pct(d),
+            pct(b),
+            q("rmse_z_m"),
+            q("rmse_phi_deg"),
+            q("rmse_theta_deg"),
+            q("rmse_psi_deg"),
+        ]);
+    }
+    Ok(t.to_string())
+}

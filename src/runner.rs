@@ -1,0 +1,84 @@
+//! The campaign runner's compute: every controller flies every sampled vehicle, samples in
+//! parallel with rayon, results in sample order. No files here; `commands::run` owns chunks,
+//! outputs and progress.
+
+use rayon::prelude::*;
+
+use crate::campaign::Campaign;
+use crate::control::{BuiltController, Mixer};
+use crate::linalg::LinalgError;
+use crate::plant::Plant;
+use crate::sampling::{SampledCase, draw_case};
+use crate::sim::{NoRecorder, RunResult, simulate_catching};
+
+/// The controllers of a campaign, designed once on the design model and shared by all threads.
+pub struct Fleet {
+    pub controllers: Vec<BuiltController>,
+    pub mixer: Mixer,
+}
+
+impl Fleet {
+    pub fn new(campaign: &Campaign) -> Result<Self, LinalgError> {
+        let controllers = campaign
+            .controllers
+            .iter()
+            .map(|c| c.settings.build(&campaign.design))
+            .collect::<Result<_, _>>()?;
+        Ok(Self {
+            controllers,
+            mixer: Mixer::new(&campaign.design),
+        })
+    }
+}
+
+/// How one controller's flight of one sample ended.
+#[derive(Debug, Clone, PartialEq)]
+pub enum FlightOutcome {
+    /// The simulation ran (to completion or divergence); `panic` holds the message if it panicked.
+    Flown { result: RunResult, panic: Option<String> },
+    /// The sampled parameters do not describe a physical vehicle (e.g. an inertia about the CoG
+    /// that is not positive definite); nothing was flown.
+    Invalid(String),
+}
+
+/// A sample and every controller's flight of it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SampleResult {
+    pub case: SampledCase,
+    pub flights: Vec<FlightOutcome>,
+}
+
+/// Draws sample `index` and flies it under every controller.
+pub fn run_sample(campaign: &Campaign, fleet: &Fleet, index: u64) -> SampleResult {
+    let case = draw_case(campaign, index);
+    let flights = match Plant::new(case.plant) {
+        Ok(plant) => fleet
+            .controllers
+            .iter()
+            .map(|ctrl| {
+                let (result, panic) = simulate_catching(&plant, &fleet.mixer, ctrl, &case.scenario, &mut NoRecorder);
+                FlightOutcome::Flown { result, panic }
+            })
+            .collect(),
+        Err(e) => vec![FlightOutcome::Invalid(format!("sampled plant: {e}")); fleet.controllers.len()],
+    };
+    SampleResult { case, flights }
+}
+
+/// Runs samples `range` in parallel (on the current rayon pool) and returns them in index order;
+/// `progress` is called once per finished sample.
+pub fn run_samples(
+    campaign: &Campaign,
+    fleet: &Fleet,
+    range: std::ops::Range<u64>,
+    progress: &(dyn Fn() + Sync),
+) -> Vec<SampleResult> {
+    range
+        .into_par_iter()
+        .map(|i| {
+            let r = run_sample(campaign, fleet, i);
+            progress();
+            r
+        })
+        .collect()
+}

@@ -1,0 +1,258 @@
+//! From a validated campaign and a sample index to one sampled case: the plant that flies and its
+//! scenario. Every sample draws from its own random stream, seeded from (master seed, sample index)
+//! alone, and the designs (plain random, Latin hypercube, scrambled Sobol') are functions of the
+//! index, so a sample's draws do not depend on thread count, shard split or order.
+//!
+//! Each uncertain parameter gets one dimension of a uniform vector u in (0, 1)^d, in the order of
+//! [`crate::campaign::uncertainty::PARAMETERS`] (then the payload, then the choice of failing
+//! motors), and its value is the distribution's quantile at u_d.
+
+use rand::RngExt;
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use rand_distr::Open01;
+use serde::{Deserialize, Serialize};
+
+use crate::campaign::Campaign;
+use crate::campaign::uncertainty::{Target, choice_index};
+use crate::scenario::{FaultEvent, Scenario};
+use crate::vehicle::{MOTORS, VehicleParams};
+
+/// How the uniform vectors of the samples are laid out.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum SamplingMethod {
+    /// Independent uniforms from each sample's stream.
+    #[default]
+    Random,
+    /// Latin hypercube: in every dimension each of the N strata holds exactly one sample; the
+    /// strata are assigned by a keyed permutation of the sample index, the position inside the
+    /// stratum by the sample's stream.
+    LatinHypercube,
+    /// Owen-scrambled Sobol' points (Burley 2020, `sobol_burley`), point i for sample i; at most
+    /// 65 536 samples, balanced for powers of two.
+    Sobol,
+}
+
+/// Largest sample count the Sobol' design supports.
+pub const SOBOL_MAX_SAMPLES: u64 = 1 << 16;
+
+/// SplitMix64 finaliser: a bijective 64-bit mix (Steele, Lea and Flood 2014).
+pub fn splitmix64(x: u64) -> u64 {
+    let mut z = x.wrapping_add(0x9e37_79b9_7f4a_7c15);
+    z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+    z ^ (z >> 31)
+}
+
+/// The seed of sample `index`'s stream: a mix of the master seed and the index. The stream is
+/// ChaCha8 seeded with it (`rand_chacha`, portable and stable across platforms).
+pub fn sample_seed(master_seed: u64, index: u64) -> u64 {
+    splitmix64(master_seed ^ splitmix64(index))
+}
+
+/// A keyed pseudo-random permutation of 0..n (a balanced Feistel network with cycle walking): the
+/// Latin-hypercube stratum of a sample, computed in O(1) memory.
+pub fn permute(index: u64, n: u64, key: u64) -> u64 {
+    debug_assert!(index < n);
+    if n <= 1 {
+        return 0;
+    }
+    let bits = (64 - (n - 1).leading_zeros()).max(2);
+    let half = bits.div_ceil(2);
+    let mask = (1u64 << half) - 1;
+    let mut x = index;
+    loop {
+        let (mut l, mut r) = (x >> half, x & mask);
+        for round in 0..4u64 {
+            let f = splitmix64(key ^ (round << 56) ^ r) & mask;
+            (l, r) = (r, l ^ f);
+        }
+        x = (l << half) | r;
+        if x < n {
+            return x;
+        }
+    }
+}
+
+/// The fault a sample flies with, when the campaign samples one.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SampledFault {
+    pub t_s: f64,
+    /// Failing motors, 1-based.
+    pub motors: Vec<usize>,
+    /// Effectiveness of each motor after the fault (1 for motors that do not fail).
+    pub gamma: [f64; MOTORS],
+}
+
+/// One sample: what flies and through which scenario.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SampledCase {
+    pub index: u64,
+    pub seed: u64,
+    pub plant: VehicleParams,
+    pub scenario: Scenario,
+    pub fault: Option<SampledFault>,
+}
+
+/// Draws sample `index` of a campaign.
+pub fn draw_case(campaign: &Campaign, index: u64) -> SampledCase {
+    let seed = sample_seed(campaign.seed, index);
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let unc = &campaign.uncertainty;
+    let n_dims = unc.dimensions();
+    let mut u = vec![0.0; n_dims];
+    for (d, slot) in u.iter_mut().enumerate() {
+        let v: f64 = rng.sample(Open01);
+        *slot = match campaign.sampling {
+            SamplingMethod::Random => v,
+            SamplingMethod::LatinHypercube => {
+                let key = splitmix64(campaign.seed ^ 0x4c48_535f_0000_0000 ^ d as u64);
+                (permute(index, campaign.samples, key) as f64 + v) / campaign.samples as f64
+            }
+            SamplingMethod::Sobol => {
+                let s = sobol_burley::sample(index as u32, d as u32, (splitmix64(campaign.seed) >> 32) as u32) as f64;
+                // Points are k / 2^24: move them to their cell's midpoint, inside (0, 1).
+                s + 0.5 / (1u64 << 24) as f64
+            }
+        };
+    }
+
+    let mut plant = campaign.plant;
+    let mut fault_gamma = [None; MOTORS];
+    let mut fault_time = None;
+    let mut initial = campaign.scenario.initial;
+    let mut payload_mass = 0.0;
+    let mut payload_pos = [0.0; 3];
+    let mut d = 0;
+    for p in &unc.parameters {
+        let value = if p.distribution.is_random() {
+            d += 1;
+            p.distribution.quantile(u[d - 1])
+        } else {
+            p.distribution.quantile(0.5)
+        };
+        match p.def.target {
+            Target::Vehicle(field) => field.set(&mut plant, value),
+            Target::FaultGamma(i) => fault_gamma[i] = Some(value),
+            Target::FaultTime => fault_time = Some(value),
+            Target::InitialAngle(i) => initial.euler[i] = value.to_radians(),
+            Target::InitialRate(i) => initial.rates[i] = value.to_radians(),
+            Target::PayloadMass => payload_mass = value,
+            Target::PayloadPosition(i) => payload_pos[i] = value,
+        }
+    }
+    if let Some(size) = unc.payload_size {
+        plant = with_payload(&plant, payload_mass, payload_pos, size);
+    }
+
+    let mut scenario = campaign.scenario.clone();
+    scenario.initial = initial;
+    let mut fault = None;
+    if unc.samples_fault() {
+        let motors: Vec<usize> = match &unc.fault_motors {
+            Some((sets, cumulative)) => {
+                let v = if sets.len() > 1 {
+                    d += 1;
+                    u[d - 1]
+                } else {
+                    0.5
+                };
+                sets[choice_index(cumulative, v)].clone()
+            }
+            None => (1..=MOTORS).filter(|m| fault_gamma[m - 1].is_some()).collect(),
+        };
+        let t_s = fault_time.unwrap_or_else(|| campaign.scenario.first_fault_s().unwrap_or(0.0));
+        let mut gamma = [1.0; MOTORS];
+        for &m in &motors {
+            gamma[m - 1] = fault_gamma[m - 1].expect("validated: every motor that can fail has a gamma");
+        }
+        scenario.faults = motors
+            .iter()
+            .map(|&m| FaultEvent {
+                t_s,
+                motor: m - 1,
+                gamma: gamma[m - 1],
+            })
+            .collect();
+        fault = Some(SampledFault { t_s, motors, gamma });
+    }
+    debug_assert_eq!(d, n_dims);
+    SampledCase {
+        index,
+        seed,
+        plant,
+        scenario,
+        fault,
+    }
+}
+
+/// The vehicle `base` carrying a payload of mass `m_p` (kg) centred at `r_p` (m, body frame), a
+/// uniform box of dimensions `size` (m): mass adds, the CoG is the mass-weighted mean, and the
+/// inertia about the origin adds the box's own inertia and its parallel-axis term
+/// m_p (|r_p|^2 I - r_p r_p^T) (products of inertia included).
+pub fn with_payload(base: &VehicleParams, m_p: f64, r_p: [f64; 3], size: [f64; 3]) -> VehicleParams {
+    use nalgebra::{Matrix3, Vector3};
+    let r = Vector3::from(r_p);
+    let [a, b, c] = size;
+    let own = Matrix3::from_diagonal(&Vector3::new(b * b + c * c, a * a + c * c, a * a + b * b)) * (m_p / 12.0);
+    let i_o = base.inertia() + own + m_p * (r.norm_squared() * Matrix3::identity() - r * r.transpose());
+    let m = base.mass + m_p;
+    let r_g = (base.r_g() * base.mass + r * m_p) / m;
+    VehicleParams {
+        mass: m,
+        ixx: i_o[(0, 0)],
+        iyy: i_o[(1, 1)],
+        izz: i_o[(2, 2)],
+        ixy: i_o[(0, 1)],
+        ixz: i_o[(0, 2)],
+        iyz: i_o[(1, 2)],
+        x_g: r_g.x,
+        y_g: r_g.y,
+        z_g: r_g.z,
+        ..*base
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn permutation_is_a_bijection_for_awkward_sizes() {
+        for n in [1u64, 2, 3, 7, 100, 1000, 1025] {
+            let mut seen = vec![false; n as usize];
+            for i in 0..n {
+                let p = permute(i, n, 12345);
+                assert!(!seen[p as usize], "n = {n}: {p} twice");
+                seen[p as usize] = true;
+            }
+        }
+        // Different keys give different permutations.
+        let a: Vec<u64> = (0..50).map(|i| permute(i, 50, 1)).collect();
+        let b: Vec<u64> = (0..50).map(|i| permute(i, 50, 2)).collect();
+        assert_ne!(a, b);
+    }
+
+    #[test]
+    fn seeds_differ_by_index_and_master() {
+        assert_ne!(sample_seed(1, 0), sample_seed(1, 1));
+        assert_ne!(sample_seed(1, 0), sample_seed(2, 0));
+        assert_eq!(sample_seed(7, 42), sample_seed(7, 42));
+    }
+
+    #[test]
+    fn payload_model_follows_the_parallel_axis_theorem() {
+        let base = VehicleParams::paper_nominal();
+        let v = with_payload(&base, 0.5, [0.05, -0.02, 0.1], [0.0, 0.0, 0.0]);
+        assert!((v.mass - 2.0).abs() < 1e-15);
+        assert!((v.x_g - 0.5 * 0.05 / 2.0).abs() < 1e-15 && (v.z_g - 0.5 * 0.1 / 2.0).abs() < 1e-15);
+        // I_xx gains m (y^2 + z^2), I_xy (tensor element) gains -m x y.
+        assert!((v.ixx - (0.025 + 0.5 * (0.02f64.powi(2) + 0.1f64.powi(2)))).abs() < 1e-15);
+        assert!((v.ixy - (-0.5 * 0.05 * -0.02)).abs() < 1e-15);
+        v.validate().unwrap();
+        // A box adds its own inertia.
+        let w = with_payload(&base, 0.5, [0.0; 3], [0.3, 0.3, 0.05]);
+        assert!((w.izz - (0.04 + 0.5 / 12.0 * (0.09 + 0.09))).abs() < 1e-15);
+    }
+}

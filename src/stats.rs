@@ -1,0 +1,175 @@
+//! Small-sample statistics for Monte Carlo verdicts: exact binomial (Clopper-Pearson) intervals,
+//! distribution-free quantile intervals from order statistics, the exact McNemar test, and the
+//! linear-interpolation sample quantile (Hyndman-Fan type 7, the default of NumPy and polars).
+//! Distribution functions come from statrs.
+
+use statrs::distribution::{Beta, Binomial, ContinuousCDF, DiscreteCDF};
+
+/// Two-sided Clopper-Pearson interval for a binomial proportion with `k` successes in `n` trials at
+/// confidence `conf` (e.g. 0.95). `n = 0` gives (0, 1).
+pub fn clopper_pearson(k: u64, n: u64, conf: f64) -> (f64, f64) {
+    if n == 0 {
+        return (0.0, 1.0);
+    }
+    let alpha = 1.0 - conf;
+    let lo = if k == 0 {
+        0.0
+    } else {
+        beta_quantile(k as f64, (n - k + 1) as f64, alpha / 2.0)
+    };
+    let hi = if k == n {
+        1.0
+    } else {
+        beta_quantile((k + 1) as f64, (n - k) as f64, 1.0 - alpha / 2.0)
+    };
+    (lo, hi)
+}
+
+/// One-sided Clopper-Pearson upper bound: the rate is below it with confidence `conf`.
+pub fn clopper_pearson_upper(k: u64, n: u64, conf: f64) -> f64 {
+    if n == 0 || k == n {
+        return 1.0;
+    }
+    beta_quantile((k + 1) as f64, (n - k) as f64, conf)
+}
+
+/// One-sided Clopper-Pearson lower bound: the rate is above it with confidence `conf`.
+pub fn clopper_pearson_lower(k: u64, n: u64, conf: f64) -> f64 {
+    if n == 0 || k == 0 {
+        return 0.0;
+    }
+    beta_quantile(k as f64, (n - k + 1) as f64, 1.0 - conf)
+}
+
+fn beta_quantile(a: f64, b: f64, p: f64) -> f64 {
+    Beta::new(a, b).expect("shape parameters are positive").inverse_cdf(p)
+}
+
+/// P(X <= x) for X ~ Binomial(n, p).
+pub fn binomial_cdf(x: u64, n: u64, p: f64) -> f64 {
+    if x >= n {
+        return 1.0;
+    }
+    Binomial::new(p, n).expect("p in [0, 1]").cdf(x)
+}
+
+/// Linear-interpolation quantile (type 7) of sorted values; NaN for an empty slice.
+pub fn quantile_sorted(sorted: &[f64], p: f64) -> f64 {
+    match sorted.len() {
+        0 => f64::NAN,
+        1 => sorted[0],
+        n => {
+            let h = (n - 1) as f64 * p.clamp(0.0, 1.0);
+            let lo = h.floor() as usize;
+            let hi = (lo + 1).min(n - 1);
+            sorted[lo] + (h - lo as f64) * (sorted[hi] - sorted[lo])
+        }
+    }
+}
+
+/// Distribution-free two-sided confidence interval for the `p`-quantile from the order statistics
+/// of `sorted` (ascending): [X_(l), X_(u)] with P(X_(l) <= xi_p <= X_(u)) >= conf. A side that the
+/// sample is too small to bound is -inf or +inf.
+pub fn quantile_interval(sorted: &[f64], p: f64, conf: f64) -> (f64, f64) {
+    let alpha = 1.0 - conf;
+    let lo = quantile_lower_bound(sorted, p, 1.0 - alpha / 2.0);
+    let hi = quantile_upper_bound(sorted, p, 1.0 - alpha / 2.0);
+    (lo, hi)
+}
+
+/// One-sided upper confidence bound X_(u) for the `p`-quantile: P(xi_p <= X_(u)) >= conf, with u the
+/// smallest order (1-based) such that P(Binomial(n, p) <= u - 1) >= conf; +inf if none exists.
+pub fn quantile_upper_bound(sorted: &[f64], p: f64, conf: f64) -> f64 {
+    let n = sorted.len() as u64;
+    (1..=n)
+        .find(|&u| binomial_cdf(u - 1, n, p) >= conf)
+        .map(|u| sorted[(u - 1) as usize])
+        .unwrap_or(f64::INFINITY)
+}
+
+/// One-sided lower confidence bound X_(l) for the `p`-quantile: P(X_(l) <= xi_p) >= conf, with l the
+/// largest order such that P(Binomial(n, p) <= l - 1) <= 1 - conf; -inf if none exists.
+pub fn quantile_lower_bound(sorted: &[f64], p: f64, conf: f64) -> f64 {
+    let n = sorted.len() as u64;
+    (1..=n)
+        .rev()
+        .find(|&l| binomial_cdf(l - 1, n, p) <= 1.0 - conf)
+        .map(|l| sorted[(l - 1) as usize])
+        .unwrap_or(f64::NEG_INFINITY)
+}
+
+/// Exact two-sided McNemar test on the discordant pairs: `b` pairs where only the first member
+/// failed, `c` where only the second did. Returns the p-value of H0: both fail equally often.
+pub fn mcnemar_exact(b: u64, c: u64) -> f64 {
+    let n = b + c;
+    if n == 0 {
+        return 1.0;
+    }
+    (2.0 * binomial_cdf(b.min(c), n, 0.5)).min(1.0)
+}
+
+/// Samples needed for zero failures to bound a rate below `rate` with confidence `conf`:
+/// the smallest n with (1 - rate)^n <= 1 - conf (the "rule of three" generalised).
+pub fn samples_for_zero_failures(rate: f64, conf: f64) -> u64 {
+    ((1.0 - conf).ln() / (1.0 - rate).ln()).ceil() as u64
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn clopper_pearson_matches_reference_values() {
+        // Zero failures: the bounds have closed forms.
+        let (lo, hi) = clopper_pearson(0, 299, 0.95);
+        assert_eq!(lo, 0.0);
+        assert!((hi - (1.0 - 0.025f64.powf(1.0 / 299.0))).abs() < 1e-12, "{hi}");
+        assert!((clopper_pearson_upper(0, 299, 0.95) - (1.0 - 0.05f64.powf(1.0 / 299.0))).abs() < 1e-12);
+        assert!(clopper_pearson_upper(0, 299, 0.95) < 0.01);
+        assert!(clopper_pearson_upper(0, 298, 0.95) > 0.01);
+        // R: binom.test(7, 50)$conf.int = 0.05819832 0.26739539
+        let (lo, hi) = clopper_pearson(7, 50, 0.95);
+        assert!(
+            (lo - 0.05819832).abs() < 1e-7 && (hi - 0.26739539).abs() < 1e-7,
+            "{lo} {hi}"
+        );
+        // all successes
+        let (lo, hi) = clopper_pearson(20, 20, 0.95);
+        assert!((lo - 0.025f64.powf(1.0 / 20.0)).abs() < 1e-12 && hi == 1.0);
+    }
+
+    #[test]
+    fn rule_of_three_count() {
+        assert_eq!(samples_for_zero_failures(0.01, 0.95), 299);
+        assert_eq!(samples_for_zero_failures(0.001, 0.95), 2995);
+    }
+
+    #[test]
+    fn type7_quantiles() {
+        let v = [1.0, 2.0, 3.0, 4.0];
+        assert_eq!(quantile_sorted(&v, 0.5), 2.5);
+        assert_eq!(quantile_sorted(&v, 0.0), 1.0);
+        assert_eq!(quantile_sorted(&v, 1.0), 4.0);
+        assert!((quantile_sorted(&v, 0.9) - 3.7).abs() < 1e-15);
+    }
+
+    #[test]
+    fn order_statistic_bounds() {
+        // n = 59, p = 0.95: the sample maximum bounds the 95th percentile with 95% confidence
+        // (1 - 0.95^59 = 0.9515), and 58 samples are not enough.
+        let v: Vec<f64> = (1..=59).map(|i| i as f64).collect();
+        assert_eq!(quantile_upper_bound(&v, 0.95, 0.95), 59.0);
+        assert_eq!(quantile_upper_bound(&v[..58], 0.95, 0.95), f64::INFINITY);
+        // Median of 100: two-sided 95% interval [X_(40), X_(61)] (binomial quantiles).
+        let v: Vec<f64> = (1..=100).map(|i| i as f64).collect();
+        assert_eq!(quantile_interval(&v, 0.5, 0.95), (40.0, 61.0));
+    }
+
+    #[test]
+    fn mcnemar_reference() {
+        // b = 10, c = 2: 2 * P(Bin(12, .5) <= 2) = 2 * 79/4096
+        assert!((mcnemar_exact(10, 2) - 2.0 * 79.0 / 4096.0).abs() < 1e-12);
+        assert_eq!(mcnemar_exact(0, 0), 1.0);
+        assert_eq!(mcnemar_exact(5, 5), 1.0);
+    }
+}
