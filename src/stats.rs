@@ -127,10 +127,10 @@ mod tests {
         assert!((clopper_pearson_upper(0, 299, 0.95) - (1.0 - 0.05f64.powf(1.0 / 299.0))).abs() < 1e-12);
         assert!(clopper_pearson_upper(0, 299, 0.95) < 0.01);
         assert!(clopper_pearson_upper(0, 298, 0.95) > 0.01);
-        // R: binom.test(7, 50)$conf.int = 0.05819832 0.26739539
+        // SciPy 1.17: beta.ppf(0.025, 7, 44), beta.ppf(0.975, 8, 43)
         let (lo, hi) = clopper_pearson(7, 50, 0.95);
         assert!(
-            (lo - 0.05819832).abs() < 1e-7 && (hi - 0.26739539).abs() < 1e-7,
+            (lo - 0.05819170034037209).abs() < 1e-12 && (hi - 0.2673960024970084).abs() < 1e-12,
             "{lo} {hi}"
         );
         // all successes

@@ -379,7 +379,9 @@ impl Distribution {
                     (n.cdf(a), n.cdf(b))
                 };
                 let mass = (p_b - p_a).abs();
-                if mass.is_nan() || mass <= 1e-15 {
+                // No representable mass, or an interval the tail probabilities cannot resolve.
+                let resolvable = mass / p_a.max(p_b) > 1e-12;
+                if mass.is_nan() || mass <= 1e-300 || !resolvable {
                     return Err(Invalid::new(
                         format!("{path}.low"),
                         low,
