@@ -341,9 +341,12 @@ pub fn simulate_catching<R: Recorder>(
     scenario: &Scenario,
     recorder: &mut R,
 ) -> (RunResult, Option<String>) {
-    match std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-        simulate_built(plant, mixer, ctrl, scenario, recorder)
-    })) {
+    catch_simulation(|| simulate_built(plant, mixer, ctrl, scenario, recorder))
+}
+
+/// Runs `f`, turning a panic into [`RunResult::panicked`] and the panic message.
+pub fn catch_simulation(f: impl FnOnce() -> RunResult) -> (RunResult, Option<String>) {
+    match std::panic::catch_unwind(std::panic::AssertUnwindSafe(f)) {
         Ok(r) => (r, None),
         Err(payload) => {
             let message = payload

@@ -126,70 +126,110 @@ fn f64s(df: &DataFrame, name: &str) -> PolarsResult<Vec<f64>> {
         .collect())
 }
 
-fn strs(df: &DataFrame, name: &str) -> PolarsResult<Vec<String>> {
-    Ok(df
-        .column(name)?
-        .str()?
-        .iter()
-        .map(|v| v.unwrap_or("").to_string())
-        .collect())
+const COMPLETED: u8 = 0;
+const DIVERGED: u8 = 1;
+const INVALID: u8 = 2;
+
+/// The per-row facts every statistic needs, compactly: sample index, controller and outcome codes.
+struct Index {
+    sample: Vec<u32>,
+    controller: Vec<u32>,
+    outcome: Vec<u8>,
+    bounded: Vec<bool>,
+    n_samples: usize,
 }
 
-/// Per-sample values of one controller's metric, indexed by sample (NaN where not completed).
-fn by_sample(
-    samples: &[u64],
-    controllers: &[String],
-    outcomes: &[String],
-    values: &[f64],
-    who: &str,
-    n_samples: usize,
-) -> Vec<f64> {
-    let mut v = vec![f64::NAN; n_samples];
-    for i in 0..samples.len() {
-        if controllers[i] == who && outcomes[i] == "completed" {
-            v[samples[i] as usize] = values[i];
+impl Index {
+    fn read(path: &Path, controllers: &[String]) -> Result<Self, OutputError> {
+        let perr = |e: PolarsError| OutputError::polars(path, e);
+        let df = read_columns(path, &["sample", "controller", "outcome", "bounded"])?;
+        let sample: Vec<u32> = df
+            .column("sample")
+            .map_err(perr)?
+            .u64()
+            .map_err(perr)?
+            .iter()
+            .map(|v| v.unwrap_or(0) as u32)
+            .collect();
+        let mut controller = Vec::with_capacity(df.height());
+        for v in df.column("controller").map_err(perr)?.str().map_err(perr)?.iter() {
+            let name = v.unwrap_or("");
+            let code = controllers.iter().position(|c| c == name).ok_or_else(|| {
+                OutputError::format(path, format!("controller {name:?} is not one of the campaign's"))
+            })?;
+            controller.push(code as u32);
         }
+        let outcome = df
+            .column("outcome")
+            .map_err(perr)?
+            .str()
+            .map_err(perr)?
+            .iter()
+            .map(|v| match v {
+                Some("completed") => COMPLETED,
+                Some("diverged") => DIVERGED,
+                _ => INVALID,
+            })
+            .collect();
+        let bounded = df
+            .column("bounded")
+            .map_err(perr)?
+            .bool()
+            .map_err(perr)?
+            .iter()
+            .map(|v| v.unwrap_or(false))
+            .collect();
+        let n_samples = sample.iter().max().map(|m| *m as usize + 1).unwrap_or(0);
+        Ok(Self {
+            sample,
+            controller,
+            outcome,
+            bounded,
+            n_samples,
+        })
     }
-    v
+
+    /// Values of controller `c` by sample (NaN where it did not complete).
+    fn by_sample(&self, values: &[f64], c: u32) -> Vec<f64> {
+        let mut v = vec![f64::NAN; self.n_samples];
+        for i in 0..self.sample.len() {
+            if self.controller[i] == c && self.outcome[i] == COMPLETED {
+                v[self.sample[i] as usize] = values[i];
+            }
+        }
+        v
+    }
 }
 
 /// Computes the summary of a samples file; `controllers` in campaign order, `baseline` among them.
 pub fn summarize(path: &Path, controllers: &[String], baseline: &str) -> Result<DataFrame, OutputError> {
     let perr = |e: PolarsError| OutputError::polars(path, e);
     let mut rows = Rows::default();
-    let base = read_columns(path, &["sample", "controller", "outcome", "bounded"])?;
-    let sample: Vec<u64> = base
-        .column("sample")
-        .map_err(perr)?
-        .u64()
-        .map_err(perr)?
+    let idx = Index::read(path, controllers)?;
+    let base_code = controllers
         .iter()
-        .map(|v| v.unwrap_or(0))
-        .collect();
-    let n_samples = sample.iter().max().map(|m| *m as usize + 1).unwrap_or(0);
-    let ctrl = strs(&base, "controller").map_err(perr)?;
-    let outcome = strs(&base, "outcome").map_err(perr)?;
-    let bounded: Vec<bool> = base
-        .column("bounded")
-        .map_err(perr)?
-        .bool()
-        .map_err(perr)?
-        .iter()
-        .map(|v| v.unwrap_or(false))
-        .collect();
+        .position(|c| c == baseline)
+        .expect("the baseline is a controller") as u32;
 
-    // Rates.
-    for c in controllers {
-        let mine = |i: &usize| ctrl[*i] == *c;
-        let flown = (0..ctrl.len())
-            .filter(mine)
-            .filter(|&i| outcome[i] != "invalid")
-            .count() as u64;
-        let diverged = (0..ctrl.len())
-            .filter(mine)
-            .filter(|&i| outcome[i] == "diverged")
-            .count() as u64;
-        let bnd = (0..ctrl.len()).filter(mine).filter(|&i| bounded[i]).count() as u64;
+    // Rates, and McNemar on divergence against the baseline.
+    let outcome_by_sample = |c: u32| -> Vec<Option<bool>> {
+        let mut v = vec![None; idx.n_samples];
+        for i in 0..idx.sample.len() {
+            if idx.controller[i] == c && idx.outcome[i] != INVALID {
+                v[idx.sample[i] as usize] = Some(idx.outcome[i] == DIVERGED);
+            }
+        }
+        v
+    };
+    let base_div = outcome_by_sample(base_code);
+    for (code, c) in controllers.iter().enumerate() {
+        let code = code as u32;
+        let mine: Vec<usize> = (0..idx.sample.len())
+            .filter(|&i| idx.controller[i] == code && idx.outcome[i] != INVALID)
+            .collect();
+        let flown = mine.len() as u64;
+        let diverged = mine.iter().filter(|&&i| idx.outcome[i] == DIVERGED).count() as u64;
+        let bnd = mine.iter().filter(|&&i| idx.bounded[i]).count() as u64;
         for (metric, k) in [("divergence_rate", diverged), ("bounded_rate", bnd)] {
             let (lo, hi) = stats::clopper_pearson(k, flown, CONFIDENCE);
             let est = if flown > 0 { k as f64 / flown as f64 } else { f64::NAN };
@@ -206,20 +246,9 @@ pub fn summarize(path: &Path, controllers: &[String], baseline: &str) -> Result<
                 None,
             );
         }
-        // McNemar on divergence against the baseline.
-        if c != baseline {
-            let div = |who: &str| -> Vec<Option<bool>> {
-                let mut v = vec![None; n_samples];
-                for i in 0..ctrl.len() {
-                    if ctrl[i] == who && outcome[i] != "invalid" {
-                        v[sample[i] as usize] = Some(outcome[i] == "diverged");
-                    }
-                }
-                v
-            };
-            let (db, dc) = (div(baseline), div(c));
+        if code != base_code {
             let (mut only_base, mut only_ctrl) = (0u64, 0u64);
-            for (b, x) in db.iter().zip(&dc) {
+            for (b, x) in base_div.iter().zip(&outcome_by_sample(code)) {
                 match (b, x) {
                     (Some(true), Some(false)) => only_base += 1,
                     (Some(false), Some(true)) => only_ctrl += 1,
@@ -242,39 +271,56 @@ pub fn summarize(path: &Path, controllers: &[String], baseline: &str) -> Result<
         }
     }
 
-    // Distributions (polars group-by over completed runs) and paired comparisons, metric by metric.
+    // Distributions (polars group-by over completed runs) and paired comparisons, one metric column
+    // in memory at a time.
     for metric in distribution_metrics() {
-        let df = read_columns(path, &["sample", "controller", "outcome", metric])?;
-        let q = |p: f64| col(metric).quantile(lit(p), QuantileMethod::Linear);
+        let values = f64s(&read_columns(path, &[metric])?, metric).map_err(perr)?;
+        let keep: Vec<usize> = (0..values.len())
+            .filter(|&i| idx.outcome[i] == COMPLETED && !values[i].is_nan())
+            .collect();
+        let df = DataFrame::new_infer_height(vec![
+            Column::new(
+                "c".into(),
+                keep.iter().map(|&i| idx.controller[i]).collect::<Vec<u32>>(),
+            ),
+            Column::new("v".into(), keep.iter().map(|&i| values[i]).collect::<Vec<f64>>()),
+        ])
+        .map_err(perr)?;
+        let q = |p: f64| col("v").quantile(lit(p), QuantileMethod::Linear);
         let agg = df
-            .clone()
             .lazy()
-            .filter(col("outcome").eq(lit("completed")).and(col(metric).is_not_nan()))
-            .group_by([col("controller")])
+            .group_by([col("c")])
             .agg([
-                col(metric).count().alias("n"),
-                col(metric).mean().alias("mean"),
-                col(metric).std(1).alias("std"),
-                col(metric).min().alias("min"),
+                col("v").count().alias("n"),
+                col("v").mean().alias("mean"),
+                col("v").std(1).alias("std"),
+                col("v").min().alias("min"),
                 q(0.5).alias("p50"),
                 q(0.9).alias("p90"),
                 q(0.95).alias("p95"),
                 q(0.99).alias("p99"),
-                col(metric).max().alias("max"),
+                col("v").max().alias("max"),
                 q(0.05).alias("p5"),
                 q(0.25).alias("p25"),
                 q(0.75).alias("p75"),
             ])
             .collect()
             .map_err(perr)?;
-        let agg_ctrl = strs(&agg, "controller").map_err(perr)?;
+        let agg_code: Vec<u32> = agg
+            .column("c")
+            .map_err(perr)?
+            .u32()
+            .map_err(perr)?
+            .iter()
+            .map(|v| v.unwrap_or(u32::MAX))
+            .collect();
         let mut stat_cols = Vec::new();
         for name in STAT_NAMES {
             stat_cols.push(f64s(&agg, name).map_err(perr)?);
         }
         let counts = f64s(&agg, "n").map_err(perr)?;
-        for c in controllers {
-            match agg_ctrl.iter().position(|x| x == c) {
+        for (code, c) in controllers.iter().enumerate() {
+            match agg_code.iter().position(|x| *x == code as u32) {
                 Some(j) => {
                     let st: [Option<f64>; 11] =
                         std::array::from_fn(|k| Some(stat_cols[k][j]).filter(|v| v.is_finite()));
@@ -306,20 +352,13 @@ pub fn summarize(path: &Path, controllers: &[String], baseline: &str) -> Result<
             }
         }
 
-        let s: Vec<u64> = df
-            .column("sample")
-            .map_err(perr)?
-            .u64()
-            .map_err(perr)?
+        let b = idx.by_sample(&values, base_code);
+        for (code, c) in controllers
             .iter()
-            .map(|v| v.unwrap_or(0))
-            .collect();
-        let cs = strs(&df, "controller").map_err(perr)?;
-        let os = strs(&df, "outcome").map_err(perr)?;
-        let vs = f64s(&df, metric).map_err(perr)?;
-        let b = by_sample(&s, &cs, &os, &vs, baseline, n_samples);
-        for c in controllers.iter().filter(|c| *c != baseline) {
-            let x = by_sample(&s, &cs, &os, &vs, c, n_samples);
+            .enumerate()
+            .filter(|(code, _)| *code as u32 != base_code)
+        {
+            let x = idx.by_sample(&values, code as u32);
             let mut diffs: Vec<f64> = x.iter().zip(&b).map(|(x, b)| x - b).filter(|d| d.is_finite()).collect();
             diffs.sort_by(f64::total_cmp);
             let n = diffs.len() as u64;

@@ -1,6 +1,7 @@
 //! The one integration-test binary (each test binary links polars; one keeps the build small).
 
 mod campaign_files;
+mod campaign_runner;
 mod cli;
 mod closed_loop;
 mod design;

@@ -26,8 +26,13 @@ pub fn write(path: &Path, df: &mut DataFrame, metadata: &[(String, String)]) -> 
     write_bytes_atomic(path, &bytes)
 }
 
-/// Concatenates Parquet files with the same schema into one, atomically, one input in memory at a
-/// time (memory stays flat in the number of inputs).
+/// Rows per row group when concatenating: the Parquet writer keeps per-row-group metadata until
+/// the footer, so row groups must not multiply with the number of inputs.
+const CONCAT_ROW_GROUP_ROWS: usize = 8_192;
+
+/// Concatenates Parquet files with the same schema into one, atomically. Inputs are read one at a
+/// time and written in row groups of about [`CONCAT_ROW_GROUP_ROWS`] rows, so memory stays flat in
+/// the number and size of the inputs.
 pub fn concat_files(
     inputs: &[std::path::PathBuf],
     out: &Path,
@@ -46,8 +51,19 @@ pub fn concat_files(
     let mut rows = 0u64;
     {
         let mut writer = None;
+        let mut pending: Option<DataFrame> = None;
+        let flush = |pending: &mut Option<DataFrame>,
+                     writer: &mut Option<polars_io::parquet::write::BatchedWriter<&mut std::fs::File>>|
+         -> Result<(), OutputError> {
+            if let (Some(mut df), Some(w)) = (pending.take(), writer.as_mut()) {
+                df.rechunk_mut();
+                w.write_batch(&df).map_err(|e| OutputError::polars(out, e))?;
+            }
+            Ok(())
+        };
         for input in inputs {
             let df = read(input)?;
+            rows += df.height() as u64;
             if writer.is_none() {
                 writer = Some(
                     ParquetWriter::new(tmp.as_file_mut())
@@ -57,13 +73,17 @@ pub fn concat_files(
                         .map_err(|e| OutputError::polars(out, e))?,
                 );
             }
-            writer
-                .as_mut()
-                .expect("created above")
-                .write_batch(&df)
-                .map_err(|e| OutputError::polars(input, e))?;
-            rows += df.height() as u64;
+            match pending.as_mut() {
+                Some(p) => {
+                    p.vstack_mut_owned(df).map_err(|e| OutputError::polars(input, e))?;
+                }
+                None => pending = Some(df),
+            }
+            if pending.as_ref().is_some_and(|p| p.height() >= CONCAT_ROW_GROUP_ROWS) {
+                flush(&mut pending, &mut writer)?;
+            }
         }
+        flush(&mut pending, &mut writer)?;
         match writer {
             Some(w) => {
                 w.finish().map_err(|e| OutputError::polars(out, e))?;
