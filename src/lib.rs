@@ -11,6 +11,7 @@ pub mod campaign;
 pub mod cli;
 pub mod commands;
 pub mod control;
+pub mod envelope;
 pub mod integrator;
 pub mod linalg;
 pub mod metrics;

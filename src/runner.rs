@@ -6,10 +6,11 @@ use rayon::prelude::*;
 
 use crate::campaign::Campaign;
 use crate::control::{BuiltController, Mixer};
+use crate::envelope::{Envelope, EnvelopeRecorder, FlightBins};
 use crate::linalg::LinalgError;
 use crate::plant::Plant;
 use crate::sampling::{SampledCase, draw_case};
-use crate::sim::{NoRecorder, RunResult, simulate_catching};
+use crate::sim::{RunResult, simulate_catching};
 
 /// The controllers of a campaign, designed once on the design model and shared by all threads.
 pub struct Fleet {
@@ -46,23 +47,30 @@ pub enum FlightOutcome {
 pub struct SampleResult {
     pub case: SampledCase,
     pub flights: Vec<FlightOutcome>,
+    /// Each flight's tracking errors on the envelope grid (None when nothing was flown).
+    pub bins: Vec<Option<Box<FlightBins>>>,
 }
 
 /// Draws sample `index` and flies it under every controller.
 pub fn run_sample(campaign: &Campaign, fleet: &Fleet, index: u64) -> SampleResult {
     let case = draw_case(campaign, index);
-    let flights = match Plant::new(case.plant) {
+    let n = fleet.controllers.len();
+    let (flights, bins) = match Plant::new(case.plant) {
         Ok(plant) => fleet
             .controllers
             .iter()
             .map(|ctrl| {
-                let (result, panic) = simulate_catching(&plant, &fleet.mixer, ctrl, &case.scenario, &mut NoRecorder);
-                FlightOutcome::Flown { result, panic }
+                let mut rec = EnvelopeRecorder::new(&case.scenario);
+                let (result, panic) = simulate_catching(&plant, &fleet.mixer, ctrl, &case.scenario, &mut rec);
+                (FlightOutcome::Flown { result, panic }, Some(Box::new(rec.flight)))
             })
-            .collect(),
-        Err(e) => vec![FlightOutcome::Invalid(format!("sampled plant: {e}")); fleet.controllers.len()],
+            .unzip(),
+        Err(e) => (
+            vec![FlightOutcome::Invalid(format!("sampled plant: {e}")); n],
+            vec![None; n],
+        ),
     };
-    SampleResult { case, flights }
+    SampleResult { case, flights, bins }
 }
 
 /// Runs samples `range` in parallel (on the current rayon pool) and returns them in index order;
@@ -81,4 +89,17 @@ pub fn run_samples(
             r
         })
         .collect()
+}
+
+/// The envelopes of a set of samples, one per controller.
+pub fn envelopes(results: &[SampleResult], n_controllers: usize) -> Vec<Envelope> {
+    let mut envs = vec![Envelope::default(); n_controllers];
+    for r in results {
+        for (env, bins) in envs.iter_mut().zip(&r.bins) {
+            if let Some(b) = bins {
+                env.add(b);
+            }
+        }
+    }
+    envs
 }

@@ -25,6 +25,11 @@ pub fn chunk_file(dir: &Path, c: u64) -> PathBuf {
     dir.join("chunks").join(format!("chunk-{c:06}.parquet"))
 }
 
+/// Name of chunk `c`'s envelope file.
+pub fn envelope_file(dir: &Path, c: u64) -> PathBuf {
+    dir.join("chunks").join(format!("envelope-{c:06}.parquet"))
+}
+
 /// Number of chunks of a campaign.
 pub fn chunk_count(campaign: &Campaign) -> u64 {
     campaign.samples.div_ceil(campaign.chunk_size)
@@ -209,7 +214,7 @@ pub fn run(args: &RunArgs) -> Result<ExitCode, CliError> {
         let path = chunk_file(&out, c);
         let rows = (chunk_samples(&campaign, c).end - chunk_samples(&campaign, c).start) as usize * n_ctrl;
         if path.exists() {
-            if args.resume && chunk_is_valid(&path, &provenance, rows) {
+            if args.resume && chunk_is_valid(&path, &provenance, rows) && envelope_file(&out, c).exists() {
                 reused += 1;
                 continue;
             }
@@ -246,6 +251,12 @@ pub fn run(args: &RunArgs) -> Result<ExitCode, CliError> {
         md.push(("quadmc_chunk_index".into(), c.to_string()));
         md.push(("quadmc_chunk_first_sample".into(), range.start.to_string()));
         md.push(("quadmc_chunk_rows".into(), df.height().to_string()));
+        // The envelope first: a chunk counts as done once its samples file exists.
+        let names: Vec<String> = campaign.controllers.iter().map(|c| c.name.clone()).collect();
+        let mut env =
+            crate::envelope::to_frame(&names, &crate::runner::envelopes(&results, n_ctrl), &campaign.scenario)
+                .map_err(runtime)?;
+        parquet::write(&envelope_file(&out, c), &mut env, &md).map_err(runtime)?;
         parquet::write(&chunk_file(&out, c), &mut df, &md).map_err(runtime)?;
     }
     progress.finish();
@@ -347,6 +358,7 @@ pub fn finalize(
     let summary_path = dir.join("summary.parquet");
     parquet::write(&summary_path, &mut summary, &kv).map_err(runtime)?;
     let mut files = vec![samples_path, summary_path];
+    files.push(write_envelopes(dir, campaign, chunks, &kv)?);
     if !campaign.trace_samples.is_empty() {
         files.push(write_traces(dir, campaign, &kv)?);
     }
@@ -361,6 +373,34 @@ pub fn finalize(
         println!("{}", summary_table(&summary, &names).map_err(runtime)?);
     }
     Ok(files)
+}
+
+/// Sums the chunks' envelope files into `envelopes.parquet`.
+fn write_envelopes(
+    dir: &Path,
+    campaign: &Campaign,
+    chunks: &[PathBuf],
+    kv: &[(String, String)],
+) -> Result<PathBuf, CliError> {
+    let names: Vec<String> = campaign.controllers.iter().map(|c| c.name.clone()).collect();
+    let mut total = vec![crate::envelope::Envelope::default(); names.len()];
+    for chunk in chunks {
+        let name = chunk
+            .file_name()
+            .and_then(|n| n.to_str())
+            .unwrap_or("")
+            .replace("chunk-", "envelope-");
+        let path = chunk.with_file_name(name);
+        let df = parquet::read(&path).map_err(input)?;
+        let (envs, _) = crate::envelope::from_frame(&df, &names).map_err(runtime)?;
+        for (t, e) in total.iter_mut().zip(&envs) {
+            t.merge(e);
+        }
+    }
+    let mut df = crate::envelope::to_frame(&names, &total, &campaign.scenario).map_err(runtime)?;
+    let path = dir.join("envelopes.parquet");
+    parquet::write(&path, &mut df, kv).map_err(runtime)?;
+    Ok(path)
 }
 
 /// Flies the campaign's `trace_samples` again with full time series (`traces.parquet`).

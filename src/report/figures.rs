@@ -131,6 +131,7 @@ pub fn single_run_figures(
             x_label: "time (s)".into(),
             y_label: unit.into(),
             series,
+            ..Default::default()
         });
     }
     let path = dir.join("fig_tracking.png");
@@ -191,6 +192,7 @@ pub fn single_run_figures(
             x_label: "time (s)".into(),
             y_label: "PWM (µs)".into(),
             series,
+            ..Default::default()
         });
     }
     let path = dir.join("fig_pwm.png");
@@ -217,6 +219,7 @@ pub fn single_run_figures(
             x_label: "time (s)".into(),
             y_label: "‖Θ̂‖ (Frobenius)".into(),
             series,
+            ..Default::default()
         };
         let path = dir.join("fig_adaptation.png");
         plot::line_grid(&path, &format!("{title}: adaptive parameter norm"), &[panel], 1)?;

@@ -55,13 +55,67 @@ pub struct Series {
     pub points: Vec<(f64, f64)>,
 }
 
-/// One panel of line series sharing axes.
+/// A filled band between two curves sampled at the same x.
 #[derive(Debug, Clone)]
+pub struct Band {
+    pub label: String,
+    pub color: RGBColor,
+    /// Fill opacity in (0, 1].
+    pub opacity: f64,
+    /// (x, low, high)
+    pub points: Vec<(f64, f64, f64)>,
+}
+
+/// Marker of a point set.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Marker {
+    Dot,
+    Cross,
+}
+
+/// Scattered points.
+#[derive(Debug, Clone)]
+pub struct PointSet {
+    pub label: String,
+    pub color: RGBColor,
+    pub marker: Marker,
+    pub size: u32,
+    pub points: Vec<(f64, f64)>,
+}
+
+/// Points with vertical confidence intervals, joined by a line.
+#[derive(Debug, Clone)]
+pub struct ErrorBars {
+    pub label: String,
+    pub color: RGBColor,
+    /// (x, estimate, low, high)
+    pub points: Vec<(f64, f64, f64, f64)>,
+}
+
+/// One panel sharing x and y axes: bands (drawn first), lines, points and error bars.
+#[derive(Debug, Clone, Default)]
 pub struct LinePanel {
     pub title: String,
     pub x_label: String,
     pub y_label: String,
     pub series: Vec<Series>,
+    pub bands: Vec<Band>,
+    pub points: Vec<PointSet>,
+    pub error_bars: Vec<ErrorBars>,
+    /// Draw the line y = x (paired comparisons).
+    pub diagonal: bool,
+    /// Fixed axis ranges instead of the data's.
+    pub x_range: Option<(f64, f64)>,
+    pub y_range: Option<(f64, f64)>,
+}
+
+/// One panel of box plots by category.
+#[derive(Debug, Clone)]
+pub struct BoxPanel {
+    pub title: String,
+    pub y_label: String,
+    /// (label, colour, [whisker low, q1, median, q3, whisker high]); NaN stats are skipped.
+    pub boxes: Vec<(String, RGBColor, [f64; 5])>,
 }
 
 /// One panel of labelled bars.
@@ -169,10 +223,45 @@ fn draw_line_panel(
     area: &DrawingArea<BitMapBackend<'_>, plotters::coord::Shift>,
     panel: &LinePanel,
 ) -> Result<(), String> {
-    let xs = finite_range(panel.series.iter().flat_map(|s| s.points.iter().map(|p| p.0))).unwrap_or((0.0, 1.0));
-    let ys = finite_range(panel.series.iter().flat_map(|s| s.points.iter().map(|p| p.1))).unwrap_or((0.0, 1.0));
-    let (y0, y1) = padded(ys.0, ys.1);
-    let (x0, x1) = if xs.1 > xs.0 { xs } else { padded(xs.0, xs.1) };
+    let xs_all = panel
+        .series
+        .iter()
+        .flat_map(|s| s.points.iter().map(|p| p.0))
+        .chain(panel.bands.iter().flat_map(|b| b.points.iter().map(|p| p.0)))
+        .chain(panel.points.iter().flat_map(|s| s.points.iter().map(|p| p.0)))
+        .chain(panel.error_bars.iter().flat_map(|s| s.points.iter().map(|p| p.0)));
+    let ys_all = panel
+        .series
+        .iter()
+        .flat_map(|s| s.points.iter().map(|p| p.1))
+        .chain(
+            panel
+                .bands
+                .iter()
+                .flat_map(|b| b.points.iter().flat_map(|p| [p.1, p.2])),
+        )
+        .chain(panel.points.iter().flat_map(|s| s.points.iter().map(|p| p.1)))
+        .chain(
+            panel
+                .error_bars
+                .iter()
+                .flat_map(|s| s.points.iter().flat_map(|p| [p.2, p.3])),
+        );
+    let xs = finite_range(xs_all).unwrap_or((0.0, 1.0));
+    let ys = finite_range(ys_all).unwrap_or((0.0, 1.0));
+    let (mut x0, mut x1) = if xs.1 > xs.0 { xs } else { padded(xs.0, xs.1) };
+    let (mut y0, mut y1) = padded(ys.0, ys.1);
+    if panel.diagonal {
+        // The same range on both axes so y = x is the diagonal.
+        let (lo, hi) = (x0.min(y0), x1.max(y1));
+        (x0, x1, y0, y1) = (lo, hi, lo, hi);
+    }
+    if let Some(r) = panel.x_range {
+        (x0, x1) = r;
+    }
+    if let Some(r) = panel.y_range {
+        (y0, y1) = r;
+    }
     let mut chart = ChartBuilder::on(area)
         .margin(14)
         .caption(&panel.title, ("sans-serif", 24))
@@ -193,6 +282,77 @@ fn draw_line_panel(
         .bold_line_style(RGBColor(210, 210, 210))
         .draw()
         .map_err(|e| e.to_string())?;
+    let clip_y = |y: f64| y.clamp(y0, y1);
+    for b in &panel.bands {
+        let pts: Vec<&(f64, f64, f64)> = b
+            .points
+            .iter()
+            .filter(|p| p.0.is_finite() && p.1.is_finite() && p.2.is_finite())
+            .collect();
+        if pts.len() < 2 {
+            continue;
+        }
+        let mut poly: Vec<(f64, f64)> = pts.iter().map(|p| (p.0, clip_y(p.2))).collect();
+        poly.extend(pts.iter().rev().map(|p| (p.0, clip_y(p.1))));
+        let color = b.color.mix(b.opacity);
+        let legend_color = b.color.mix(b.opacity);
+        chart
+            .draw_series(std::iter::once(Polygon::new(poly, color.filled())))
+            .map_err(|e| e.to_string())?
+            .label(&b.label)
+            .legend(move |(x, y)| Rectangle::new([(x, y - 6), (x + 24, y + 6)], legend_color.filled()));
+    }
+    if panel.diagonal {
+        let style = ShapeStyle {
+            color: RGBColor(120, 120, 120).to_rgba(),
+            filled: false,
+            stroke_width: 1,
+        };
+        chart
+            .draw_series(DashedLineSeries::new(vec![(x0, x0), (x1, x1)], 6, 4, style))
+            .map_err(|e| e.to_string())?
+            .label("y = x")
+            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 24, y)], style));
+    }
+    for p in &panel.points {
+        let color = p.color;
+        let size = p.size;
+        let pts = p.points.iter().copied().filter(|q| q.0.is_finite() && q.1.is_finite());
+        let anno = match p.marker {
+            Marker::Dot => chart
+                .draw_series(pts.map(|q| Circle::new(q, size, color.mix(0.55).filled())))
+                .map_err(|e| e.to_string())?,
+            Marker::Cross => {
+                let a = chart
+                    .draw_series(pts.map(|q| {
+                        Cross::new(
+                            q,
+                            size + 1,
+                            ShapeStyle {
+                                color: color.to_rgba(),
+                                filled: false,
+                                stroke_width: 2,
+                            },
+                        )
+                    }))
+                    .map_err(|e| e.to_string())?;
+                a.label(&p.label).legend(move |(x, y)| {
+                    Cross::new(
+                        (x + 12, y),
+                        6,
+                        ShapeStyle {
+                            color: color.to_rgba(),
+                            filled: false,
+                            stroke_width: 2,
+                        },
+                    )
+                });
+                continue;
+            }
+        };
+        anno.label(&p.label)
+            .legend(move |(x, y)| Circle::new((x + 12, y), 5, color.filled()));
+    }
     for s in &panel.series {
         let style = ShapeStyle {
             color: s.color.to_rgba(),
@@ -229,14 +389,136 @@ fn draw_line_panel(
             )
         });
     }
+    for e in &panel.error_bars {
+        let style = ShapeStyle {
+            color: e.color.to_rgba(),
+            filled: false,
+            stroke_width: 2,
+        };
+        let pts: Vec<(f64, f64, f64, f64)> = e
+            .points
+            .iter()
+            .copied()
+            .filter(|p| p.0.is_finite() && p.1.is_finite())
+            .collect();
+        chart
+            .draw_series(
+                pts.iter()
+                    .map(|p| ErrorBar::new_vertical(p.0, clip_y(p.2), p.1, clip_y(p.3), style, 8)),
+            )
+            .map_err(|e| e.to_string())?;
+        let legend_color = e.color;
+        chart
+            .draw_series(LineSeries::new(pts.iter().map(|p| (p.0, p.1)), style))
+            .map_err(|e| e.to_string())?
+            .label(&e.label)
+            .legend(move |(x, y)| {
+                PathElement::new(
+                    vec![(x, y), (x + 24, y)],
+                    ShapeStyle {
+                        color: legend_color.to_rgba(),
+                        filled: false,
+                        stroke_width: 2,
+                    },
+                )
+            });
+    }
+    let has_legend =
+        !(panel.series.is_empty() && panel.bands.is_empty() && panel.points.is_empty() && panel.error_bars.is_empty());
+    if has_legend {
+        chart
+            .configure_series_labels()
+            .position(SeriesLabelPosition::UpperRight)
+            .background_style(WHITE.mix(0.85))
+            .border_style(RGBColor(180, 180, 180))
+            .label_font(("sans-serif", 17))
+            .draw()
+            .map_err(|e| e.to_string())?;
+    }
+    Ok(())
+}
+
+/// A figure of box-plot panels.
+pub fn box_grid(path: &Path, title: &str, panels: &[BoxPanel], cols: usize) -> Result<(), OutputError> {
+    let cols = cols.max(1);
+    let rows = panels.len().div_ceil(cols);
+    draw_png(path, figure_size(rows, cols), |root| {
+        let (top, body) = root.split_vertically(60);
+        top.titled(title, ("sans-serif", 30).into_font().style(FontStyle::Bold))
+            .map_err(|e| e.to_string())?;
+        for (panel, area) in panels.iter().zip(body.split_evenly((rows, cols)).iter()) {
+            draw_box_panel(area, panel)?;
+        }
+        Ok(())
+    })
+}
+
+fn draw_box_panel(
+    area: &DrawingArea<BitMapBackend<'_>, plotters::coord::Shift>,
+    panel: &BoxPanel,
+) -> Result<(), String> {
+    let n = panel.boxes.len().max(1);
+    let (lo, hi) = finite_range(panel.boxes.iter().flat_map(|b| b.2)).unwrap_or((0.0, 1.0));
+    let (y0, y1) = padded(lo, hi);
+    let mut chart = ChartBuilder::on(area)
+        .margin(14)
+        .caption(&panel.title, ("sans-serif", 22))
+        .x_label_area_size(44)
+        .y_label_area_size(78)
+        .build_cartesian_2d(0f64..n as f64, y0..y1)
+        .map_err(|e| e.to_string())?;
+    let labels: Vec<String> = panel.boxes.iter().map(|b| b.0.clone()).collect();
+    let span = y1 - y0;
     chart
-        .configure_series_labels()
-        .position(SeriesLabelPosition::UpperRight)
-        .background_style(WHITE.mix(0.85))
-        .border_style(RGBColor(180, 180, 180))
-        .label_font(("sans-serif", 17))
+        .configure_mesh()
+        .disable_x_mesh()
+        .x_labels(n * 2 + 1)
+        .x_label_formatter(&|v| {
+            let i = v.floor() as usize;
+            if (v - v.floor() - 0.5).abs() < 0.26 && i < labels.len() {
+                labels[i].clone()
+            } else {
+                String::new()
+            }
+        })
+        .y_desc(&panel.y_label)
+        .y_label_formatter(&|v| tick_label(*v, span))
+        .axis_desc_style(("sans-serif", 18))
+        .label_style(("sans-serif", if n > 4 { 13 } else { 16 }))
+        .light_line_style(RGBColor(235, 235, 235))
         .draw()
         .map_err(|e| e.to_string())?;
+    for (i, (_, color, q)) in panel.boxes.iter().enumerate() {
+        if q.iter().any(|v| !v.is_finite()) {
+            continue;
+        }
+        let (x0, x1, xm) = (i as f64 + 0.25, i as f64 + 0.75, i as f64 + 0.5);
+        let line = ShapeStyle {
+            color: color.to_rgba(),
+            filled: false,
+            stroke_width: 2,
+        };
+        chart
+            .draw_series(std::iter::once(Rectangle::new(
+                [(x0, q[1]), (x1, q[3])],
+                color.mix(0.35).filled(),
+            )))
+            .map_err(|e| e.to_string())?;
+        chart
+            .draw_series(std::iter::once(Rectangle::new([(x0, q[1]), (x1, q[3])], line)))
+            .map_err(|e| e.to_string())?;
+        for seg in [
+            vec![(x0, q[2]), (x1, q[2])],
+            vec![(xm, q[0]), (xm, q[1])],
+            vec![(xm, q[3]), (xm, q[4])],
+            vec![(xm - 0.1, q[0]), (xm + 0.1, q[0])],
+            vec![(xm - 0.1, q[4]), (xm + 0.1, q[4])],
+        ] {
+            chart
+                .draw_series(std::iter::once(PathElement::new(seg, line)))
+                .map_err(|e| e.to_string())?;
+        }
+    }
     Ok(())
 }
 
@@ -366,6 +648,26 @@ mod tests {
                 width: 2,
                 points: vec![(0.0, 0.0), (1.0, 1.0)],
             }],
+            bands: vec![Band {
+                label: "b".into(),
+                color: color(1),
+                opacity: 0.3,
+                points: vec![(0.0, -1.0, 1.0), (1.0, 0.0, 2.0)],
+            }],
+            points: vec![PointSet {
+                label: "p".into(),
+                color: color(2),
+                marker: Marker::Cross,
+                size: 4,
+                points: vec![(0.5, 0.5)],
+            }],
+            error_bars: vec![ErrorBars {
+                label: "e".into(),
+                color: color(3),
+                points: vec![(0.2, 0.1, 0.0, 0.3)],
+            }],
+            diagonal: true,
+            ..Default::default()
         };
         line_grid(&path, "title", &[panel.clone(), panel], 2).unwrap();
         let bytes = std::fs::read(&path).unwrap();

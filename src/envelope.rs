@@ -1,0 +1,263 @@
+//! Time-series envelopes across samples, accumulated while a campaign runs (no trajectories are
+//! stored): for each controller, tracked channel (z, phi, theta, psi) and point of a coarse time
+//! grid, a histogram of the tracking error y - y_c. Histograms are integer counts, so merging chunks
+//! or shards in any order gives identical envelopes; percentiles are read off the cumulative
+//! counts with linear interpolation inside a bin.
+
+use polars::prelude::*;
+
+use crate::scenario::Scenario;
+use crate::sim::{GridPoint, Recorder};
+
+/// Channels, their error half-range and units: errors beyond +/- range fall in the end bins.
+pub const CHANNELS: [(&str, f64, &str); 4] = [
+    ("z", 2.0, "m"),
+    ("phi", 30.0, "deg"),
+    ("theta", 30.0, "deg"),
+    ("psi", 30.0, "deg"),
+];
+/// Bins across [-range, range]; plus one underflow and one overflow bin.
+pub const BINS: usize = 400;
+/// Points of the time grid.
+pub const TIME_POINTS: usize = 201;
+
+/// Error of channel `c` at a grid point, in the channel's units (m or deg).
+fn channel_error(g: &GridPoint<'_>, c: usize) -> f64 {
+    let e = g.meas.outputs()[c] - g.y_c[c];
+    if c == 0 { e } else { e.to_degrees() }
+}
+
+/// Histogram bin (0 = underflow, BINS + 1 = overflow) of an error in channel `c`.
+pub fn bin_of(c: usize, e: f64) -> usize {
+    let r = CHANNELS[c].1;
+    if e.is_nan() {
+        return BINS + 1;
+    }
+    let x = (e + r) / (2.0 * r) * BINS as f64;
+    if x < 0.0 {
+        0
+    } else if x >= BINS as f64 {
+        BINS + 1
+    } else {
+        x as usize + 1
+    }
+}
+
+/// Histograms of one controller: counts[channel][time point][bin].
+#[derive(Debug, Clone, PartialEq)]
+pub struct Envelope {
+    pub counts: Vec<u32>,
+}
+
+impl Default for Envelope {
+    fn default() -> Self {
+        Self {
+            counts: vec![0; 4 * TIME_POINTS * (BINS + 2)],
+        }
+    }
+}
+
+impl Envelope {
+    fn at(c: usize, t: usize, b: usize) -> usize {
+        (c * TIME_POINTS + t) * (BINS + 2) + b
+    }
+
+    pub fn count(&self, c: usize, t: usize, b: usize) -> u32 {
+        self.counts[Self::at(c, t, b)]
+    }
+
+    /// Adds another envelope's counts.
+    pub fn merge(&mut self, other: &Envelope) {
+        for (a, b) in self.counts.iter_mut().zip(&other.counts) {
+            *a += b;
+        }
+    }
+
+    /// Adds one flight's bins.
+    pub fn add(&mut self, flight: &FlightBins) {
+        for c in 0..4 {
+            for t in 0..flight.reached {
+                self.counts[Self::at(c, t, flight.bins[c][t] as usize)] += 1;
+            }
+        }
+    }
+
+    /// Samples flying at time point `t`.
+    pub fn total(&self, t: usize) -> u32 {
+        (0..BINS + 2).map(|b| self.count(0, t, b)).sum()
+    }
+
+    /// The `q`-quantile of channel `c`'s error at time point `t` (NaN with no samples). Values in
+    /// the end bins are reported at the range limit.
+    pub fn quantile(&self, c: usize, t: usize, q: f64) -> f64 {
+        let n = self.total(t);
+        if n == 0 {
+            return f64::NAN;
+        }
+        let r = CHANNELS[c].1;
+        let width = 2.0 * r / BINS as f64;
+        let target = q * n as f64;
+        let mut cum = 0.0;
+        for b in 0..BINS + 2 {
+            let k = self.count(c, t, b) as f64;
+            if k > 0.0 && cum + k >= target {
+                return match b {
+                    0 => -r,
+                    b if b == BINS + 1 => r,
+                    b => -r + width * ((b - 1) as f64 + ((target - cum) / k).clamp(0.0, 1.0)),
+                };
+            }
+            cum += k;
+        }
+        r
+    }
+}
+
+/// The time grid of a scenario: TIME_POINTS points from 0 to the duration, as grid indices.
+pub fn grid_steps(scenario: &Scenario) -> [usize; TIME_POINTS] {
+    let n = scenario.steps();
+    std::array::from_fn(|t| (t * n) / (TIME_POINTS - 1))
+}
+
+/// One flight's bin at each time point it reached.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FlightBins {
+    pub bins: [[u16; TIME_POINTS]; 4],
+    pub reached: usize,
+}
+
+/// Records a flight's bins on the coarse grid.
+pub struct EnvelopeRecorder {
+    steps: [usize; TIME_POINTS],
+    pub flight: FlightBins,
+}
+
+impl EnvelopeRecorder {
+    pub fn new(scenario: &Scenario) -> Self {
+        Self {
+            steps: grid_steps(scenario),
+            flight: FlightBins {
+                bins: [[0; TIME_POINTS]; 4],
+                reached: 0,
+            },
+        }
+    }
+}
+
+impl Recorder for EnvelopeRecorder {
+    #[inline]
+    fn record(&mut self, g: &GridPoint<'_>) {
+        let t = self.flight.reached;
+        if t < TIME_POINTS && g.k == self.steps[t] {
+            for c in 0..4 {
+                self.flight.bins[c][t] = bin_of(c, channel_error(g, c)) as u16;
+            }
+            self.flight.reached += 1;
+        }
+    }
+}
+
+/// The envelopes of every controller as a sparse long table: controller, channel, time point,
+/// time (s), bin, count (nonzero counts only).
+pub fn to_frame(controllers: &[String], envelopes: &[Envelope], scenario: &Scenario) -> PolarsResult<DataFrame> {
+    let steps = grid_steps(scenario);
+    let (mut ctrl, mut chan, mut tp, mut ts, mut bin, mut count) =
+        (Vec::new(), Vec::new(), Vec::new(), Vec::new(), Vec::new(), Vec::new());
+    for (name, env) in controllers.iter().zip(envelopes) {
+        for (c, (cname, _, _)) in CHANNELS.iter().enumerate() {
+            for (t, &step) in steps.iter().enumerate() {
+                for b in 0..BINS + 2 {
+                    let k = env.count(c, t, b);
+                    if k > 0 {
+                        ctrl.push(name.as_str());
+                        chan.push(*cname);
+                        tp.push(t as u32);
+                        ts.push(step as f64 * scenario.dt_s);
+                        bin.push(b as u32);
+                        count.push(k);
+                    }
+                }
+            }
+        }
+    }
+    DataFrame::new_infer_height(vec![
+        Column::new("controller".into(), ctrl),
+        Column::new("channel".into(), chan),
+        Column::new("time_point".into(), tp),
+        Column::new("t_s".into(), ts),
+        Column::new("bin".into(), bin),
+        Column::new("count".into(), count),
+    ])
+}
+
+/// Reads envelopes back from [`to_frame`]'s table, for `controllers` in order; also returns the
+/// time of each grid point.
+pub fn from_frame(df: &DataFrame, controllers: &[String]) -> PolarsResult<(Vec<Envelope>, Vec<f64>)> {
+    let mut envs = vec![Envelope::default(); controllers.len()];
+    let mut times = vec![f64::NAN; TIME_POINTS];
+    let ctrl = df.column("controller")?.str()?.clone();
+    let chan = df.column("channel")?.str()?.clone();
+    let tp = df.column("time_point")?.u32()?.clone();
+    let ts = df.column("t_s")?.f64()?.clone();
+    let bin = df.column("bin")?.u32()?.clone();
+    let count = df.column("count")?.u32()?.clone();
+    for i in 0..df.height() {
+        let (Some(name), Some(cn), Some(t), Some(b), Some(k)) =
+            (ctrl.get(i), chan.get(i), tp.get(i), bin.get(i), count.get(i))
+        else {
+            continue;
+        };
+        let Some(ci) = controllers.iter().position(|c| c == name) else {
+            continue;
+        };
+        let Some(c) = CHANNELS.iter().position(|(n, _, _)| *n == cn) else {
+            continue;
+        };
+        let (t, b) = (t as usize, b as usize);
+        if t < TIME_POINTS && b < BINS + 2 {
+            envs[ci].counts[Envelope::at(c, t, b)] += k;
+            times[t] = ts.get(i).unwrap_or(f64::NAN);
+        }
+    }
+    Ok((envs, times))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn bins_cover_the_range_with_end_bins() {
+        assert_eq!(bin_of(0, -5.0), 0);
+        assert_eq!(bin_of(0, 5.0), BINS + 1);
+        assert_eq!(bin_of(0, 0.0), BINS / 2 + 1);
+        assert_eq!(bin_of(1, -29.99), 1);
+    }
+
+    #[test]
+    fn quantiles_of_a_known_histogram() {
+        let mut e = Envelope::default();
+        // 100 flights at time point 0 with z errors spread uniformly over [-1, 1) m
+        for i in 0..100 {
+            let mut f = FlightBins {
+                bins: [[0; TIME_POINTS]; 4],
+                reached: 1,
+            };
+            let err = -1.0 + 2.0 * (i as f64 + 0.5) / 100.0;
+            for c in 0..4 {
+                f.bins[c][0] = bin_of(0, err) as u16;
+            }
+            e.add(&f);
+        }
+        assert_eq!(e.total(0), 100);
+        let w = 2.0 * CHANNELS[0].1 / BINS as f64;
+        assert!((e.quantile(0, 0, 0.5)).abs() <= w, "{}", e.quantile(0, 0, 0.5));
+        assert!((e.quantile(0, 0, 0.95) - 0.9).abs() <= w + 0.02);
+        assert!(e.quantile(0, 1, 0.5).is_nan(), "no samples reached time point 1");
+        // merging is addition
+        let mut m = e.clone();
+        m.merge(&e);
+        assert_eq!(m.total(0), 200);
+        assert_eq!(m.quantile(0, 0, 0.5), e.quantile(0, 0, 0.5));
+    }
+}
