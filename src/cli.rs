@@ -28,6 +28,17 @@ pub enum Command {
     /// Fly the campaign's nominal vehicle (its [plant] table, no sampling) under every controller and
     /// write time series, metrics and figures.
     Simulate(SimulateArgs),
+    /// Rebuild a campaign's plots and HTML report from its Parquet files alone (no simulation).
+    Report(ReportArgs),
+}
+
+#[derive(Debug, Args)]
+pub struct ReportArgs {
+    /// A campaign folder written by `quadmc run` or `quadmc merge`.
+    pub dir: PathBuf,
+    /// Print nothing but errors.
+    #[arg(long, short)]
+    pub quiet: bool,
 }
 
 /// Which part of a campaign a run covers: `K/N` runs shard K (0-based) of N.

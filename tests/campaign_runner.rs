@@ -176,23 +176,22 @@ fn an_interrupted_run_resumes_to_the_same_files() {
         .spawn()
         .unwrap();
     let chunks = out.join("chunks");
-    let t0 = Instant::now();
-    loop {
-        let n = std::fs::read_dir(&chunks)
+    let finished_chunks = || {
+        std::fs::read_dir(&chunks)
             .map(|d| {
-                d.filter(|e| e.as_ref().unwrap().path().extension().is_some_and(|x| x == "parquet"))
+                d.filter(|e| e.as_ref().unwrap().file_name().to_str().unwrap().starts_with("chunk-"))
                     .count()
             })
-            .unwrap_or(0);
-        if n >= 3 || t0.elapsed() > Duration::from_secs(60) {
-            break;
-        }
+            .unwrap_or(0)
+    };
+    let t0 = Instant::now();
+    while finished_chunks() < 3 && t0.elapsed() < Duration::from_secs(60) {
         std::thread::sleep(Duration::from_millis(5));
     }
     child.kill().unwrap();
     child.wait().unwrap();
     assert!(!out.join("samples.parquet").exists(), "killed before the end");
-    let done = std::fs::read_dir(&chunks).unwrap().count();
+    let done = finished_chunks();
     assert!(done < 16, "the run must be interrupted part-way ({done} chunk files)");
     // No partial file under a final name: every chunk file present is complete.
     for e in std::fs::read_dir(&chunks).unwrap() {

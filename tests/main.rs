@@ -6,3 +6,4 @@ mod cli;
 mod closed_loop;
 mod design;
 mod physics;
+mod report;

@@ -8,10 +8,11 @@ use std::process::ExitCode;
 
 use anyhow::{Context, anyhow};
 
-use super::run::{Manifest, chunk_count, finalize, write_manifest};
+use super::run::{chunk_count, finalize, write_manifest};
 use super::{CliError, input, runtime};
 use crate::campaign::Campaign;
 use crate::cli::MergeArgs;
+use crate::output::manifest::Manifest;
 use crate::output::parquet;
 
 pub fn run(args: &MergeArgs) -> Result<ExitCode, CliError> {

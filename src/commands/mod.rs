@@ -2,6 +2,7 @@
 //! they map to.
 
 pub mod merge;
+pub mod report;
 pub mod rerun;
 pub mod run;
 pub mod simulate;
@@ -66,5 +67,6 @@ pub fn run(cli: Cli) -> Result<ExitCode, CliError> {
         Command::Rerun(args) => rerun::run(&args),
         Command::Merge(args) => merge::run(&args),
         Command::Simulate(args) => simulate::run(&args),
+        Command::Report(args) => report::run(&args),
     }
 }

@@ -11,11 +11,11 @@ use std::time::{Duration, Instant, SystemTime};
 
 use anyhow::{Context, anyhow};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
-use serde::{Deserialize, Serialize};
 
 use super::{CliError, input, runtime};
 use crate::campaign::Campaign;
 use crate::cli::{RunArgs, Shard};
+use crate::output::manifest::{Manifest, RunStats};
 use crate::output::provenance::Provenance;
 use crate::output::{self, parquet, samples};
 use crate::runner::{Fleet, run_samples};
@@ -58,39 +58,6 @@ fn chunk_is_valid(path: &Path, provenance: &Provenance, expected_rows: usize) ->
         .iter()
         .any(|(k, v)| k == "quadmc_chunk_rows" && v.parse::<usize>() == Ok(expected_rows));
     hash_ok && rows_ok
-}
-
-/// Timings and counts of one run, for the manifest.
-#[derive(Debug, Clone, Default, Serialize, Deserialize, PartialEq)]
-pub struct RunStats {
-    pub threads: usize,
-    pub shard: String,
-    pub chunks_total: u64,
-    pub chunks_run: u64,
-    pub chunks_reused: u64,
-    pub samples_run: u64,
-    pub simulations: u64,
-    /// Wall time spent simulating (s), excluding output writing.
-    pub simulation_s: f64,
-    pub simulations_per_s: f64,
-    pub simulations_per_s_per_thread: f64,
-    pub started: String,
-    pub finished: String,
-    pub wall_s: f64,
-}
-
-/// `manifest.json`.
-#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
-pub struct Manifest {
-    pub provenance: Provenance,
-    pub samples: u64,
-    pub sampling: String,
-    pub chunk_size: u64,
-    pub controllers: Vec<String>,
-    pub baseline: String,
-    /// One entry per run (several after a merge of shards or a resume).
-    pub runs: Vec<RunStats>,
-    pub outputs: Vec<String>,
 }
 
 fn timestamp(t: SystemTime) -> String {
@@ -330,8 +297,7 @@ pub fn run(args: &RunArgs) -> Result<ExitCode, CliError> {
 }
 
 pub fn write_manifest(dir: &Path, manifest: &Manifest) -> Result<(), CliError> {
-    let json = serde_json::to_string_pretty(manifest).map_err(runtime)?;
-    output::write_bytes_atomic(&dir.join("manifest.json"), json.as_bytes()).map_err(runtime)
+    manifest.write(dir).map_err(runtime)
 }
 
 /// With every chunk of the campaign in `dir/chunks`: writes `samples.parquet`, `summary.parquet`,
@@ -360,7 +326,21 @@ pub fn finalize(
     let mut files = vec![samples_path, summary_path];
     files.push(write_envelopes(dir, campaign, chunks, &kv)?);
     if !campaign.trace_samples.is_empty() {
-        files.push(write_traces(dir, campaign, &kv)?);
+        files.push(write_traces(
+            dir,
+            campaign,
+            &campaign.trace_samples,
+            "traces.parquet",
+            &kv,
+        )?);
+    }
+    // The worst sample of each controller, flown again with full time series for the report.
+    let worst = crate::report::worst_over_all(&dir.join("samples.parquet"), &names, 1).map_err(runtime)?;
+    let mut worst_samples: Vec<u64> = worst.iter().flatten().map(|w| w.sample).collect();
+    worst_samples.sort_unstable();
+    worst_samples.dedup();
+    if !worst_samples.is_empty() {
+        files.push(write_traces(dir, campaign, &worst_samples, "worst.parquet", &kv)?);
     }
     files.push(dir.join("campaign.toml"));
     files.push(dir.join("manifest.json"));
@@ -368,7 +348,10 @@ pub fn finalize(
         .iter()
         .filter_map(|f| f.file_name().map(|n| n.to_string_lossy().to_string()))
         .collect();
+    manifest.outputs.push("index.html".into());
+    manifest.outputs.push("plots/".into());
     write_manifest(dir, manifest)?;
+    files.extend(crate::report::build_campaign_report(dir).map_err(runtime)?);
     if !quiet {
         println!("{}", summary_table(&summary, &names).map_err(runtime)?);
     }
@@ -404,10 +387,16 @@ fn write_envelopes(
 }
 
 /// Flies the campaign's `trace_samples` again with full time series (`traces.parquet`).
-fn write_traces(dir: &Path, campaign: &Campaign, kv: &[(String, String)]) -> Result<PathBuf, CliError> {
+fn write_traces(
+    dir: &Path,
+    campaign: &Campaign,
+    samples: &[u64],
+    file: &str,
+    kv: &[(String, String)],
+) -> Result<PathBuf, CliError> {
     use polars::prelude::*;
     let mut frames = Vec::new();
-    for &i in &campaign.trace_samples {
+    for &i in samples {
         let case = crate::sampling::draw_case(campaign, i);
         let flights = super::single::fly_all(campaign, &case.plant, &case.scenario)?;
         let runs: Vec<(&str, &[crate::sim::TraceRow])> = flights
@@ -423,7 +412,7 @@ fn write_traces(dir: &Path, campaign: &Campaign, kv: &[(String, String)]) -> Res
     let mut all = concat(frames, UnionArgs::default())
         .and_then(|l| l.collect())
         .map_err(runtime)?;
-    let path = dir.join("traces.parquet");
+    let path = dir.join(file);
     parquet::write(&path, &mut all, kv).map_err(runtime)?;
     Ok(path)
 }

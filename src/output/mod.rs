@@ -2,6 +2,7 @@
 //! simulation results (time series, metrics). Nothing here simulates or draws.
 
 pub mod frames;
+pub mod manifest;
 pub mod parquet;
 pub mod provenance;
 pub mod samples;

@@ -184,23 +184,16 @@ pub fn padded(lo: f64, hi: f64) -> (f64, f64) {
     }
 }
 
-/// Tick label with a sensible number of decimals for the axis span.
+/// Tick label with enough decimals to tell the ticks of an axis of this span apart (trailing
+/// zeros dropped, so ticks read 0, 2.5, 5, 7.5).
 pub fn tick_label(v: f64, span: f64) -> String {
-    let decimals = if span >= 50.0 {
-        0
-    } else if span >= 5.0 {
-        1
-    } else if span >= 0.5 {
-        2
-    } else {
-        3
-    };
-    let s = format!("{v:.decimals$}");
-    if s.starts_with("-0") && s.trim_start_matches('-').chars().all(|c| c == '0' || c == '.') {
-        s[1..].to_string()
-    } else {
-        s
+    let step = (span / 10.0).abs().max(1e-12);
+    let decimals = (1.0 - step.log10().floor()).clamp(0.0, 8.0) as usize;
+    let mut s = format!("{v:.decimals$}");
+    if s.contains('.') {
+        s = s.trim_end_matches('0').trim_end_matches('.').to_string();
     }
+    if s == "-0" { "0".to_string() } else { s }
 }
 
 /// A figure of line panels in a grid with `cols` columns and a figure title.
@@ -249,7 +242,13 @@ fn draw_line_panel(
         );
     let xs = finite_range(xs_all).unwrap_or((0.0, 1.0));
     let ys = finite_range(ys_all).unwrap_or((0.0, 1.0));
-    let (mut x0, mut x1) = if xs.1 > xs.0 { xs } else { padded(xs.0, xs.1) };
+    // Time series use their exact x range; scatters get the same margin as y.
+    let scatter = !panel.points.is_empty() && panel.series.is_empty();
+    let (mut x0, mut x1) = if xs.1 > xs.0 && !scatter {
+        xs
+    } else {
+        padded(xs.0, xs.1)
+    };
     let (mut y0, mut y1) = padded(ys.0, ys.1);
     if panel.diagonal {
         // The same range on both axes so y = x is the diagonal.
@@ -314,7 +313,7 @@ fn draw_line_panel(
             .label("y = x")
             .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 24, y)], style));
     }
-    for p in &panel.points {
+    for p in panel.points.iter().filter(|p| !p.points.is_empty()) {
         let color = p.color;
         let size = p.size;
         let pts = p.points.iter().copied().filter(|q| q.0.is_finite() && q.1.is_finite());
@@ -627,7 +626,9 @@ mod tests {
     #[test]
     fn labels_are_compact() {
         assert_eq!(tick_label(1600.0, 2000.0), "1600");
-        assert_eq!(tick_label(-0.0001, 2.0), "0.00");
+        assert_eq!(tick_label(-0.0001, 2.0), "0");
+        assert_eq!(tick_label(0.0085, 0.0045), "0.0085");
+        assert_eq!(tick_label(2.5, 20.0), "2.5");
         assert_eq!(format_value(0.29954), "0.300");
         assert_eq!(format_value(2.504), "2.50");
         assert_eq!(format_value(123.4), "123");

@@ -1,0 +1,29 @@
+//! `quadmc report <dir>`: rebuilds a campaign's plots and `index.html` from its Parquet files
+//! (no re-simulation), e.g. after `quadmc merge` or with a newer version of the tool.
+
+use std::process::ExitCode;
+
+use anyhow::anyhow;
+
+use super::{CliError, input, runtime};
+use crate::cli::ReportArgs;
+
+pub fn run(args: &ReportArgs) -> Result<ExitCode, CliError> {
+    for f in ["campaign.toml", "manifest.json", "samples.parquet", "summary.parquet"] {
+        if !args.dir.join(f).is_file() {
+            return Err(input(anyhow!(
+                "{} has no {f}: not a finished campaign folder",
+                args.dir.display()
+            )));
+        }
+    }
+    let files = crate::report::build_campaign_report(&args.dir).map_err(runtime)?;
+    if !args.quiet {
+        println!(
+            "wrote {} files; open {}",
+            files.len(),
+            args.dir.join("index.html").display()
+        );
+    }
+    Ok(ExitCode::SUCCESS)
+}

@@ -1,0 +1,54 @@
+//! `manifest.json`: provenance and timings of a campaign's runs.
+
+use std::path::Path;
+
+use serde::{Deserialize, Serialize};
+
+use super::provenance::Provenance;
+use super::{OutputError, write_bytes_atomic};
+
+/// Timings and counts of one run, for the manifest.
+#[derive(Debug, Clone, Default, Serialize, Deserialize, PartialEq)]
+pub struct RunStats {
+    pub threads: usize,
+    pub shard: String,
+    pub chunks_total: u64,
+    pub chunks_run: u64,
+    pub chunks_reused: u64,
+    pub samples_run: u64,
+    pub simulations: u64,
+    /// Wall time spent simulating (s), excluding output writing.
+    pub simulation_s: f64,
+    pub simulations_per_s: f64,
+    pub simulations_per_s_per_thread: f64,
+    pub started: String,
+    pub finished: String,
+    pub wall_s: f64,
+}
+
+/// `manifest.json`.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+pub struct Manifest {
+    pub provenance: Provenance,
+    pub samples: u64,
+    pub sampling: String,
+    pub chunk_size: u64,
+    pub controllers: Vec<String>,
+    pub baseline: String,
+    /// One entry per run (several after a merge of shards or a resume).
+    pub runs: Vec<RunStats>,
+    pub outputs: Vec<String>,
+}
+
+impl Manifest {
+    pub fn write(&self, dir: &Path) -> Result<(), OutputError> {
+        let json = serde_json::to_string_pretty(self).map_err(|e| OutputError::format(dir, e.to_string()))?;
+        write_bytes_atomic(&dir.join("manifest.json"), json.as_bytes())
+    }
+
+    pub fn read(dir: &Path) -> Result<Self, OutputError> {
+        let path = dir.join("manifest.json");
+        let json = std::fs::read_to_string(&path).map_err(|e| OutputError::io(&path, e))?;
+        serde_json::from_str(&json).map_err(|e| OutputError::format(&path, e.to_string()))
+    }
+}

@@ -1,0 +1,547 @@
+//! Every statistic a campaign report shows, computed in one place from the campaign's Parquet
+//! files (no simulation): ECDFs, paired scatters, box-plot quantiles, parameter sweeps and binned
+//! divergence rates, partial rank correlation coefficients, the failure map, envelopes, running
+//! estimates and the worst samples. Plot and HTML code only draw what this produces.
+
+use std::path::Path;
+
+use nalgebra::DMatrix;
+use polars::prelude::*;
+use polars_io::SerReader;
+use polars_io::parquet::read::ParquetReader;
+use statrs::distribution::{ContinuousCDF, StudentsT};
+
+use crate::envelope::{self, Envelope, TIME_POINTS};
+use crate::output::OutputError;
+use crate::output::samples::parameter_columns;
+use crate::stats;
+
+/// The RMSE channels: column, label, unit.
+pub const RMSE_CHANNELS: [(&str, &str, &str); 4] = [
+    ("rmse_z_m", "z", "m"),
+    ("rmse_phi_deg", "φ", "deg"),
+    ("rmse_theta_deg", "θ", "deg"),
+    ("rmse_psi_deg", "ψ", "deg"),
+];
+
+/// Metrics the sensitivity analysis covers (`diverged` is the 0/1 outcome over flown runs).
+pub const SENSITIVITY_METRICS: [&str; 7] = [
+    "diverged",
+    "rmse_z_m",
+    "rmse_phi_deg",
+    "rmse_theta_deg",
+    "rmse_psi_deg",
+    "final_window_error_max",
+    "saturation_fraction",
+];
+
+/// At most this many samples (the first ones) enter scatter plots and the rank correlations, so a
+/// report of a huge campaign stays light; distributions, rates and running estimates use all.
+pub const ANALYSIS_SAMPLE_CAP: usize = 20_000;
+
+/// Per-row view of the samples needed by the report.
+pub struct SampleTable {
+    pub controllers: Vec<String>,
+    pub n_samples: usize,
+    /// Row-major by (sample, controller) as in samples.parquet: outcome codes 0 completed,
+    /// 1 diverged, 2 invalid.
+    pub sample: Vec<u32>,
+    pub controller: Vec<u32>,
+    pub outcome: Vec<u8>,
+    pub divergence_time: Vec<f64>,
+    pub bounded: Vec<bool>,
+    /// Metric columns by name.
+    pub metrics: Vec<(String, Vec<f64>)>,
+    /// Parameter columns that vary across samples, by name.
+    pub parameters: Vec<(String, Vec<f64>)>,
+}
+
+fn read_columns(path: &Path, columns: &[String], rows: Option<usize>) -> Result<DataFrame, OutputError> {
+    let file = std::fs::File::open(path).map_err(|e| OutputError::io(path, e))?;
+    ParquetReader::new(file)
+        .with_columns(Some(columns.to_vec()))
+        .with_slice(rows.map(|n| (0, n)))
+        .finish()
+        .map_err(|e| OutputError::polars(path, e))
+}
+
+fn f64s(df: &DataFrame, name: &str) -> PolarsResult<Vec<f64>> {
+    Ok(df
+        .column(name)?
+        .cast(&DataType::Float64)?
+        .f64()?
+        .iter()
+        .map(|v| v.unwrap_or(f64::NAN))
+        .collect())
+}
+
+impl SampleTable {
+    /// Reads what the report needs of `samples.parquet`: the first `cap` samples, every metric and
+    /// the varying parameters.
+    pub fn read(path: &Path, controllers: &[String], cap: usize) -> Result<Self, OutputError> {
+        let metrics: Vec<&str> = crate::metrics::METRIC_COLUMNS
+            .iter()
+            .copied()
+            .filter(|m| *m != "bounded")
+            .collect();
+        Self::read_selected(path, controllers, cap, &metrics, true)
+    }
+
+    /// Reads the first `cap` samples with the given metrics, and the varying parameters if asked.
+    pub fn read_selected(
+        path: &Path,
+        controllers: &[String],
+        cap: usize,
+        metrics: &[&str],
+        with_parameters: bool,
+    ) -> Result<Self, OutputError> {
+        let perr = |e: PolarsError| OutputError::polars(path, e);
+        let metric_names: Vec<String> = metrics.iter().map(|m| m.to_string()).collect();
+        let mut cols: Vec<String> = ["sample", "controller", "outcome", "divergence_time_s", "bounded"]
+            .iter()
+            .map(|s| s.to_string())
+            .collect();
+        cols.extend(metric_names.iter().cloned());
+        if with_parameters {
+            cols.extend(parameter_columns().iter().map(|s| s.to_string()));
+        }
+        let df = read_columns(path, &cols, Some(cap.saturating_mul(controllers.len())))?;
+        let sample: Vec<u32> = df
+            .column("sample")
+            .map_err(perr)?
+            .u64()
+            .map_err(perr)?
+            .iter()
+            .map(|v| v.unwrap_or(0) as u32)
+            .collect();
+        let controller: Vec<u32> = df
+            .column("controller")
+            .map_err(perr)?
+            .str()
+            .map_err(perr)?
+            .iter()
+            .map(|v| controllers.iter().position(|c| Some(c.as_str()) == v).unwrap_or(0) as u32)
+            .collect();
+        let outcome: Vec<u8> = df
+            .column("outcome")
+            .map_err(perr)?
+            .str()
+            .map_err(perr)?
+            .iter()
+            .map(|v| match v {
+                Some("completed") => 0,
+                Some("diverged") => 1,
+                _ => 2,
+            })
+            .collect();
+        let bounded = df
+            .column("bounded")
+            .map_err(perr)?
+            .bool()
+            .map_err(perr)?
+            .iter()
+            .map(|v| v.unwrap_or(false))
+            .collect();
+        let divergence_time = f64s(&df, "divergence_time_s").map_err(perr)?;
+        let metrics = metric_names
+            .iter()
+            .map(|m| Ok((m.clone(), f64s(&df, m)?)))
+            .collect::<PolarsResult<Vec<_>>>()
+            .map_err(perr)?;
+        let mut parameters = Vec::new();
+        for p in parameter_columns().into_iter().filter(|_| with_parameters) {
+            let v = f64s(&df, p).map_err(perr)?;
+            let first = v.iter().copied().find(|x| x.is_finite());
+            if first.is_some_and(|f| v.iter().any(|x| x.is_finite() && *x != f)) {
+                parameters.push((p.to_string(), v));
+            }
+        }
+        let n_samples = sample.iter().max().map(|m| *m as usize + 1).unwrap_or(0);
+        Ok(Self {
+            controllers: controllers.to_vec(),
+            n_samples,
+            sample,
+            controller,
+            outcome,
+            divergence_time,
+            bounded,
+            metrics,
+            parameters,
+        })
+    }
+
+    pub fn metric(&self, name: &str) -> &[f64] {
+        &self.metrics.iter().find(|(n, _)| n == name).expect("a metric column").1
+    }
+
+    /// Rows of controller `c`.
+    pub fn rows(&self, c: usize) -> impl Iterator<Item = usize> + '_ {
+        (0..self.sample.len()).filter(move |&i| self.controller[i] as usize == c)
+    }
+
+    /// Per sample, controller `c`'s row (None if absent).
+    pub fn row_by_sample(&self, c: usize) -> Vec<Option<usize>> {
+        let mut v = vec![None; self.n_samples];
+        for i in self.rows(c) {
+            v[self.sample[i] as usize] = Some(i);
+        }
+        v
+    }
+
+    /// Parameter values by sample (taken from any controller's row: all controllers fly the same
+    /// vehicle).
+    pub fn parameter_by_sample(&self, values: &[f64]) -> Vec<f64> {
+        let mut v = vec![f64::NAN; self.n_samples];
+        for i in self.rows(0) {
+            v[self.sample[i] as usize] = values[i];
+        }
+        v
+    }
+}
+
+/// Empirical CDF of a controller's completed values of a metric, thinned to at most `points`.
+pub fn ecdf(values: impl Iterator<Item = f64>, points: usize) -> Vec<(f64, f64)> {
+    let mut v: Vec<f64> = values.filter(|x| x.is_finite()).collect();
+    v.sort_by(f64::total_cmp);
+    let n = v.len();
+    if n == 0 {
+        return Vec::new();
+    }
+    let step = (n / points.max(1)).max(1);
+    let mut out: Vec<(f64, f64)> = (0..n)
+        .step_by(step)
+        .map(|i| (v[i], (i + 1) as f64 / n as f64))
+        .collect();
+    if out.last().map(|p| p.1) != Some(1.0) {
+        out.push((v[n - 1], 1.0));
+    }
+    out
+}
+
+/// Partial rank correlation coefficients of each parameter with a response, with the p-value of
+/// the usual t test (n - 2 - k degrees of freedom, k = other parameters). Ranks are average ranks;
+/// the PRCC of parameter j is -P_jy / sqrt(P_jj P_yy) with P the inverse of the rank correlation
+/// matrix of (parameters, response). Parameters or responses without variation give NaN.
+pub fn prcc(parameters: &[Vec<f64>], response: &[f64]) -> Vec<(f64, f64)> {
+    let k = parameters.len();
+    let n = response.len();
+    if k == 0 || n < k + 3 {
+        return vec![(f64::NAN, f64::NAN); k];
+    }
+    let mut cols: Vec<Vec<f64>> = parameters.iter().map(|p| ranks(p)).collect();
+    cols.push(ranks(response));
+    let m = k + 1;
+    let mut z = DMatrix::<f64>::zeros(n, m);
+    for (j, c) in cols.iter().enumerate() {
+        let mean = c.iter().sum::<f64>() / n as f64;
+        let sd = (c.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / n as f64).sqrt();
+        if sd == 0.0 {
+            return vec![(f64::NAN, f64::NAN); k];
+        }
+        for (i, x) in c.iter().enumerate() {
+            z[(i, j)] = (x - mean) / sd;
+        }
+    }
+    let corr = z.transpose() * &z / n as f64;
+    let Some(p) = corr.try_inverse() else {
+        return vec![(f64::NAN, f64::NAN); k];
+    };
+    let df = (n - 2 - (k - 1)) as f64;
+    let t_dist = StudentsT::new(0.0, 1.0, df).ok();
+    (0..k)
+        .map(|j| {
+            let r = (-p[(j, k)] / (p[(j, j)] * p[(k, k)]).sqrt()).clamp(-1.0, 1.0);
+            let t = r * (df / (1.0 - r * r).max(1e-300)).sqrt();
+            let pv = t_dist.as_ref().map(|d| 2.0 * d.sf(t.abs())).unwrap_or(f64::NAN);
+            (r, pv)
+        })
+        .collect()
+}
+
+/// Average ranks (1-based) of values; ties share their mean rank.
+pub fn ranks(v: &[f64]) -> Vec<f64> {
+    let mut idx: Vec<usize> = (0..v.len()).collect();
+    idx.sort_by(|&a, &b| v[a].total_cmp(&v[b]));
+    let mut r = vec![0.0; v.len()];
+    let mut i = 0;
+    while i < idx.len() {
+        let mut j = i;
+        while j + 1 < idx.len() && v[idx[j + 1]] == v[idx[i]] {
+            j += 1;
+        }
+        let rank = (i + j) as f64 / 2.0 + 1.0;
+        for &t in &idx[i..=j] {
+            r[t] = rank;
+        }
+        i = j + 1;
+    }
+    r
+}
+
+/// One sensitivity result.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct Sensitivity {
+    pub controller: String,
+    pub metric: String,
+    pub parameter: String,
+    pub prcc: f64,
+    pub p_value: f64,
+    pub n: usize,
+}
+
+/// PRCCs of every varying parameter on every sensitivity metric, per controller.
+pub fn sensitivity(table: &SampleTable) -> Vec<Sensitivity> {
+    let mut out = Vec::new();
+    for (c, name) in table.controllers.iter().enumerate() {
+        for metric in SENSITIVITY_METRICS {
+            let rows: Vec<usize> = table
+                .rows(c)
+                .filter(|&i| {
+                    if metric == "diverged" {
+                        table.outcome[i] != 2
+                    } else {
+                        table.outcome[i] == 0 && table.metric(metric)[i].is_finite()
+                    }
+                })
+                .collect();
+            let response: Vec<f64> = rows
+                .iter()
+                .map(|&i| {
+                    if metric == "diverged" {
+                        (table.outcome[i] == 1) as u8 as f64
+                    } else {
+                        table.metric(metric)[i]
+                    }
+                })
+                .collect();
+            let params: Vec<Vec<f64>> = table
+                .parameters
+                .iter()
+                .map(|(_, v)| rows.iter().map(|&i| v[i]).collect())
+                .collect();
+            for ((pname, _), (r, p)) in table.parameters.iter().zip(prcc(&params, &response)) {
+                out.push(Sensitivity {
+                    controller: name.clone(),
+                    metric: metric.into(),
+                    parameter: pname.clone(),
+                    prcc: r,
+                    p_value: p,
+                    n: rows.len(),
+                });
+            }
+        }
+    }
+    out
+}
+
+/// The parameters that drive `metric` for a controller: |PRCC| >= 0.1 and p < 0.01, strongest first.
+pub fn drivers<'a>(sens: &'a [Sensitivity], controller: &str, metric: &str) -> Vec<&'a Sensitivity> {
+    let mut v: Vec<&Sensitivity> = sens
+        .iter()
+        .filter(|s| s.controller == controller && s.metric == metric && s.prcc.abs() >= 0.1 && s.p_value < 0.01)
+        .collect();
+    v.sort_by(|a, b| b.prcc.abs().total_cmp(&a.prcc.abs()));
+    v
+}
+
+/// The two parameters of the failure map: the strongest drivers of divergence over all
+/// controllers, or of the final-window error when nothing diverged.
+pub fn failure_map_parameters(sens: &[Sensitivity], table: &SampleTable) -> Option<(String, String)> {
+    let any_divergence = table.outcome.contains(&1);
+    let metric = if any_divergence {
+        "diverged"
+    } else {
+        "final_window_error_max"
+    };
+    let mut best: Vec<(String, f64)> = Vec::new();
+    for (p, _) in &table.parameters {
+        let m = sens
+            .iter()
+            .filter(|s| &s.parameter == p && s.metric == metric && s.prcc.is_finite())
+            .map(|s| s.prcc.abs())
+            .fold(0.0, f64::max);
+        best.push((p.clone(), m));
+    }
+    best.sort_by(|a, b| b.1.total_cmp(&a.1));
+    match best.len() {
+        0 => None,
+        1 => Some((best[0].0.clone(), best[0].0.clone())),
+        _ => Some((best[0].0.clone(), best[1].0.clone())),
+    }
+}
+
+/// Divergence rate of a controller in `bins` equal-count bins of a parameter: (bin centre,
+/// rate, Clopper-Pearson low, high).
+pub fn divergence_by_bin(table: &SampleTable, c: usize, param: &[f64], bins: usize) -> Vec<(f64, f64, f64, f64)> {
+    let mut rows: Vec<usize> = table
+        .rows(c)
+        .filter(|&i| table.outcome[i] != 2 && param[i].is_finite())
+        .collect();
+    rows.sort_by(|&a, &b| param[a].total_cmp(&param[b]));
+    let n = rows.len();
+    if n == 0 {
+        return Vec::new();
+    }
+    let bins = bins.min(n);
+    (0..bins)
+        .map(|b| {
+            let part = &rows[b * n / bins..(b + 1) * n / bins];
+            let k = part.iter().filter(|&&i| table.outcome[i] == 1).count() as u64;
+            let centre = part.iter().map(|&i| param[i]).sum::<f64>() / part.len() as f64;
+            let (lo, hi) = stats::clopper_pearson(k, part.len() as u64, crate::summary::CONFIDENCE);
+            (centre, k as f64 / part.len() as f64, lo, hi)
+        })
+        .collect()
+}
+
+/// Running estimates over the first n samples (checkpoints spread over 1..N): divergence rate with
+/// its Clopper-Pearson interval, and the p95 of a metric over completed runs with its
+/// order-statistic interval.
+pub struct Convergence {
+    pub divergence: Vec<(f64, f64, f64, f64)>,
+    pub p95: Vec<(f64, f64, f64, f64)>,
+}
+
+pub fn convergence(table: &SampleTable, c: usize, metric: &str, checkpoints: usize) -> Convergence {
+    let rows = table.row_by_sample(c);
+    let values = table.metric(metric);
+    let n = table.n_samples;
+    let mut marks: Vec<usize> = (1..=checkpoints)
+        .map(|i| ((i as f64 / checkpoints as f64) * n as f64).round() as usize)
+        .filter(|m| *m >= 10)
+        .collect();
+    marks.dedup();
+    let conf = crate::summary::CONFIDENCE;
+    let mut divergence = Vec::new();
+    let mut p95 = Vec::new();
+    for &m in &marks {
+        let prefix: Vec<usize> = rows[..m]
+            .iter()
+            .flatten()
+            .copied()
+            .filter(|&i| table.outcome[i] != 2)
+            .collect();
+        let k = prefix.iter().filter(|&&i| table.outcome[i] == 1).count() as u64;
+        let flown = prefix.len() as u64;
+        if flown > 0 {
+            let (lo, hi) = stats::clopper_pearson(k, flown, conf);
+            divergence.push((m as f64, k as f64 / flown as f64, lo, hi));
+        }
+        let mut v: Vec<f64> = prefix
+            .iter()
+            .filter(|&&i| table.outcome[i] == 0)
+            .map(|&i| values[i])
+            .filter(|x| x.is_finite())
+            .collect();
+        v.sort_by(f64::total_cmp);
+        if !v.is_empty() {
+            let (lo, hi) = stats::quantile_interval(&v, 0.95, conf);
+            p95.push((m as f64, stats::quantile_sorted(&v, 0.95), lo, hi));
+        }
+    }
+    Convergence { divergence, p95 }
+}
+
+/// A sample worth a look.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct WorstSample {
+    pub controller: String,
+    pub sample: u64,
+    pub outcome: String,
+    pub divergence_time_s: f64,
+    pub final_window_error_max: f64,
+    pub rmse_z_m: f64,
+    pub rmse_phi_deg: f64,
+}
+
+/// The `k` worst samples of controller `c`: diverged ones first (earliest divergence first), then
+/// the largest final-window tracking error.
+pub fn worst_samples(table: &SampleTable, c: usize, k: usize) -> Vec<WorstSample> {
+    let fw = table.metric("final_window_error_max");
+    let mut rows: Vec<usize> = table.rows(c).filter(|&i| table.outcome[i] != 2).collect();
+    rows.sort_by(|&a, &b| {
+        let key = |i: usize| {
+            if table.outcome[i] == 1 {
+                (0, table.divergence_time[i])
+            } else {
+                (1, -fw[i])
+            }
+        };
+        let (ka, kb) = (key(a), key(b));
+        ka.0.cmp(&kb.0).then(ka.1.total_cmp(&kb.1))
+    });
+    rows.iter()
+        .take(k)
+        .map(|&i| WorstSample {
+            controller: table.controllers[c].clone(),
+            sample: table.sample[i] as u64,
+            outcome: if table.outcome[i] == 1 { "diverged" } else { "completed" }.into(),
+            divergence_time_s: table.divergence_time[i],
+            final_window_error_max: fw[i],
+            rmse_z_m: table.metric("rmse_z_m")[i],
+            rmse_phi_deg: table.metric("rmse_phi_deg")[i],
+        })
+        .collect()
+}
+
+/// Percentile bands of one controller's outputs: per channel, (t, p5, p25, p50, p75, p95) of
+/// y = y_c + error, and the number of samples flying.
+pub fn envelope_bands(env: &Envelope, times: &[f64], commands: &[[f64; 4]]) -> Vec<Vec<(f64, [f64; 5])>> {
+    (0..4)
+        .map(|c| {
+            (0..TIME_POINTS)
+                .filter(|&t| times[t].is_finite() && env.total(t) > 0)
+                .map(|t| {
+                    let q = [0.05, 0.25, 0.5, 0.75, 0.95].map(|p| commands[t][c] + env.quantile(c, t, p));
+                    (times[t], q)
+                })
+                .collect()
+        })
+        .collect()
+}
+
+/// Commands of a scenario at the envelope grid, in output units (m, deg).
+pub fn envelope_commands(scenario: &crate::scenario::Scenario) -> Vec<[f64; 4]> {
+    envelope::grid_steps(scenario)
+        .iter()
+        .map(|&k| {
+            let y = scenario.command_at(k);
+            [y[0], y[1].to_degrees(), y[2].to_degrees(), y[3].to_degrees()]
+        })
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn average_ranks_with_ties() {
+        assert_eq!(ranks(&[3.0, 1.0, 2.0, 2.0]), vec![4.0, 1.0, 2.5, 2.5]);
+    }
+
+    #[test]
+    fn prcc_finds_a_monotone_driver_and_ignores_noise() {
+        // y = exp(x1) + 0.1 x2 + noise-free: PRCC(x1) near 1, x3 (independent) near 0.
+        let n = 500;
+        let mut rng = 12345u64;
+        let mut next = || {
+            rng = crate::sampling::splitmix64(rng);
+            (rng >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let x1: Vec<f64> = (0..n).map(|_| next()).collect();
+        let x2: Vec<f64> = (0..n).map(|_| next()).collect();
+        let x3: Vec<f64> = (0..n).map(|_| next()).collect();
+        let y: Vec<f64> = (0..n).map(|i| (3.0 * x1[i]).exp() - 2.0 * x2[i]).collect();
+        let r = prcc(&[x1, x2, x3], &y);
+        assert!(r[0].0 > 0.9 && r[0].1 < 1e-10, "{:?}", r[0]);
+        assert!(r[1].0 < -0.5, "{:?}", r[1]);
+        assert!(r[2].0.abs() < 0.15 && r[2].1 > 0.001, "{:?}", r[2]);
+    }
+
+    #[test]
+    fn ecdf_ends_at_one() {
+        let e = ecdf([3.0, 1.0, 2.0, f64::NAN].into_iter(), 10);
+        assert_eq!(e, vec![(1.0, 1.0 / 3.0), (2.0, 2.0 / 3.0), (3.0, 1.0)]);
+    }
+}
