@@ -93,6 +93,8 @@ pub struct SampledCase {
     pub plant: VehicleParams,
     pub scenario: Scenario,
     pub fault: Option<SampledFault>,
+    /// Payload mass (kg) and position (m) when the payload model is used.
+    pub payload: Option<[f64; 4]>,
 }
 
 /// Draws sample `index` of a campaign.
@@ -142,8 +144,10 @@ pub fn draw_case(campaign: &Campaign, index: u64) -> SampledCase {
             Target::PayloadPosition(i) => payload_pos[i] = value,
         }
     }
+    let mut payload = None;
     if let Some(size) = unc.payload_size {
         plant = with_payload(&plant, payload_mass, payload_pos, size);
+        payload = Some([payload_mass, payload_pos[0], payload_pos[1], payload_pos[2]]);
     }
 
     let mut scenario = campaign.scenario.clone();
@@ -184,6 +188,7 @@ pub fn draw_case(campaign: &Campaign, index: u64) -> SampledCase {
         plant,
         scenario,
         fault,
+        payload,
     }
 }
 

@@ -114,6 +114,7 @@ pub fn samples_frame(controllers: &[NamedController], results: &[SampleResult]) 
     let mut fault_time: Vec<Option<f64>> = Vec::with_capacity(n);
     let mut fault_motors: Vec<String> = Vec::with_capacity(n);
     let mut initial: Vec<Vec<f64>> = (0..6).map(|_| Vec::with_capacity(n)).collect();
+    let mut payload: Vec<Vec<Option<f64>>> = (0..4).map(|_| Vec::with_capacity(n)).collect();
     let mut outcome = Vec::with_capacity(n);
     let mut reason: Vec<Option<&str>> = Vec::with_capacity(n);
     let mut t_div: Vec<Option<f64>> = Vec::with_capacity(n);
@@ -166,6 +167,9 @@ pub fn samples_frame(controllers: &[NamedController], results: &[SampleResult]) 
             fault_motors.push(motors.clone());
             for (col, v) in initial.iter_mut().zip(init_values) {
                 col.push(v);
+            }
+            for (i, col) in payload.iter_mut().enumerate() {
+                col.push(case.payload.map(|p| p[i]));
             }
             let (result, msg, invalid) = match flight {
                 FlightOutcome::Flown { result, panic } => (*result, panic.clone(), false),
@@ -224,6 +228,9 @@ pub fn samples_frame(controllers: &[NamedController], results: &[SampleResult]) 
     {
         columns.push(Column::new((*name).into(), col));
     }
+    for (name, col) in PAYLOAD_COLUMNS.iter().zip(payload) {
+        columns.push(Column::new((*name).into(), col));
+    }
     columns.push(Column::new("outcome".into(), outcome));
     columns.push(Column::new("divergence_reason".into(), reason));
     columns.push(Column::new("divergence_time_s".into(), t_div));
@@ -236,6 +243,65 @@ pub fn samples_frame(controllers: &[NamedController], results: &[SampleResult]) 
     }
     columns.push(Column::new("bounded".into(), bounded));
     DataFrame::new_infer_height(columns)
+}
+
+/// Payload columns (null without the payload model).
+pub const PAYLOAD_COLUMNS: [&str; 4] = ["payload_mass_kg", "payload_x_m", "payload_y_m", "payload_z_m"];
+
+/// The column holding an uncertain parameter (`[uncertainty]` key) of a campaign.
+pub fn column_of(key: &str) -> Option<&'static str> {
+    Some(match key {
+        "mass" => "mass_kg",
+        "ixx" => "ixx_kg_m2",
+        "iyy" => "iyy_kg_m2",
+        "izz" => "izz_kg_m2",
+        "ixy" => "ixy_kg_m2",
+        "ixz" => "ixz_kg_m2",
+        "iyz" => "iyz_kg_m2",
+        "x_g" => "x_g_m",
+        "y_g" => "y_g_m",
+        "z_g" => "z_g_m",
+        "k_f_u" => "k_f_u_n_s2_per_m2",
+        "k_f_v" => "k_f_v_n_s2_per_m2",
+        "k_f_w" => "k_f_w_n_s2_per_m2",
+        "k_m_p" => "k_m_p_n_m_s2_per_rad2",
+        "k_m_q" => "k_m_q_n_m_s2_per_rad2",
+        "k_m_r" => "k_m_r_n_m_s2_per_rad2",
+        "arm_length" => "arm_length_m",
+        "k_t" => "k_t_n_s2_per_rad2",
+        "k_q" => "k_q_n_m_s2_per_rad2",
+        "tau_motor" => "tau_motor_s",
+        "max_rotor_speed" => "max_rotor_speed_rad_s",
+        "gamma_1" => "gamma_1",
+        "gamma_2" => "gamma_2",
+        "gamma_3" => "gamma_3",
+        "gamma_4" => "gamma_4",
+        "fault_time" => "fault_time_s",
+        "phi0" => "initial_phi_deg",
+        "theta0" => "initial_theta_deg",
+        "psi0" => "initial_psi_deg",
+        "p0" => "initial_p_deg_s",
+        "q0" => "initial_q_deg_s",
+        "r0" => "initial_r_deg_s",
+        "payload.mass" => "payload_mass_kg",
+        "payload.x" => "payload_x_m",
+        "payload.y" => "payload_y_m",
+        "payload.z" => "payload_z_m",
+        _ => return None,
+    })
+}
+
+/// Columns of the parameters a campaign samples (its random uncertain inputs, in dimension order):
+/// what sensitivity analyses and parameter plots use. Derived quantities (the payload model's
+/// mass, inertia and CoG) are in the table but are not inputs.
+pub fn sampled_columns(campaign: &crate::campaign::Campaign) -> Vec<&'static str> {
+    campaign
+        .uncertainty
+        .parameters
+        .iter()
+        .filter(|p| p.distribution.is_random())
+        .filter_map(|p| column_of(p.def.key))
+        .collect()
 }
 
 /// Names of the sampled-parameter columns (plant and scenario), for sensitivity analyses.

@@ -13,7 +13,6 @@ use statrs::distribution::{ContinuousCDF, StudentsT};
 
 use crate::envelope::{self, Envelope, TIME_POINTS};
 use crate::output::OutputError;
-use crate::output::samples::parameter_columns;
 use crate::stats;
 
 /// The RMSE channels: column, label, unit.
@@ -78,22 +77,22 @@ fn f64s(df: &DataFrame, name: &str) -> PolarsResult<Vec<f64>> {
 impl SampleTable {
     /// Reads what the report needs of `samples.parquet`: the first `cap` samples, every metric and
     /// the varying parameters.
-    pub fn read(path: &Path, controllers: &[String], cap: usize) -> Result<Self, OutputError> {
+    pub fn read(path: &Path, controllers: &[String], cap: usize, parameters: &[&str]) -> Result<Self, OutputError> {
         let metrics: Vec<&str> = crate::metrics::METRIC_COLUMNS
             .iter()
             .copied()
             .filter(|m| *m != "bounded")
             .collect();
-        Self::read_selected(path, controllers, cap, &metrics, true)
+        Self::read_selected(path, controllers, cap, &metrics, parameters)
     }
 
-    /// Reads the first `cap` samples with the given metrics, and the varying parameters if asked.
+    /// Reads the first `cap` samples with the given metrics and parameter columns (those that vary).
     pub fn read_selected(
         path: &Path,
         controllers: &[String],
         cap: usize,
         metrics: &[&str],
-        with_parameters: bool,
+        parameter_columns: &[&str],
     ) -> Result<Self, OutputError> {
         let perr = |e: PolarsError| OutputError::polars(path, e);
         let metric_names: Vec<String> = metrics.iter().map(|m| m.to_string()).collect();
@@ -102,9 +101,7 @@ impl SampleTable {
             .map(|s| s.to_string())
             .collect();
         cols.extend(metric_names.iter().cloned());
-        if with_parameters {
-            cols.extend(parameter_columns().iter().map(|s| s.to_string()));
-        }
+        cols.extend(parameter_columns.iter().map(|s| s.to_string()));
         let df = read_columns(path, &cols, Some(cap.saturating_mul(controllers.len())))?;
         let sample: Vec<u32> = df
             .column("sample")
@@ -149,7 +146,7 @@ impl SampleTable {
             .collect::<PolarsResult<Vec<_>>>()
             .map_err(perr)?;
         let mut parameters = Vec::new();
-        for p in parameter_columns().into_iter().filter(|_| with_parameters) {
+        for &p in parameter_columns {
             let v = f64s(&df, p).map_err(perr)?;
             let first = v.iter().copied().find(|x| x.is_finite());
             if first.is_some_and(|f| v.iter().any(|x| x.is_finite() && *x != f)) {

@@ -143,8 +143,16 @@ pub fn campaign_figures(dir: &Path, data: &ReportData) -> Result<Vec<Figure>, Ou
                     _ => {}
                 }
             }
-            let lo = both.iter().flat_map(|p| [p.0, p.1]).fold(f64::INFINITY, f64::min);
-            let hi = both.iter().flat_map(|p| [p.0, p.1]).fold(f64::NEG_INFINITY, f64::max);
+            // One range for both axes, covering every value drawn (diverged ones sit on an edge).
+            let all = || {
+                both.iter()
+                    .flat_map(|p| [p.0, p.1])
+                    .chain(ctrl_div.iter().copied())
+                    .chain(base_div.iter().copied())
+                    .filter(|v| v.is_finite())
+            };
+            let lo = all().fold(f64::INFINITY, f64::min);
+            let hi = all().fold(f64::NEG_INFINITY, f64::max);
             let (lo, hi) = if lo.is_finite() {
                 plot::padded(lo, hi)
             } else {

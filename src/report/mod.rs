@@ -59,7 +59,12 @@ impl ReportData {
         let summary = parquet::read(&dir.join("summary.parquet"))?;
         let names: Vec<String> = campaign.controllers.iter().map(|c| c.name.clone()).collect();
         let samples = dir.join("samples.parquet");
-        let table = SampleTable::read(&samples, &names, analysis::ANALYSIS_SAMPLE_CAP)?;
+        let table = SampleTable::read(
+            &samples,
+            &names,
+            analysis::ANALYSIS_SAMPLE_CAP,
+            &crate::output::samples::sampled_columns(&campaign),
+        )?;
         let sensitivity = analysis::sensitivity(&table);
         let envelopes = match parquet::read(&dir.join("envelopes.parquet")) {
             Ok(df) => {
@@ -142,7 +147,7 @@ pub fn worst_over_all(samples: &Path, controllers: &[String], k: usize) -> Resul
         controllers,
         usize::MAX / 8,
         &["final_window_error_max", "rmse_z_m", "rmse_phi_deg"],
-        false,
+        &[],
     )?;
     Ok((0..controllers.len())
         .map(|c| analysis::worst_samples(&table, c, k))
