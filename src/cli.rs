@@ -30,6 +30,41 @@ pub enum Command {
     Simulate(SimulateArgs),
     /// Rebuild a campaign's plots and HTML report from its Parquet files alone (no simulation).
     Report(ReportArgs),
+    /// Judge threshold checks on a campaign's results with confidence bounds (exit 1 on a failed
+    /// check); writes checks.json, a JUnit XML file and a Markdown summary.
+    Check(CheckArgs),
+}
+
+/// How checks are judged and reported.
+#[derive(Debug, Clone, Args)]
+pub struct CheckOptions {
+    /// Checks from this TOML file (`[[check]]` entries) instead of the campaign's own.
+    #[arg(long, value_name = "FILE")]
+    pub thresholds: Option<PathBuf>,
+    /// Reference summary.parquet for regression checks that name none.
+    #[arg(long, value_name = "FILE")]
+    pub reference: Option<PathBuf>,
+    /// Treat an inconclusive check as a failure (exit 1).
+    #[arg(long)]
+    pub fail_on_inconclusive: bool,
+    /// JUnit XML output (default: <dir>/checks.junit.xml).
+    #[arg(long, value_name = "FILE")]
+    pub junit: Option<PathBuf>,
+    /// Markdown summary output (default: <dir>/checks.md; also appended to $GITHUB_STEP_SUMMARY
+    /// when that is set).
+    #[arg(long, value_name = "FILE")]
+    pub markdown: Option<PathBuf>,
+}
+
+#[derive(Debug, Args)]
+pub struct CheckArgs {
+    /// A campaign folder written by `quadmc run` or `quadmc merge`.
+    pub dir: PathBuf,
+    #[command(flatten)]
+    pub options: CheckOptions,
+    /// Print nothing but errors.
+    #[arg(long, short)]
+    pub quiet: bool,
 }
 
 #[derive(Debug, Args)]
@@ -78,6 +113,19 @@ pub struct RunArgs {
     /// Keep the chunks an interrupted run already finished and run only the rest.
     #[arg(long)]
     pub resume: bool,
+    /// Judge the checks after the run (the campaign's `[[check]]`, or --thresholds); the exit code
+    /// reports the verdicts.
+    #[arg(long)]
+    pub check: bool,
+    /// With --check: add samples chunk by chunk (the first samples of a campaign of --max-samples)
+    /// until every check is decided or --max-samples is reached.
+    #[arg(long, requires = "check")]
+    pub until_decided: bool,
+    /// Sample cap of --until-decided (default 16 times campaign.samples).
+    #[arg(long, value_name = "N", requires = "until_decided")]
+    pub max_samples: Option<u64>,
+    #[command(flatten)]
+    pub check_options: CheckOptions,
 }
 
 #[derive(Debug, Args)]

@@ -8,6 +8,7 @@
 //! under the Uncertainties", with the corrections documented in `docs/model.md`.
 
 pub mod campaign;
+pub mod checks;
 pub mod cli;
 pub mod commands;
 pub mod control;

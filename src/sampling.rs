@@ -110,7 +110,7 @@ pub fn draw_case(campaign: &Campaign, index: u64) -> SampledCase {
             SamplingMethod::Random => v,
             SamplingMethod::LatinHypercube => {
                 let key = splitmix64(campaign.seed ^ 0x4c48_535f_0000_0000 ^ d as u64);
-                (permute(index, campaign.samples, key) as f64 + v) / campaign.samples as f64
+                (permute(index, campaign.design_samples, key) as f64 + v) / campaign.design_samples as f64
             }
             SamplingMethod::Sobol => {
                 let s = sobol_burley::sample(index as u32, d as u32, (splitmix64(campaign.seed) >> 32) as u32) as f64;

@@ -62,7 +62,12 @@ pub fn quantile_sorted(sorted: &[f64], p: f64) -> f64 {
             let h = (n - 1) as f64 * p.clamp(0.0, 1.0);
             let lo = h.floor() as usize;
             let hi = (lo + 1).min(n - 1);
-            sorted[lo] + (h - lo as f64) * (sorted[hi] - sorted[lo])
+            let frac = h - lo as f64;
+            // Infinite order statistics (diverged runs counted as +inf) must not give inf - inf.
+            if frac == 0.0 || !sorted[hi].is_finite() || !sorted[lo].is_finite() {
+                return if frac == 0.0 { sorted[lo] } else { sorted[hi] };
+            }
+            sorted[lo] + frac * (sorted[hi] - sorted[lo])
         }
     }
 }

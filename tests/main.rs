@@ -2,6 +2,7 @@
 
 mod campaign_files;
 mod campaign_runner;
+mod checks;
 mod cli;
 mod closed_loop;
 mod design;

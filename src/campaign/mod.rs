@@ -27,7 +27,7 @@ pub enum CampaignError {
     #[error("{file}: {message}")]
     Parse { file: String, message: String },
     /// A value outside what the model allows.
-    #[error("{file}{location}: {path} = {value}: {allowed}")]
+    #[error("{file}{location}: {path}{}: {allowed}", equals(value))]
     Invalid {
         file: String,
         location: String,
@@ -35,6 +35,15 @@ pub enum CampaignError {
         value: String,
         allowed: String,
     },
+}
+
+/// " = value" for an error message, or nothing when the value is part of the explanation.
+fn equals(value: &str) -> String {
+    if value.is_empty() {
+        String::new()
+    } else {
+        format!(" = {value}")
+    }
 }
 
 /// A semantic error before it is located in a file.
@@ -106,7 +115,11 @@ pub struct Campaign {
     pub seed: u64,
     pub samples: u64,
     pub sampling: SamplingMethod,
+    /// Size of the sampling design (>= samples): sample i is the same in any campaign of this
+    /// design size, whatever `samples` is.
+    pub design_samples: u64,
     pub chunk_size: u64,
+    pub checks: Vec<crate::checks::CheckSpec>,
     pub trace_samples: Vec<u64>,
     /// Name of the baseline controller of paired comparisons.
     pub baseline: String,
@@ -260,10 +273,30 @@ impl Campaign {
                 .name
                 .clone(),
         };
+        let design_samples = c.design_samples.unwrap_or(c.samples);
+        if design_samples < c.samples {
+            return Err(Invalid::new(
+                "campaign.design_samples",
+                design_samples,
+                format!("must be at least campaign.samples = {}", c.samples),
+            ));
+        }
+        if c.sampling == SamplingMethod::Sobol && design_samples > SOBOL_MAX_SAMPLES {
+            return Err(Invalid::new(
+                "campaign.design_samples",
+                design_samples,
+                format!("the Sobol' design supports at most {SOBOL_MAX_SAMPLES} samples"),
+            ));
+        }
+        let names: Vec<String> = controllers.iter().map(|c| c.name.clone()).collect();
+        crate::checks::validate(&spec.checks, &names)
+            .map_err(|e| Invalid::new(e.path.clone(), "", e.message.clone()))?;
         Ok(Self {
             name: c.name.clone(),
             seed: c.seed,
             samples: c.samples,
+            design_samples,
+            checks: spec.checks.clone(),
             sampling: c.sampling,
             chunk_size: c.chunk_size,
             trace_samples: c.trace_samples.clone(),

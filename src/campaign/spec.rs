@@ -29,6 +29,9 @@ pub struct CampaignSpec {
     /// Sampled parameters; without it every sample flies the `[plant]` as given.
     #[serde(default)]
     pub uncertainty: UncertaintySpec,
+    /// Threshold checks (`[[check]]`), judged by `quadmc check` and `quadmc run --check`.
+    #[serde(default, rename = "check", skip_serializing_if = "Vec::is_empty")]
+    pub checks: Vec<crate::checks::CheckSpec>,
 }
 
 /// `[campaign]`
@@ -51,6 +54,10 @@ pub struct CampaignSection {
     /// The controller the paired comparisons are against; default the first LQR.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub baseline: Option<String>,
+    /// Samples the design is laid out for (Latin hypercube strata), when more than `samples`:
+    /// `samples` are then the first ones of a design of this size (set by `--until-decided`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub design_samples: Option<u64>,
     /// Samples per chunk: the unit of parallel work, of output files and of `--resume`.
     #[serde(default = "default_chunk_size")]
     pub chunk_size: u64,

@@ -1,6 +1,7 @@
 //! The work of each subcommand, composed from the library's modules. Errors carry the exit code
 //! they map to.
 
+pub mod check;
 pub mod merge;
 pub mod report;
 pub mod rerun;
@@ -68,5 +69,6 @@ pub fn run(cli: Cli) -> Result<ExitCode, CliError> {
         Command::Merge(args) => merge::run(&args),
         Command::Simulate(args) => simulate::run(&args),
         Command::Report(args) => report::run(&args),
+        Command::Check(args) => check::run(&args),
     }
 }

@@ -135,7 +135,7 @@ impl Progress {
 }
 
 pub fn run(args: &RunArgs) -> Result<ExitCode, CliError> {
-    let (campaign, text) = super::load_campaign(&args.campaign)?;
+    let (mut campaign, text) = super::load_campaign(&args.campaign)?;
     for w in &campaign.warnings {
         eprintln!("warning: {w}");
     }
@@ -144,6 +144,29 @@ pub fn run(args: &RunArgs) -> Result<ExitCode, CliError> {
         .out
         .clone()
         .unwrap_or_else(|| args.output.reports.join(&campaign.name));
+    // Checks are validated before anything runs.
+    let checks = if args.check {
+        Some(super::check::load_checks(&campaign, &args.check_options)?)
+    } else {
+        None
+    };
+    if args.until_decided {
+        if args.shard.is_some() {
+            return Err(input(anyhow!(
+                "--until-decided runs the whole campaign: it cannot be combined with --shard"
+            )));
+        }
+        // The samples are the first ones of a design of --max-samples: the same samples a
+        // campaign of that size would draw.
+        let cap = args.max_samples.unwrap_or(campaign.samples.saturating_mul(16));
+        if cap < campaign.samples {
+            return Err(input(anyhow!(
+                "--max-samples {cap} is below campaign.samples = {}",
+                campaign.samples
+            )));
+        }
+        campaign = with_samples(&campaign, cap, cap)?;
+    }
     let provenance = Provenance::new(&campaign.name, &text, campaign.seed);
     let fleet = Fleet::new(&campaign).map_err(|e| input(anyhow!("designing the controllers: {e}")))?;
     let threads = args
@@ -168,21 +191,22 @@ pub fn run(args: &RunArgs) -> Result<ExitCode, CliError> {
     }
     let started = SystemTime::now();
     let t_wall = Instant::now();
-
-    // Start over unless resuming: remove this run's chunk files (derived data only).
     let chunk_dir = out.join("chunks");
     std::fs::create_dir_all(&chunk_dir)
         .with_context(|| format!("creating {}", chunk_dir.display()))
         .map_err(runtime)?;
     let n_ctrl = campaign.controllers.len();
-    let mut todo = Vec::new();
-    let mut reused = 0;
+    let names: Vec<String> = campaign.controllers.iter().map(|c| c.name.clone()).collect();
+
+    // Which chunks exist already (kept with --resume; otherwise a run starts over).
+    let mut reuse = vec![false; n_chunks as usize];
     for c in chunks.clone() {
         let path = chunk_file(&out, c);
-        let rows = (chunk_samples(&campaign, c).end - chunk_samples(&campaign, c).start) as usize * n_ctrl;
+        let range = chunk_samples(&campaign, c);
+        let rows = (range.end - range.start) as usize * n_ctrl;
         if path.exists() {
             if args.resume && chunk_is_valid(&path, &provenance, rows) && envelope_file(&out, c).exists() {
-                reused += 1;
+                reuse[c as usize] = true;
                 continue;
             }
             if args.resume {
@@ -195,48 +219,83 @@ pub fn run(args: &RunArgs) -> Result<ExitCode, CliError> {
                 .with_context(|| format!("removing {}", path.display()))
                 .map_err(runtime)?;
         }
-        todo.push(c);
     }
     output::write_bytes_atomic(&out.join("campaign.toml"), campaign.resolved_toml().as_bytes()).map_err(runtime)?;
 
-    let samples_todo: u64 = todo
-        .iter()
-        .map(|&c| chunk_samples(&campaign, c).end - chunk_samples(&campaign, c).start)
+    let samples_todo: u64 = chunks
+        .clone()
+        .filter(|c| !reuse[*c as usize])
+        .map(|c| chunk_samples(&campaign, c).end - chunk_samples(&campaign, c).start)
         .sum();
     let progress = Progress::new(samples_todo, n_ctrl as u64, args.output.quiet);
     let mut sim_time = Duration::ZERO;
     let kv = provenance.key_values();
-    for &c in &todo {
-        let range = chunk_samples(&campaign, c);
-        let t = Instant::now();
-        let results = pool.install(|| run_samples(&campaign, &fleet, range.clone(), &|| progress.inc()));
-        sim_time += t.elapsed();
-        let mut df = samples::samples_frame(&campaign.controllers, &results)
-            .context("building a chunk table")
-            .map_err(runtime)?;
-        let mut md = kv.clone();
-        md.push(("quadmc_chunk_index".into(), c.to_string()));
-        md.push(("quadmc_chunk_first_sample".into(), range.start.to_string()));
-        md.push(("quadmc_chunk_rows".into(), df.height().to_string()));
-        // The envelope first: a chunk counts as done once its samples file exists.
-        let names: Vec<String> = campaign.controllers.iter().map(|c| c.name.clone()).collect();
-        let mut env =
-            crate::envelope::to_frame(&names, &crate::runner::envelopes(&results, n_ctrl), &campaign.scenario)
+    let (mut chunks_run, mut samples_run) = (0u64, 0u64);
+    let mut last_chunk = chunks.end;
+    for c in chunks.clone() {
+        if !reuse[c as usize] {
+            let range = chunk_samples(&campaign, c);
+            let t = Instant::now();
+            let results = pool.install(|| run_samples(&campaign, &fleet, range.clone(), &|| progress.inc()));
+            sim_time += t.elapsed();
+            let mut df = samples::samples_frame(&campaign.controllers, &results)
+                .context("building a chunk table")
                 .map_err(runtime)?;
-        parquet::write(&envelope_file(&out, c), &mut env, &md).map_err(runtime)?;
-        parquet::write(&chunk_file(&out, c), &mut df, &md).map_err(runtime)?;
+            let mut md = kv.clone();
+            md.push(("quadmc_chunk_index".into(), c.to_string()));
+            md.push(("quadmc_chunk_first_sample".into(), range.start.to_string()));
+            md.push(("quadmc_chunk_rows".into(), df.height().to_string()));
+            // The envelope first: a chunk counts as done once its samples file exists.
+            let mut env =
+                crate::envelope::to_frame(&names, &crate::runner::envelopes(&results, n_ctrl), &campaign.scenario)
+                    .map_err(runtime)?;
+            parquet::write(&envelope_file(&out, c), &mut env, &md).map_err(runtime)?;
+            parquet::write(&chunk_file(&out, c), &mut df, &md).map_err(runtime)?;
+            chunks_run += 1;
+            samples_run += range.end - range.start;
+        }
+        if let (true, Some(checks)) = (args.until_decided, &checks) {
+            // Judge the checks on the samples so far; stop once every one is decided.
+            let done: Vec<PathBuf> = (0..=c).map(|k| chunk_file(&out, k)).collect();
+            parquet::concat_files(&done, &out.join("samples.parquet"), &kv).map_err(runtime)?;
+            let partial = with_samples(&campaign, chunk_samples(&campaign, c).end, campaign.design_samples)?;
+            let results = super::check::evaluate(&out, &partial, checks, &args.check_options)?;
+            if results
+                .iter()
+                .all(|r| r.verdict != crate::checks::Verdict::Inconclusive)
+            {
+                last_chunk = c + 1;
+                break;
+            }
+        }
     }
     progress.finish();
+    if args.until_decided {
+        let n = chunk_samples(&campaign, last_chunk - 1).end;
+        if !args.output.quiet {
+            let verdict = if last_chunk < n_chunks {
+                "every check decided"
+            } else {
+                "the sample cap reached"
+            };
+            println!(
+                "--until-decided: {verdict} after {n} of at most {} samples",
+                campaign.design_samples
+            );
+        }
+        campaign = with_samples(&campaign, n, campaign.design_samples)?;
+        output::write_bytes_atomic(&out.join("campaign.toml"), campaign.resolved_toml().as_bytes()).map_err(runtime)?;
+    }
 
-    let simulations = samples_todo * n_ctrl as u64;
+    let simulations = samples_run * n_ctrl as u64;
     let secs = sim_time.as_secs_f64();
     let stats = RunStats {
         threads,
         shard: format!("{}/{}", shard.index, shard.count),
         chunks_total: n_chunks,
-        chunks_run: todo.len() as u64,
-        chunks_reused: reused,
-        samples_run: samples_todo,
+        chunks_run,
+        chunks_reused: reuse.iter().filter(|r| **r).count() as u64,
+        samples_run,
         simulations,
         simulation_s: secs,
         simulations_per_s: if secs > 0.0 { simulations as f64 / secs } else { 0.0 },
@@ -249,35 +308,19 @@ pub fn run(args: &RunArgs) -> Result<ExitCode, CliError> {
         finished: timestamp(SystemTime::now()),
         wall_s: t_wall.elapsed().as_secs_f64(),
     };
-    let complete = chunks.start == 0 && chunks.end == n_chunks;
     let mut manifest = Manifest {
         provenance: provenance.clone(),
         samples: campaign.samples,
         sampling: format!("{:?}", campaign.sampling),
         chunk_size: campaign.chunk_size,
-        controllers: campaign.controllers.iter().map(|c| c.name.clone()).collect(),
+        controllers: names.clone(),
         baseline: campaign.baseline.clone(),
         runs: vec![stats.clone()],
         outputs: Vec::new(),
     };
-    if complete {
-        let all: Vec<PathBuf> = (0..n_chunks).map(|c| chunk_file(&out, c)).collect();
-        let files = finalize(&out, &campaign, &provenance, &mut manifest, &all, args.output.quiet)?;
-        if !args.output.quiet {
-            println!(
-                "{} samples x {} controllers: {} simulations in {:.1} s, {:.0} simulations/s ({:.0} per thread, {} threads)",
-                campaign.samples,
-                n_ctrl,
-                simulations,
-                secs,
-                stats.simulations_per_s,
-                stats.simulations_per_s_per_thread,
-                threads
-            );
-            println!("wrote {} files to {}", files.len(), out.display());
-        }
-    } else {
-        manifest.outputs = todo.iter().map(|&c| format!("chunks/chunk-{c:06}.parquet")).collect();
+    let complete = chunks.start == 0 && (chunks.end == n_chunks || args.until_decided);
+    if !complete {
+        manifest.outputs = chunks.clone().map(|c| format!("chunks/chunk-{c:06}.parquet")).collect();
         write_manifest(&out, &manifest)?;
         if !args.output.quiet {
             println!(
@@ -292,8 +335,40 @@ pub fn run(args: &RunArgs) -> Result<ExitCode, CliError> {
                 out.display()
             );
         }
+        return Ok(ExitCode::SUCCESS);
+    }
+    let all: Vec<PathBuf> = (0..chunk_count(&campaign)).map(|c| chunk_file(&out, c)).collect();
+    let files = finalize(&out, &campaign, &provenance, &mut manifest, &all, args.output.quiet)?;
+    if !args.output.quiet {
+        println!(
+            "{} samples x {} controllers: {} simulations in {:.1} s, {:.0} simulations/s ({:.0} per thread, {} threads)",
+            campaign.samples,
+            n_ctrl,
+            simulations,
+            secs,
+            stats.simulations_per_s,
+            stats.simulations_per_s_per_thread,
+            threads
+        );
+        println!("wrote {} files to {}", files.len(), out.display());
+    }
+    if let Some(checks) = &checks {
+        let results = super::check::evaluate(&out, &campaign, checks, &args.check_options)?;
+        super::check::report(&out, &campaign, &results, &args.check_options, args.output.quiet)?;
+        if super::check::failed(&results, args.check_options.fail_on_inconclusive) {
+            return Ok(ExitCode::from(1));
+        }
     }
     Ok(ExitCode::SUCCESS)
+}
+
+/// The campaign with `samples` samples drawn from a design of `design_samples` (spec updated too,
+/// so the resolved campaign.toml reproduces them).
+fn with_samples(campaign: &Campaign, samples: u64, design_samples: u64) -> Result<Campaign, CliError> {
+    let mut spec = campaign.spec.clone();
+    spec.campaign.samples = samples;
+    spec.campaign.design_samples = (design_samples != samples).then_some(design_samples);
+    Campaign::from_spec(spec).map_err(|e| input(anyhow!("{} = {}: {}", e.path, e.value, e.allowed)))
 }
 
 pub fn write_manifest(dir: &Path, manifest: &Manifest) -> Result<(), CliError> {

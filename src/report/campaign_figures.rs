@@ -11,7 +11,7 @@ use super::plot::{self, Band, BarPanel, BoxPanel, ErrorBars, LinePanel, LineStyl
 use crate::output::OutputError;
 
 /// A written figure, for the HTML report.
-#[derive(Debug, Clone, serde::Serialize)]
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
 pub struct Figure {
     pub file: String,
     pub title: String,

@@ -158,7 +158,19 @@ pub fn worst_over_all(samples: &Path, controllers: &[String], k: usize) -> Resul
 pub fn build_campaign_report(dir: &Path) -> Result<Vec<PathBuf>, OutputError> {
     let data = ReportData::load(dir)?;
     let figures = campaign_figures::campaign_figures(dir, &data)?;
+    let list = serde_json::to_string_pretty(&figures).map_err(|e| OutputError::format(dir, e.to_string()))?;
+    crate::output::write_bytes_atomic(&dir.join("plots").join("figures.json"), list.as_bytes())?;
     let mut files: Vec<PathBuf> = figures.iter().map(|f| dir.join(&f.file)).collect();
     files.push(html::write_report(dir, &data, &figures)?);
     Ok(files)
+}
+
+/// Writes `index.html` again with the figures already drawn (e.g. after checks ran).
+pub fn rebuild_html(dir: &Path) -> Result<PathBuf, OutputError> {
+    let list_path = dir.join("plots").join("figures.json");
+    let list = std::fs::read_to_string(&list_path).map_err(|e| OutputError::io(&list_path, e))?;
+    let figures: Vec<campaign_figures::Figure> =
+        serde_json::from_str(&list).map_err(|e| OutputError::format(&list_path, e.to_string()))?;
+    let data = ReportData::load(dir)?;
+    html::write_report(dir, &data, &figures)
 }

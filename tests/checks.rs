@@ -1,0 +1,429 @@
+//! Threshold checks: every kind passing, failing and inconclusive on constructed data, the exact
+//! bounds they use, and exit codes and outputs through the real binary.
+
+use std::path::PathBuf;
+
+use assert_cmd::Command;
+use predicates::prelude::*;
+use quadmc::checks::{CheckKind, CheckSpec, DivergedRuns, PairedTest, Verdict, evaluate};
+use quadmc::output::table::SampleTable;
+
+/// A constructed table: controllers "lqr" and "mrac", `n` samples, with the given per-sample
+/// outcome (0 completed, 1 diverged) and rmse_z_m values.
+fn table(lqr: &[(u8, f64)], mrac: &[(u8, f64)]) -> SampleTable {
+    let n = lqr.len();
+    let (mut sample, mut controller, mut outcome, mut value, mut bounded) = (vec![], vec![], vec![], vec![], vec![]);
+    for s in 0..n {
+        for (c, rows) in [lqr, mrac].iter().enumerate() {
+            sample.push(s as u32);
+            controller.push(c as u32);
+            outcome.push(rows[s].0);
+            value.push(rows[s].1);
+            bounded.push(rows[s].0 == 0);
+        }
+    }
+    SampleTable {
+        controllers: vec!["lqr".into(), "mrac".into()],
+        n_samples: n,
+        divergence_time: vec![f64::NAN; sample.len()],
+        sample,
+        controller,
+        outcome,
+        bounded,
+        metrics: vec![("rmse_z_m".into(), value)],
+        parameters: vec![],
+    }
+}
+
+fn spec(kind: CheckKind, metric: &str) -> CheckSpec {
+    CheckSpec {
+        name: None,
+        kind,
+        controller: "mrac".into(),
+        metric: metric.into(),
+        quantile: None,
+        statistic: None,
+        max: None,
+        min: None,
+        test: None,
+        baseline: None,
+        max_increase: None,
+        reference: None,
+        confidence: 0.95,
+        diverged: DivergedRuns::Worst,
+    }
+}
+
+fn verdict(c: &CheckSpec, t: &SampleTable) -> (Verdict, quadmc::checks::CheckResult) {
+    let r = evaluate(std::slice::from_ref(c), t, "lqr", None).remove(0);
+    (r.verdict, r)
+}
+
+/// Values 1..=n scaled to (0, 1].
+fn uniform(n: usize) -> Vec<(u8, f64)> {
+    (1..=n).map(|i| (0, i as f64 / n as f64)).collect()
+}
+
+#[test]
+fn quantile_checks_pass_fail_and_are_inconclusive_on_order_statistic_bounds() {
+    let t = table(&uniform(100), &uniform(100));
+    let mut c = spec(CheckKind::Quantile, "rmse_z_m");
+    c.quantile = Some(0.95);
+    // 95% one-sided bounds of the p95 of 100 values: X_(91) and X_(99) (binomial quantiles).
+    c.max = Some(2.0);
+    let (v, r) = verdict(&c, &t);
+    assert_eq!(v, Verdict::Pass);
+    assert_eq!((r.low, r.high), (0.91, 0.99));
+    c.max = Some(0.5);
+    assert_eq!(verdict(&c, &t).0, Verdict::Fail);
+    c.max = Some(0.95);
+    assert_eq!(verdict(&c, &t).0, Verdict::Inconclusive);
+    // Diverged runs count as +inf: with 10 of 100 diverged the p95 bound is infinite.
+    let mut m = uniform(100);
+    for x in m.iter_mut().take(10) {
+        x.0 = 1;
+    }
+    let t = table(&uniform(100), &m);
+    c.max = Some(2.0);
+    let (v, r) = verdict(&c, &t);
+    assert_eq!(v, Verdict::Fail, "{r:?}");
+    c.diverged = DivergedRuns::Exclude;
+    assert_eq!(verdict(&c, &t).0, Verdict::Pass);
+    // Too few runs to bound p95 from above: inconclusive, and the message says how many.
+    let t = table(&uniform(20), &uniform(20));
+    c.diverged = DivergedRuns::Worst;
+    let (v, r) = verdict(&c, &t);
+    assert_eq!(v, Verdict::Inconclusive);
+    assert!(r.message.contains("at least 59 runs"), "{}", r.message);
+}
+
+#[test]
+fn rate_checks_use_clopper_pearson_bounds_and_say_how_many_samples_decide() {
+    let mut c = spec(CheckKind::Rate, "divergence");
+    c.max = Some(0.01);
+    let ok = table(&uniform(299), &uniform(299));
+    assert_eq!(
+        verdict(&c, &ok).0,
+        Verdict::Pass,
+        "zero of 299 bounds the rate below 1%"
+    );
+    let fewer = table(&uniform(298), &uniform(298));
+    let (v, r) = verdict(&c, &fewer);
+    assert_eq!(v, Verdict::Inconclusive);
+    assert_eq!(r.samples_needed, Some(299));
+    assert!(r.message.contains("zero divergences in 299 runs"), "{}", r.message);
+    let mut bad = uniform(100);
+    for x in bad.iter_mut().take(10) {
+        x.0 = 1;
+    }
+    assert_eq!(verdict(&c, &table(&uniform(100), &bad)).0, Verdict::Fail);
+    // bounded rate at least 0.95
+    let mut c = spec(CheckKind::Rate, "bounded");
+    c.min = Some(0.95);
+    assert_eq!(verdict(&c, &ok).0, Verdict::Pass);
+    assert_eq!(verdict(&c, &table(&uniform(100), &bad)).0, Verdict::Fail);
+    // 99 of 100: the one-sided lower bound 0.953 clears 0.95; 96 of 100 straddles it.
+    let mut one_bad = uniform(100);
+    one_bad[0].0 = 1;
+    assert_eq!(verdict(&c, &table(&uniform(100), &one_bad)).0, Verdict::Pass);
+    let mut few_bad = uniform(100);
+    for x in few_bad.iter_mut().take(4) {
+        x.0 = 1;
+    }
+    assert_eq!(verdict(&c, &table(&uniform(100), &few_bad)).0, Verdict::Inconclusive);
+}
+
+#[test]
+fn paired_checks_on_fraction_better_median_difference_and_mcnemar() {
+    let base = uniform(100);
+    let better: Vec<(u8, f64)> = base.iter().map(|(o, v)| (*o, v - 0.01)).collect();
+    let t = table(&base, &better);
+    let mut c = spec(CheckKind::Paired, "rmse_z_m");
+    c.test = Some(PairedTest::FractionBetter);
+    c.min = Some(0.9);
+    assert_eq!(verdict(&c, &t).0, Verdict::Pass);
+    let mixed: Vec<(u8, f64)> = base
+        .iter()
+        .enumerate()
+        .map(|(i, (o, v))| (*o, if i % 10 == 0 { v + 0.01 } else { v - 0.01 }))
+        .collect();
+    assert_eq!(
+        verdict(&c, &table(&base, &mixed)).0,
+        Verdict::Inconclusive,
+        "90 of 100: the interval straddles 0.9"
+    );
+    let worse: Vec<(u8, f64)> = base.iter().map(|(o, v)| (*o, v + 0.01)).collect();
+    assert_eq!(verdict(&c, &table(&base, &worse)).0, Verdict::Fail);
+
+    let mut c = spec(CheckKind::Paired, "rmse_z_m");
+    c.test = Some(PairedTest::MedianDifference);
+    c.max = Some(0.0);
+    assert_eq!(verdict(&c, &t).0, Verdict::Pass);
+    assert_eq!(verdict(&c, &table(&base, &worse)).0, Verdict::Fail);
+    let half: Vec<(u8, f64)> = base
+        .iter()
+        .enumerate()
+        .map(|(i, (o, v))| (*o, if i % 2 == 0 { v + 0.01 } else { v - 0.01 }))
+        .collect();
+    assert_eq!(verdict(&c, &table(&base, &half)).0, Verdict::Inconclusive);
+
+    let mut c = spec(CheckKind::Paired, "divergence");
+    c.test = Some(PairedTest::Mcnemar);
+    // mrac diverges in 12 samples where lqr does not: significantly worse
+    let mut m = uniform(100);
+    for x in m.iter_mut().take(12) {
+        x.0 = 1;
+    }
+    let (v, r) = verdict(&c, &table(&base, &m));
+    assert_eq!(v, Verdict::Fail);
+    assert!(
+        (r.estimate - 0.5f64.powi(12)).abs() < 1e-15,
+        "one-sided exact p = 2^-12: {}",
+        r.estimate
+    );
+    // 2 against 0: worse but not significantly
+    let mut m2 = uniform(100);
+    m2[0].0 = 1;
+    m2[1].0 = 1;
+    assert_eq!(verdict(&c, &table(&base, &m2)).0, Verdict::Inconclusive);
+    assert_eq!(verdict(&c, &table(&base, &base)).0, Verdict::Pass);
+}
+
+#[test]
+fn regression_checks_compare_against_a_reference_summary() {
+    use polars::prelude::*;
+    let reference = df!(
+        "kind" => ["distribution", "rate"],
+        "controller" => ["mrac", "mrac"],
+        "metric" => ["rmse_z_m", "divergence_rate"],
+        "p95" => [Some(0.95), None],
+        "estimate" => [None, Some(0.0)],
+    )
+    .unwrap();
+    let t = table(&uniform(100), &uniform(100));
+    let mut c = spec(CheckKind::Regression, "rmse_z_m");
+    c.statistic = Some("p95".into());
+    c.max_increase = Some(0.05); // bound 0.9975: the upper bound 0.99 is below
+    let r = evaluate(std::slice::from_ref(&c), &t, "lqr", Some(&reference)).remove(0);
+    assert_eq!(r.verdict, Verdict::Pass, "{r:?}");
+    c.max_increase = Some(-0.1); // bound 0.855: the lower bound 0.91 is above
+    assert_eq!(
+        evaluate(std::slice::from_ref(&c), &t, "lqr", Some(&reference))
+            .remove(0)
+            .verdict,
+        Verdict::Fail
+    );
+    c.max_increase = Some(0.0); // bound 0.95 inside [0.91, 0.99]
+    assert_eq!(
+        evaluate(std::slice::from_ref(&c), &t, "lqr", Some(&reference))
+            .remove(0)
+            .verdict,
+        Verdict::Inconclusive
+    );
+    let mut c = spec(CheckKind::Regression, "divergence");
+    c.max_increase = Some(0.02);
+    let ok = table(&uniform(299), &uniform(299));
+    assert_eq!(
+        evaluate(std::slice::from_ref(&c), &ok, "lqr", Some(&reference))
+            .remove(0)
+            .verdict,
+        Verdict::Pass
+    );
+}
+
+fn quadmc() -> Command {
+    Command::cargo_bin("quadmc").unwrap()
+}
+
+fn smoke() -> PathBuf {
+    PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/campaigns/smoke.toml"))
+}
+
+#[test]
+fn exit_codes_and_outputs_through_the_binary() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("c");
+    // run --check with the campaign's own checks: all pass
+    quadmc()
+        .args([
+            "run",
+            smoke().to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+            "--check",
+        ])
+        .assert()
+        .code(0)
+        .stdout(predicate::str::contains("6 checks: 6 passed"));
+    let junit = std::fs::read_to_string(out.join("checks.junit.xml")).unwrap();
+    assert!(
+        junit.contains("tests=\"6\"") && junit.contains("failures=\"0\""),
+        "{junit}"
+    );
+    assert!(
+        std::fs::read_to_string(out.join("checks.md"))
+            .unwrap()
+            .contains("| mrac: divergence rate <= 0.1")
+    );
+    assert!(
+        std::fs::read_to_string(out.join("index.html"))
+            .unwrap()
+            .contains("Threshold checks")
+    );
+
+    let write = |name: &str, text: &str| {
+        let p = dir.path().join(name);
+        std::fs::write(&p, text).unwrap();
+        p
+    };
+    let failing = write(
+        "fail.toml",
+        "[[check]]\nkind = \"quantile\"\ncontroller = \"mrac\"\nmetric = \"rmse_z_m\"\nquantile = 0.5\nmax = 0.1\n",
+    );
+    let md = dir.path().join("summary.md");
+    quadmc()
+        .args([
+            "check",
+            out.to_str().unwrap(),
+            "--thresholds",
+            failing.to_str().unwrap(),
+            "--markdown",
+            md.to_str().unwrap(),
+        ])
+        .env("GITHUB_STEP_SUMMARY", dir.path().join("step.md"))
+        .assert()
+        .code(1)
+        .stdout(predicate::str::contains("fail"));
+    assert!(std::fs::read_to_string(&md).unwrap().contains("❌ fail"));
+    assert!(
+        std::fs::read_to_string(dir.path().join("step.md"))
+            .unwrap()
+            .contains("quadmc checks")
+    );
+    let junit = std::fs::read_to_string(out.join("checks.junit.xml")).unwrap();
+    assert!(junit.contains("<failure") && junit.contains("estimate"), "{junit}");
+
+    // inconclusive: passes unless told to fail
+    let inconclusive = write(
+        "inc.toml",
+        "[[check]]\nkind = \"rate\"\ncontroller = \"mrac\"\nmetric = \"divergence\"\nmax = 0.01\n",
+    );
+    quadmc()
+        .args([
+            "check",
+            out.to_str().unwrap(),
+            "--thresholds",
+            inconclusive.to_str().unwrap(),
+        ])
+        .assert()
+        .code(0)
+        .stdout(predicate::str::contains("inconclusive").and(predicate::str::contains("299 runs")));
+    quadmc()
+        .args([
+            "check",
+            out.to_str().unwrap(),
+            "--thresholds",
+            inconclusive.to_str().unwrap(),
+            "--fail-on-inconclusive",
+        ])
+        .assert()
+        .code(1);
+
+    // unknown metric or controller: input errors
+    let unknown = write(
+        "unk.toml",
+        "[[check]]\nkind = \"quantile\"\ncontroller = \"mrac\"\nmetric = \"rmse_q\"\nquantile = 0.5\nmax = 1.0\n",
+    );
+    quadmc()
+        .args([
+            "check",
+            out.to_str().unwrap(),
+            "--thresholds",
+            unknown.to_str().unwrap(),
+        ])
+        .assert()
+        .code(2)
+        .stderr(predicate::str::contains("check[0].metric"));
+    let unknown = write(
+        "unk2.toml",
+        "[[check]]\nkind = \"rate\"\ncontroller = \"pid\"\nmetric = \"divergence\"\nmax = 0.1\n",
+    );
+    quadmc()
+        .args([
+            "check",
+            out.to_str().unwrap(),
+            "--thresholds",
+            unknown.to_str().unwrap(),
+        ])
+        .assert()
+        .code(2)
+        .stderr(predicate::str::contains("check[0].controller"));
+    // a regression check against this run's own summary passes
+    let regression = write(
+        "reg.toml",
+        "[[check]]\nkind = \"regression\"\ncontroller = \"mrac\"\nmetric = \"rmse_z_m\"\nstatistic = \"p50\"\nmax_increase = 0.05\n",
+    );
+    quadmc()
+        .args([
+            "check",
+            out.to_str().unwrap(),
+            "--thresholds",
+            regression.to_str().unwrap(),
+            "--reference",
+            out.join("summary.parquet").to_str().unwrap(),
+        ])
+        .assert()
+        .code(0);
+}
+
+#[test]
+fn until_decided_adds_chunks_of_a_bigger_campaign_until_every_check_is_decided() {
+    let dir = tempfile::tempdir().unwrap();
+    // Zero divergences bound the rate below 10% after 29 runs: with chunks of 16, two chunks decide.
+    let thresholds = dir.path().join("t.toml");
+    std::fs::write(
+        &thresholds,
+        "[[check]]\nkind = \"rate\"\ncontroller = \"mrac\"\nmetric = \"divergence\"\nmax = 0.1\n",
+    )
+    .unwrap();
+    let out = dir.path().join("u");
+    quadmc()
+        .args([
+            "run",
+            smoke().to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+            "--check",
+            "--until-decided",
+            "--max-samples",
+            "64",
+            "--thresholds",
+            thresholds.to_str().unwrap(),
+            "--set",
+            "campaign.samples=16",
+        ])
+        .assert()
+        .code(0)
+        .stdout(predicate::str::contains(
+            "every check decided after 32 of at most 64 samples",
+        ));
+    let c = quadmc::campaign::Campaign::load(&out.join("campaign.toml")).unwrap();
+    assert_eq!((c.samples, c.design_samples), (32, 64));
+    // The 32 samples are the first 32 of the 64-sample campaign, bit for bit.
+    let full = dir.path().join("full");
+    quadmc()
+        .args([
+            "run",
+            smoke().to_str().unwrap(),
+            "--out",
+            full.to_str().unwrap(),
+            "--quiet",
+        ])
+        .assert()
+        .success();
+    let a = quadmc::output::parquet::read(&out.join("samples.parquet")).unwrap();
+    let b = quadmc::output::parquet::read(&full.join("samples.parquet"))
+        .unwrap()
+        .head(Some(64));
+    assert!(a.equals_missing(&b));
+}
