@@ -1,8 +1,11 @@
 //! quadmc: Monte Carlo robustness analysis of quadrotor flight controllers.
 //!
 //! Data flows one way, one module per step:
-//! campaign file ([`campaign`]) -> sampled parameters -> one simulation ([`sim`]: [`plant`],
-//! [`control`], [`integrator`]) -> per-run [`metrics`] -> outputs.
+//! campaign file ([`campaign`]) -> sampled parameters ([`sampling`]) -> one simulation ([`sim`]:
+//! [`plant`], [`control`], [`integrator`]) -> per-run [`metrics`] and [`envelope`]s -> parallel
+//! samples ([`runner`]) -> outputs ([`output`]: Parquet, manifest) -> statistics ([`summary`],
+//! [`stats`]) -> reports ([`report`]: analysis, PNG figures, HTML) -> threshold verdicts
+//! ([`checks`]). [`cli`] and [`commands`] are the command line.
 //!
 //! The model is the one of "Closed-Loop MRAC Augmented LQR with Integral Action for Quadrotor UAV
 //! under the Uncertainties", with the corrections documented in `docs/model.md`.
