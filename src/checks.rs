@@ -8,8 +8,8 @@
 //!   (Clopper-Pearson bounds), with the number of samples that would decide it;
 //! - `paired`: against the baseline, the fraction of samples where the controller is lower is at
 //!   least `min` (Clopper-Pearson), or the median paired difference is below `max`
-//!   (order-statistic bounds), or (`test = "mcnemar"`) the controller does not diverge more often
-//!   (exact McNemar);
+//!   (order-statistic bounds), or (`test = "mcnemar"`) the paired difference of divergence rates
+//!   (controller − baseline) is at most `max` (exact conditional bounds; McNemar's p reported);
 //! - `regression`: a statistic (p50, p90, p95, p99, divergence_rate, bounded_rate) must not grow by
 //!   more than `max_increase` (relative for quantiles, absolute for rates) beyond a stored
 //!   reference summary (a previous run's `summary.parquet`).
@@ -240,7 +240,9 @@ pub fn validate(checks: &[CheckSpec], controllers: &[String]) -> Result<(), Chec
                 PairedTest::MedianDifference => {
                     need("max", c.max)?;
                 }
-                PairedTest::Mcnemar => {}
+                PairedTest::Mcnemar => {
+                    need("max", c.max)?;
+                }
             },
             CheckKind::Regression => {
                 need("max_increase", c.max_increase)?;
@@ -259,7 +261,7 @@ pub fn validate(checks: &[CheckSpec], controllers: &[String]) -> Result<(), Chec
 fn default_name(c: &CheckSpec) -> String {
     match c.kind {
         CheckKind::Quantile => format!(
-            "{}: p{} of {} < {}",
+            "{}: p{} of {} <= {}",
             c.controller,
             c.quantile.unwrap_or(0.0) * 100.0,
             c.metric,
@@ -277,12 +279,16 @@ fn default_name(c: &CheckSpec) -> String {
                 c.min.unwrap_or(f64::NAN)
             ),
             PairedTest::MedianDifference => format!(
-                "{}: median paired difference of {} < {}",
+                "{}: median paired difference of {} <= {}",
                 c.controller,
                 c.metric,
                 c.max.unwrap_or(0.0)
             ),
-            PairedTest::Mcnemar => format!("{}: diverges no more often than the baseline (McNemar)", c.controller),
+            PairedTest::Mcnemar => format!(
+                "{}: divergence rate at most {} above the baseline's",
+                c.controller,
+                c.max.unwrap_or(f64::NAN)
+            ),
         },
         CheckKind::Regression => format!(
             "{}: {} of {} within +{} of the reference",
@@ -351,6 +357,33 @@ pub fn samples_to_decide(k: u64, n: u64, bound: f64, conf: f64, upper: bool) -> 
         m *= 2;
     }
     None
+}
+
+/// One-sided bounds at `conf` of the paired difference of divergence rates (controller −
+/// baseline) = (c − b) / n, from `c` pairs where only the controller diverged, `b` where only the
+/// baseline did, and `n` pairs in all. Exact and conservative: the share c / (b + c) of discordant
+/// pairs and the discordant count b + c each get a Clopper-Pearson bound at (1 + conf) / 2
+/// (Bonferroni), and the difference is bounded by combining them.
+pub fn paired_rate_difference_bounds(c: u64, b: u64, n: u64, conf: f64) -> (f64, f64) {
+    if n == 0 {
+        return (f64::NEG_INFINITY, f64::INFINITY);
+    }
+    let half = (1.0 + conf) / 2.0;
+    let m = b + c;
+    let (pi_lo, pi_hi) = if m > 0 {
+        (
+            stats::clopper_pearson_lower(c, m, half),
+            stats::clopper_pearson_upper(c, m, half),
+        )
+    } else {
+        (0.0, 1.0)
+    };
+    let m_lo = stats::clopper_pearson_lower(m, n, half) * n as f64;
+    let m_hi = stats::clopper_pearson_upper(m, n, half) * n as f64;
+    let scale = |a: f64, large: f64, small: f64| if a > 0.0 { a * large } else { a * small };
+    let hi = scale(2.0 * pi_hi - 1.0, m_hi, m_lo) / n as f64;
+    let lo = scale(2.0 * pi_lo - 1.0, m_lo, m_hi) / n as f64;
+    (lo, hi)
 }
 
 /// Reference statistics from a previous summary: (kind, controller, metric) -> (estimate, p-values...).
@@ -444,7 +477,7 @@ fn evaluate_one(c: &CheckSpec, t: &SampleTable, campaign_baseline: &str, referen
             } else {
                 at_most(r.low, r.high, bound)
             };
-            r.bound_text = format!("< {}", fmt(bound));
+            r.bound_text = format!("<= {}", fmt(bound));
             let diverged = flown.iter().filter(|&&i| t.outcome[i] == 1).count();
             r.message = format!(
                 "p{} of {} over {} runs ({} diverged, counted as {}); one-sided {:.0}% order-statistic bounds",
@@ -530,9 +563,13 @@ fn evaluate_one(c: &CheckSpec, t: &SampleTable, campaign_baseline: &str, referen
             let rows_b = t.row_by_sample(bi);
             match c.test.unwrap_or(PairedTest::FractionBetter) {
                 PairedTest::Mcnemar => {
-                    let (mut only_base, mut only_ctrl) = (0u64, 0u64);
+                    let (mut only_base, mut only_ctrl, mut pairs) = (0u64, 0u64, 0u64);
                     for (x, b) in rows_c.iter().zip(&rows_b) {
                         if let (Some(x), Some(b)) = (x, b) {
+                            if t.outcome[*x] == 2 || t.outcome[*b] == 2 {
+                                continue;
+                            }
+                            pairs += 1;
                             match (t.outcome[*b], t.outcome[*x]) {
                                 (1, 0) => only_base += 1,
                                 (0, 1) => only_ctrl += 1,
@@ -540,32 +577,30 @@ fn evaluate_one(c: &CheckSpec, t: &SampleTable, campaign_baseline: &str, referen
                             }
                         }
                     }
-                    let m = only_base + only_ctrl;
-                    // One-sided exact p-value of "the controller diverges more often".
-                    let p_worse = if m == 0 || only_ctrl == 0 {
-                        1.0
+                    let bound = c.max.expect("validated");
+                    let (lo, hi) = paired_rate_difference_bounds(only_ctrl, only_base, pairs, conf);
+                    r.n = pairs;
+                    r.estimate = if pairs > 0 {
+                        (only_ctrl as f64 - only_base as f64) / pairs as f64
                     } else {
-                        1.0 - stats::binomial_cdf(only_ctrl - 1, m, 0.5)
+                        f64::NAN
                     };
-                    r.n = m;
-                    r.estimate = p_worse;
-                    r.bound = 1.0 - conf;
-                    r.verdict = if p_worse < 1.0 - conf {
-                        Verdict::Fail
-                    } else if only_ctrl <= only_base {
-                        Verdict::Pass
-                    } else {
+                    r.low = lo;
+                    r.high = hi;
+                    r.bound = bound;
+                    r.verdict = if pairs == 0 {
                         Verdict::Inconclusive
+                    } else {
+                        at_most(lo, hi, bound)
                     };
-                    r.bound_text = format!("p >= {}", fmt(1.0 - conf));
+                    r.bound_text = format!("<= {}", fmt(bound));
                     r.message = format!(
-                        "discordant pairs: only {base} diverged {only_base}, only {} diverged {only_ctrl}; one-sided exact McNemar p = {}",
+                        "divergence-rate difference {} − {base} over {pairs} paired runs: only {base} diverged {only_base}, only {} diverged {only_ctrl} (two-sided exact McNemar p = {}); one-sided {:.0}% bounds, conditional Clopper-Pearson on the discordant pairs with the discordant count bounded too",
                         c.controller,
-                        fmt(p_worse)
+                        c.controller,
+                        fmt(stats::mcnemar_exact(only_base, only_ctrl)),
+                        conf * 100.0
                     );
-                    r.estimate_text = format!("p = {}", fmt(p_worse));
-                    r.interval_text = format!("{only_base} / {only_ctrl}");
-                    return r;
                 }
                 test => {
                     let values = t.metric(&c.metric);

@@ -113,7 +113,8 @@ impl Envelope {
     }
 }
 
-/// The time grid of a scenario: TIME_POINTS points from 0 to the duration, as grid indices.
+/// The time grid of a scenario: TIME_POINTS points evenly spread from 0 to the duration (every
+/// duration/200 s), as integration grid indices.
 pub fn grid_steps(scenario: &Scenario) -> [usize; TIME_POINTS] {
     let n = scenario.steps();
     std::array::from_fn(|t| (t * n) / (TIME_POINTS - 1))
@@ -147,8 +148,9 @@ impl EnvelopeRecorder {
 impl Recorder for EnvelopeRecorder {
     #[inline]
     fn record(&mut self, g: &GridPoint<'_>) {
-        let t = self.flight.reached;
-        if t < TIME_POINTS && g.k == self.steps[t] {
+        // A scenario of fewer than TIME_POINTS steps maps several grid points to one step.
+        while self.flight.reached < TIME_POINTS && g.k == self.steps[self.flight.reached] {
+            let t = self.flight.reached;
             for c in 0..4 {
                 self.flight.bins[c][t] = bin_of(c, channel_error(g, c)) as u16;
             }

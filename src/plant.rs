@@ -2,7 +2,7 @@
 //! X-frame thrust allocation with per-motor loss of effectiveness, first-order motor lag and thrust
 //! saturation. It knows nothing of controllers, scenarios or files.
 //!
-//! Frames and conventions (`docs/model.md` §2):
+//! Frames and conventions (`docs/model.md` §1):
 //! - inertial frame NED (x north, y east, z down); body frame FRD (x forward, y right, z down), with
 //!   its origin at the geometric centre of the airframe; the centre of gravity sits at r_G from it;
 //! - attitude is integrated as a unit quaternion q = (q0, q1, q2, q3), scalar first, rotating body
@@ -328,7 +328,7 @@ pub fn normalize_attitude(x: &mut PlantState) {
 }
 
 /// What a controller sees of the plant: the outputs and rates of the design model (altitude
-/// positive up, see `docs/model.md` §3.1) and the specific force at the body origin.
+/// positive up, see `docs/model.md` §1 and §3.4) and the specific force at the body origin.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Measurement {
     /// Altitude above the start point, positive up, z = -z_NED (m).

@@ -81,7 +81,8 @@ pub struct SampledFault {
     pub t_s: f64,
     /// Failing motors, 1-based.
     pub motors: Vec<usize>,
-    /// Effectiveness of each motor after the fault (1 for motors that do not fail).
+    /// Effectiveness of each motor after the fault (the plant's initial value for motors that do
+    /// not fail).
     pub gamma: [f64; MOTORS],
 }
 
@@ -167,7 +168,7 @@ pub fn draw_case(campaign: &Campaign, index: u64) -> SampledCase {
             None => (1..=MOTORS).filter(|m| fault_gamma[m - 1].is_some()).collect(),
         };
         let t_s = fault_time.unwrap_or_else(|| campaign.scenario.first_fault_s().unwrap_or(0.0));
-        let mut gamma = [1.0; MOTORS];
+        let mut gamma = plant.gamma;
         for &m in &motors {
             gamma[m - 1] = fault_gamma[m - 1].expect("validated: every motor that can fail has a gamma");
         }

@@ -72,6 +72,37 @@ impl Default for VehicleParams {
     }
 }
 
+/// The `[plant]` table's form of [`VehicleParams`]: the same fields, but every field the table
+/// omits comes from Table 1's true values (`[design]` omissions come from the initial values).
+/// Used through `#[serde(with = "PlantTable")]`.
+#[derive(Serialize, Deserialize)]
+#[serde(remote = "VehicleParams", deny_unknown_fields, default = "VehicleParams::paper_true")]
+pub struct PlantTable {
+    pub mass: f64,
+    pub ixx: f64,
+    pub iyy: f64,
+    pub izz: f64,
+    pub ixy: f64,
+    pub ixz: f64,
+    pub iyz: f64,
+    pub x_g: f64,
+    pub y_g: f64,
+    pub z_g: f64,
+    pub k_f_u: f64,
+    pub k_f_v: f64,
+    pub k_f_w: f64,
+    pub k_m_p: f64,
+    pub k_m_q: f64,
+    pub k_m_r: f64,
+    pub arm_length: f64,
+    pub k_t: f64,
+    pub k_q: f64,
+    pub tau_motor: f64,
+    pub max_rotor_speed: f64,
+    pub gravity: f64,
+    pub gamma: [f64; MOTORS],
+}
+
 /// A parameter outside the range the model is defined for.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 #[error("{field} = {value}: {allowed}")]

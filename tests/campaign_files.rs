@@ -44,7 +44,7 @@ fn every_bundled_campaign_is_valid() {
             n += 1;
         }
     }
-    assert!(n >= 4);
+    assert!(n >= 9, "found {n} bundled campaigns");
 }
 
 #[test]
@@ -205,4 +205,74 @@ fn locate_finds_nested_and_indexed_paths() {
     assert_eq!(locate(text, "campaign.name"), Some((2, 8)));
     assert_eq!(locate(text, "scenario.faults[1].motor"), Some((7, 24)));
     assert_eq!(locate(text, "scenario.faults[1]"), Some((7, 3)));
+}
+
+#[test]
+fn a_partial_plant_table_keeps_the_true_values_of_the_other_fields() {
+    let true_plant = quadmc::vehicle::VehicleParams::paper_true();
+    let c = parse(&with("[plant]\nmass = 1.5\n")).unwrap();
+    assert_eq!(c.plant.mass, 1.5);
+    assert_eq!(
+        quadmc::vehicle::VehicleParams {
+            mass: true_plant.mass,
+            ..c.plant
+        },
+        true_plant,
+        "only the listed field changes"
+    );
+    // An override of a field on a file without [plant] also keeps the rest.
+    let c = Campaign::parse_with_overrides(
+        MINIMAL,
+        "test.toml",
+        &[quadmc::campaign::parse_override("plant.tau_motor=0.02").unwrap()],
+    )
+    .unwrap();
+    assert_eq!(c.plant.tau_motor, 0.02);
+    assert_eq!(
+        quadmc::vehicle::VehicleParams {
+            tau_motor: true_plant.tau_motor,
+            ..c.plant
+        },
+        true_plant
+    );
+}
+
+#[test]
+fn an_altitude_step_the_error_limit_would_end_is_rejected() {
+    let e = invalid_message(&with(
+        "[scenario]\ncommands = [{ t_s = 0.0 }, { t_s = 5.0, z_m = 12.0 }]\n",
+    ));
+    assert!(
+        e.contains("scenario.commands[1].z_m = 12") && e.contains("max_altitude_error_m"),
+        "{e}"
+    );
+    // The same step is fine once the limit allows it.
+    parse(&with(
+        "[scenario]\ncommands = [{ t_s = 0.0 }, { t_s = 5.0, z_m = 12.0 }]\nlimits.max_altitude_error_m = 20.0\n",
+    ))
+    .unwrap();
+}
+
+#[test]
+fn yaw_outside_plus_minus_ninety_degrees_is_rejected() {
+    let e = invalid_message(&with(
+        "[scenario]\ncommands = [{ t_s = 0.0 }, { t_s = 5.0, psi_deg = 95.0 }]\n",
+    ));
+    assert!(
+        e.contains("scenario.commands[1].psi_deg = 95") && e.contains("(-90, 90)"),
+        "{e}"
+    );
+    let e = invalid_message(&with("[scenario.initial]\npsi_deg = -90.0\n"));
+    assert!(e.contains("scenario.initial.psi_deg = -90"), "{e}");
+    let e = invalid_message(&with(
+        "[uncertainty]\npsi0 = { dist = \"uniform\", low = -100.0, high = 10.0 }\n",
+    ));
+    assert!(
+        e.contains("uncertainty.psi0.low = -100") && e.contains("(-90, 90"),
+        "{e}"
+    );
+    let e = invalid_message(&with(
+        "[uncertainty]\npsi0 = { dist = \"uniform\", low = 0.0, high = 90.0 }\n",
+    ));
+    assert!(e.contains("uncertainty.psi0") && e.contains("(-90, 90)"), "{e}");
 }

@@ -167,25 +167,34 @@ fn paired_checks_on_fraction_better_median_difference_and_mcnemar() {
         .collect();
     assert_eq!(verdict(&c, &table(&base, &half)).0, Verdict::Inconclusive);
 
+    // Paired divergence: the rate difference (controller - baseline) at most `max`.
     let mut c = spec(CheckKind::Paired, "divergence");
     c.test = Some(PairedTest::Mcnemar);
+    c.max = Some(0.0);
     // mrac diverges in 12 samples where lqr does not: significantly worse
     let mut m = uniform(100);
     for x in m.iter_mut().take(12) {
         x.0 = 1;
     }
     let (v, r) = verdict(&c, &table(&base, &m));
-    assert_eq!(v, Verdict::Fail);
+    assert_eq!(v, Verdict::Fail, "{r:?}");
+    assert!((r.estimate - 0.12).abs() < 1e-15);
     assert!(
-        (r.estimate - 0.5f64.powi(12)).abs() < 1e-15,
-        "one-sided exact p = 2^-12: {}",
-        r.estimate
+        r.message.contains("McNemar p = 4.88e-4"),
+        "two-sided exact p = 2 * 2^-12: {}",
+        r.message
     );
-    // 2 against 0: worse but not significantly
+    // 2 against 0: worse, but the difference is not resolved by 100 pairs
     let mut m2 = uniform(100);
     m2[0].0 = 1;
     m2[1].0 = 1;
     assert_eq!(verdict(&c, &table(&base, &m2)).0, Verdict::Inconclusive);
+    // No discordant pairs in 100: the difference is at most 3.6% (the discordant count's bound),
+    // which clears a 5% margin but not a zero one.
+    let (v, r) = verdict(&c, &table(&base, &base));
+    assert_eq!(v, Verdict::Inconclusive, "{r:?}");
+    assert!((r.high - (1.0 - 0.025f64.powf(0.01))).abs() < 1e-12, "{}", r.high);
+    c.max = Some(0.05);
     assert_eq!(verdict(&c, &table(&base, &base)).0, Verdict::Pass);
 }
 

@@ -216,7 +216,11 @@ impl Campaign {
                 "the design model has healthy motors: all 1",
             ));
         }
-        let scenario = scenario_from_spec(&spec.scenario, &spec.plant)?;
+        let scenario = scenario_from_spec(
+            &spec.scenario,
+            &spec.plant,
+            spec.uncertainty.parameters.contains_key("tau_motor"),
+        )?;
         let controllers = controllers_from_spec(&spec)?;
         let uncertainty = uncertainty_from_spec(&spec.uncertainty, &scenario, &spec.plant)?;
         let mut warnings = Vec::new();
@@ -331,7 +335,11 @@ fn finite_positive(path: &str, v: f64, unit: &str) -> Result<(), Invalid> {
     }
 }
 
-fn scenario_from_spec(s: &ScenarioSpec, plant: &VehicleParams) -> Result<Scenario, Invalid> {
+/// Most RK4 steps a scenario may take (10^7: about 2.8 h at 1 ms); recorded time series are
+/// preallocated, so an absurd duration must be an input error, not an allocation failure.
+pub const MAX_STEPS: f64 = 1e7;
+
+fn scenario_from_spec(s: &ScenarioSpec, plant: &VehicleParams, tau_sampled: bool) -> Result<Scenario, Invalid> {
     finite_positive("scenario.duration_s", s.duration_s, "s")?;
     finite_positive("scenario.dt_s", s.dt_s, "s")?;
     if s.dt_s > s.duration_s {
@@ -341,9 +349,17 @@ fn scenario_from_spec(s: &ScenarioSpec, plant: &VehicleParams) -> Result<Scenari
             format!("must not exceed scenario.duration_s = {} s", s.duration_s),
         ));
     }
-    // RK4 is stable on the motor lag for dt < 2.78 tau, but accurate only well inside it.
+    if s.duration_s / s.dt_s > MAX_STEPS {
+        return Err(Invalid::new(
+            "scenario.duration_s",
+            s.duration_s,
+            format!("at dt_s = {} s this is more than {MAX_STEPS:e} steps", s.dt_s),
+        ));
+    }
+    // RK4 is stable on the motor lag for dt < 2.78 tau, but accurate only well inside it. (A sampled
+    // time constant is checked against its distribution instead.)
     let dt_max = plant.tau_motor / 10.0;
-    if s.dt_s > dt_max {
+    if !tau_sampled && s.dt_s > dt_max {
         return Err(Invalid::new(
             "scenario.dt_s",
             s.dt_s,
@@ -419,15 +435,31 @@ fn scenario_from_spec(s: &ScenarioSpec, plant: &VehicleParams) -> Result<Scenari
                 ));
             }
         }
-        if !(c.psi_deg.is_finite() && c.psi_deg.abs() < 180.0) {
+        // Yaw is read from the attitude in (-180, 180]; commands within +/-90 degrees keep the
+        // tracked yaw away from the wrap-around.
+        if !(c.psi_deg.is_finite() && c.psi_deg.abs() < 90.0) {
             return Err(Invalid::new(
                 format!("{p}.psi_deg"),
                 c.psi_deg,
-                "must lie in (-180, 180) degrees",
+                "must lie in (-90, 90) degrees",
             ));
         }
         if !c.z_m.is_finite() {
             return Err(Invalid::new(format!("{p}.z_m"), c.z_m, "must be finite (m)"));
+        }
+        // The altitude-error limit is checked against the command, so a bigger step would end
+        // every run the moment it is commanded.
+        let previous_z = if i == 0 { 0.0 } else { s.commands[i - 1].z_m };
+        if (c.z_m - previous_z).abs() >= lim.max_altitude_error_m {
+            return Err(Invalid::new(
+                format!("{p}.z_m"),
+                c.z_m,
+                format!(
+                    "an altitude step of {} m from {previous_z} m is at least scenario.limits.max_altitude_error_m = {} m: every run would end at the step",
+                    (c.z_m - previous_z).abs(),
+                    lim.max_altitude_error_m
+                ),
+            ));
         }
         commands.push(CommandStep {
             t_s: c.t_s,
@@ -493,6 +525,13 @@ fn scenario_from_spec(s: &ScenarioSpec, plant: &VehicleParams) -> Result<Scenari
                 ),
             ));
         }
+    }
+    if !(init.psi_deg.is_finite() && init.psi_deg.abs() < 90.0) {
+        return Err(Invalid::new(
+            "scenario.initial.psi_deg",
+            init.psi_deg,
+            "must lie in (-90, 90) degrees",
+        ));
     }
     let initial = InitialConditions {
         euler: Vector3::new(init.phi_deg, init.theta_deg, init.psi_deg).map(f64::to_radians),
@@ -733,6 +772,13 @@ fn uncertainty_from_spec(
                 ),
             ));
         }
+        if def.target == Target::Vehicle(uncertainty::VehicleField::TauMotor) && lo <= 0.0 {
+            return Err(Invalid::new(
+                path.clone(),
+                "",
+                "a motor time constant that can come arbitrarily close to 0 s cannot keep scenario.dt_s at a tenth of it: bound it below (truncated_normal, uniform or beta)",
+            ));
+        }
         if def.target == Target::Vehicle(uncertainty::VehicleField::TauMotor) && scenario.dt_s > lo / 10.0 {
             return Err(Invalid::new(
                 format!("{path}.low"),
@@ -741,6 +787,13 @@ fn uncertainty_from_spec(
                     "scenario.dt_s = {} s must be at most a tenth of the smallest motor time constant the distribution allows",
                     scenario.dt_s
                 ),
+            ));
+        }
+        if def.target == Target::InitialAngle(2) && (lo <= -90.0 || hi >= 90.0) {
+            return Err(Invalid::new(
+                path.clone(),
+                format!("[{lo}, {hi}]"),
+                "the initial yaw must stay within (-90, 90) degrees, like the commands",
             ));
         }
         if let Target::InitialAngle(i) = def.target {

@@ -17,9 +17,9 @@ pub struct CampaignSpec {
     /// The nominal model the controllers are designed on (Table 1 "initial values" by default).
     #[serde(default = "VehicleParams::paper_nominal")]
     pub design: VehicleParams,
-    /// The vehicle that flies (Table 1 "true values" by default). Sampled uncertainties replace its
-    /// entries sample by sample; `simulate` flies it as given.
-    #[serde(default = "VehicleParams::paper_true")]
+    /// The vehicle that flies (Table 1 "true values" by default, field by field). Sampled
+    /// uncertainties replace its entries sample by sample; `simulate` flies it as given.
+    #[serde(default = "VehicleParams::paper_true", with = "crate::vehicle::PlantTable")]
     pub plant: VehicleParams,
     #[serde(default)]
     pub scenario: ScenarioSpec,

@@ -250,7 +250,7 @@ pub const PARAMETERS: &[ParamDef] = {
         param!("fault_time", "s", FaultTime, 0.0, false, INF),
         param!("phi0", "deg", InitialAngle(0), -89.0, false, 89.0),
         param!("theta0", "deg", InitialAngle(1), -89.0, false, 89.0),
-        param!("psi0", "deg", InitialAngle(2), -180.0, false, 180.0),
+        param!("psi0", "deg", InitialAngle(2), -90.0, true, 90.0),
         param!("p0", "deg/s", InitialRate(0), -INF, false, INF),
         param!("q0", "deg/s", InitialRate(1), -INF, false, INF),
         param!("r0", "deg/s", InitialRate(2), -INF, false, INF),
@@ -531,7 +531,13 @@ pub fn choice_index(cumulative: &[f64], u: f64) -> usize {
 /// Checks a distribution's support against the parameter's allowed range.
 pub fn check_support(def: &ParamDef, path: &str, dist: &Distribution, spec: &DistributionSpec) -> Result<(), Invalid> {
     let (lo, hi) = dist.support();
-    let low_ok = if def.low_open { lo > def.low } else { lo >= def.low };
+    // A lognormal's support (0, inf) is open at 0, so it fits a range open at 0.
+    let support_open_at_low = matches!(dist, Distribution::Lognormal { .. });
+    let low_ok = if def.low_open {
+        lo > def.low || (support_open_at_low && lo >= def.low)
+    } else {
+        lo >= def.low
+    };
     let high_ok = hi <= def.high;
     if low_ok && high_ok {
         return Ok(());
@@ -691,5 +697,24 @@ mod tests {
         .unwrap_err();
         assert_eq!(e.path, "uncertainty.gamma_1.high");
         assert!(e.allowed.contains("[0, 1]"), "{}", e.allowed);
+        // A lognormal suits a strictly positive parameter (its support is open at 0 too).
+        let spec = DistributionSpec::Lognormal { mu: 0.6, sigma: 0.1 };
+        check_support(
+            mass,
+            "uncertainty.mass",
+            &Distribution::from_spec(&spec, "", "").unwrap(),
+            &spec,
+        )
+        .unwrap();
+        // ... but not one that must stay within [0, 1].
+        assert!(
+            check_support(
+                g,
+                "uncertainty.gamma_1",
+                &Distribution::from_spec(&spec, "", "").unwrap(),
+                &spec
+            )
+            .is_err()
+        );
     }
 }

@@ -46,18 +46,24 @@ pub fn shard_chunks(n_chunks: u64, shard: Shard) -> std::ops::Range<u64> {
     (shard.index * n_chunks / shard.count)..((shard.index + 1) * n_chunks / shard.count)
 }
 
-/// Whether a finished chunk file belongs to this campaign (same campaign hash, same rows).
-fn chunk_is_valid(path: &Path, provenance: &Provenance, expected_rows: usize) -> bool {
+/// Metadata that identifies what a chunk holds: the design its samples were drawn from.
+fn design_metadata(campaign: &Campaign) -> Vec<(String, String)> {
+    vec![
+        ("quadmc_design_samples".into(), campaign.design_samples.to_string()),
+        ("quadmc_sampling".into(), format!("{:?}", campaign.sampling)),
+    ]
+}
+
+/// Whether a finished chunk file belongs to this campaign: same campaign hash, same design (an
+/// `--until-decided` run changes the design size without changing the file), same rows.
+fn chunk_is_valid(path: &Path, provenance: &Provenance, campaign: &Campaign, expected_rows: usize) -> bool {
     let Ok(md) = parquet::read_metadata(path) else {
         return false;
     };
-    let hash_ok = md
-        .iter()
-        .any(|(k, v)| k == "quadmc_campaign_sha256" && *v == provenance.campaign_sha256);
-    let rows_ok = md
-        .iter()
-        .any(|(k, v)| k == "quadmc_chunk_rows" && v.parse::<usize>() == Ok(expected_rows));
-    hash_ok && rows_ok
+    let has = |key: &str, value: &str| md.iter().any(|(k, v)| k == key && v == value);
+    has("quadmc_campaign_sha256", &provenance.campaign_sha256)
+        && design_metadata(campaign).iter().all(|(k, v)| has(k, v))
+        && has("quadmc_chunk_rows", &expected_rows.to_string())
 }
 
 fn timestamp(t: SystemTime) -> String {
@@ -205,7 +211,7 @@ pub fn run(args: &RunArgs) -> Result<ExitCode, CliError> {
         let range = chunk_samples(&campaign, c);
         let rows = (range.end - range.start) as usize * n_ctrl;
         if path.exists() {
-            if args.resume && chunk_is_valid(&path, &provenance, rows) && envelope_file(&out, c).exists() {
+            if args.resume && chunk_is_valid(&path, &provenance, &campaign, rows) && envelope_file(&out, c).exists() {
                 reuse[c as usize] = true;
                 continue;
             }
@@ -245,6 +251,7 @@ pub fn run(args: &RunArgs) -> Result<ExitCode, CliError> {
             md.push(("quadmc_chunk_index".into(), c.to_string()));
             md.push(("quadmc_chunk_first_sample".into(), range.start.to_string()));
             md.push(("quadmc_chunk_rows".into(), df.height().to_string()));
+            md.extend(design_metadata(&campaign));
             // The envelope first: a chunk counts as done once its samples file exists.
             let mut env =
                 crate::envelope::to_frame(&names, &crate::runner::envelopes(&results, n_ctrl), &campaign.scenario)
@@ -367,6 +374,7 @@ pub fn run(args: &RunArgs) -> Result<ExitCode, CliError> {
 fn with_samples(campaign: &Campaign, samples: u64, design_samples: u64) -> Result<Campaign, CliError> {
     let mut spec = campaign.spec.clone();
     spec.campaign.samples = samples;
+    spec.campaign.trace_samples.retain(|&i| i < samples);
     spec.campaign.design_samples = (design_samples != samples).then_some(design_samples);
     Campaign::from_spec(spec).map_err(|e| input(anyhow!("{} = {}: {}", e.path, e.value, e.allowed)))
 }
@@ -392,6 +400,22 @@ pub fn finalize(
         )));
     }
     let kv = provenance.key_values();
+    // Outputs derived from earlier results must not outlive them (a stale checks.json would put
+    // old verdicts in the new report).
+    for stale in [
+        "checks.json",
+        "checks.junit.xml",
+        "checks.md",
+        "traces.parquet",
+        "worst.parquet",
+    ] {
+        let path = dir.join(stale);
+        if path.exists() {
+            std::fs::remove_file(&path)
+                .with_context(|| format!("removing {}", path.display()))
+                .map_err(runtime)?;
+        }
+    }
     let samples_path = dir.join("samples.parquet");
     parquet::concat_files(chunks, &samples_path, &kv).map_err(runtime)?;
     let names: Vec<String> = campaign.controllers.iter().map(|c| c.name.clone()).collect();
@@ -401,7 +425,7 @@ pub fn finalize(
     let mut files = vec![samples_path, summary_path];
     files.push(write_envelopes(dir, campaign, chunks, &kv)?);
     if !campaign.trace_samples.is_empty() {
-        files.push(write_traces(
+        files.extend(write_traces(
             dir,
             campaign,
             &campaign.trace_samples,
@@ -415,7 +439,7 @@ pub fn finalize(
     worst_samples.sort_unstable();
     worst_samples.dedup();
     if !worst_samples.is_empty() {
-        files.push(write_traces(dir, campaign, &worst_samples, "worst.parquet", &kv)?);
+        files.extend(write_traces(dir, campaign, &worst_samples, "worst.parquet", &kv)?);
     }
     files.push(dir.join("campaign.toml"));
     files.push(dir.join("manifest.json"));
@@ -468,11 +492,16 @@ fn write_traces(
     samples: &[u64],
     file: &str,
     kv: &[(String, String)],
-) -> Result<PathBuf, CliError> {
+) -> Result<Option<PathBuf>, CliError> {
     use polars::prelude::*;
     let mut frames = Vec::new();
     for &i in samples {
         let case = crate::sampling::draw_case(campaign, i);
+        // A sample that is not a physical vehicle is an `invalid` row of the campaign, not an error.
+        if let Err(e) = crate::plant::Plant::new(case.plant) {
+            eprintln!("note: sample {i} has no time series in {file}: its sampled plant is invalid ({e})");
+            continue;
+        }
         let flights = super::single::fly_all(campaign, &case.plant, &case.scenario)?;
         let runs: Vec<(&str, &[crate::sim::TraceRow])> = flights
             .iter()
@@ -484,12 +513,15 @@ fn write_traces(
             .map_err(runtime)?;
         frames.push(df.lazy());
     }
+    if frames.is_empty() {
+        return Ok(None);
+    }
     let mut all = concat(frames, UnionArgs::default())
         .and_then(|l| l.collect())
         .map_err(runtime)?;
     let path = dir.join(file);
     parquet::write(&path, &mut all, kv).map_err(runtime)?;
-    Ok(path)
+    Ok(Some(path))
 }
 
 /// The terminal summary: per controller, divergence and bounded rates with intervals and the

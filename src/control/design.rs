@@ -23,7 +23,7 @@ pub type Mat12x4 = SMatrix<f64, N_X, N_U>;
 pub type Mat4x12 = SMatrix<f64, N_U, N_X>;
 
 /// The LQR gain printed in eq. 21 (rows are input channels; the paper prints the transpose).
-/// It does not follow from the weights of eq. 18 (erratum E11); offered as `gain = "paper"`.
+/// It does not follow from the weights of eq. 18 (erratum E12); offered as `gain = "paper"`.
 pub fn k_lqr_paper() -> Mat4x12 {
     let mut k = Mat4x12::zeros();
     let rows: [[f64; 3]; 4] = [
@@ -41,7 +41,7 @@ pub fn k_lqr_paper() -> Mat4x12 {
 }
 
 /// The observer-like gain printed in eq. 25, diag(10 I4, 5 I4, I4); it does not follow from eq. 24
-/// (erratum E12). Offered as `l_v = "paper"`.
+/// (erratum E16). Offered as `l_v = "paper"`.
 pub fn l_v_paper() -> Mat12 {
     let mut l = Mat12::zeros();
     for i in 0..4 {
@@ -178,7 +178,7 @@ pub struct ObserverDesign {
 }
 
 /// Solves eq. 24 with Q_v = Q_0 + (nu + 1)/nu I, R_v = R_0 + nu/(nu + 1) I, taking Q_0 = q0 I and
-/// R_0 = r0 I (the paper leaves Q_0, R_0 unspecified; the defaults q0 = r0 = 0 are erratum E12).
+/// R_0 = r0 I (the paper leaves Q_0, R_0 unspecified; the defaults q0 = r0 = 0 are erratum E16).
 pub fn observer_design(a_ref: &Mat12, nu: f64, q0: f64, r0: f64) -> Result<ObserverDesign, LinalgError> {
     let eye = Mat12::identity();
     let q_v = eye * (q0 + (nu + 1.0) / nu);

@@ -223,6 +223,29 @@ pub fn project(
     }
 }
 
+/// [`project`] applied to every column of Theta_hat at once, over the compact parameter vector:
+/// `theta` the parameters, `d_theta` their raw update (replaced by the projected one), `slots`
+/// the (row, column) of each parameter.
+pub fn project_columns(theta: &[f64], d_theta: &mut [f64], slots: &[(usize, usize)], proj: &ProjectionSettings) {
+    let mut n2 = [0.0; 4];
+    let mut outward = [0.0; 4];
+    for ((t, d), &(_, col)) in theta.iter().zip(d_theta.iter()).zip(slots) {
+        n2[col] += t * t;
+        outward[col] += t * d;
+    }
+    let tmax2 = proj.theta_max * proj.theta_max;
+    let mut scale = [0.0; 4];
+    for j in 0..4 {
+        let f = ((1.0 + proj.epsilon) * n2[j] - tmax2) / (proj.epsilon * tmax2);
+        if f > 0.0 && outward[j] > 0.0 {
+            scale[j] = f * outward[j] / n2[j];
+        }
+    }
+    for ((d, t), &(_, col)) in d_theta.iter_mut().zip(theta).zip(slots) {
+        *d -= scale[col] * t;
+    }
+}
+
 /// The MRAC controller designed on one nominal model, with `P` adaptive parameters: the free
 /// entries of Theta_hat, [`N_BLOCK_PARAMS`] for the block structure, [`N_DENSE_PARAMS`] dense.
 #[derive(Debug, Clone, PartialEq)]
@@ -393,23 +416,7 @@ impl<const P: usize> Controller for Mrac<P> {
             }
         }
         if let Some(proj) = &self.projection {
-            // The projection operator of `project`, column by column over the free entries.
-            let n2 = self.column_norms_squared(&s.theta);
-            let mut outward = [0.0; 4];
-            for ((t, d), &(_, col)) in theta.iter().zip(d_theta.iter()).zip(&self.slots) {
-                outward[col] += t * d;
-            }
-            let tmax2 = proj.theta_max * proj.theta_max;
-            let mut scale = [0.0; 4];
-            for j in 0..4 {
-                let f = ((1.0 + proj.epsilon) * n2[j] - tmax2) / (proj.epsilon * tmax2);
-                if f > 0.0 && outward[j] > 0.0 {
-                    scale[j] = f * outward[j] / n2[j];
-                }
-            }
-            for ((d, t), &(_, col)) in d_theta.iter_mut().zip(theta).zip(&self.slots) {
-                *d -= scale[col] * t;
-            }
+            project_columns(theta, d_theta, &self.slots, proj);
         }
         let u_ad = Vector4::from(u_ad);
         ControlOutput { u: u_bl + u_ad, u_bl }
@@ -499,5 +506,78 @@ mod tests {
                 "{l_v:?}: P must be positive definite"
             );
         }
+    }
+
+    #[test]
+    fn the_compact_projection_equals_the_textbook_operator_column_by_column() {
+        let dense = MracSettings {
+            regressor: RegressorStructure::Dense,
+            ..Default::default()
+        };
+        let m = MracDense::new(&VehicleParams::paper_nominal(), &dense).unwrap();
+        let proj = ProjectionSettings {
+            theta_max: 1.0,
+            epsilon: 0.2,
+        };
+        // Columns inside the ball, in the boundary layer, and outside it, with outward updates.
+        let scale = [0.2, 1.0, 2.0, 0.9];
+        let theta: Vec<f64> = (0..N_DENSE_PARAMS)
+            .map(|i| 0.1 * ((i * 7 % 11) as f64 - 3.0) * scale[i / N_PHI_BAR])
+            .collect();
+        let raw: Vec<f64> = (0..N_DENSE_PARAMS).map(|i| ((i * 5 % 13) as f64 - 4.0) * 0.3).collect();
+        let mut d = raw.clone();
+        project_columns(&theta, &mut d, &m.slots, &proj);
+        let mut changed = 0;
+        for j in 0..4 {
+            let col = |v: &[f64]| SVector::<f64, N_PHI_BAR>::from_column_slice(&v[j * N_PHI_BAR..(j + 1) * N_PHI_BAR]);
+            let expected = project(&col(&theta), &col(&raw), &proj);
+            assert!((col(&d) - expected).amax() < 1e-12, "column {j}");
+            changed += (col(&d) != col(&raw)) as usize;
+        }
+        assert!(changed >= 1, "the test data must exercise the projection");
+        // The after-step clamp holds every column to theta_max.
+        let mut s = MracState {
+            core: SVector::zeros(),
+            theta: SVector::from_column_slice(&theta),
+        };
+        let clamped = MracDense {
+            projection: Some(proj),
+            ..m
+        };
+        clamped.after_step(&mut s);
+        let th = clamped.theta_hat(&s);
+        for j in 0..4 {
+            assert!(
+                th.column(j).norm() <= 1.0 + 1e-12,
+                "column {j}: {}",
+                th.column(j).norm()
+            );
+        }
+        assert!(
+            (th.column(2).norm() - 1.0).abs() < 1e-12,
+            "a column outside the ball is pulled onto it"
+        );
+    }
+
+    #[test]
+    fn parameter_slots_follow_the_mask() {
+        let p = VehicleParams::paper_nominal();
+        let m = MracBlock::new(&p, &MracSettings::default()).unwrap();
+        let mask = structure_mask(RegressorStructure::Block);
+        for &(row, col) in &m.slots {
+            assert_eq!(mask[(row, col)], 1.0);
+        }
+        assert_eq!(m.col_start, [0, 5, 13, 21, 29]);
+        assert!(
+            MracDense::new(&p, &MracSettings::default()).is_err(),
+            "a dense controller needs the dense structure"
+        );
+        let dense = MracSettings {
+            regressor: RegressorStructure::Dense,
+            ..Default::default()
+        };
+        let d = MracDense::new(&p, &dense).unwrap();
+        assert_eq!(d.slots[17], (0, 1));
+        assert_eq!(d.col_start, [0, 17, 34, 51, 68]);
     }
 }

@@ -82,14 +82,20 @@ impl SampleTable {
             .iter()
             .map(|v| v.unwrap_or(0) as u32)
             .collect();
-        let controller: Vec<u32> = df
-            .column("controller")
-            .map_err(perr)?
-            .str()
-            .map_err(perr)?
-            .iter()
-            .map(|v| controllers.iter().position(|c| Some(c.as_str()) == v).unwrap_or(0) as u32)
-            .collect();
+        let mut controller: Vec<u32> = Vec::with_capacity(df.height());
+        for v in df.column("controller").map_err(perr)?.str().map_err(perr)?.iter() {
+            let name = v.unwrap_or("");
+            let code = controllers.iter().position(|c| c == name).ok_or_else(|| {
+                OutputError::format(
+                    path,
+                    format!(
+                        "controller {name:?} is not one of the campaign's ({})",
+                        controllers.join(", ")
+                    ),
+                )
+            })?;
+            controller.push(code as u32);
+        }
         let outcome: Vec<u8> = df
             .column("outcome")
             .map_err(perr)?

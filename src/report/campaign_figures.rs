@@ -89,10 +89,14 @@ pub fn campaign_figures(dir: &Path, data: &ReportData) -> Result<Vec<Figure>, Ou
                 .filter(|x| x.is_finite())
                 .collect();
             v.sort_by(f64::total_cmp);
-            let (p50, p95) = (
-                crate::stats::quantile_sorted(&v, 0.5),
-                crate::stats::quantile_sorted(&v, 0.95),
-            );
+            // The legend quotes the summary (all samples); the curve may be capped.
+            let (p50, p95) = match data.quantiles(cname, col) {
+                Some(q) => (q[2], q[4]),
+                None => (
+                    crate::stats::quantile_sorted(&v, 0.5),
+                    crate::stats::quantile_sorted(&v, 0.95),
+                ),
+            };
             series.push(Series {
                 label: format!(
                     "{cname}: p50 {}, p95 {}",
