@@ -645,7 +645,7 @@ fn evaluate_one(c: &CheckSpec, t: &SampleTable, campaign_baseline: &str, referen
                         } else {
                             at_most(r.low, r.high, bound)
                         };
-                        r.bound_text = format!("< {}", fmt(bound));
+                        r.bound_text = format!("<= {}", fmt(bound));
                         r.message = format!(
                             "median of {} − {base} over {n} samples both completed; one-sided {:.0}% order-statistic bounds",
                             c.controller,

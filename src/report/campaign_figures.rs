@@ -115,6 +115,7 @@ pub fn campaign_figures(dir: &Path, data: &ReportData) -> Result<Vec<Figure>, Ou
             y_label: "fraction of samples ≤ x".into(),
             series,
             y_range: Some((0.0, 1.02)),
+            legend_lower_right: true,
             ..Default::default()
         });
     }

@@ -107,6 +107,8 @@ pub struct LinePanel {
     /// Fixed axis ranges instead of the data's.
     pub x_range: Option<(f64, f64)>,
     pub y_range: Option<(f64, f64)>,
+    /// Put the legend in the lower right, where rising curves (ECDFs) leave room.
+    pub legend_lower_right: bool,
 }
 
 /// One panel of box plots by category.
@@ -427,7 +429,11 @@ fn draw_line_panel(
     if has_legend {
         chart
             .configure_series_labels()
-            .position(SeriesLabelPosition::UpperRight)
+            .position(if panel.legend_lower_right {
+                SeriesLabelPosition::LowerRight
+            } else {
+                SeriesLabelPosition::UpperRight
+            })
             .background_style(WHITE.mix(0.85))
             .border_style(RGBColor(180, 180, 180))
             .label_font(("sans-serif", 17))
