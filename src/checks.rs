@@ -169,7 +169,8 @@ pub fn check_metrics() -> Vec<&'static str> {
 }
 
 /// Validates checks against a campaign's controllers before anything runs.
-pub fn validate(checks: &[CheckSpec], controllers: &[String]) -> Result<(), CheckError> {
+/// `baseline` is the campaign's baseline controller (the default of paired checks).
+pub fn validate(checks: &[CheckSpec], controllers: &[String], baseline: &str) -> Result<(), CheckError> {
     let metrics = check_metrics();
     for (i, c) in checks.iter().enumerate() {
         if !controllers.contains(&c.controller) {
@@ -190,6 +191,16 @@ pub fn validate(checks: &[CheckSpec], controllers: &[String]) -> Result<(), Chec
                 i,
                 "baseline",
                 format!("{b:?} is not a controller of the campaign ({})", controllers.join(", ")),
+            ));
+        }
+        if c.kind == CheckKind::Paired && c.baseline.as_deref().unwrap_or(baseline) == c.controller {
+            return Err(err(
+                i,
+                "baseline",
+                format!(
+                    "{:?} is the checked controller itself: a paired check compares two controllers",
+                    c.controller
+                ),
             ));
         }
         if !(c.confidence > 0.5 && c.confidence < 1.0) {
@@ -218,6 +229,15 @@ pub fn validate(checks: &[CheckSpec], controllers: &[String]) -> Result<(), Chec
         let need = |field: &str, v: Option<f64>| {
             v.ok_or_else(|| err(i, field, format!("a {:?} check needs `{field}`", c.kind)))
         };
+        // A probability bound at 0 or 1 cannot fail (or cannot pass): it is a mistake.
+        let probability = |field: &str, v: Option<f64>| -> Result<(), CheckError> {
+            let v = need(field, v)?;
+            if v > 0.0 && v < 1.0 {
+                Ok(())
+            } else {
+                Err(err(i, field, format!("{v} must lie in (0, 1) for a rate")))
+            }
+        };
         match c.kind {
             CheckKind::Quantile => {
                 let q = need("quantile", c.quantile)?;
@@ -228,14 +248,14 @@ pub fn validate(checks: &[CheckSpec], controllers: &[String]) -> Result<(), Chec
             }
             CheckKind::Rate => {
                 if c.metric == "divergence" {
-                    need("max", c.max)?;
+                    probability("max", c.max)?;
                 } else {
-                    need("min", c.min)?;
+                    probability("min", c.min)?;
                 }
             }
             CheckKind::Paired => match c.test.unwrap_or(PairedTest::FractionBetter) {
                 PairedTest::FractionBetter => {
-                    need("min", c.min)?;
+                    probability("min", c.min)?;
                 }
                 PairedTest::MedianDifference => {
                     need("max", c.max)?;
@@ -258,7 +278,7 @@ pub fn validate(checks: &[CheckSpec], controllers: &[String]) -> Result<(), Chec
     Ok(())
 }
 
-fn default_name(c: &CheckSpec) -> String {
+pub fn default_name(c: &CheckSpec) -> String {
     match c.kind {
         CheckKind::Quantile => format!(
             "{}: p{} of {} <= {}",
@@ -322,8 +342,9 @@ fn at_least(low: f64, high: f64, bound: f64) -> Verdict {
     }
 }
 
-/// Smallest sample count at which a rate with the observed frequency would be decided against
-/// `bound` (doubling search up to 10^7); None if the observed rate sits on the bound.
+/// A sample count at which a rate with the observed frequency would be decided against `bound`
+/// (doubling then bisection, up to 10^7); None if the observed rate sits on the bound. Not always
+/// the smallest: with the projected count rounded, "decided" is not monotone in the sample count.
 pub fn samples_to_decide(k: u64, n: u64, bound: f64, conf: f64, upper: bool) -> Option<u64> {
     let rate = if n > 0 { k as f64 / n as f64 } else { 0.0 };
     if (rate - bound).abs() < 1e-12 && k > 0 {
@@ -389,7 +410,8 @@ pub fn paired_rate_difference_bounds(c: u64, b: u64, n: u64, conf: f64) -> (f64,
 /// Reference statistics from a previous summary: (kind, controller, metric) -> (estimate, p-values...).
 pub type Reference = polars::prelude::DataFrame;
 
-fn reference_value(reference: &Reference, controller: &str, metric: &str, statistic: &str) -> Option<f64> {
+/// The statistic a regression check compares against, when the reference summary holds it.
+pub fn reference_value(reference: &Reference, controller: &str, metric: &str, statistic: &str) -> Option<f64> {
     use crate::report::figures::{f64_column, str_column};
     let kind = str_column(reference, "kind").ok()?;
     let ctrl = str_column(reference, "controller").ok()?;
@@ -427,6 +449,30 @@ pub fn evaluate(
         .collect()
 }
 
+/// Values of `c.metric` for a quantile statistic: completed runs, and diverged runs as +inf unless
+/// the check excludes them; sorted.
+fn quantile_values(c: &CheckSpec, t: &SampleTable, flown: &[usize]) -> Vec<f64> {
+    let values = t.metric(&c.metric);
+    let mut v: Vec<f64> = flown
+        .iter()
+        .filter_map(|&i| match (t.outcome[i], c.diverged) {
+            (0, _) => Some(values[i]).filter(|x| !x.is_nan()),
+            (1, DivergedRuns::Worst) => Some(f64::INFINITY),
+            _ => None,
+        })
+        .collect();
+    v.sort_by(f64::total_cmp);
+    v
+}
+
+fn diverged_text(c: &CheckSpec) -> &'static str {
+    if c.diverged == DivergedRuns::Worst {
+        "+inf"
+    } else {
+        "excluded"
+    }
+}
+
 fn evaluate_one(c: &CheckSpec, t: &SampleTable, campaign_baseline: &str, reference: Option<&Reference>) -> CheckResult {
     let conf = c.confidence;
     let ci = t
@@ -457,16 +503,7 @@ fn evaluate_one(c: &CheckSpec, t: &SampleTable, campaign_baseline: &str, referen
         CheckKind::Quantile => {
             let q = c.quantile.expect("validated");
             let bound = c.max.expect("validated");
-            let values = t.metric(&c.metric);
-            let mut v: Vec<f64> = flown
-                .iter()
-                .filter_map(|&i| match (t.outcome[i], c.diverged) {
-                    (0, _) => Some(values[i]).filter(|x| !x.is_nan()),
-                    (1, DivergedRuns::Worst) => Some(f64::INFINITY),
-                    _ => None,
-                })
-                .collect();
-            v.sort_by(f64::total_cmp);
+            let v = quantile_values(c, t, &flown);
             r.n = v.len() as u64;
             r.estimate = stats::quantile_sorted(&v, q);
             r.low = stats::quantile_lower_bound(&v, q, conf);
@@ -485,21 +522,24 @@ fn evaluate_one(c: &CheckSpec, t: &SampleTable, campaign_baseline: &str, referen
                 c.metric,
                 r.n,
                 diverged,
-                if c.diverged == DivergedRuns::Worst {
-                    "+inf"
-                } else {
-                    "excluded"
-                },
+                diverged_text(c),
                 conf * 100.0
             );
             if r.verdict == Verdict::Inconclusive && r.high.is_infinite() {
                 let needed = (1..=10_000_000u64)
                     .find(|&n| stats::binomial_cdf(n - 1, n, q) >= conf)
                     .unwrap_or(0);
-                r.message.push_str(&format!(
-                    "; at least {needed} runs are needed to bound p{} from above",
-                    q * 100.0
-                ));
+                if r.n < needed {
+                    r.message.push_str(&format!(
+                        "; at least {needed} runs are needed to bound p{} from above",
+                        q * 100.0
+                    ));
+                } else {
+                    r.message.push_str(&format!(
+                        "; the order statistic that bounds p{} from above is a diverged run (+inf)",
+                        q * 100.0
+                    ));
+                }
             }
         }
         CheckKind::Rate => {
@@ -563,6 +603,19 @@ fn evaluate_one(c: &CheckSpec, t: &SampleTable, campaign_baseline: &str, referen
             let rows_b = t.row_by_sample(bi);
             match c.test.unwrap_or(PairedTest::FractionBetter) {
                 PairedTest::Mcnemar => {
+                    // The event compared: divergence, or (metric = "bounded") not ending bounded.
+                    let event = |i: usize| {
+                        if c.metric == "divergence" {
+                            t.outcome[i] == 1
+                        } else {
+                            !t.bounded[i]
+                        }
+                    };
+                    let event_name = if c.metric == "divergence" {
+                        "divergence"
+                    } else {
+                        "unbounded"
+                    };
                     let (mut only_base, mut only_ctrl, mut pairs) = (0u64, 0u64, 0u64);
                     for (x, b) in rows_c.iter().zip(&rows_b) {
                         if let (Some(x), Some(b)) = (x, b) {
@@ -570,9 +623,9 @@ fn evaluate_one(c: &CheckSpec, t: &SampleTable, campaign_baseline: &str, referen
                                 continue;
                             }
                             pairs += 1;
-                            match (t.outcome[*b], t.outcome[*x]) {
-                                (1, 0) => only_base += 1,
-                                (0, 1) => only_ctrl += 1,
+                            match (event(*b), event(*x)) {
+                                (true, false) => only_base += 1,
+                                (false, true) => only_ctrl += 1,
                                 _ => {}
                             }
                         }
@@ -595,7 +648,7 @@ fn evaluate_one(c: &CheckSpec, t: &SampleTable, campaign_baseline: &str, referen
                     };
                     r.bound_text = format!("<= {}", fmt(bound));
                     r.message = format!(
-                        "divergence-rate difference {} − {base} over {pairs} paired runs: only {base} diverged {only_base}, only {} diverged {only_ctrl} (two-sided exact McNemar p = {}); one-sided {:.0}% bounds, conditional Clopper-Pearson on the discordant pairs with the discordant count bounded too",
+                        "{event_name}-rate difference {} − {base} over {pairs} paired runs: only {base} {event_name} {only_base}, only {} {event_name} {only_ctrl} (two-sided exact McNemar p = {}); one-sided {:.0}% bounds, conditional Clopper-Pearson on the discordant pairs with the discordant count bounded too",
                         c.controller,
                         c.controller,
                         fmt(stats::mcnemar_exact(only_base, only_ctrl)),
@@ -693,14 +746,7 @@ fn evaluate_one(c: &CheckSpec, t: &SampleTable, campaign_baseline: &str, referen
                 );
             } else {
                 let q = stat.trim_start_matches('p').parse::<f64>().unwrap_or(95.0) / 100.0;
-                let values = t.metric(&c.metric);
-                let mut v: Vec<f64> = flown
-                    .iter()
-                    .filter(|&&i| t.outcome[i] == 0)
-                    .map(|&i| values[i])
-                    .filter(|x| !x.is_nan())
-                    .collect();
-                v.sort_by(f64::total_cmp);
+                let v = quantile_values(c, t, &flown);
                 r.n = v.len() as u64;
                 r.estimate = stats::quantile_sorted(&v, q);
                 r.low = stats::quantile_lower_bound(&v, q, conf);
@@ -713,9 +759,10 @@ fn evaluate_one(c: &CheckSpec, t: &SampleTable, campaign_baseline: &str, referen
                 };
                 r.bound_text = format!("<= {} (reference {} + {}%)", fmt(r.bound), fmt(old), inc * 100.0);
                 r.message = format!(
-                    "{stat} of {} over {} completed runs against the reference; one-sided {:.0}% order-statistic bounds",
+                    "{stat} of {} over {} runs (diverged {}) against the reference; one-sided {:.0}% order-statistic bounds",
                     c.metric,
                     r.n,
+                    diverged_text(c),
                     conf * 100.0
                 );
             }

@@ -115,7 +115,8 @@ pub fn draw_case(campaign: &Campaign, index: u64) -> SampledCase {
             }
             SamplingMethod::Sobol => {
                 let s = sobol_burley::sample(index as u32, d as u32, (splitmix64(campaign.seed) >> 32) as u32) as f64;
-                // Points are k / 2^24: move them to their cell's midpoint, inside (0, 1).
+                // Points are f32 grid values k / 2^23 and can be 0: the offset keeps them inside
+                // (0, 1) without leaving their cell.
                 s + 0.5 / (1u64 << 24) as f64
             }
         };

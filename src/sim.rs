@@ -202,27 +202,31 @@ pub fn simulate<C: Controller, R: Recorder>(
         let eval = evaluate(plant, mixer, ctrl, &x, &y_c, &gamma, &mut k1);
         let theta_hat_norm = ctrl.theta_hat_norm(&x.ctrl);
         let error = eval.meas.outputs() - y_c;
-        acc.observe(&GridObservation {
-            k,
-            error,
-            thrust_cmd: eval.thrust_cmd,
-            saturated: eval.saturated,
-            theta_hat_norm,
-        });
-        recorder.record(&GridPoint {
-            k,
-            t_s,
-            plant: &x.plant,
-            meas: eval.meas,
-            y_c,
-            y_ref: ctrl.reference_outputs(&x.ctrl),
-            control: eval.control,
-            thrust_cmd_raw: eval.thrust_cmd_raw,
-            thrust_cmd: eval.thrust_cmd,
-            gamma,
-            theta_hat_norm,
-        });
-        if let Some(reason) = check_limits(scenario, &eval, &y_c, theta_hat_norm, x.is_finite() && k1.is_finite()) {
+        let finite = x.is_finite() && k1.is_finite();
+        // A non-finite point ends the run below; metrics and records cover the flown, finite part.
+        if finite {
+            acc.observe(&GridObservation {
+                k,
+                error,
+                thrust_cmd: eval.thrust_cmd,
+                saturated: eval.saturated,
+                theta_hat_norm,
+            });
+            recorder.record(&GridPoint {
+                k,
+                t_s,
+                plant: &x.plant,
+                meas: eval.meas,
+                y_c,
+                y_ref: ctrl.reference_outputs(&x.ctrl),
+                control: eval.control,
+                thrust_cmd_raw: eval.thrust_cmd_raw,
+                thrust_cmd: eval.thrust_cmd,
+                gamma,
+                theta_hat_norm,
+            });
+        }
+        if let Some(reason) = check_limits(scenario, &eval, &y_c, theta_hat_norm, finite) {
             outcome = Outcome::Diverged { reason, t_s };
             break;
         }

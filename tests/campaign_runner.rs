@@ -200,11 +200,15 @@ fn an_interrupted_run_resumes_to_the_same_files() {
             assert_eq!(frame(&p).height(), 8);
         }
     }
+    // A chunk damaged outside quadmc (cut short by a copy, say) is flown again, not fatal.
+    let first = chunks.join("chunk-000000.parquet");
+    let bytes = std::fs::read(&first).unwrap();
+    std::fs::write(&first, &bytes[..bytes.len() / 2]).unwrap();
     run(&out, &["--set", "campaign.chunk_size=4", "--resume"]);
     let manifest: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("manifest.json")).unwrap()).unwrap();
     assert!(
-        manifest["runs"][0]["chunks_reused"].as_u64().unwrap() >= 3,
+        manifest["runs"][0]["chunks_reused"].as_u64().unwrap() >= 2,
         "{manifest}"
     );
     assert_eq!(

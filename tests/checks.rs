@@ -196,6 +196,25 @@ fn paired_checks_on_fraction_better_median_difference_and_mcnemar() {
     assert!((r.high - (1.0 - 0.025f64.powf(0.01))).abs() < 1e-12, "{}", r.high);
     c.max = Some(0.05);
     assert_eq!(verdict(&c, &table(&base, &base)).0, Verdict::Pass);
+
+    // metric = "bounded": the event is ending unbounded, not diverging. 12 runs where only mrac
+    // diverged fail as before; bounded flags alone (all completed) decide it too.
+    let mut c = spec(CheckKind::Paired, "bounded");
+    c.test = Some(PairedTest::Mcnemar);
+    c.max = Some(0.0);
+    let mut t = table(&base, &base);
+    for s in 0..12 {
+        t.bounded[2 * s + 1] = false; // row 2s + 1 is mrac's run of sample s
+    }
+    let (v, r) = verdict(&c, &t);
+    assert_eq!(v, Verdict::Fail, "{r:?}");
+    assert!(r.message.contains("unbounded"), "{}", r.message);
+    c.metric = "divergence".into();
+    assert_eq!(
+        verdict(&c, &t).0,
+        Verdict::Inconclusive,
+        "no divergence at all: the bounded flags must not leak into a divergence test"
+    );
 }
 
 #[test]
@@ -238,6 +257,21 @@ fn regression_checks_compare_against_a_reference_summary() {
             .verdict,
         Verdict::Pass
     );
+
+    // Diverged runs count as +inf, as in a quantile check: 40 of 100 diverged cannot pass a p95
+    // regression however good the 60 that completed are.
+    let mut c = spec(CheckKind::Regression, "rmse_z_m");
+    c.statistic = Some("p95".into());
+    c.max_increase = Some(0.05);
+    let mostly_diverged: Vec<(u8, f64)> = (0..100)
+        .map(|i| if i < 40 { (1, f64::NAN) } else { (0, i as f64 / 100.0) })
+        .collect();
+    let t = table(&uniform(100), &mostly_diverged);
+    let r = evaluate(std::slice::from_ref(&c), &t, "lqr", Some(&reference)).remove(0);
+    assert_eq!(r.verdict, Verdict::Fail, "{r:?}");
+    c.diverged = DivergedRuns::Exclude;
+    let r = evaluate(std::slice::from_ref(&c), &t, "lqr", Some(&reference)).remove(0);
+    assert_eq!(r.verdict, Verdict::Pass, "excluded on request: {r:?}");
 }
 
 fn quadmc() -> Command {
@@ -383,6 +417,40 @@ fn exit_codes_and_outputs_through_the_binary() {
         ])
         .assert()
         .code(0);
+    // ... but a reference without the statistic (here samples.parquet, not a summary) is an input
+    // error, never an inconclusive pass
+    quadmc()
+        .args([
+            "check",
+            out.to_str().unwrap(),
+            "--thresholds",
+            regression.to_str().unwrap(),
+            "--reference",
+            out.join("samples.parquet").to_str().unwrap(),
+        ])
+        .assert()
+        .code(2)
+        .stderr(predicate::str::contains("has no p50 of rmse_z_m"));
+    // a rate bound that cannot fail, and a paired check against itself, are input errors
+    for (name, text, field) in [
+        (
+            "trivial.toml",
+            "[[check]]\nkind = \"rate\"\ncontroller = \"mrac\"\nmetric = \"divergence\"\nmax = 1.0\n",
+            "check[0].max",
+        ),
+        (
+            "self.toml",
+            "[[check]]\nkind = \"paired\"\ncontroller = \"lqr\"\nmetric = \"rmse_z_m\"\nmin = 0.5\n",
+            "check[0].baseline",
+        ),
+    ] {
+        let path = write(name, text);
+        quadmc()
+            .args(["check", out.to_str().unwrap(), "--thresholds", path.to_str().unwrap()])
+            .assert()
+            .code(2)
+            .stderr(predicate::str::contains(field));
+    }
 }
 
 #[test]

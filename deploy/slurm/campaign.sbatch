@@ -1,10 +1,12 @@
 #!/bin/bash
 # A quadmc campaign as a Slurm job array: one shard per array task, then one merge job.
 #
-#   sbatch --array=0-15 deploy/slurm/campaign.sbatch campaigns/payload_robustness.toml
+#   sbatch --array=0-7 deploy/slurm/campaign.sbatch campaigns/payload_robustness.toml
 #   # when the array has finished (or chain it with --dependency=afterok:<array job id>):
 #   quadmc merge reports/shards/payload_robustness/shard-* --out reports/payload_robustness
 #
+# Use at most as many tasks as the campaign has chunks (samples / chunk_size, rounded up: 2000 / 250
+# = 8 here); a shard without chunks is refused with exit code 2 rather than run empty.
 # Every shard runs a disjoint, contiguous range of chunks; the per-sample random streams depend only
 # on (master seed, sample index), so the merged samples.parquet is the same, row for row, as a
 # single-machine run. A task that is preempted or fails can be resubmitted with the same index and

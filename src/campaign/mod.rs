@@ -293,7 +293,7 @@ impl Campaign {
             ));
         }
         let names: Vec<String> = controllers.iter().map(|c| c.name.clone()).collect();
-        crate::checks::validate(&spec.checks, &names)
+        crate::checks::validate(&spec.checks, &names, &baseline)
             .map_err(|e| Invalid::new(e.path.clone(), "", e.message.clone()))?;
         Ok(Self {
             name: c.name.clone(),

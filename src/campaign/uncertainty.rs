@@ -282,6 +282,8 @@ pub enum Distribution {
         sd: f64,
         a: f64,
         b: f64,
+        low: f64,
+        high: f64,
         upper_tail: bool,
         p_a: f64,
         p_b: f64,
@@ -301,6 +303,12 @@ pub enum Distribution {
     },
 }
 
+/// The most extreme probabilities any sampler hands to [`Distribution::quantile`]: Latin
+/// hypercube strata of a very large design reach ~1e-25 at the low end, and 1 - 2^-53 is the
+/// largest f64 below 1. Validation evaluates draws there, so no reachable draw overflows.
+pub const U_LOWEST: f64 = 1e-30;
+pub const U_HIGHEST: f64 = 1.0 - f64::EPSILON / 2.0;
+
 fn std_normal() -> Normal {
     Normal::new(0.0, 1.0).expect("standard normal")
 }
@@ -313,6 +321,19 @@ fn probit(u: f64) -> f64 {
 impl Distribution {
     /// Validates a spec; `path` names it in errors and `unit` is the parameter's unit.
     pub fn from_spec(spec: &DistributionSpec, path: &str, unit: &str) -> Result<Self, Invalid> {
+        let dist = Self::from_spec_unchecked(spec, path, unit)?;
+        let (q_lo, q_hi) = (dist.quantile(U_LOWEST), dist.quantile(U_HIGHEST));
+        if !(q_lo.is_finite() && q_hi.is_finite()) {
+            return Err(Invalid::new(
+                path.to_string(),
+                format!("draws from {q_lo} to {q_hi}"),
+                format!("the parameters must keep every draw a finite number ({unit})"),
+            ));
+        }
+        Ok(dist)
+    }
+
+    fn from_spec_unchecked(spec: &DistributionSpec, path: &str, unit: &str) -> Result<Self, Invalid> {
         let finite = |field: &str, v: f64| -> Result<(), Invalid> {
             if v.is_finite() {
                 Ok(())
@@ -396,6 +417,8 @@ impl Distribution {
                     sd: *sd,
                     a,
                     b,
+                    low: *low,
+                    high: *high,
                     upper_tail,
                     p_a,
                     p_b,
@@ -437,8 +460,11 @@ impl Distribution {
             Distribution::Fixed(v) => (*v, *v),
             Distribution::Uniform { low, high } => (*low, *high),
             Distribution::Normal { .. } => (f64::NEG_INFINITY, f64::INFINITY),
-            Distribution::TruncatedNormal { mean, sd, a, b, .. } => (mean + sd * a, mean + sd * b),
-            Distribution::Lognormal { .. } => (0.0, f64::INFINITY),
+            // The written bounds, not mean + sd * a, which can round one ulp outside them.
+            Distribution::TruncatedNormal { low, high, .. } => (*low, *high),
+            // Open at 0 and unbounded above, but draws come from u in [U_LOWEST, U_HIGHEST]: the
+            // values there are what the plant can be given (0 or inf when mu overflows exp).
+            Distribution::Lognormal { .. } => (self.quantile(U_LOWEST), self.quantile(U_HIGHEST)),
             Distribution::Beta { low, high, .. } => (*low, *high),
             Distribution::Choice { values, .. } => {
                 values.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| {
@@ -464,6 +490,8 @@ impl Distribution {
                 sd,
                 a,
                 b,
+                low,
+                high,
                 upper_tail,
                 p_a,
                 p_b,
@@ -473,7 +501,9 @@ impl Distribution {
                 } else {
                     probit(p_a + u * (p_b - p_a))
                 };
-                mean + sd * z.clamp(*a, *b)
+                // The clamps only absorb rounding at the ends of the interval (true truncation
+                // comes from inverting the truncated CDF above).
+                (mean + sd * z.clamp(*a, *b)).clamp(*low, *high)
             }
             Distribution::Lognormal { mu, sigma } => (mu + sigma * probit(u)).exp(),
             Distribution::Beta { dist, low, high } => low + (high - low) * dist.inverse_cdf(u),
@@ -531,13 +561,7 @@ pub fn choice_index(cumulative: &[f64], u: f64) -> usize {
 /// Checks a distribution's support against the parameter's allowed range.
 pub fn check_support(def: &ParamDef, path: &str, dist: &Distribution, spec: &DistributionSpec) -> Result<(), Invalid> {
     let (lo, hi) = dist.support();
-    // A lognormal's support (0, inf) is open at 0, so it fits a range open at 0.
-    let support_open_at_low = matches!(dist, Distribution::Lognormal { .. });
-    let low_ok = if def.low_open {
-        lo > def.low || (support_open_at_low && lo >= def.low)
-    } else {
-        lo >= def.low
-    };
+    let low_ok = if def.low_open { lo > def.low } else { lo >= def.low };
     let high_ok = hi <= def.high;
     if low_ok && high_ok {
         return Ok(());
@@ -562,6 +586,7 @@ pub fn check_support(def: &ParamDef, path: &str, dist: &Distribution, spec: &Dis
         DistributionSpec::Fixed { value } => ("value", *value),
         DistributionSpec::Choice { .. } => ("values", if low_ok { hi } else { lo }),
         DistributionSpec::Normal { mean, .. } => ("mean", *mean),
+        DistributionSpec::Lognormal { mu, .. } => ("mu", *mu),
         _ => {
             if low_ok {
                 ("high", hi)
@@ -716,5 +741,53 @@ mod tests {
             )
             .is_err()
         );
+    }
+
+    #[test]
+    fn truncated_normal_bounds_are_the_written_ones_to_the_bit() {
+        // (0 - 0.7) / 0.15 * 0.15 + 0.7 rounds to -1.1e-16: the support must still be [0, 1].
+        let g = PARAMETERS.iter().find(|p| p.key == "gamma_1").unwrap();
+        let spec = DistributionSpec::TruncatedNormal {
+            mean: 0.7,
+            sd: 0.15,
+            low: 0.0,
+            high: 1.0,
+        };
+        let d = Distribution::from_spec(&spec, "uncertainty.gamma_1", "").unwrap();
+        assert_eq!(d.support(), (0.0, 1.0));
+        check_support(g, "uncertainty.gamma_1", &d, &spec).unwrap();
+        for u in [U_LOWEST, 1e-12, 0.5, 1.0 - 1e-12, U_HIGHEST] {
+            let v = d.quantile(u);
+            assert!((0.0..=1.0).contains(&v), "{u}: {v}");
+        }
+        let tau = DistributionSpec::TruncatedNormal {
+            mean: 0.025,
+            sd: 0.015,
+            low: 0.01,
+            high: 0.05,
+        };
+        assert_eq!(dist(tau).support().0, 0.01);
+    }
+
+    #[test]
+    fn parameters_whose_draws_overflow_are_rejected() {
+        for spec in [
+            DistributionSpec::Lognormal { mu: 720.0, sigma: 0.1 },
+            DistributionSpec::Uniform {
+                low: -1e308,
+                high: 1e308,
+            },
+            DistributionSpec::Normal { mean: 0.0, sd: 1e308 },
+        ] {
+            let e = Distribution::from_spec(&spec, "uncertainty.mass", "kg").unwrap_err();
+            assert_eq!(e.path, "uncertainty.mass");
+            assert!(e.allowed.contains("finite"), "{}", e.allowed);
+        }
+        // exp underflows to a massless vehicle: the support check catches it, naming mu.
+        let mass = PARAMETERS.iter().find(|p| p.key == "mass").unwrap();
+        let spec = DistributionSpec::Lognormal { mu: -800.0, sigma: 0.1 };
+        let d = Distribution::from_spec(&spec, "uncertainty.mass", "kg").unwrap();
+        let e = check_support(mass, "uncertainty.mass", &d, &spec).unwrap_err();
+        assert_eq!(e.path, "uncertainty.mass.mu");
     }
 }

@@ -1,7 +1,8 @@
 //! `quadmc check <dir>`: judges threshold checks on a finished campaign from its Parquet files (no
 //! simulation) and reports them on the terminal, as JUnit XML, as Markdown and in the HTML report.
 //! Exit codes: 0 every check passed (or was inconclusive, unless --fail-on-inconclusive), 1 a check
-//! failed, 2 an input error (unknown controller or metric, unreadable files).
+//! failed, 2 an input error (unknown controller or metric, unreadable files), 3 an output could
+//! not be written.
 
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -35,7 +36,7 @@ pub fn load_checks(campaign: &Campaign, options: &CheckOptions) -> Result<Vec<Ch
         )));
     }
     let names: Vec<String> = campaign.controllers.iter().map(|c| c.name.clone()).collect();
-    checks::validate(&checks, &names).map_err(|e| {
+    checks::validate(&checks, &names, &campaign.baseline).map_err(|e| {
         input(anyhow!(
             "{}{e}",
             options
@@ -45,7 +46,42 @@ pub fn load_checks(campaign: &Campaign, options: &CheckOptions) -> Result<Vec<Ch
                 .unwrap_or_default()
         ))
     })?;
+    // Regression references are inputs too: read them now, before anything runs, and make sure
+    // each holds the statistic its check compares against (a missing one is never a silent pass).
+    for c in &checks {
+        load_reference(c, options)?;
+    }
     Ok(checks)
+}
+
+/// The reference summary of a regression check (its own `reference`, or --reference), checked to
+/// hold the statistic the check compares against. `None` for other kinds of check.
+fn load_reference(c: &CheckSpec, options: &CheckOptions) -> Result<Option<checks::Reference>, CliError> {
+    if c.kind != checks::CheckKind::Regression {
+        return Ok(None);
+    }
+    let name = c.name.clone().unwrap_or_else(|| checks::default_name(c));
+    let Some(path) = c
+        .reference
+        .as_ref()
+        .map(PathBuf::from)
+        .or_else(|| options.reference.clone())
+    else {
+        return Err(input(anyhow!(
+            "regression check {name:?} needs a reference summary: `reference = \"...\"` or --reference"
+        )));
+    };
+    let reference = parquet::read(&path).map_err(|e| input(anyhow!("reference of check {name:?}: {e:#}")))?;
+    let stat = c.statistic.as_deref().unwrap_or("p95");
+    if checks::reference_value(&reference, &c.controller, &c.metric, stat).is_none() {
+        return Err(input(anyhow!(
+            "reference {} has no {stat} of {} for controller {:?} (check {name:?}); it must be the summary.parquet of a campaign with that controller",
+            path.display(),
+            c.metric,
+            c.controller
+        )));
+    }
+    Ok(Some(reference))
 }
 
 /// Evaluates checks on the campaign in `dir` (its samples.parquet).
@@ -62,21 +98,7 @@ pub fn evaluate(
     // Regression checks: their own reference, or --reference.
     let mut results = Vec::new();
     for c in checks {
-        let reference_path = c
-            .reference
-            .as_ref()
-            .map(PathBuf::from)
-            .or_else(|| options.reference.clone());
-        let reference = match (&c.kind, reference_path) {
-            (checks::CheckKind::Regression, Some(p)) => Some(parquet::read(&p).map_err(input)?),
-            (checks::CheckKind::Regression, None) => {
-                return Err(input(anyhow!(
-                    "regression check {:?} needs a reference summary: `reference = \"...\"` or --reference",
-                    c.name.clone().unwrap_or_default()
-                )));
-            }
-            _ => None,
-        };
+        let reference = load_reference(c, options)?;
         results.extend(checks::evaluate(
             std::slice::from_ref(c),
             &table,

@@ -56,14 +56,67 @@ fn design_metadata(campaign: &Campaign) -> Vec<(String, String)> {
 
 /// Whether a finished chunk file belongs to this campaign: same campaign hash, same design (an
 /// `--until-decided` run changes the design size without changing the file), same rows.
-fn chunk_is_valid(path: &Path, provenance: &Provenance, campaign: &Campaign, expected_rows: usize) -> bool {
+/// What `--resume` finds in an existing chunk file.
+enum ChunkState {
+    /// Written by this binary for this campaign: kept.
+    Done,
+    /// Unreadable (damaged outside quadmc; its own writes are atomic): flown again.
+    Damaged,
+    /// A different campaign, design or binary: refused, the user must start over.
+    Foreign(String),
+}
+
+fn chunk_state(path: &Path, provenance: &Provenance, campaign: &Campaign, expected_rows: usize) -> ChunkState {
     let Ok(md) = parquet::read_metadata(path) else {
-        return false;
+        return ChunkState::Damaged;
     };
-    let has = |key: &str, value: &str| md.iter().any(|(k, v)| k == key && v == value);
-    has("quadmc_campaign_sha256", &provenance.campaign_sha256)
-        && design_metadata(campaign).iter().all(|(k, v)| has(k, v))
-        && has("quadmc_chunk_rows", &expected_rows.to_string())
+    let value = |key: &str| md.iter().find(|(k, _)| k == key).map(|(_, v)| v.as_str());
+    let has = |key: &str, v: &str| value(key) == Some(v);
+    if !has("quadmc_campaign_sha256", &provenance.campaign_sha256)
+        || !design_metadata(campaign).iter().all(|(k, v)| has(k, v))
+        || !has("quadmc_chunk_rows", &expected_rows.to_string())
+    {
+        return ChunkState::Foreign("a different campaign file, overrides or chunk size".into());
+    }
+    // Bit-identity holds for one binary: results of another build must not be mixed in.
+    for (key, mine) in [
+        ("quadmc_version", &provenance.tool_version),
+        ("quadmc_git_revision", &provenance.git_revision),
+    ] {
+        if !has(key, mine) {
+            return ChunkState::Foreign(format!(
+                "written by another build of quadmc ({key} {}, this one {mine})",
+                value(key).unwrap_or("unknown")
+            ));
+        }
+    }
+    ChunkState::Done
+}
+
+/// Removes the outputs derived from a campaign's chunks. Done when a run starts, so that a run
+/// killed before it finishes leaves no old results beside its new campaign.toml for `check` or
+/// `report` to judge, and again before the outputs are rebuilt (a stale checks.json would put old
+/// verdicts in the new report).
+fn remove_derived_outputs(dir: &Path) -> Result<(), CliError> {
+    for stale in [
+        "samples.parquet",
+        "summary.parquet",
+        "envelopes.parquet",
+        "traces.parquet",
+        "worst.parquet",
+        "checks.json",
+        "checks.junit.xml",
+        "checks.md",
+        "index.html",
+    ] {
+        let path = dir.join(stale);
+        if path.exists() {
+            std::fs::remove_file(&path)
+                .with_context(|| format!("removing {}", path.display()))
+                .map_err(runtime)?;
+        }
+    }
+    Ok(())
 }
 
 fn timestamp(t: SystemTime) -> String {
@@ -211,21 +264,34 @@ pub fn run(args: &RunArgs) -> Result<ExitCode, CliError> {
         let range = chunk_samples(&campaign, c);
         let rows = (range.end - range.start) as usize * n_ctrl;
         if path.exists() {
-            if args.resume && chunk_is_valid(&path, &provenance, &campaign, rows) && envelope_file(&out, c).exists() {
-                reuse[c as usize] = true;
-                continue;
-            }
             if args.resume {
-                return Err(input(anyhow!(
-                    "{} does not belong to this campaign (different campaign file, overrides or chunk size): run without --resume to start over",
-                    path.display()
-                )));
+                match chunk_state(&path, &provenance, &campaign, rows) {
+                    ChunkState::Done if envelope_file(&out, c).exists() => {
+                        reuse[c as usize] = true;
+                        continue;
+                    }
+                    ChunkState::Done | ChunkState::Damaged => {
+                        if !args.output.quiet {
+                            eprintln!(
+                                "warning: {} is unreadable or lacks its envelope file: flying chunk {c} again",
+                                path.display()
+                            );
+                        }
+                    }
+                    ChunkState::Foreign(why) => {
+                        return Err(input(anyhow!(
+                            "{} does not belong to this run ({why}): run without --resume to start over",
+                            path.display()
+                        )));
+                    }
+                }
             }
             std::fs::remove_file(&path)
                 .with_context(|| format!("removing {}", path.display()))
                 .map_err(runtime)?;
         }
     }
+    remove_derived_outputs(&out)?;
     output::write_bytes_atomic(&out.join("campaign.toml"), campaign.resolved_toml().as_bytes()).map_err(runtime)?;
 
     let samples_todo: u64 = chunks
@@ -400,22 +466,7 @@ pub fn finalize(
         )));
     }
     let kv = provenance.key_values();
-    // Outputs derived from earlier results must not outlive them (a stale checks.json would put
-    // old verdicts in the new report).
-    for stale in [
-        "checks.json",
-        "checks.junit.xml",
-        "checks.md",
-        "traces.parquet",
-        "worst.parquet",
-    ] {
-        let path = dir.join(stale);
-        if path.exists() {
-            std::fs::remove_file(&path)
-                .with_context(|| format!("removing {}", path.display()))
-                .map_err(runtime)?;
-        }
-    }
+    remove_derived_outputs(dir)?;
     let samples_path = dir.join("samples.parquet");
     parquet::concat_files(chunks, &samples_path, &kv).map_err(runtime)?;
     let names: Vec<String> = campaign.controllers.iter().map(|c| c.name.clone()).collect();

@@ -517,7 +517,7 @@ pub fn campaign_figures(dir: &Path, data: &ReportData) -> Result<Vec<Figure>, Ou
                 &mut figs,
                 path,
                 &format!("Envelopes: {cname}"),
-                "Percentile bands of altitude and Euler angles across samples (computed on a 0.1 s grid while the campaign ran), the command, and the worst sample's trajectory.",
+                "Percentile bands of altitude and Euler angles across samples (computed on a 0.1 s grid while the campaign ran), the command, and the worst sample's trajectory. A diverged run leaves the bands at its divergence time: later bands describe the runs still flying.",
             );
         }
     }
