@@ -29,6 +29,13 @@ pub fn run(args: &RerunArgs) -> Result<ExitCode, CliError> {
             .join("rerun")
             .join(format!("sample-{}", args.sample))
     });
+    // Such a sample is an `invalid` row of the campaign: say so rather than fail obscurely.
+    if let Err(e) = crate::plant::Plant::new(case.plant) {
+        return Err(input(anyhow!(
+            "sample {} is `invalid` in the campaign: its sampled plant is not a physical vehicle ({e}), so there is nothing to fly",
+            args.sample
+        )));
+    }
     let flights = fly_all(&campaign, &case.plant, &case.scenario)?;
     let provenance = Provenance::new(&campaign.name, &text, campaign.seed);
     let title = format!("{} sample {}", campaign.name, args.sample);
