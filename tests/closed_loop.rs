@@ -289,6 +289,43 @@ fn a_diverging_run_ends_with_its_reason_and_time_not_a_panic() {
 }
 
 #[test]
+fn a_non_finite_divergence_keeps_finite_metrics_of_the_flown_part() {
+    // A spin of 1e150 rad/s with the rate limit lifted: the derivative at t = 0 is still finite
+    // (omega x I omega ~ 1e298) but overflows inside the first RK4 step, so the state goes
+    // non-finite at the second grid point.
+    let c = campaign("paper_scenario1.toml");
+    let mut s = c.scenario.clone();
+    s.initial.rates = Vector3::new(1e150, 1e150, 0.0);
+    s.limits.max_rate_rad_s = f64::INFINITY;
+    let r = fly(&c.plant, &c.design, &lqr(), &s);
+    assert!(
+        matches!(
+            r.outcome,
+            Outcome::Diverged {
+                reason: DivergenceReason::NonFinite,
+                ..
+            }
+        ),
+        "{:?}",
+        r.outcome
+    );
+    assert_eq!(
+        r.outcome.divergence_time_s(),
+        Some(s.dt_s),
+        "non-finite at the second grid point"
+    );
+    let m = &r.metrics;
+    for v in m.rmse.iter().chain(&m.max_abs_error) {
+        assert!(v.is_finite(), "{m:?}");
+    }
+    assert!(
+        m.thrust_cmd_rms_dev_n.is_finite() && m.thrust_cmd_variation_n_per_s.is_finite(),
+        "{m:?}"
+    );
+    assert!((0.0..=1.0).contains(&m.saturation_fraction), "{m:?}");
+}
+
+#[test]
 fn lqr_gain_from_paper_option_is_the_printed_one() {
     let l = Lqr::new(
         &VehicleParams::paper_nominal(),

@@ -54,8 +54,6 @@ fn design_metadata(campaign: &Campaign) -> Vec<(String, String)> {
     ]
 }
 
-/// Whether a finished chunk file belongs to this campaign: same campaign hash, same design (an
-/// `--until-decided` run changes the design size without changing the file), same rows.
 /// What `--resume` finds in an existing chunk file.
 enum ChunkState {
     /// Written by this binary for this campaign: kept.
@@ -66,6 +64,8 @@ enum ChunkState {
     Foreign(String),
 }
 
+/// Whether a finished chunk file belongs to this run: same campaign hash, same design (an
+/// `--until-decided` run changes the design size without changing the file), same rows, same build.
 fn chunk_state(path: &Path, provenance: &Provenance, campaign: &Campaign, expected_rows: usize) -> ChunkState {
     let Ok(md) = parquet::read_metadata(path) else {
         return ChunkState::Damaged;
