@@ -6,5 +6,6 @@ mod checks;
 mod cli;
 mod closed_loop;
 mod design;
+mod golden;
 mod physics;
 mod report;
