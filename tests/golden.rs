@@ -38,7 +38,11 @@ fn hex(bytes: &[u8]) -> String {
 fn parquet_fingerprint(path: &Path) -> String {
     let bytes = std::fs::read(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
     let n = bytes.len();
-    assert!(n > 12 && &bytes[..4] == b"PAR1" && &bytes[n - 4..] == b"PAR1", "{}", path.display());
+    assert!(
+        n > 12 && &bytes[..4] == b"PAR1" && &bytes[n - 4..] == b"PAR1",
+        "{}",
+        path.display()
+    );
     let footer = u32::from_le_bytes(bytes[n - 8..n - 4].try_into().unwrap()) as usize;
     let data = &bytes[4..n - 8 - footer];
     let mut reader = ParquetReader::new(std::fs::File::open(path).unwrap());
