@@ -9,9 +9,9 @@ use criterion::{Criterion, criterion_group, criterion_main};
 use nalgebra::{Vector3, Vector4};
 use quadmc::campaign::Campaign;
 use quadmc::control::{BuiltController, Controller, ControllerSettings, Mixer};
-use quadmc::integrator::Rk4;
-use quadmc::plant::{Measurement, Plant};
-use quadmc::sim::{ClosedLoopState, NoRecorder, closed_loop_derivative, simulate_built};
+use quadmc::model::plant::{Measurement, Plant};
+use quadmc::numerics::integrator::Rk4;
+use quadmc::simulation::flight::{ClosedLoopState, NoRecorder, closed_loop_derivative, simulate_built};
 
 fn campaign() -> Campaign {
     Campaign::load(std::path::Path::new(concat!(

@@ -3,8 +3,8 @@ use std::process::ExitCode;
 use clap::Parser;
 
 fn main() -> ExitCode {
-    let cli = quadmc::cli::Cli::parse();
-    match quadmc::commands::run(cli) {
+    let cli = quadmc::cli::args::Cli::parse();
+    match quadmc::cli::run(cli) {
         Ok(code) => code,
         Err(e) => {
             eprintln!("error: {e}");

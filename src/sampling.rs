@@ -15,8 +15,8 @@ use serde::{Deserialize, Serialize};
 
 use crate::campaign::Campaign;
 use crate::campaign::uncertainty::{Target, choice_index};
-use crate::scenario::{FaultEvent, Scenario};
-use crate::vehicle::{MOTORS, VehicleParams};
+use crate::model::scenario::{FaultEvent, Scenario};
+use crate::model::vehicle::{MOTORS, VehicleParams};
 
 /// How the uniform vectors of the samples are laid out.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]

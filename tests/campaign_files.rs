@@ -50,9 +50,9 @@ fn every_bundled_campaign_is_valid() {
 #[test]
 fn defaults_are_the_paper_tables_and_the_default_profile() {
     let c = parse(MINIMAL).unwrap();
-    assert_eq!(c.design, quadmc::vehicle::VehicleParams::paper_nominal());
-    assert_eq!(c.plant, quadmc::vehicle::VehicleParams::paper_true());
-    assert_eq!(c.scenario.commands, quadmc::scenario::default_command_profile());
+    assert_eq!(c.design, quadmc::model::vehicle::VehicleParams::paper_nominal());
+    assert_eq!(c.plant, quadmc::model::vehicle::VehicleParams::paper_true());
+    assert_eq!(c.scenario.commands, quadmc::model::scenario::default_command_profile());
     assert_eq!(c.scenario.dt_s, 0.001);
     // The resolved campaign parses back to the same campaign.
     let again = parse(&c.resolved_toml()).unwrap();
@@ -209,11 +209,11 @@ fn locate_finds_nested_and_indexed_paths() {
 
 #[test]
 fn a_partial_plant_table_keeps_the_true_values_of_the_other_fields() {
-    let true_plant = quadmc::vehicle::VehicleParams::paper_true();
+    let true_plant = quadmc::model::vehicle::VehicleParams::paper_true();
     let c = parse(&with("[plant]\nmass = 1.5\n")).unwrap();
     assert_eq!(c.plant.mass, 1.5);
     assert_eq!(
-        quadmc::vehicle::VehicleParams {
+        quadmc::model::vehicle::VehicleParams {
             mass: true_plant.mass,
             ..c.plant
         },
@@ -229,7 +229,7 @@ fn a_partial_plant_table_keeps_the_true_values_of_the_other_fields() {
     .unwrap();
     assert_eq!(c.plant.tau_motor, 0.02);
     assert_eq!(
-        quadmc::vehicle::VehicleParams {
+        quadmc::model::vehicle::VehicleParams {
             tau_motor: true_plant.tau_motor,
             ..c.plant
         },

@@ -9,7 +9,7 @@ use assert_cmd::Command;
 use polars::prelude::*;
 use predicates::prelude::*;
 use quadmc::campaign::Campaign;
-use quadmc::output::parquet;
+use quadmc::results::parquet;
 use quadmc::sampling::{SamplingMethod, draw_case};
 
 fn quadmc() -> Command {
@@ -133,7 +133,7 @@ fn rerun_reproduces_a_campaign_row_bit_for_bit() {
         )
         .unwrap();
     assert_eq!(rows.height(), 2);
-    for name in quadmc::metrics::METRIC_COLUMNS {
+    for name in quadmc::simulation::metrics::METRIC_COLUMNS {
         let a = rows.column(name).unwrap().as_materialized_series();
         let b = metrics.column(name).unwrap().as_materialized_series();
         if name == "bounded" {
@@ -414,11 +414,14 @@ fn unphysical_samples_and_panics_are_rows_not_aborts() {
         .filter(|r| matches!(r.flights[0], quadmc::runner::FlightOutcome::Invalid(_)))
         .count();
     assert!(invalid > 0 && invalid < 16, "{invalid} invalid samples");
-    let df = quadmc::output::samples::samples_frame(&c.controllers, &results).unwrap();
+    let df = quadmc::results::samples::samples_frame(&c.controllers, &results).unwrap();
     let outcomes = df.column("outcome").unwrap().str().unwrap();
     assert!(outcomes.iter().any(|o| o == Some("invalid")));
     // A panic inside a simulation becomes a row with reason `panic`.
-    let (r, msg) = quadmc::sim::catch_simulation(|| panic!("boom"));
-    assert_eq!(r.outcome.reason(), Some(quadmc::metrics::DivergenceReason::Panic));
+    let (r, msg) = quadmc::simulation::flight::catch_simulation(|| panic!("boom"));
+    assert_eq!(
+        r.outcome.reason(),
+        Some(quadmc::simulation::metrics::DivergenceReason::Panic)
+    );
     assert_eq!(msg.as_deref(), Some("boom"));
 }

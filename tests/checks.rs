@@ -6,7 +6,7 @@ use std::path::PathBuf;
 use assert_cmd::Command;
 use predicates::prelude::*;
 use quadmc::checks::{CheckKind, CheckSpec, DivergedRuns, PairedTest, Verdict, evaluate};
-use quadmc::output::table::SampleTable;
+use quadmc::results::table::SampleTable;
 
 /// A constructed table: controllers "lqr" and "mrac", `n` samples, with the given per-sample
 /// outcome (0 completed, 1 diverged) and rmse_z_m values.
@@ -498,8 +498,8 @@ fn until_decided_adds_chunks_of_a_bigger_campaign_until_every_check_is_decided()
         ])
         .assert()
         .success();
-    let a = quadmc::output::parquet::read(&out.join("samples.parquet")).unwrap();
-    let b = quadmc::output::parquet::read(&full.join("samples.parquet"))
+    let a = quadmc::results::parquet::read(&out.join("samples.parquet")).unwrap();
+    let b = quadmc::results::parquet::read(&full.join("samples.parquet"))
         .unwrap()
         .head(Some(64));
     assert!(a.equals_missing(&b));

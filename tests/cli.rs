@@ -69,11 +69,11 @@ fn simulate_writes_parquet_tables_and_figures() {
         assert!(out.join(f).is_file(), "{f} missing");
     }
     // Read back with polars: one row per recorded point and controller, metadata present.
-    let ts = quadmc::output::parquet::read(&out.join("timeseries.parquet")).unwrap();
+    let ts = quadmc::results::parquet::read(&out.join("timeseries.parquet")).unwrap();
     assert_eq!(ts.height(), 2 * 301);
-    let md = quadmc::output::parquet::read_metadata(&out.join("metrics.parquet")).unwrap();
+    let md = quadmc::results::parquet::read_metadata(&out.join("metrics.parquet")).unwrap();
     assert!(md.iter().any(|(k, v)| k == "quadmc_campaign_name" && v == "cli_small"));
-    let metrics = quadmc::output::parquet::read(&out.join("metrics.parquet")).unwrap();
+    let metrics = quadmc::results::parquet::read(&out.join("metrics.parquet")).unwrap();
     let rmse = metrics.column("rmse_phi_deg").unwrap().f64().unwrap().get(0).unwrap();
     assert!(rmse > 0.0 && rmse < 5.0);
     let gamma = ts.column("gamma_1").unwrap().f64().unwrap();

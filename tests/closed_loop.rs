@@ -9,12 +9,12 @@ use quadmc::control::design::DesignModel;
 use quadmc::control::lqr::{GainSource, Lqr, LqrSettings};
 use quadmc::control::mrac::{LvSource, MracBlock, MracSettings, ProjectionSettings, RegressorStructure};
 use quadmc::control::{Controller, ControllerSettings, Mixer};
-use quadmc::integrator::{OdeState, rk4_step};
-use quadmc::metrics::{DivergenceReason, Outcome};
-use quadmc::plant::{Measurement, Plant};
-use quadmc::scenario::Scenario;
-use quadmc::sim::{NoRecorder, RunResult, TraceRecorder, simulate_built};
-use quadmc::vehicle::VehicleParams;
+use quadmc::model::plant::{Measurement, Plant};
+use quadmc::model::scenario::Scenario;
+use quadmc::model::vehicle::VehicleParams;
+use quadmc::numerics::integrator::{OdeState, rk4_step};
+use quadmc::simulation::flight::{NoRecorder, RunResult, TraceRecorder, simulate_built};
+use quadmc::simulation::metrics::{DivergenceReason, Outcome};
 
 fn campaign(file: &str) -> Campaign {
     Campaign::load(std::path::Path::new(&format!(

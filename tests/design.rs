@@ -4,8 +4,8 @@
 use nalgebra::DMatrix;
 use quadmc::control::design::{self, DesignModel, LqrWeights, Mat12, dyn_of, k_lqr_paper, observer_design};
 use quadmc::control::mrac::{LvSource, MracBlock, MracSettings};
-use quadmc::linalg;
-use quadmc::vehicle::VehicleParams;
+use quadmc::model::vehicle::VehicleParams;
+use quadmc::numerics::linalg;
 use serde_json::Value;
 
 fn reference() -> Value {

@@ -4,9 +4,9 @@
 use nalgebra::{Vector3, Vector4};
 use quadmc::control::Mixer;
 use quadmc::control::design::DesignModel;
-use quadmc::integrator::rk4_step;
-use quadmc::plant::{self, Measurement, Plant, PlantState};
-use quadmc::vehicle::VehicleParams;
+use quadmc::model::plant::{self, Measurement, Plant, PlantState};
+use quadmc::model::vehicle::VehicleParams;
+use quadmc::numerics::integrator::rk4_step;
 
 /// Integrates the plant alone with constant motor commands.
 fn integrate(plant: &Plant, x0: PlantState, thrust_cmd: Vector4<f64>, dt: f64, t_end: f64) -> PlantState {

@@ -12,9 +12,9 @@ use nalgebra::{Vector3, Vector4};
 
 use crate::control::ControllerSettings;
 use crate::control::mrac::MracSettings;
+use crate::model::scenario::{Boundedness, CommandStep, FaultEvent, InitialConditions, Limits, Scenario};
+use crate::model::vehicle::{MOTORS, VehicleParams};
 use crate::sampling::{SOBOL_MAX_SAMPLES, SamplingMethod};
-use crate::scenario::{Boundedness, CommandStep, FaultEvent, InitialConditions, Limits, Scenario};
-use crate::vehicle::{MOTORS, VehicleParams};
 use spec::{CampaignSpec, ScenarioSpec};
 use uncertainty::{Distribution, ParamDef, Target, UncertaintySpec, check_support};
 

@@ -6,8 +6,8 @@ use serde::{Deserialize, Serialize};
 
 use super::uncertainty::UncertaintySpec;
 use crate::control::ControllerSettings;
+use crate::model::vehicle::VehicleParams;
 use crate::sampling::SamplingMethod;
-use crate::vehicle::VehicleParams;
 
 /// A whole campaign file.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -19,7 +19,7 @@ pub struct CampaignSpec {
     pub design: VehicleParams,
     /// The vehicle that flies (Table 1 "true values" by default, field by field). Sampled
     /// uncertainties replace its entries sample by sample; `simulate` flies it as given.
-    #[serde(default = "VehicleParams::paper_true", with = "crate::vehicle::PlantTable")]
+    #[serde(default = "VehicleParams::paper_true", with = "crate::model::vehicle::PlantTable")]
     pub plant: VehicleParams,
     #[serde(default)]
     pub scenario: ScenarioSpec,
@@ -100,7 +100,7 @@ impl Default for ScenarioSpec {
             duration_s: 20.0,
             dt_s: 0.001,
             record_every: 10,
-            commands: crate::scenario::default_command_profile()
+            commands: crate::model::scenario::default_command_profile()
                 .iter()
                 .map(|c| CommandSpec {
                     t_s: c.t_s,
@@ -174,7 +174,7 @@ pub struct LimitsSpec {
 
 impl Default for LimitsSpec {
     fn default() -> Self {
-        let l = crate::scenario::Limits::default();
+        let l = crate::model::scenario::Limits::default();
         Self {
             max_tilt_deg: round9(l.max_tilt_rad.to_degrees()),
             max_altitude_error_m: l.max_altitude_error_m,
@@ -196,7 +196,7 @@ pub struct BoundednessSpec {
 
 impl Default for BoundednessSpec {
     fn default() -> Self {
-        let b = crate::scenario::Boundedness::default();
+        let b = crate::model::scenario::Boundedness::default();
         Self {
             window_s: b.window_s,
             bound: b.bound,

@@ -92,7 +92,7 @@ pub struct UncertaintySpec {
 /// What a sampled value sets.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Target {
-    /// A field of the plant's [`crate::vehicle::VehicleParams`].
+    /// A field of the plant's [`crate::model::vehicle::VehicleParams`].
     Vehicle(VehicleField),
     /// Effectiveness motor i (0-based) drops to at the fault.
     FaultGamma(usize),
@@ -133,7 +133,7 @@ pub enum VehicleField {
 }
 
 impl VehicleField {
-    pub fn set(self, p: &mut crate::vehicle::VehicleParams, v: f64) {
+    pub fn set(self, p: &mut crate::model::vehicle::VehicleParams, v: f64) {
         use VehicleField::*;
         match self {
             Mass => p.mass = v,

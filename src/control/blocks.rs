@@ -111,7 +111,7 @@ impl ChannelGain {
 mod tests {
     use super::*;
     use crate::control::design::{DesignModel, LqrWeights, observer_design};
-    use crate::vehicle::VehicleParams;
+    use crate::model::vehicle::VehicleParams;
 
     #[test]
     fn block_products_agree_with_the_dense_design_matrices() {

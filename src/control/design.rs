@@ -10,8 +10,8 @@
 use nalgebra::{DMatrix, SMatrix, SVector, Vector4};
 use serde::{Deserialize, Serialize};
 
-use crate::linalg::{self, LinalgError};
-use crate::vehicle::VehicleParams;
+use crate::model::vehicle::VehicleParams;
+use crate::numerics::linalg::{self, LinalgError};
 
 /// Design-state dimension n.
 pub const N_X: usize = 12;

@@ -7,9 +7,9 @@ use serde::{Deserialize, Serialize};
 use super::blocks::ChannelGain;
 use super::design::{DesignModel, LqrWeights, Mat4x12, k_lqr_paper};
 use super::{ControlOutput, Controller, design_state};
-use crate::linalg::LinalgError;
-use crate::plant::Measurement;
-use crate::vehicle::VehicleParams;
+use crate::model::plant::Measurement;
+use crate::model::vehicle::VehicleParams;
+use crate::numerics::linalg::LinalgError;
 
 /// Where K_LQR comes from.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]

@@ -14,10 +14,10 @@ pub mod mrac;
 use nalgebra::{Matrix4, SVector, Vector4};
 use serde::{Deserialize, Serialize};
 
-use crate::integrator::OdeState;
-use crate::linalg::LinalgError;
-use crate::plant::{Measurement, allocation_matrix};
-use crate::vehicle::VehicleParams;
+use crate::model::plant::{Measurement, allocation_matrix};
+use crate::model::vehicle::VehicleParams;
+use crate::numerics::integrator::OdeState;
+use crate::numerics::linalg::LinalgError;
 use design::N_X;
 
 /// Everything a controller computes at one instant.

@@ -16,11 +16,11 @@ use super::blocks::{ChannelBlocks, ChannelGain};
 use super::design::{self, DesignModel, Mat12, Mat12x4, N_X, l_v_paper};
 use super::lqr::{Lqr, LqrSettings};
 use super::{ControlOutput, Controller, design_state};
-use crate::integrator::OdeState;
-use crate::linalg::{self, LinalgError};
-use crate::plant::Measurement;
-use crate::small::{put, rows};
-use crate::vehicle::VehicleParams;
+use crate::model::plant::Measurement;
+use crate::model::vehicle::VehicleParams;
+use crate::numerics::integrator::OdeState;
+use crate::numerics::linalg::{self, LinalgError};
+use crate::numerics::small::{put, rows};
 
 /// Number of regressor entries Phi(x) (eq. 16).
 pub const N_PHI: usize = 13;

@@ -6,8 +6,8 @@
 use nalgebra::DMatrix;
 use statrs::distribution::{ContinuousCDF, StudentsT};
 
-use crate::envelope::{self, Envelope, TIME_POINTS};
-pub use crate::output::table::SampleTable;
+pub use crate::results::table::SampleTable;
+use crate::simulation::envelope::{self, Envelope, TIME_POINTS};
 use crate::stats;
 
 /// The RMSE channels: column, label, unit.
@@ -222,7 +222,7 @@ pub fn divergence_by_bin(table: &SampleTable, c: usize, param: &[f64], bins: usi
             let part = &rows[b * n / bins..(b + 1) * n / bins];
             let k = part.iter().filter(|&&i| table.outcome[i] == 1).count() as u64;
             let centre = part.iter().map(|&i| param[i]).sum::<f64>() / part.len() as f64;
-            let (lo, hi) = stats::clopper_pearson(k, part.len() as u64, crate::summary::CONFIDENCE);
+            let (lo, hi) = stats::clopper_pearson(k, part.len() as u64, crate::results::summary::CONFIDENCE);
             (centre, k as f64 / part.len() as f64, lo, hi)
         })
         .collect()
@@ -245,7 +245,7 @@ pub fn convergence(table: &SampleTable, c: usize, metric: &str, checkpoints: usi
         .filter(|m| *m >= 10)
         .collect();
     marks.dedup();
-    let conf = crate::summary::CONFIDENCE;
+    let conf = crate::results::summary::CONFIDENCE;
     let mut divergence = Vec::new();
     let mut p95 = Vec::new();
     for &m in &marks {
@@ -335,7 +335,7 @@ pub fn envelope_bands(env: &Envelope, times: &[f64], commands: &[[f64; 4]]) -> V
 }
 
 /// Commands of a scenario at the envelope grid, in output units (m, deg).
-pub fn envelope_commands(scenario: &crate::scenario::Scenario) -> Vec<[f64; 4]> {
+pub fn envelope_commands(scenario: &crate::model::scenario::Scenario) -> Vec<[f64; 4]> {
     envelope::grid_steps(scenario)
         .iter()
         .map(|&k| {

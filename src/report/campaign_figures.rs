@@ -8,7 +8,7 @@ use std::path::{Path, PathBuf};
 use super::ReportData;
 use super::analysis::{self, RMSE_CHANNELS};
 use super::plot::{self, Band, BarPanel, BoxPanel, ErrorBars, LinePanel, LineStyle, Marker, PointSet, Series};
-use crate::output::OutputError;
+use crate::results::OutputError;
 
 /// A written figure, for the HTML report.
 #[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
@@ -217,7 +217,7 @@ pub fn campaign_figures(dir: &Path, data: &ReportData) -> Result<Vec<Figure>, Ou
 
     // 3. Box plots of every metric by controller (from the summary's quantiles).
     let mut panels = Vec::new();
-    for m in crate::summary::distribution_metrics()
+    for m in crate::results::summary::distribution_metrics()
         .into_iter()
         .filter(|m| *m != "flown_s")
     {

@@ -11,7 +11,7 @@ use super::ReportData;
 use super::analysis::{self, RMSE_CHANNELS};
 use super::campaign_figures::{Figure, parameter_label};
 use super::figures::{f64_column, str_column};
-use crate::output::{OutputError, write_bytes_atomic};
+use crate::results::{OutputError, write_bytes_atomic};
 
 const TEMPLATE: &str = include_str!("templates/report.html");
 
@@ -155,7 +155,7 @@ pub fn render(data: &ReportData, figures: &[Figure]) -> Result<String, String> {
     let mut paired_rows = Vec::new();
     let mut mcnemar_rows = Vec::new();
     for c in names.iter().filter(|c| **c != data.campaign.baseline) {
-        for m in crate::summary::distribution_metrics()
+        for m in crate::results::summary::distribution_metrics()
             .into_iter()
             .filter(|m| *m != "flown_s")
         {
@@ -274,8 +274,8 @@ pub fn render(data: &ReportData, figures: &[Figure]) -> Result<String, String> {
         sensitivity_rows: Vec<SensitivityRow>,
         figures: Vec<FigureCtx>,
         worst: Vec<WorstRow>,
-        provenance: &'a crate::output::provenance::Provenance,
-        runs: &'a [crate::output::manifest::RunStats],
+        provenance: &'a crate::results::provenance::Provenance,
+        runs: &'a [crate::results::manifest::RunStats],
         campaign_toml: &'a str,
     }
     tmpl.render(minijinja::value::Serde(Ctx {

@@ -14,9 +14,9 @@ use std::path::{Path, PathBuf};
 use polars::prelude::*;
 
 use crate::campaign::Campaign;
-use crate::envelope::Envelope;
-use crate::output::manifest::Manifest;
-use crate::output::{OutputError, parquet};
+use crate::results::manifest::Manifest;
+use crate::results::{OutputError, parquet};
+use crate::simulation::envelope::Envelope;
 use analysis::{Convergence, SampleTable, Sensitivity, WorstSample};
 
 /// A point of a trajectory: time (s) and [z (m), phi, theta, psi (deg)].
@@ -63,13 +63,13 @@ impl ReportData {
             &samples,
             &names,
             analysis::ANALYSIS_SAMPLE_CAP,
-            &crate::output::samples::sampled_columns(&campaign),
+            &crate::results::samples::sampled_columns(&campaign),
         )?;
         let sensitivity = analysis::sensitivity(&table);
         let envelopes = match parquet::read(&dir.join("envelopes.parquet")) {
             Ok(df) => {
                 let (envelopes, times) =
-                    crate::envelope::from_frame(&df, &names).map_err(|e| OutputError::polars(dir, e))?;
+                    crate::simulation::envelope::from_frame(&df, &names).map_err(|e| OutputError::polars(dir, e))?;
                 Some(EnvelopeData {
                     envelopes,
                     times,
@@ -159,7 +159,7 @@ pub fn build_campaign_report(dir: &Path) -> Result<Vec<PathBuf>, OutputError> {
     let data = ReportData::load(dir)?;
     let figures = campaign_figures::campaign_figures(dir, &data)?;
     let list = serde_json::to_string_pretty(&figures).map_err(|e| OutputError::format(dir, e.to_string()))?;
-    crate::output::write_bytes_atomic(&dir.join("plots").join("figures.json"), list.as_bytes())?;
+    crate::results::write_bytes_atomic(&dir.join("plots").join("figures.json"), list.as_bytes())?;
     let mut files: Vec<PathBuf> = figures.iter().map(|f| dir.join(&f.file)).collect();
     files.push(html::write_report(dir, &data, &figures)?);
     Ok(files)

@@ -19,7 +19,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::output::table::SampleTable;
+use crate::results::table::SampleTable;
 use crate::stats;
 
 /// A threshold as written (`[[check]]` in a campaign or thresholds file).
@@ -161,7 +161,7 @@ fn err(i: usize, field: &str, message: impl Into<String>) -> CheckError {
 
 /// Metrics a quantile, paired or regression check can name.
 pub fn check_metrics() -> Vec<&'static str> {
-    crate::metrics::METRIC_COLUMNS
+    crate::simulation::metrics::METRIC_COLUMNS
         .iter()
         .copied()
         .filter(|m| *m != "bounded")

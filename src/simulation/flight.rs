@@ -9,10 +9,10 @@
 use nalgebra::{Vector3, Vector4};
 
 use crate::control::{BuiltController, ControlOutput, Controller, Mixer};
-use crate::integrator::{OdeState, Rk4};
-use crate::metrics::{DivergenceReason, GridObservation, MetricsAccumulator, Outcome, RunMetrics};
-use crate::plant::{self, Measurement, Plant, PlantState};
-use crate::scenario::Scenario;
+use crate::model::plant::{self, Measurement, Plant, PlantState};
+use crate::model::scenario::Scenario;
+use crate::numerics::integrator::{OdeState, Rk4};
+use crate::simulation::metrics::{DivergenceReason, GridObservation, MetricsAccumulator, Outcome, RunMetrics};
 
 /// State of the closed loop: plant and controller together.
 #[derive(Debug, Clone, Copy, PartialEq)]

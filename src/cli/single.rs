@@ -9,12 +9,12 @@ use comfy_table::{Table, presets};
 use super::{CliError, runtime};
 use crate::campaign::Campaign;
 use crate::control::Mixer;
-use crate::output::{self, frames, provenance::Provenance};
-use crate::plant::Plant;
+use crate::model::plant::Plant;
+use crate::model::scenario::Scenario;
+use crate::model::vehicle::VehicleParams;
 use crate::report::figures;
-use crate::scenario::Scenario;
-use crate::sim::{RunResult, TraceRecorder, TraceRow, simulate_catching};
-use crate::vehicle::VehicleParams;
+use crate::results::{self, frames, provenance::Provenance};
+use crate::simulation::flight::{RunResult, TraceRecorder, TraceRow, simulate_catching};
 
 /// One controller's flight.
 pub struct Flight {
@@ -74,8 +74,8 @@ pub fn metrics_table(flights: &[Flight], markdown: bool) -> String {
     for f in flights {
         let m = &f.result.metrics;
         let outcome = match f.result.outcome {
-            crate::metrics::Outcome::Completed => "completed".to_string(),
-            crate::metrics::Outcome::Diverged { reason, t_s } => {
+            crate::simulation::metrics::Outcome::Completed => "completed".to_string(),
+            crate::simulation::metrics::Outcome::Diverged { reason, t_s } => {
                 format!("diverged: {} at {t_s:.3} s", reason.as_str())
             }
         };
@@ -119,14 +119,14 @@ pub fn write_outputs(
         .map_err(runtime)?;
     let kv = provenance.key_values();
     let path = dir.join("timeseries.parquet");
-    output::parquet::write(&path, &mut ts, &kv).map_err(runtime)?;
+    results::parquet::write(&path, &mut ts, &kv).map_err(runtime)?;
     files.push(path);
     let path = dir.join("metrics.parquet");
-    output::parquet::write(&path, &mut metrics, &kv).map_err(runtime)?;
+    results::parquet::write(&path, &mut metrics, &kv).map_err(runtime)?;
     files.push(path);
     let path = dir.join("metrics.md");
     let md = format!("# {title}\n\n{}\n", metrics_table(flights, true));
-    output::write_bytes_atomic(&path, md.as_bytes()).map_err(runtime)?;
+    results::write_bytes_atomic(&path, md.as_bytes()).map_err(runtime)?;
     files.push(path);
     if plots {
         files.extend(figures::single_run_figures(dir, title, &ts, &metrics).map_err(runtime)?);

@@ -6,8 +6,8 @@
 
 use polars::prelude::*;
 
-use crate::scenario::Scenario;
-use crate::sim::{GridPoint, Recorder};
+use crate::model::scenario::Scenario;
+use crate::simulation::flight::{GridPoint, Recorder};
 
 /// Channels, their error half-range and units: errors beyond +/- range fall in the end bins.
 pub const CHANNELS: [(&str, f64, &str); 4] = [

@@ -49,7 +49,7 @@ impl SampleTable {
     /// Reads what the report needs of `samples.parquet`: the first `cap` samples, every metric and
     /// the varying parameters.
     pub fn read(path: &Path, controllers: &[String], cap: usize, parameters: &[&str]) -> Result<Self, OutputError> {
-        let metrics: Vec<&str> = crate::metrics::METRIC_COLUMNS
+        let metrics: Vec<&str> = crate::simulation::metrics::METRIC_COLUMNS
             .iter()
             .copied()
             .filter(|m| *m != "bounded")

@@ -8,12 +8,12 @@ use crate::campaign::NamedController;
 use crate::control::ControllerSettings;
 use crate::control::lqr::GainSource;
 use crate::control::mrac::{LvSource, RegressorStructure};
-use crate::metrics::METRIC_COLUMNS;
 use crate::runner::{FlightOutcome, SampleResult};
-use crate::sim::RunResult;
+use crate::simulation::flight::RunResult;
+use crate::simulation::metrics::METRIC_COLUMNS;
 
 /// Reads one parameter of a vehicle.
-pub type ParamGetter = fn(&crate::vehicle::VehicleParams) -> f64;
+pub type ParamGetter = fn(&crate::model::vehicle::VehicleParams) -> f64;
 
 /// Plant parameter columns: (column name, accessor).
 pub const PLANT_COLUMNS: [(&str, ParamGetter); 21] = [

@@ -14,9 +14,9 @@ use quick_junit::{NonSuccessKind, Report, TestCase, TestCaseStatus, TestSuite};
 use super::{CliError, input, runtime};
 use crate::campaign::Campaign;
 use crate::checks::{self, CheckResult, CheckSpec, ThresholdsFile, Verdict};
-use crate::cli::{CheckArgs, CheckOptions};
-use crate::output::table::SampleTable;
-use crate::output::{self, parquet};
+use crate::cli::args::{CheckArgs, CheckOptions};
+use crate::results::table::SampleTable;
+use crate::results::{self, parquet};
 
 /// The checks to judge: from --thresholds, or the campaign's own.
 pub fn load_checks(campaign: &Campaign, options: &CheckOptions) -> Result<Vec<CheckSpec>, CliError> {
@@ -205,13 +205,13 @@ pub fn report(
 ) -> Result<(), CliError> {
     let summary = summary_line(results);
     let json = serde_json::json!({ "summary": summary, "fail_on_inconclusive": options.fail_on_inconclusive, "checks": results });
-    output::write_bytes_atomic(
+    results::write_bytes_atomic(
         &dir.join("checks.json"),
         serde_json::to_string_pretty(&json).map_err(runtime)?.as_bytes(),
     )
     .map_err(runtime)?;
     let junit_path = options.junit.clone().unwrap_or_else(|| dir.join("checks.junit.xml"));
-    output::write_bytes_atomic(
+    results::write_bytes_atomic(
         &junit_path,
         junit(&campaign.name, results, options.fail_on_inconclusive)?.as_bytes(),
     )
@@ -222,7 +222,7 @@ pub fn report(
         table(results, true)
     );
     let md_path = options.markdown.clone().unwrap_or_else(|| dir.join("checks.md"));
-    output::write_bytes_atomic(&md_path, md.as_bytes()).map_err(runtime)?;
+    results::write_bytes_atomic(&md_path, md.as_bytes()).map_err(runtime)?;
     if let Some(step) = std::env::var_os("GITHUB_STEP_SUMMARY") {
         use std::io::Write;
         let mut f = std::fs::OpenOptions::new()

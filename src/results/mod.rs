@@ -6,6 +6,7 @@ pub mod manifest;
 pub mod parquet;
 pub mod provenance;
 pub mod samples;
+pub mod summary;
 pub mod table;
 
 use std::io::Write;

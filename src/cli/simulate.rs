@@ -4,8 +4,8 @@ use std::process::ExitCode;
 
 use super::CliError;
 use super::single::{fly_all, metrics_table, write_outputs};
-use crate::cli::SimulateArgs;
-use crate::output::provenance::Provenance;
+use crate::cli::args::SimulateArgs;
+use crate::results::provenance::Provenance;
 
 pub fn run(args: &SimulateArgs) -> Result<ExitCode, CliError> {
     let (campaign, text) = super::load_campaign(&args.campaign)?;

@@ -1,6 +1,7 @@
 //! The work of each subcommand, composed from the library's modules. Errors carry the exit code
 //! they map to.
 
+pub mod args;
 pub mod check;
 pub mod merge;
 pub mod report;
@@ -11,7 +12,7 @@ pub mod single;
 
 use std::process::ExitCode;
 
-use crate::cli::{Cli, Command};
+use crate::cli::args::{Cli, Command};
 
 /// A failure and the exit code it maps to.
 #[derive(Debug, thiserror::Error)]
@@ -43,7 +44,7 @@ pub fn runtime(e: impl Into<anyhow::Error>) -> CliError {
 
 /// Loads and validates the campaign of the command line, with its `--set` overrides. Returns the
 /// campaign and the text its provenance hash is computed from (file plus overrides).
-pub fn load_campaign(args: &crate::cli::CampaignArgs) -> Result<(crate::campaign::Campaign, String), CliError> {
+pub fn load_campaign(args: &crate::cli::args::CampaignArgs) -> Result<(crate::campaign::Campaign, String), CliError> {
     let path = &args.campaign;
     let mut text =
         std::fs::read_to_string(path).map_err(|e| input(anyhow::anyhow!("cannot read {}: {e}", path.display())))?;

@@ -8,8 +8,8 @@ use anyhow::anyhow;
 
 use super::single::{fly_all, metrics_table, write_outputs};
 use super::{CliError, input};
-use crate::cli::RerunArgs;
-use crate::output::provenance::Provenance;
+use crate::cli::args::RerunArgs;
+use crate::results::provenance::Provenance;
 use crate::sampling::draw_case;
 
 pub fn run(args: &RerunArgs) -> Result<ExitCode, CliError> {
@@ -30,7 +30,7 @@ pub fn run(args: &RerunArgs) -> Result<ExitCode, CliError> {
             .join(format!("sample-{}", args.sample))
     });
     // Such a sample is an `invalid` row of the campaign: say so rather than fail obscurely.
-    if let Err(e) = crate::plant::Plant::new(case.plant) {
+    if let Err(e) = crate::model::plant::Plant::new(case.plant) {
         return Err(input(anyhow!(
             "sample {} is `invalid` in the campaign: its sampled plant is not a physical vehicle ({e}), so there is nothing to fly",
             args.sample

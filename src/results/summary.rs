@@ -21,8 +21,8 @@ use polars::prelude::*;
 use polars_io::SerReader;
 use polars_io::parquet::read::ParquetReader;
 
-use crate::metrics::METRIC_COLUMNS;
-use crate::output::OutputError;
+use crate::results::OutputError;
+use crate::simulation::metrics::METRIC_COLUMNS;
 use crate::stats;
 
 /// Confidence of every interval in the summary.

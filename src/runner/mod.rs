@@ -6,11 +6,11 @@ use rayon::prelude::*;
 
 use crate::campaign::Campaign;
 use crate::control::{BuiltController, Mixer};
-use crate::envelope::{Envelope, EnvelopeRecorder, FlightBins};
-use crate::linalg::LinalgError;
-use crate::plant::Plant;
+use crate::model::plant::Plant;
+use crate::numerics::linalg::LinalgError;
 use crate::sampling::{SampledCase, draw_case};
-use crate::sim::{RunResult, simulate_catching};
+use crate::simulation::envelope::{Envelope, EnvelopeRecorder, FlightBins};
+use crate::simulation::flight::{RunResult, simulate_catching};
 
 /// The controllers of a campaign, designed once on the design model and shared by all threads.
 pub struct Fleet {

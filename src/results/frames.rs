@@ -3,8 +3,8 @@
 
 use polars::prelude::*;
 
-use crate::metrics::METRIC_COLUMNS;
-use crate::sim::{RunResult, TraceRow};
+use crate::simulation::flight::{RunResult, TraceRow};
+use crate::simulation::metrics::METRIC_COLUMNS;
 
 /// Column-wise accumulator of f64 columns.
 struct Columns {

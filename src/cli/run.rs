@@ -14,10 +14,10 @@ use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 
 use super::{CliError, input, runtime};
 use crate::campaign::Campaign;
-use crate::cli::{RunArgs, Shard};
-use crate::output::manifest::{Manifest, RunStats};
-use crate::output::provenance::Provenance;
-use crate::output::{self, parquet, samples};
+use crate::cli::args::{RunArgs, Shard};
+use crate::results::manifest::{Manifest, RunStats};
+use crate::results::provenance::Provenance;
+use crate::results::{self, parquet, samples};
 use crate::runner::{Fleet, run_samples};
 
 /// Name of chunk `c`'s file.
@@ -292,7 +292,7 @@ pub fn run(args: &RunArgs) -> Result<ExitCode, CliError> {
         }
     }
     remove_derived_outputs(&out)?;
-    output::write_bytes_atomic(&out.join("campaign.toml"), campaign.resolved_toml().as_bytes()).map_err(runtime)?;
+    results::write_bytes_atomic(&out.join("campaign.toml"), campaign.resolved_toml().as_bytes()).map_err(runtime)?;
 
     let samples_todo: u64 = chunks
         .clone()
@@ -319,9 +319,12 @@ pub fn run(args: &RunArgs) -> Result<ExitCode, CliError> {
             md.push(("quadmc_chunk_rows".into(), df.height().to_string()));
             md.extend(design_metadata(&campaign));
             // The envelope first: a chunk counts as done once its samples file exists.
-            let mut env =
-                crate::envelope::to_frame(&names, &crate::runner::envelopes(&results, n_ctrl), &campaign.scenario)
-                    .map_err(runtime)?;
+            let mut env = crate::simulation::envelope::to_frame(
+                &names,
+                &crate::runner::envelopes(&results, n_ctrl),
+                &campaign.scenario,
+            )
+            .map_err(runtime)?;
             parquet::write(&envelope_file(&out, c), &mut env, &md).map_err(runtime)?;
             parquet::write(&chunk_file(&out, c), &mut df, &md).map_err(runtime)?;
             chunks_run += 1;
@@ -357,7 +360,8 @@ pub fn run(args: &RunArgs) -> Result<ExitCode, CliError> {
             );
         }
         campaign = with_samples(&campaign, n, campaign.design_samples)?;
-        output::write_bytes_atomic(&out.join("campaign.toml"), campaign.resolved_toml().as_bytes()).map_err(runtime)?;
+        results::write_bytes_atomic(&out.join("campaign.toml"), campaign.resolved_toml().as_bytes())
+            .map_err(runtime)?;
     }
 
     let simulations = samples_run * n_ctrl as u64;
@@ -470,7 +474,7 @@ pub fn finalize(
     let samples_path = dir.join("samples.parquet");
     parquet::concat_files(chunks, &samples_path, &kv).map_err(runtime)?;
     let names: Vec<String> = campaign.controllers.iter().map(|c| c.name.clone()).collect();
-    let mut summary = crate::summary::summarize(&samples_path, &names, &campaign.baseline).map_err(runtime)?;
+    let mut summary = crate::results::summary::summarize(&samples_path, &names, &campaign.baseline).map_err(runtime)?;
     let summary_path = dir.join("summary.parquet");
     parquet::write(&summary_path, &mut summary, &kv).map_err(runtime)?;
     let mut files = vec![samples_path, summary_path];
@@ -516,7 +520,7 @@ fn write_envelopes(
     kv: &[(String, String)],
 ) -> Result<PathBuf, CliError> {
     let names: Vec<String> = campaign.controllers.iter().map(|c| c.name.clone()).collect();
-    let mut total = vec![crate::envelope::Envelope::default(); names.len()];
+    let mut total = vec![crate::simulation::envelope::Envelope::default(); names.len()];
     for chunk in chunks {
         let name = chunk
             .file_name()
@@ -525,12 +529,12 @@ fn write_envelopes(
             .replace("chunk-", "envelope-");
         let path = chunk.with_file_name(name);
         let df = parquet::read(&path).map_err(input)?;
-        let (envs, _) = crate::envelope::from_frame(&df, &names).map_err(runtime)?;
+        let (envs, _) = crate::simulation::envelope::from_frame(&df, &names).map_err(runtime)?;
         for (t, e) in total.iter_mut().zip(&envs) {
             t.merge(e);
         }
     }
-    let mut df = crate::envelope::to_frame(&names, &total, &campaign.scenario).map_err(runtime)?;
+    let mut df = crate::simulation::envelope::to_frame(&names, &total, &campaign.scenario).map_err(runtime)?;
     let path = dir.join("envelopes.parquet");
     parquet::write(&path, &mut df, kv).map_err(runtime)?;
     Ok(path)
@@ -549,16 +553,16 @@ fn write_traces(
     for &i in samples {
         let case = crate::sampling::draw_case(campaign, i);
         // A sample that is not a physical vehicle is an `invalid` row of the campaign, not an error.
-        if let Err(e) = crate::plant::Plant::new(case.plant) {
+        if let Err(e) = crate::model::plant::Plant::new(case.plant) {
             eprintln!("note: sample {i} has no time series in {file}: its sampled plant is invalid ({e})");
             continue;
         }
         let flights = super::single::fly_all(campaign, &case.plant, &case.scenario)?;
-        let runs: Vec<(&str, &[crate::sim::TraceRow])> = flights
+        let runs: Vec<(&str, &[crate::simulation::flight::TraceRow])> = flights
             .iter()
             .map(|f| (f.controller.as_str(), f.trace.as_slice()))
             .collect();
-        let mut df = output::frames::timeseries(&runs).map_err(runtime)?;
+        let mut df = results::frames::timeseries(&runs).map_err(runtime)?;
         let n = df.height();
         df.insert_column(0, Column::new("sample".into(), vec![i; n]))
             .map_err(runtime)?;

@@ -1,4 +1,4 @@
-//! Command-line interface: clap types only. Each subcommand's work lives in [`crate::commands`].
+//! Command-line interface: clap types only. Each subcommand's work lives in [`crate::cli`].
 //!
 //! Exit codes: 0 success; 1 a threshold check failed (or was inconclusive when told to fail);
 //! 2 usage or input error (bad arguments, invalid campaign, unreadable inputs); 3 a runtime failure

@@ -11,9 +11,9 @@ use anyhow::{Context, anyhow};
 use super::run::{chunk_count, finalize, write_manifest};
 use super::{CliError, input, runtime};
 use crate::campaign::Campaign;
-use crate::cli::MergeArgs;
-use crate::output::manifest::Manifest;
-use crate::output::parquet;
+use crate::cli::args::MergeArgs;
+use crate::results::manifest::Manifest;
+use crate::results::parquet;
 
 pub fn run(args: &MergeArgs) -> Result<ExitCode, CliError> {
     let first = &args.dirs[0];
@@ -85,7 +85,7 @@ pub fn run(args: &MergeArgs) -> Result<ExitCode, CliError> {
         )));
     }
     let out = args.out.clone().unwrap_or_else(|| args.reports.join(&campaign.name));
-    crate::output::write_bytes_atomic(&out.join("campaign.toml"), text.as_bytes()).map_err(runtime)?;
+    crate::results::write_bytes_atomic(&out.join("campaign.toml"), text.as_bytes()).map_err(runtime)?;
     let mut manifest = manifests[0].clone();
     manifest.runs = manifests.iter().flat_map(|m| m.runs.clone()).collect();
     let paths: Vec<PathBuf> = chunks.into_values().collect();

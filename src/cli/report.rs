@@ -6,7 +6,7 @@ use std::process::ExitCode;
 use anyhow::anyhow;
 
 use super::{CliError, input, runtime};
-use crate::cli::ReportArgs;
+use crate::cli::args::ReportArgs;
 
 pub fn run(args: &ReportArgs) -> Result<ExitCode, CliError> {
     for f in ["campaign.toml", "manifest.json", "samples.parquet", "summary.parquet"] {

@@ -1,0 +1,6 @@
+//! The physical model: a quadrotor's parameters ([`vehicle`]), the 6-DOF plant ([`plant`]) and the
+//! scenario it flies ([`scenario`]). Knows nothing of controllers, campaigns or files.
+
+pub mod plant;
+pub mod scenario;
+pub mod vehicle;
