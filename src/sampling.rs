@@ -4,8 +4,7 @@
 //! index, so a sample's draws do not depend on thread count, shard split or order.
 //!
 //! Each uncertain parameter gets one dimension of a uniform vector u in (0, 1)^d, in the order of
-//! [`crate::campaign::uncertainty::PARAMETERS`] (then the payload, then the choice of failing
-//! motors), and its value is the distribution's quantile at u_d.
+//! [`crate::model::parameters::PARAMETERS`] (then the choice of failing motors), and its value is the distribution's quantile at u_d.
 
 use rand::RngExt;
 use rand::SeedableRng;
@@ -14,7 +13,8 @@ use rand_distr::Open01;
 use serde::{Deserialize, Serialize};
 
 use crate::campaign::Campaign;
-use crate::campaign::uncertainty::{Target, choice_index};
+use crate::campaign::uncertainty::choice_index;
+use crate::model::parameters::Target;
 use crate::model::scenario::{FaultEvent, Scenario};
 use crate::model::vehicle::{MOTORS, VehicleParams};
 
@@ -137,7 +137,7 @@ pub fn draw_case(campaign: &Campaign, index: u64) -> SampledCase {
             p.distribution.quantile(0.5)
         };
         match p.def.target {
-            Target::Vehicle(field) => field.set(&mut plant, value),
+            Target::Vehicle { set, .. } => set(&mut plant, value),
             Target::FaultGamma(i) => fault_gamma[i] = Some(value),
             Target::FaultTime => fault_time = Some(value),
             Target::InitialAngle(i) => initial.euler[i] = value.to_radians(),
@@ -148,7 +148,7 @@ pub fn draw_case(campaign: &Campaign, index: u64) -> SampledCase {
     }
     let mut payload = None;
     if let Some(size) = unc.payload_size {
-        plant = with_payload(&plant, payload_mass, payload_pos, size);
+        plant = plant.with_payload(payload_mass, payload_pos, size);
         payload = Some([payload_mass, payload_pos[0], payload_pos[1], payload_pos[2]]);
     }
 
@@ -194,33 +194,6 @@ pub fn draw_case(campaign: &Campaign, index: u64) -> SampledCase {
     }
 }
 
-/// The vehicle `base` carrying a payload of mass `m_p` (kg) centred at `r_p` (m, body frame), a
-/// uniform box of dimensions `size` (m): mass adds, the CoG is the mass-weighted mean, and the
-/// inertia about the origin adds the box's own inertia and its parallel-axis term
-/// m_p (|r_p|^2 I - r_p r_p^T) (products of inertia included).
-pub fn with_payload(base: &VehicleParams, m_p: f64, r_p: [f64; 3], size: [f64; 3]) -> VehicleParams {
-    use nalgebra::{Matrix3, Vector3};
-    let r = Vector3::from(r_p);
-    let [a, b, c] = size;
-    let own = Matrix3::from_diagonal(&Vector3::new(b * b + c * c, a * a + c * c, a * a + b * b)) * (m_p / 12.0);
-    let i_o = base.inertia() + own + m_p * (r.norm_squared() * Matrix3::identity() - r * r.transpose());
-    let m = base.mass + m_p;
-    let r_g = (base.r_g() * base.mass + r * m_p) / m;
-    VehicleParams {
-        mass: m,
-        ixx: i_o[(0, 0)],
-        iyy: i_o[(1, 1)],
-        izz: i_o[(2, 2)],
-        ixy: i_o[(0, 1)],
-        ixz: i_o[(0, 2)],
-        iyz: i_o[(1, 2)],
-        x_g: r_g.x,
-        y_g: r_g.y,
-        z_g: r_g.z,
-        ..*base
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -246,20 +219,5 @@ mod tests {
         assert_ne!(sample_seed(1, 0), sample_seed(1, 1));
         assert_ne!(sample_seed(1, 0), sample_seed(2, 0));
         assert_eq!(sample_seed(7, 42), sample_seed(7, 42));
-    }
-
-    #[test]
-    fn payload_model_follows_the_parallel_axis_theorem() {
-        let base = VehicleParams::paper_nominal();
-        let v = with_payload(&base, 0.5, [0.05, -0.02, 0.1], [0.0, 0.0, 0.0]);
-        assert!((v.mass - 2.0).abs() < 1e-15);
-        assert!((v.x_g - 0.5 * 0.05 / 2.0).abs() < 1e-15 && (v.z_g - 0.5 * 0.1 / 2.0).abs() < 1e-15);
-        // I_xx gains m (y^2 + z^2), I_xy (tensor element) gains -m x y.
-        assert!((v.ixx - (0.025 + 0.5 * (0.02f64.powi(2) + 0.1f64.powi(2)))).abs() < 1e-15);
-        assert!((v.ixy - (-0.5 * 0.05 * -0.02)).abs() < 1e-15);
-        v.validate().unwrap();
-        // A box adds its own inertia.
-        let w = with_payload(&base, 0.5, [0.0; 3], [0.3, 0.3, 0.05]);
-        assert!((w.izz - (0.04 + 0.5 / 12.0 * (0.09 + 0.09))).abs() < 1e-15);
     }
 }

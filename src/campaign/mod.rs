@@ -12,11 +12,12 @@ use nalgebra::{Vector3, Vector4};
 
 use crate::control::ControllerSettings;
 use crate::control::mrac::MracSettings;
+use crate::model::parameters::{self, Parameter, Target};
 use crate::model::scenario::{Boundedness, CommandStep, FaultEvent, InitialConditions, Limits, Scenario};
 use crate::model::vehicle::{MOTORS, VehicleParams};
 use crate::sampling::{SOBOL_MAX_SAMPLES, SamplingMethod};
 use spec::{CampaignSpec, ScenarioSpec};
-use uncertainty::{Distribution, ParamDef, Target, UncertaintySpec, check_support};
+use uncertainty::{Distribution, UncertaintySpec, check_support};
 
 /// A campaign file that cannot be used.
 #[derive(Debug, thiserror::Error)]
@@ -72,16 +73,16 @@ pub struct NamedController {
 }
 
 /// An uncertain parameter and its validated distribution.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone)]
 pub struct UncertainParam {
-    pub def: ParamDef,
+    pub def: &'static Parameter,
     pub distribution: Distribution,
 }
 
 /// The validated `[uncertainty]` table.
-#[derive(Debug, Clone, PartialEq, Default)]
+#[derive(Debug, Clone, Default)]
 pub struct Uncertainty {
-    /// In the order of [`uncertainty::PARAMETERS`], then the payload parameters.
+    /// In the order of [`parameters::PARAMETERS`].
     pub parameters: Vec<UncertainParam>,
     /// Sets of failing motors (1-based) and their cumulative probabilities.
     pub fault_motors: Option<(Vec<Vec<usize>>, Vec<f64>)>,
@@ -107,7 +108,7 @@ impl Uncertainty {
 }
 
 /// A validated campaign.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone)]
 pub struct Campaign {
     /// The file as parsed, with every default filled in (written out as `campaign.toml`).
     pub spec: CampaignSpec,
@@ -739,10 +740,9 @@ fn uncertainty_from_spec(
     scenario: &Scenario,
     plant: &VehicleParams,
 ) -> Result<Uncertainty, Invalid> {
-    use uncertainty::{PARAMETERS, PAYLOAD_PARAMETERS};
     for key in spec.parameters.keys() {
-        if !PARAMETERS.iter().any(|p| p.key == key) {
-            let allowed: Vec<&str> = PARAMETERS.iter().map(|p| p.key).collect();
+        if !parameters::uncertainty_keys().any(|p| p.key == key) {
+            let allowed: Vec<&str> = parameters::uncertainty_keys().map(|p| p.key).collect();
             return Err(Invalid::new(
                 format!("uncertainty.{key}"),
                 key,
@@ -753,8 +753,8 @@ fn uncertainty_from_spec(
             ));
         }
     }
-    let mut parameters = Vec::new();
-    for def in PARAMETERS {
+    let mut params = Vec::new();
+    for def in parameters::uncertainty_keys() {
         let Some(dspec) = spec.parameters.get(def.key) else {
             continue;
         };
@@ -762,7 +762,7 @@ fn uncertainty_from_spec(
         let distribution = Distribution::from_spec(dspec, &path, def.unit)?;
         check_support(def, &path, &distribution, dspec)?;
         let (lo, hi) = distribution.support();
-        if def.target == Target::FaultTime && hi > scenario.duration_s {
+        if matches!(def.target, Target::FaultTime) && hi > scenario.duration_s {
             return Err(Invalid::new(
                 format!("{path}.high"),
                 hi,
@@ -772,14 +772,14 @@ fn uncertainty_from_spec(
                 ),
             ));
         }
-        if def.target == Target::Vehicle(uncertainty::VehicleField::TauMotor) && lo <= 0.0 {
+        if def.key == "tau_motor" && lo <= 0.0 {
             return Err(Invalid::new(
                 path.clone(),
                 "",
                 "a motor time constant that can come arbitrarily close to 0 s cannot keep scenario.dt_s at a tenth of it: bound it below (truncated_normal, uniform or beta)",
             ));
         }
-        if def.target == Target::Vehicle(uncertainty::VehicleField::TauMotor) && scenario.dt_s > lo / 10.0 {
+        if def.key == "tau_motor" && scenario.dt_s > lo / 10.0 {
             return Err(Invalid::new(
                 format!("{path}.low"),
                 lo,
@@ -789,7 +789,7 @@ fn uncertainty_from_spec(
                 ),
             ));
         }
-        if def.target == Target::InitialAngle(2) && (lo <= -90.0 || hi >= 90.0) {
+        if matches!(def.target, Target::InitialAngle(2)) && (lo <= -90.0 || hi >= 90.0) {
             return Err(Invalid::new(
                 path.clone(),
                 format!("[{lo}, {hi}]"),
@@ -806,14 +806,15 @@ fn uncertainty_from_spec(
                 ));
             }
         }
-        parameters.push(UncertainParam {
-            def: *def,
-            distribution,
-        });
+        params.push(UncertainParam { def, distribution });
     }
     let mut payload_size = None;
     if let Some(payload) = &spec.payload {
-        for key in ["mass", "ixx", "iyy", "izz", "ixy", "ixz", "iyz", "x_g", "y_g", "z_g"] {
+        for key in parameters::PARAMETERS
+            .iter()
+            .filter(|p| p.payload_derived)
+            .map(|p| p.key)
+        {
             if spec.parameters.contains_key(key) {
                 return Err(Invalid::new(
                     format!("uncertainty.{key}"),
@@ -831,10 +832,7 @@ fn uncertainty_from_spec(
                 ));
             }
         }
-        for (def, dspec) in PAYLOAD_PARAMETERS
-            .iter()
-            .zip([&payload.mass, &payload.x, &payload.y, &payload.z])
-        {
+        for (def, dspec) in parameters::payload_parameters().zip([&payload.mass, &payload.x, &payload.y, &payload.z]) {
             let path = format!("uncertainty.{}", def.key);
             let distribution = Distribution::from_spec(dspec, &path, def.unit)?;
             check_support(def, &path, &distribution, dspec)?;
@@ -851,10 +849,7 @@ fn uncertainty_from_spec(
                     ));
                 }
             }
-            parameters.push(UncertainParam {
-                def: *def,
-                distribution,
-            });
+            params.push(UncertainParam { def, distribution });
         }
         payload_size = Some(payload.size);
     }
@@ -908,7 +903,7 @@ fn uncertainty_from_spec(
         ));
     }
     Ok(Uncertainty {
-        parameters,
+        parameters: params,
         fault_motors,
         payload_size,
     })

@@ -19,7 +19,10 @@ pub struct CampaignSpec {
     pub design: VehicleParams,
     /// The vehicle that flies (Table 1 "true values" by default, field by field). Sampled
     /// uncertainties replace its entries sample by sample; `simulate` flies it as given.
-    #[serde(default = "VehicleParams::paper_true", with = "crate::model::vehicle::PlantTable")]
+    #[serde(
+        default = "VehicleParams::paper_true",
+        with = "crate::model::parameters::plant_table"
+    )]
     pub plant: VehicleParams,
     #[serde(default)]
     pub scenario: ScenarioSpec,

@@ -9,6 +9,7 @@ use serde::{Deserialize, Serialize};
 use statrs::distribution::{Beta, ContinuousCDF, Normal};
 
 use super::Invalid;
+use crate::model::parameters::Parameter;
 
 /// A distribution as the campaign file writes it: `{ dist = "normal", mean = 1.9, sd = 0.1 }`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -84,186 +85,10 @@ pub struct UncertaintySpec {
     pub fault_motors: Option<FaultMotorsSpec>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub payload: Option<PayloadSpec>,
-    /// Parameter key (see [`PARAMETERS`]) to distribution.
+    /// Parameter key (see [`crate::model::parameters::PARAMETERS`]) to distribution.
     #[serde(flatten)]
     pub parameters: BTreeMap<String, DistributionSpec>,
 }
-
-/// What a sampled value sets.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Target {
-    /// A field of the plant's [`crate::model::vehicle::VehicleParams`].
-    Vehicle(VehicleField),
-    /// Effectiveness motor i (0-based) drops to at the fault.
-    FaultGamma(usize),
-    /// Time of the fault (s).
-    FaultTime,
-    /// Initial Euler angle i (deg) or body rate i (deg/s).
-    InitialAngle(usize),
-    InitialRate(usize),
-    /// Payload mass (kg) and position component i (m).
-    PayloadMass,
-    PayloadPosition(usize),
-}
-
-/// The vehicle fields a campaign can sample.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum VehicleField {
-    Mass,
-    Ixx,
-    Iyy,
-    Izz,
-    Ixy,
-    Ixz,
-    Iyz,
-    XG,
-    YG,
-    ZG,
-    KFu,
-    KFv,
-    KFw,
-    KMp,
-    KMq,
-    KMr,
-    ArmLength,
-    KT,
-    KQ,
-    TauMotor,
-    MaxRotorSpeed,
-}
-
-impl VehicleField {
-    pub fn set(self, p: &mut crate::model::vehicle::VehicleParams, v: f64) {
-        use VehicleField::*;
-        match self {
-            Mass => p.mass = v,
-            Ixx => p.ixx = v,
-            Iyy => p.iyy = v,
-            Izz => p.izz = v,
-            Ixy => p.ixy = v,
-            Ixz => p.ixz = v,
-            Iyz => p.iyz = v,
-            XG => p.x_g = v,
-            YG => p.y_g = v,
-            ZG => p.z_g = v,
-            KFu => p.k_f_u = v,
-            KFv => p.k_f_v = v,
-            KFw => p.k_f_w = v,
-            KMp => p.k_m_p = v,
-            KMq => p.k_m_q = v,
-            KMr => p.k_m_r = v,
-            ArmLength => p.arm_length = v,
-            KT => p.k_t = v,
-            KQ => p.k_q = v,
-            TauMotor => p.tau_motor = v,
-            MaxRotorSpeed => p.max_rotor_speed = v,
-        }
-    }
-}
-
-/// A parameter a campaign can sample.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct ParamDef {
-    /// Key under `[uncertainty]`.
-    pub key: &'static str,
-    pub unit: &'static str,
-    pub target: Target,
-    /// Allowed values: `low <= v <= high`, strict where `*_open`.
-    pub low: f64,
-    pub low_open: bool,
-    pub high: f64,
-}
-
-const INF: f64 = f64::INFINITY;
-
-macro_rules! param {
-    ($key:literal, $unit:literal, $target:expr, $low:expr, $open:expr, $high:expr) => {
-        ParamDef {
-            key: $key,
-            unit: $unit,
-            target: $target,
-            low: $low,
-            low_open: $open,
-            high: $high,
-        }
-    };
-}
-
-/// Every parameter a campaign can sample, in the order dimensions are assigned.
-pub const PARAMETERS: &[ParamDef] = {
-    use Target::*;
-    use VehicleField::*;
-    &[
-        param!("mass", "kg", Vehicle(Mass), 0.0, true, INF),
-        param!("ixx", "kg m^2", Vehicle(Ixx), 0.0, true, INF),
-        param!("iyy", "kg m^2", Vehicle(Iyy), 0.0, true, INF),
-        param!("izz", "kg m^2", Vehicle(Izz), 0.0, true, INF),
-        param!("ixy", "kg m^2", Vehicle(Ixy), -INF, false, INF),
-        param!("ixz", "kg m^2", Vehicle(Ixz), -INF, false, INF),
-        param!("iyz", "kg m^2", Vehicle(Iyz), -INF, false, INF),
-        param!("x_g", "m", Vehicle(XG), -INF, false, INF),
-        param!("y_g", "m", Vehicle(YG), -INF, false, INF),
-        param!("z_g", "m", Vehicle(ZG), -INF, false, INF),
-        param!("k_f_u", "N s^2/m^2", Vehicle(KFu), 0.0, false, INF),
-        param!("k_f_v", "N s^2/m^2", Vehicle(KFv), 0.0, false, INF),
-        param!("k_f_w", "N s^2/m^2", Vehicle(KFw), 0.0, false, INF),
-        param!("k_m_p", "N m s^2/rad^2", Vehicle(KMp), 0.0, false, INF),
-        param!("k_m_q", "N m s^2/rad^2", Vehicle(KMq), 0.0, false, INF),
-        param!("k_m_r", "N m s^2/rad^2", Vehicle(KMr), 0.0, false, INF),
-        param!("arm_length", "m", Vehicle(ArmLength), 0.0, true, INF),
-        param!("k_t", "N s^2/rad^2", Vehicle(KT), 0.0, true, INF),
-        param!("k_q", "N m s^2/rad^2", Vehicle(KQ), 0.0, true, INF),
-        param!("tau_motor", "s", Vehicle(TauMotor), 0.0, true, INF),
-        param!("max_rotor_speed", "rad/s", Vehicle(MaxRotorSpeed), 0.0, true, INF),
-        param!(
-            "gamma_1",
-            "effectiveness after the fault",
-            FaultGamma(0),
-            0.0,
-            false,
-            1.0
-        ),
-        param!(
-            "gamma_2",
-            "effectiveness after the fault",
-            FaultGamma(1),
-            0.0,
-            false,
-            1.0
-        ),
-        param!(
-            "gamma_3",
-            "effectiveness after the fault",
-            FaultGamma(2),
-            0.0,
-            false,
-            1.0
-        ),
-        param!(
-            "gamma_4",
-            "effectiveness after the fault",
-            FaultGamma(3),
-            0.0,
-            false,
-            1.0
-        ),
-        param!("fault_time", "s", FaultTime, 0.0, false, INF),
-        param!("phi0", "deg", InitialAngle(0), -89.0, false, 89.0),
-        param!("theta0", "deg", InitialAngle(1), -89.0, false, 89.0),
-        param!("psi0", "deg", InitialAngle(2), -90.0, true, 90.0),
-        param!("p0", "deg/s", InitialRate(0), -INF, false, INF),
-        param!("q0", "deg/s", InitialRate(1), -INF, false, INF),
-        param!("r0", "deg/s", InitialRate(2), -INF, false, INF),
-    ]
-};
-
-/// Payload parameters, keyed `payload.<name>`.
-pub const PAYLOAD_PARAMETERS: &[ParamDef] = &[
-    param!("payload.mass", "kg", Target::PayloadMass, 0.0, false, INF),
-    param!("payload.x", "m", Target::PayloadPosition(0), -INF, false, INF),
-    param!("payload.y", "m", Target::PayloadPosition(1), -INF, false, INF),
-    param!("payload.z", "m", Target::PayloadPosition(2), -INF, false, INF),
-];
 
 /// A validated distribution, ready to map uniforms to values.
 #[derive(Debug, Clone, PartialEq)]
@@ -559,23 +384,13 @@ pub fn choice_index(cumulative: &[f64], u: f64) -> usize {
 }
 
 /// Checks a distribution's support against the parameter's allowed range.
-pub fn check_support(def: &ParamDef, path: &str, dist: &Distribution, spec: &DistributionSpec) -> Result<(), Invalid> {
+pub fn check_support(def: &Parameter, path: &str, dist: &Distribution, spec: &DistributionSpec) -> Result<(), Invalid> {
     let (lo, hi) = dist.support();
-    let low_ok = if def.low_open { lo > def.low } else { lo >= def.low };
-    let high_ok = hi <= def.high;
-    if low_ok && high_ok {
+    if def.range.admits(lo, hi) {
         return Ok(());
     }
-    let range = format!(
-        "{}{}, {}]",
-        if def.low_open { "(" } else { "[" },
-        def.low,
-        if def.high.is_finite() {
-            def.high.to_string()
-        } else {
-            "inf".into()
-        }
-    );
+    let low_ok = def.range.admits_low(lo);
+    let range = def.range;
     let hint = match spec {
         DistributionSpec::Normal { .. } => {
             "; a normal distribution is unbounded: use truncated_normal with bounds inside the range (or lognormal for a positive quantity)"
@@ -701,7 +516,7 @@ mod tests {
 
     #[test]
     fn supports_are_checked_against_the_parameter_range() {
-        let mass = PARAMETERS.iter().find(|p| p.key == "mass").unwrap();
+        let mass = crate::model::parameters::by_key("mass").unwrap();
         let spec = DistributionSpec::Normal { mean: 1.9, sd: 0.1 };
         let e = check_support(
             mass,
@@ -711,7 +526,7 @@ mod tests {
         )
         .unwrap_err();
         assert!(e.allowed.contains("truncated_normal"), "{}", e.allowed);
-        let g = PARAMETERS.iter().find(|p| p.key == "gamma_1").unwrap();
+        let g = crate::model::parameters::by_key("gamma_1").unwrap();
         let spec = DistributionSpec::Uniform { low: 0.5, high: 1.1 };
         let e = check_support(
             g,
@@ -746,7 +561,7 @@ mod tests {
     #[test]
     fn truncated_normal_bounds_are_the_written_ones_to_the_bit() {
         // (0 - 0.7) / 0.15 * 0.15 + 0.7 rounds to -1.1e-16: the support must still be [0, 1].
-        let g = PARAMETERS.iter().find(|p| p.key == "gamma_1").unwrap();
+        let g = crate::model::parameters::by_key("gamma_1").unwrap();
         let spec = DistributionSpec::TruncatedNormal {
             mean: 0.7,
             sd: 0.15,
@@ -784,7 +599,7 @@ mod tests {
             assert!(e.allowed.contains("finite"), "{}", e.allowed);
         }
         // exp underflows to a massless vehicle: the support check catches it, naming mu.
-        let mass = PARAMETERS.iter().find(|p| p.key == "mass").unwrap();
+        let mass = crate::model::parameters::by_key("mass").unwrap();
         let spec = DistributionSpec::Lognormal { mu: -800.0, sigma: 0.1 };
         let d = Distribution::from_spec(&spec, "uncertainty.mass", "kg").unwrap();
         let e = check_support(mass, "uncertainty.mass", &d, &spec).unwrap_err();

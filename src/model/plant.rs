@@ -18,7 +18,8 @@
 
 use nalgebra::{Matrix3, Matrix4, Matrix6, SVector, Vector3, Vector4, Vector6};
 
-use crate::model::vehicle::{MOTORS, ParamError, VehicleParams};
+use crate::model::parameters::ParamError;
+use crate::model::vehicle::{MOTORS, VehicleParams};
 use crate::numerics::small::{put, rows};
 
 /// Number of plant states: position (3), body velocity (3), quaternion (4), body rates (3), motor

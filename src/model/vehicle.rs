@@ -1,10 +1,10 @@
 //! Physical parameters of one quadrotor: the numbers the plant is built from and the controllers are
-//! designed on. Pure data with validation; knows nothing of dynamics, controllers or files.
+//! designed on. Pure data; knows nothing of dynamics, controllers or files. Each scalar field has an
+//! entry in the parameter registry ([`super::parameters`]), which validates the values and reads
+//! and writes them as the campaign file's `[design]` and `[plant]` tables.
 //!
 //! All values are SI. The units of Table 1 of the paper are wrong in several rows (see
 //! `docs/model.md`, erratum E1); the units documented here are the correct ones.
-
-use serde::{Deserialize, Serialize};
 
 /// Number of motors (X configuration).
 pub const MOTORS: usize = 4;
@@ -14,8 +14,7 @@ pub const MOTORS: usize = 4;
 /// Inertia is about the body-frame origin (the geometric centre of the airframe, where the arms
 /// cross), not about the centre of gravity: this is the form of the paper's eq. 9. The products of
 /// inertia are tensor elements (`ixy = -∫ x y dm`); the paper assumes them zero.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, default)]
+#[derive(Debug, Clone, Copy, PartialEq)]
 pub struct VehicleParams {
     /// Mass m (kg).
     pub mass: f64,
@@ -70,48 +69,6 @@ impl Default for VehicleParams {
     fn default() -> Self {
         Self::paper_nominal()
     }
-}
-
-/// The `[plant]` table's form of [`VehicleParams`]: the same fields, but every field the table
-/// omits comes from Table 1's true values (`[design]` omissions come from the initial values).
-/// Used through `#[serde(with = "PlantTable")]`.
-#[derive(Serialize, Deserialize)]
-#[serde(remote = "VehicleParams", deny_unknown_fields, default = "VehicleParams::paper_true")]
-pub struct PlantTable {
-    pub mass: f64,
-    pub ixx: f64,
-    pub iyy: f64,
-    pub izz: f64,
-    pub ixy: f64,
-    pub ixz: f64,
-    pub iyz: f64,
-    pub x_g: f64,
-    pub y_g: f64,
-    pub z_g: f64,
-    pub k_f_u: f64,
-    pub k_f_v: f64,
-    pub k_f_w: f64,
-    pub k_m_p: f64,
-    pub k_m_q: f64,
-    pub k_m_r: f64,
-    pub arm_length: f64,
-    pub k_t: f64,
-    pub k_q: f64,
-    pub tau_motor: f64,
-    pub max_rotor_speed: f64,
-    pub gravity: f64,
-    pub gamma: [f64; MOTORS],
-}
-
-/// A parameter outside the range the model is defined for.
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
-#[error("{field} = {value}: {allowed}")]
-pub struct ParamError {
-    /// Field name as it appears in the TOML table (e.g. `mass`).
-    pub field: String,
-    pub value: f64,
-    /// What is allowed, with units.
-    pub allowed: String,
 }
 
 impl VehicleParams {
@@ -212,105 +169,31 @@ impl VehicleParams {
         self.inertia() - self.mass * (r.norm_squared() * nalgebra::Matrix3::identity() - r * r.transpose())
     }
 
-    /// Checks every parameter against the range the model is defined for. Errors name the field as
-    /// the TOML table spells it and say what is allowed.
-    pub fn validate(&self) -> Result<(), ParamError> {
-        let positive = |field: &str, value: f64, unit: &str| -> Result<(), ParamError> {
-            if value.is_finite() && value > 0.0 {
-                Ok(())
-            } else {
-                Err(ParamError {
-                    field: field.into(),
-                    value,
-                    allowed: format!("must be a finite number > 0 ({unit})"),
-                })
-            }
-        };
-        let non_negative = |field: &str, value: f64, unit: &str| -> Result<(), ParamError> {
-            if value.is_finite() && value >= 0.0 {
-                Ok(())
-            } else {
-                Err(ParamError {
-                    field: field.into(),
-                    value,
-                    allowed: format!("must be a finite number >= 0 ({unit})"),
-                })
-            }
-        };
-        let finite = |field: &str, value: f64, unit: &str| -> Result<(), ParamError> {
-            if value.is_finite() {
-                Ok(())
-            } else {
-                Err(ParamError {
-                    field: field.into(),
-                    value,
-                    allowed: format!("must be a finite number ({unit})"),
-                })
-            }
-        };
-        positive("mass", self.mass, "kg")?;
-        positive("ixx", self.ixx, "kg m^2")?;
-        positive("iyy", self.iyy, "kg m^2")?;
-        positive("izz", self.izz, "kg m^2")?;
-        finite("ixy", self.ixy, "kg m^2")?;
-        finite("ixz", self.ixz, "kg m^2")?;
-        finite("iyz", self.iyz, "kg m^2")?;
-        for (field, value) in [("x_g", self.x_g), ("y_g", self.y_g), ("z_g", self.z_g)] {
-            finite(field, value, "m")?;
-            if value.abs() >= self.arm_length {
-                return Err(ParamError {
-                    field: field.into(),
-                    value,
-                    allowed: format!("|{field}| must be below the arm length {} m", self.arm_length),
-                });
-            }
+    /// The vehicle carrying a payload of mass `m_p` (kg) centred at `r_p` (m, body frame), a
+    /// uniform box of dimensions `size` (m): mass adds, the CoG is the mass-weighted mean, and the
+    /// inertia about the origin adds the box's own inertia and its parallel-axis term
+    /// m_p (|r_p|^2 I - r_p r_p^T) (products of inertia included).
+    pub fn with_payload(&self, m_p: f64, r_p: [f64; 3], size: [f64; 3]) -> VehicleParams {
+        use nalgebra::{Matrix3, Vector3};
+        let r = Vector3::from(r_p);
+        let [a, b, c] = size;
+        let own = Matrix3::from_diagonal(&Vector3::new(b * b + c * c, a * a + c * c, a * a + b * b)) * (m_p / 12.0);
+        let i_o = self.inertia() + own + m_p * (r.norm_squared() * Matrix3::identity() - r * r.transpose());
+        let m = self.mass + m_p;
+        let r_g = (self.r_g() * self.mass + r * m_p) / m;
+        VehicleParams {
+            mass: m,
+            ixx: i_o[(0, 0)],
+            iyy: i_o[(1, 1)],
+            izz: i_o[(2, 2)],
+            ixy: i_o[(0, 1)],
+            ixz: i_o[(0, 2)],
+            iyz: i_o[(1, 2)],
+            x_g: r_g.x,
+            y_g: r_g.y,
+            z_g: r_g.z,
+            ..*self
         }
-        for (field, value) in [("k_f_u", self.k_f_u), ("k_f_v", self.k_f_v), ("k_f_w", self.k_f_w)] {
-            non_negative(field, value, "N s^2/m^2")?;
-        }
-        for (field, value) in [("k_m_p", self.k_m_p), ("k_m_q", self.k_m_q), ("k_m_r", self.k_m_r)] {
-            non_negative(field, value, "N m s^2/rad^2")?;
-        }
-        positive("arm_length", self.arm_length, "m")?;
-        positive("k_t", self.k_t, "N s^2/rad^2")?;
-        positive("k_q", self.k_q, "N m s^2/rad^2")?;
-        positive("tau_motor", self.tau_motor, "s")?;
-        positive("max_rotor_speed", self.max_rotor_speed, "rad/s")?;
-        positive("gravity", self.gravity, "m/s^2")?;
-        for (i, &g) in self.gamma.iter().enumerate() {
-            if !(0.0..=1.0).contains(&g) {
-                return Err(ParamError {
-                    field: format!("gamma[{i}]"),
-                    value: g,
-                    allowed: "motor effectiveness must lie in [0, 1]".into(),
-                });
-            }
-        }
-        // The generalized mass matrix is positive definite exactly when the inertia about the centre
-        // of gravity is; an inertia about the origin too small for the CoG offset is unphysical.
-        let i_g = self.inertia_about_cog();
-        if i_g.cholesky().is_none() {
-            return Err(ParamError {
-                field: "ixx/iyy/izz".into(),
-                value: self.ixx.min(self.iyy).min(self.izz),
-                allowed: format!(
-                    "the inertia about the centre of gravity, I_O - m(|r_G|^2 I - r_G r_G^T), must be positive definite; \
-                     with mass {} kg and r_G = ({}, {}, {}) m it is not",
-                    self.mass, self.x_g, self.y_g, self.z_g
-                ),
-            });
-        }
-        // Triangle inequalities of a physical inertia tensor (about the CoG).
-        let ev = i_g.symmetric_eigenvalues();
-        let (a, b, c) = (ev[0], ev[1], ev[2]);
-        if a + b < c * (1.0 - 1e-12) || a + c < b * (1.0 - 1e-12) || b + c < a * (1.0 - 1e-12) {
-            return Err(ParamError {
-                field: "ixx/iyy/izz".into(),
-                value: c.max(a).max(b),
-                allowed: "principal moments of inertia must satisfy the triangle inequality (I1 + I2 >= I3)".into(),
-            });
-        }
-        Ok(())
     }
 }
 
@@ -330,6 +213,21 @@ mod tests {
         assert!((p.d_x() - 0.25 / 2f64.sqrt()).abs() < 1e-15);
         assert!((p.c_t() - 4.5e-8 / 1.3e-6).abs() < 1e-15);
         assert!((p.max_thrust() - 1.3e-6 * 2800.0 * 2800.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn payload_model_follows_the_parallel_axis_theorem() {
+        let base = VehicleParams::paper_nominal();
+        let v = base.with_payload(0.5, [0.05, -0.02, 0.1], [0.0, 0.0, 0.0]);
+        assert!((v.mass - 2.0).abs() < 1e-15);
+        assert!((v.x_g - 0.5 * 0.05 / 2.0).abs() < 1e-15 && (v.z_g - 0.5 * 0.1 / 2.0).abs() < 1e-15);
+        // I_xx gains m (y^2 + z^2), I_xy (tensor element) gains -m x y.
+        assert!((v.ixx - (0.025 + 0.5 * (0.02f64.powi(2) + 0.1f64.powi(2)))).abs() < 1e-15);
+        assert!((v.ixy - (-0.5 * 0.05 * -0.02)).abs() < 1e-15);
+        v.validate().unwrap();
+        // A box adds its own inertia.
+        let w = base.with_payload(0.5, [0.0; 3], [0.3, 0.3, 0.05]);
+        assert!((w.izz - (0.04 + 0.5 / 12.0 * (0.09 + 0.09))).abs() < 1e-15);
     }
 
     #[test]

@@ -8,6 +8,7 @@ use std::path::{Path, PathBuf};
 use super::ReportData;
 use super::analysis::{self, RMSE_CHANNELS};
 use super::plot::{self, Band, BarPanel, BoxPanel, ErrorBars, LinePanel, LineStyle, Marker, PointSet, Series};
+use crate::model::parameters;
 use crate::results::OutputError;
 
 /// A written figure, for the HTML report.
@@ -31,32 +32,11 @@ pub fn file_safe(name: &str) -> String {
         .collect()
 }
 
-/// Short label of a parameter column for axes (`mass_kg` -> `mass (kg)`).
+/// Axis label of a parameter column (`mass_kg` -> `mass (kg)`), from the parameter registry.
 pub fn parameter_label(column: &str) -> String {
-    const UNITS: [(&str, &str); 12] = [
-        ("_kg_m2", "kg m²"),
-        ("_kg", "kg"),
-        ("_n_s2_per_m2", "N s²/m²"),
-        ("_n_m_s2_per_rad2", "N m s²/rad²"),
-        ("_n_s2_per_rad2", "N s²/rad²"),
-        ("_rad_s", "rad/s"),
-        ("_deg_s", "deg/s"),
-        ("_deg", "deg"),
-        ("_s", "s"),
-        ("_m", "m"),
-        ("gamma_", ""),
-        ("", ""),
-    ];
-    for (suffix, unit) in UNITS {
-        if !suffix.is_empty() && suffix != "gamma_" && column.ends_with(suffix) {
-            return format!("{} ({unit})", &column[..column.len() - suffix.len()]);
-        }
-    }
-    if column.starts_with("gamma_") {
-        format!("{column} after the fault")
-    } else {
-        column.to_string()
-    }
+    parameters::by_column(column)
+        .map(|p| p.label())
+        .unwrap_or_else(|| column.to_string())
 }
 
 const DIVERGED: plotters::style::RGBColor = plotters::style::RGBColor(214, 39, 40);
@@ -596,6 +576,10 @@ fn col_index(col: &str) -> usize {
         .unwrap_or(0)
 }
 
-fn short_parameter(p: &str) -> String {
-    parameter_label(p).split(' ').next().unwrap_or(p).to_string()
+/// The campaign-file key of a parameter column, for short bar labels.
+fn short_parameter(column: &str) -> String {
+    parameters::by_column(column)
+        .map(|p| p.key)
+        .unwrap_or(column)
+        .to_string()
 }

@@ -1,6 +1,7 @@
 //! The per-sample table (`samples.parquet`): one row per (sample, controller setting), with the
-//! sample's seed, every parameter as the built plant holds it, the controller and its settings,
-//! the outcome and every metric. Column names are snake_case with unit suffixes.
+//! sample's seed, every parameter of the registry as the built plant and scenario hold it, the
+//! controller and its settings, the outcome and every metric. Column names are snake_case with
+//! unit suffixes.
 
 use polars::prelude::*;
 
@@ -8,51 +9,10 @@ use crate::campaign::NamedController;
 use crate::control::ControllerSettings;
 use crate::control::lqr::GainSource;
 use crate::control::mrac::{LvSource, RegressorStructure};
+use crate::model::parameters::{PARAMETERS, Parameter, Target};
 use crate::runner::{FlightOutcome, SampleResult};
 use crate::simulation::flight::RunResult;
 use crate::simulation::metrics::METRIC_COLUMNS;
-
-/// Reads one parameter of a vehicle.
-pub type ParamGetter = fn(&crate::model::vehicle::VehicleParams) -> f64;
-
-/// Plant parameter columns: (column name, accessor).
-pub const PLANT_COLUMNS: [(&str, ParamGetter); 21] = [
-    ("mass_kg", |p| p.mass),
-    ("ixx_kg_m2", |p| p.ixx),
-    ("iyy_kg_m2", |p| p.iyy),
-    ("izz_kg_m2", |p| p.izz),
-    ("ixy_kg_m2", |p| p.ixy),
-    ("ixz_kg_m2", |p| p.ixz),
-    ("iyz_kg_m2", |p| p.iyz),
-    ("x_g_m", |p| p.x_g),
-    ("y_g_m", |p| p.y_g),
-    ("z_g_m", |p| p.z_g),
-    ("k_f_u_n_s2_per_m2", |p| p.k_f_u),
-    ("k_f_v_n_s2_per_m2", |p| p.k_f_v),
-    ("k_f_w_n_s2_per_m2", |p| p.k_f_w),
-    ("k_m_p_n_m_s2_per_rad2", |p| p.k_m_p),
-    ("k_m_q_n_m_s2_per_rad2", |p| p.k_m_q),
-    ("k_m_r_n_m_s2_per_rad2", |p| p.k_m_r),
-    ("arm_length_m", |p| p.arm_length),
-    ("k_t_n_s2_per_rad2", |p| p.k_t),
-    ("k_q_n_m_s2_per_rad2", |p| p.k_q),
-    ("tau_motor_s", |p| p.tau_motor),
-    ("max_rotor_speed_rad_s", |p| p.max_rotor_speed),
-];
-
-/// Columns describing the sampled scenario (fault and initial state).
-pub const SCENARIO_COLUMNS: [&str; 10] = [
-    "gamma_1",
-    "gamma_2",
-    "gamma_3",
-    "gamma_4",
-    "fault_time_s",
-    "initial_phi_deg",
-    "initial_theta_deg",
-    "initial_psi_deg",
-    "initial_p_deg_s",
-    "initial_q_deg_s",
-];
 
 /// The settings of a controller as output columns (None where they do not apply).
 struct SettingsColumns {
@@ -109,12 +69,9 @@ pub fn samples_frame(controllers: &[NamedController], results: &[SampleResult]) 
     let mut m_lv = Vec::with_capacity(n);
     let mut m_reg = Vec::with_capacity(n);
     let mut m_proj = Vec::with_capacity(n);
-    let mut plant_cols: Vec<Vec<f64>> = (0..PLANT_COLUMNS.len()).map(|_| Vec::with_capacity(n)).collect();
-    let mut gammas: Vec<Vec<f64>> = (0..4).map(|_| Vec::with_capacity(n)).collect();
-    let mut fault_time: Vec<Option<f64>> = Vec::with_capacity(n);
+    let recorded: Vec<&Parameter> = PARAMETERS.iter().filter(|p| p.column.is_some()).collect();
+    let mut param_cols: Vec<Vec<Option<f64>>> = recorded.iter().map(|_| Vec::with_capacity(n)).collect();
     let mut fault_motors: Vec<String> = Vec::with_capacity(n);
-    let mut initial: Vec<Vec<f64>> = (0..6).map(|_| Vec::with_capacity(n)).collect();
-    let mut payload: Vec<Vec<Option<f64>>> = (0..4).map(|_| Vec::with_capacity(n)).collect();
     let mut outcome = Vec::with_capacity(n);
     let mut reason: Vec<Option<&str>> = Vec::with_capacity(n);
     let mut t_div: Vec<Option<f64>> = Vec::with_capacity(n);
@@ -135,15 +92,18 @@ pub fn samples_frame(controllers: &[NamedController], results: &[SampleResult]) 
         motors.dedup();
         let motors = motors.iter().map(|m| m.to_string()).collect::<Vec<_>>().join(",");
         let init = &case.scenario.initial;
-        let init_values = [
-            init.euler.x,
-            init.euler.y,
-            init.euler.z,
-            init.rates.x,
-            init.rates.y,
-            init.rates.z,
-        ]
-        .map(f64::to_degrees);
+        let values: Vec<Option<f64>> = recorded
+            .iter()
+            .map(|p| match p.target {
+                Target::Vehicle { get, .. } => Some(get(&case.plant)),
+                Target::FaultGamma(i) => Some(gamma_after[i]),
+                Target::FaultTime => first_fault,
+                Target::InitialAngle(i) => Some(init.euler[i].to_degrees()),
+                Target::InitialRate(i) => Some(init.rates[i].to_degrees()),
+                Target::PayloadMass => case.payload.map(|p| p[0]),
+                Target::PayloadPosition(i) => case.payload.map(|p| p[i + 1]),
+            })
+            .collect();
 
         for (c, flight) in controllers.iter().zip(&r.flights) {
             sample.push(case.index);
@@ -157,20 +117,10 @@ pub fn samples_frame(controllers: &[NamedController], results: &[SampleResult]) 
             m_lv.push(sc.l_v);
             m_reg.push(sc.regressor);
             m_proj.push(sc.projection);
-            for (col, (_, get)) in plant_cols.iter_mut().zip(PLANT_COLUMNS.iter()) {
-                col.push(get(&case.plant));
+            for (col, v) in param_cols.iter_mut().zip(&values) {
+                col.push(*v);
             }
-            for (i, col) in gammas.iter_mut().enumerate() {
-                col.push(gamma_after[i]);
-            }
-            fault_time.push(first_fault);
             fault_motors.push(motors.clone());
-            for (col, v) in initial.iter_mut().zip(init_values) {
-                col.push(v);
-            }
-            for (i, col) in payload.iter_mut().enumerate() {
-                col.push(case.payload.map(|p| p[i]));
-            }
             let (result, msg, invalid) = match flight {
                 FlightOutcome::Flown { result, panic } => (*result, panic.clone(), false),
                 FlightOutcome::Invalid(m) => (RunResult::panicked(), Some(m.clone()), true),
@@ -207,29 +157,24 @@ pub fn samples_frame(controllers: &[NamedController], results: &[SampleResult]) 
         Column::new("mrac_regressor".into(), m_reg),
         Column::new("mrac_projection_theta_max".into(), m_proj),
     ];
-    for ((name, _), col) in PLANT_COLUMNS.iter().zip(plant_cols) {
-        columns.push(Column::new((*name).into(), col));
-    }
-    for (i, col) in gammas.into_iter().enumerate() {
-        columns.push(Column::new(format!("gamma_{}", i + 1).into(), col));
-    }
-    columns.push(Column::new("fault_time_s".into(), fault_time));
-    columns.push(Column::new("fault_motors".into(), fault_motors));
-    for (name, col) in [
-        "initial_phi_deg",
-        "initial_theta_deg",
-        "initial_psi_deg",
-        "initial_p_deg_s",
-        "initial_q_deg_s",
-        "initial_r_deg_s",
-    ]
-    .iter()
-    .zip(initial)
-    {
-        columns.push(Column::new((*name).into(), col));
-    }
-    for (name, col) in PAYLOAD_COLUMNS.iter().zip(payload) {
-        columns.push(Column::new((*name).into(), col));
+    // Parameters in registry order; which motors failed (not a parameter) follows the fault time.
+    let mut fault_motors = Some(fault_motors);
+    for (p, col) in recorded.iter().zip(param_cols) {
+        let name = p.column.expect("recorded parameters have a column");
+        columns.push(if p.nullable() {
+            Column::new(name.into(), col)
+        } else {
+            Column::new(
+                name.into(),
+                col.into_iter().map(|v| v.expect("always set")).collect::<Vec<f64>>(),
+            )
+        });
+        if matches!(p.target, Target::FaultTime) {
+            columns.push(Column::new(
+                "fault_motors".into(),
+                fault_motors.take().expect("one fault time"),
+            ));
+        }
     }
     columns.push(Column::new("outcome".into(), outcome));
     columns.push(Column::new("divergence_reason".into(), reason));
@@ -245,52 +190,6 @@ pub fn samples_frame(controllers: &[NamedController], results: &[SampleResult]) 
     DataFrame::new_infer_height(columns)
 }
 
-/// Payload columns (null without the payload model).
-pub const PAYLOAD_COLUMNS: [&str; 4] = ["payload_mass_kg", "payload_x_m", "payload_y_m", "payload_z_m"];
-
-/// The column holding an uncertain parameter (`[uncertainty]` key) of a campaign.
-pub fn column_of(key: &str) -> Option<&'static str> {
-    Some(match key {
-        "mass" => "mass_kg",
-        "ixx" => "ixx_kg_m2",
-        "iyy" => "iyy_kg_m2",
-        "izz" => "izz_kg_m2",
-        "ixy" => "ixy_kg_m2",
-        "ixz" => "ixz_kg_m2",
-        "iyz" => "iyz_kg_m2",
-        "x_g" => "x_g_m",
-        "y_g" => "y_g_m",
-        "z_g" => "z_g_m",
-        "k_f_u" => "k_f_u_n_s2_per_m2",
-        "k_f_v" => "k_f_v_n_s2_per_m2",
-        "k_f_w" => "k_f_w_n_s2_per_m2",
-        "k_m_p" => "k_m_p_n_m_s2_per_rad2",
-        "k_m_q" => "k_m_q_n_m_s2_per_rad2",
-        "k_m_r" => "k_m_r_n_m_s2_per_rad2",
-        "arm_length" => "arm_length_m",
-        "k_t" => "k_t_n_s2_per_rad2",
-        "k_q" => "k_q_n_m_s2_per_rad2",
-        "tau_motor" => "tau_motor_s",
-        "max_rotor_speed" => "max_rotor_speed_rad_s",
-        "gamma_1" => "gamma_1",
-        "gamma_2" => "gamma_2",
-        "gamma_3" => "gamma_3",
-        "gamma_4" => "gamma_4",
-        "fault_time" => "fault_time_s",
-        "phi0" => "initial_phi_deg",
-        "theta0" => "initial_theta_deg",
-        "psi0" => "initial_psi_deg",
-        "p0" => "initial_p_deg_s",
-        "q0" => "initial_q_deg_s",
-        "r0" => "initial_r_deg_s",
-        "payload.mass" => "payload_mass_kg",
-        "payload.x" => "payload_x_m",
-        "payload.y" => "payload_y_m",
-        "payload.z" => "payload_z_m",
-        _ => return None,
-    })
-}
-
 /// Columns of the parameters a campaign samples (its random uncertain inputs, in dimension order):
 /// what sensitivity analyses and parameter plots use. Derived quantities (the payload model's
 /// mass, inertia and CoG) are in the table but are not inputs.
@@ -300,14 +199,6 @@ pub fn sampled_columns(campaign: &crate::campaign::Campaign) -> Vec<&'static str
         .parameters
         .iter()
         .filter(|p| p.distribution.is_random())
-        .filter_map(|p| column_of(p.def.key))
+        .filter_map(|p| p.def.column)
         .collect()
-}
-
-/// Names of the sampled-parameter columns (plant and scenario), for sensitivity analyses.
-pub fn parameter_columns() -> Vec<&'static str> {
-    let mut v: Vec<&str> = PLANT_COLUMNS.iter().map(|(n, _)| *n).collect();
-    v.extend(SCENARIO_COLUMNS);
-    v.push("initial_r_deg_s");
-    v
 }
