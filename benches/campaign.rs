@@ -5,7 +5,7 @@
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use quadmc::campaign::Campaign;
-use quadmc::runner::{Fleet, run_samples};
+use quadmc::runner::fly_samples;
 
 fn campaign_throughput(c: &mut Criterion) {
     let campaign = Campaign::load(std::path::Path::new(concat!(
@@ -13,15 +13,14 @@ fn campaign_throughput(c: &mut Criterion) {
         "/campaigns/motor_faults.toml"
     )))
     .unwrap();
-    let fleet = Fleet::new(&campaign).unwrap();
     let samples = 32u64;
     let mut group = c.benchmark_group("campaign_motor_faults");
     group.sample_size(10);
-    group.throughput(Throughput::Elements(samples * campaign.controllers.len() as u64));
+    group.throughput(Throughput::Elements(samples * campaign.controllers().len() as u64));
     for threads in [1usize, 2] {
         let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
         group.bench_function(format!("{threads}_threads"), |b| {
-            b.iter(|| pool.install(|| run_samples(&campaign, &fleet, 0..samples, &|| {})))
+            b.iter(|| pool.install(|| fly_samples(&campaign, 0..samples, &|| {})))
         });
     }
     group.finish();

@@ -8,7 +8,8 @@ use std::hint::black_box;
 use criterion::{Criterion, criterion_group, criterion_main};
 use nalgebra::{Vector3, Vector4};
 use quadmc::campaign::Campaign;
-use quadmc::control::{BuiltController, Controller, ControllerSettings, Mixer};
+use quadmc::control::controller::{Controller, Mixer};
+use quadmc::control::{BuiltController, ControllerSettings};
 use quadmc::model::plant::{Measurement, Plant};
 use quadmc::numerics::integrator::Rk4;
 use quadmc::simulation::flight::{ClosedLoopState, NoRecorder, closed_loop_derivative, simulate_built};
@@ -58,36 +59,35 @@ fn bench_controller<C: Controller>(c: &mut Criterion, name: &str, plant: &Plant,
 
 fn benches(c: &mut Criterion) {
     let campaign = campaign();
-    let plant = Plant::new(campaign.plant).unwrap();
-    let mixer = Mixer::new(&campaign.design);
-    for nc in &campaign.controllers {
-        let built = nc.settings.build(&campaign.design).unwrap();
-        match &built {
-            BuiltController::Lqr(l) => bench_controller(c, &nc.name, &plant, &mixer, l.as_ref()),
-            BuiltController::MracBlock(m) => bench_controller(c, &nc.name, &plant, &mixer, m.as_ref()),
-            BuiltController::MracDense(m) => bench_controller(c, &nc.name, &plant, &mixer, m.as_ref()),
+    let plant = Plant::new(*campaign.plant()).unwrap();
+    let mixer = campaign.mixer();
+    for nc in campaign.controllers() {
+        match &nc.built {
+            BuiltController::Lqr(l) => bench_controller(c, &nc.name, &plant, mixer, l.as_ref()),
+            BuiltController::MracBlock(m) => bench_controller(c, &nc.name, &plant, mixer, m.as_ref()),
+            BuiltController::MracDense(m) => bench_controller(c, &nc.name, &plant, mixer, m.as_ref()),
         }
     }
     // Full 20 s runs. The MRAC uses gamma = 0.1, which completes the scenario (the paper's 500
     // diverges within 3 s and would time a shortened run).
     let mut group = c.benchmark_group("simulation_20s");
     group.sample_size(20);
-    for nc in &campaign.controllers {
+    for nc in campaign.controllers() {
         let settings = match &nc.settings {
             ControllerSettings::Mrac(m) => {
                 ControllerSettings::Mrac(quadmc::control::mrac::MracSettings { gamma: 0.1, ..*m })
             }
             other => other.clone(),
         };
-        let built = settings.build(&campaign.design).unwrap();
-        let r = simulate_built(&plant, &mixer, &built, &campaign.scenario, &mut NoRecorder);
+        let built = settings.build(campaign.design()).unwrap();
+        let r = simulate_built(&plant, mixer, &built, campaign.scenario(), &mut NoRecorder);
         assert!(
             r.outcome.is_completed(),
             "{}: the benchmark must time a complete run",
             nc.name
         );
         group.bench_function(&nc.name, |b| {
-            b.iter(|| simulate_built(&plant, &mixer, &built, black_box(&campaign.scenario), &mut NoRecorder))
+            b.iter(|| simulate_built(&plant, mixer, &built, black_box(campaign.scenario()), &mut NoRecorder))
         });
     }
     group.finish();

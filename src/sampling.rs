@@ -10,32 +10,13 @@ use rand::RngExt;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rand_distr::Open01;
-use serde::{Deserialize, Serialize};
 
 use crate::campaign::Campaign;
-use crate::campaign::uncertainty::choice_index;
+use crate::campaign::distribution::choice_index;
+use crate::campaign::spec::SamplingMethod;
 use crate::model::parameters::Target;
 use crate::model::scenario::{FaultEvent, Scenario};
 use crate::model::vehicle::{MOTORS, VehicleParams};
-
-/// How the uniform vectors of the samples are laid out.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
-#[serde(rename_all = "snake_case")]
-pub enum SamplingMethod {
-    /// Independent uniforms from each sample's stream.
-    #[default]
-    Random,
-    /// Latin hypercube: in every dimension each of the N strata holds exactly one sample; the
-    /// strata are assigned by a keyed permutation of the sample index, the position inside the
-    /// stratum by the sample's stream.
-    LatinHypercube,
-    /// Owen-scrambled Sobol' points (Burley 2020, `sobol_burley`), point i for sample i; at most
-    /// 65 536 samples, balanced for powers of two.
-    Sobol,
-}
-
-/// Largest sample count the Sobol' design supports.
-pub const SOBOL_MAX_SAMPLES: u64 = 1 << 16;
 
 /// SplitMix64 finaliser: a bijective 64-bit mix (Steele, Lea and Flood 2014).
 pub fn splitmix64(x: u64) -> u64 {
@@ -100,21 +81,21 @@ pub struct SampledCase {
 
 /// Draws sample `index` of a campaign.
 pub fn draw_case(campaign: &Campaign, index: u64) -> SampledCase {
-    let seed = sample_seed(campaign.seed, index);
+    let seed = sample_seed(campaign.seed(), index);
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
-    let unc = &campaign.uncertainty;
+    let unc = &campaign.uncertainty();
     let n_dims = unc.dimensions();
     let mut u = vec![0.0; n_dims];
     for (d, slot) in u.iter_mut().enumerate() {
         let v: f64 = rng.sample(Open01);
-        *slot = match campaign.sampling {
+        *slot = match campaign.sampling() {
             SamplingMethod::Random => v,
             SamplingMethod::LatinHypercube => {
-                let key = splitmix64(campaign.seed ^ 0x4c48_535f_0000_0000 ^ d as u64);
-                (permute(index, campaign.design_samples, key) as f64 + v) / campaign.design_samples as f64
+                let key = splitmix64(campaign.seed() ^ 0x4c48_535f_0000_0000 ^ d as u64);
+                (permute(index, campaign.design_samples(), key) as f64 + v) / campaign.design_samples() as f64
             }
             SamplingMethod::Sobol => {
-                let s = sobol_burley::sample(index as u32, d as u32, (splitmix64(campaign.seed) >> 32) as u32) as f64;
+                let s = sobol_burley::sample(index as u32, d as u32, (splitmix64(campaign.seed()) >> 32) as u32) as f64;
                 // Points are f32 grid values k / 2^23 and can be 0: the offset keeps them inside
                 // (0, 1) without leaving their cell.
                 s + 0.5 / (1u64 << 24) as f64
@@ -122,10 +103,10 @@ pub fn draw_case(campaign: &Campaign, index: u64) -> SampledCase {
         };
     }
 
-    let mut plant = campaign.plant;
+    let mut plant = *campaign.plant();
     let mut fault_gamma = [None; MOTORS];
     let mut fault_time = None;
-    let mut initial = campaign.scenario.initial;
+    let mut initial = campaign.scenario().initial;
     let mut payload_mass = 0.0;
     let mut payload_pos = [0.0; 3];
     let mut d = 0;
@@ -152,7 +133,7 @@ pub fn draw_case(campaign: &Campaign, index: u64) -> SampledCase {
         payload = Some([payload_mass, payload_pos[0], payload_pos[1], payload_pos[2]]);
     }
 
-    let mut scenario = campaign.scenario.clone();
+    let mut scenario = campaign.scenario().clone();
     scenario.initial = initial;
     let mut fault = None;
     if unc.samples_fault() {
@@ -168,7 +149,7 @@ pub fn draw_case(campaign: &Campaign, index: u64) -> SampledCase {
             }
             None => (1..=MOTORS).filter(|m| fault_gamma[m - 1].is_some()).collect(),
         };
-        let t_s = fault_time.unwrap_or_else(|| campaign.scenario.first_fault_s().unwrap_or(0.0));
+        let t_s = fault_time.unwrap_or_else(|| campaign.scenario().first_fault_s().unwrap_or(0.0));
         let mut gamma = plant.gamma;
         for &m in &motors {
             gamma[m - 1] = fault_gamma[m - 1].expect("validated: every motor that can fail has a gamma");

@@ -1,7 +1,9 @@
 //! Campaign parsing and validation: every bundled campaign is valid; bad input is rejected before
 //! any simulation with the field path, the value, what is allowed, and the TOML location.
 
-use quadmc::campaign::{Campaign, CampaignError, locate};
+use quadmc::campaign::Campaign;
+use quadmc::campaign::error::CampaignError;
+use quadmc::campaign::paths::{locate, parse_override};
 
 fn parse(text: &str) -> Result<Campaign, CampaignError> {
     Campaign::parse(text, "test.toml")
@@ -38,7 +40,7 @@ fn every_bundled_campaign_is_valid() {
             let c = Campaign::load(&path).unwrap_or_else(|e| panic!("{e}"));
             assert_eq!(
                 path.file_stem().unwrap().to_str().unwrap(),
-                c.name,
+                c.name(),
                 "file name and campaign name agree"
             );
             n += 1;
@@ -50,13 +52,16 @@ fn every_bundled_campaign_is_valid() {
 #[test]
 fn defaults_are_the_paper_tables_and_the_default_profile() {
     let c = parse(MINIMAL).unwrap();
-    assert_eq!(c.design, quadmc::model::vehicle::VehicleParams::paper_nominal());
-    assert_eq!(c.plant, quadmc::model::vehicle::VehicleParams::paper_true());
-    assert_eq!(c.scenario.commands, quadmc::model::scenario::default_command_profile());
-    assert_eq!(c.scenario.dt_s, 0.001);
+    assert_eq!(*c.design(), quadmc::model::vehicle::VehicleParams::paper_nominal());
+    assert_eq!(*c.plant(), quadmc::model::vehicle::VehicleParams::paper_true());
+    assert_eq!(
+        c.scenario().commands,
+        quadmc::model::scenario::default_command_profile()
+    );
+    assert_eq!(c.scenario().dt_s, 0.001);
     // The resolved campaign parses back to the same campaign.
     let again = parse(&c.resolved_toml()).unwrap();
-    assert_eq!(again.spec, c.spec);
+    assert_eq!(again.resolved_toml(), c.resolved_toml());
 }
 
 #[test]
@@ -157,7 +162,7 @@ fn a_sweep_expands_into_named_controllers_in_file_order() {
         "{MINIMAL}\n[[controller]]\nname = \"mrac\"\ntype = \"mrac\"\nsweep.gamma = [0.1, 10.0]\nsweep.l_v = [\"computed\", \"zero\"]\n"
     ))
     .unwrap();
-    let names: Vec<&str> = c.controllers.iter().map(|c| c.name.as_str()).collect();
+    let names: Vec<&str> = c.controllers().iter().map(|c| c.name.as_str()).collect();
     assert_eq!(
         names,
         [
@@ -182,21 +187,14 @@ fn overrides_apply_on_top_of_the_file() {
         MINIMAL,
         "t",
         &[
-            quadmc::campaign::parse_override("scenario.dt_s=0.0005").unwrap(),
-            quadmc::campaign::parse_override("plant.mass=2.5").unwrap(),
+            parse_override("scenario.dt_s=0.0005").unwrap(),
+            parse_override("plant.mass=2.5").unwrap(),
         ],
     )
     .unwrap();
-    assert_eq!(c.scenario.dt_s, 0.0005);
-    assert_eq!(c.plant.mass, 2.5);
-    assert!(
-        Campaign::parse_with_overrides(
-            MINIMAL,
-            "t",
-            &[quadmc::campaign::parse_override("plant.mass=-1").unwrap()]
-        )
-        .is_err()
-    );
+    assert_eq!(c.scenario().dt_s, 0.0005);
+    assert_eq!(c.plant().mass, 2.5);
+    assert!(Campaign::parse_with_overrides(MINIMAL, "t", &[parse_override("plant.mass=-1").unwrap()]).is_err());
 }
 
 #[test]
@@ -211,27 +209,23 @@ fn locate_finds_nested_and_indexed_paths() {
 fn a_partial_plant_table_keeps_the_true_values_of_the_other_fields() {
     let true_plant = quadmc::model::vehicle::VehicleParams::paper_true();
     let c = parse(&with("[plant]\nmass = 1.5\n")).unwrap();
-    assert_eq!(c.plant.mass, 1.5);
+    assert_eq!(c.plant().mass, 1.5);
     assert_eq!(
         quadmc::model::vehicle::VehicleParams {
             mass: true_plant.mass,
-            ..c.plant
+            ..*c.plant()
         },
         true_plant,
         "only the listed field changes"
     );
     // An override of a field on a file without [plant] also keeps the rest.
-    let c = Campaign::parse_with_overrides(
-        MINIMAL,
-        "test.toml",
-        &[quadmc::campaign::parse_override("plant.tau_motor=0.02").unwrap()],
-    )
-    .unwrap();
-    assert_eq!(c.plant.tau_motor, 0.02);
+    let c = Campaign::parse_with_overrides(MINIMAL, "test.toml", &[parse_override("plant.tau_motor=0.02").unwrap()])
+        .unwrap();
+    assert_eq!(c.plant().tau_motor, 0.02);
     assert_eq!(
         quadmc::model::vehicle::VehicleParams {
             tau_motor: true_plant.tau_motor,
-            ..c.plant
+            ..*c.plant()
         },
         true_plant
     );

@@ -9,8 +9,9 @@ use assert_cmd::Command;
 use polars::prelude::*;
 use predicates::prelude::*;
 use quadmc::campaign::Campaign;
+use quadmc::campaign::spec::SamplingMethod;
 use quadmc::results::parquet;
-use quadmc::sampling::{SamplingMethod, draw_case};
+use quadmc::sampling::draw_case;
 
 fn quadmc() -> Command {
     Command::cargo_bin("quadmc").unwrap()
@@ -275,8 +276,8 @@ fn outputs_hold_what_the_plant_flew_and_provenance() {
     assert!(summary.height() > 40);
     let resolved = std::fs::read_to_string(out.join("campaign.toml")).unwrap();
     assert_eq!(
-        Campaign::parse(&resolved, "resolved").unwrap().spec,
-        c.spec,
+        Campaign::parse(&resolved, "resolved").unwrap().resolved_toml(),
+        c.resolved_toml(),
         "the resolved campaign parses back to the same campaign"
     );
     let manifest: serde_json::Value =
@@ -292,11 +293,11 @@ fn latin_hypercube_puts_one_sample_in_every_stratum() {
         .unwrap()
         .replace("samples = 64", "samples = 50");
     let c = Campaign::parse(&text, "lhs").unwrap();
-    assert_eq!(c.sampling, SamplingMethod::LatinHypercube);
+    assert_eq!(c.sampling(), SamplingMethod::LatinHypercube);
     let masses: Vec<f64> = (0..50).map(|i| draw_case(&c, i).plant.mass).collect();
     // The mass quantile of each sample falls in a distinct stratum of width 1/50.
-    let d = quadmc::campaign::uncertainty::Distribution::from_spec(
-        &quadmc::campaign::uncertainty::DistributionSpec::TruncatedNormal {
+    let d = quadmc::campaign::distribution::Distribution::from_spec(
+        &quadmc::campaign::spec::uncertainty::DistributionSpec::TruncatedNormal {
             mean: 1.95,
             sd: 0.15,
             low: 1.6,
@@ -407,14 +408,13 @@ fn unphysical_samples_and_panics_are_rows_not_aborts() {
         .replace("x_g = { dist = \"uniform\", low = -0.03, high = 0.03 }", "x_g = { dist = \"uniform\", low = -0.2, high = 0.2 }\nz_g = { dist = \"uniform\", low = 0.0, high = 0.14 }")
         .replace("samples = 64", "samples = 16");
     let c = Campaign::parse(&text, "wide").unwrap();
-    let fleet = quadmc::runner::Fleet::new(&c).unwrap();
-    let results = quadmc::runner::run_samples(&c, &fleet, 0..16, &|| {});
+    let results = quadmc::runner::fly_samples(&c, 0..16, &|| {});
     let invalid = results
         .iter()
         .filter(|r| matches!(r.flights[0], quadmc::runner::FlightOutcome::Invalid(_)))
         .count();
     assert!(invalid > 0 && invalid < 16, "{invalid} invalid samples");
-    let df = quadmc::results::samples::samples_frame(&c.controllers, &results).unwrap();
+    let df = quadmc::results::samples::samples_frame(c.controllers(), &results).unwrap();
     let outcomes = df.column("outcome").unwrap().str().unwrap();
     assert!(outcomes.iter().any(|o| o == Some("invalid")));
     // A panic inside a simulation becomes a row with reason `panic`.

@@ -5,7 +5,8 @@ use std::path::PathBuf;
 
 use assert_cmd::Command;
 use predicates::prelude::*;
-use quadmc::checks::{CheckKind, CheckSpec, DivergedRuns, PairedTest, Verdict, evaluate};
+use quadmc::campaign::spec::check::{CheckKind, CheckSpec, DivergedRuns, PairedTest};
+use quadmc::checks::{Verdict, evaluate};
 use quadmc::results::table::SampleTable;
 
 /// A constructed table: controllers "lqr" and "mrac", `n` samples, with the given per-sample
@@ -485,7 +486,7 @@ fn until_decided_adds_chunks_of_a_bigger_campaign_until_every_check_is_decided()
             "every check decided after 32 of at most 64 samples",
         ));
     let c = quadmc::campaign::Campaign::load(&out.join("campaign.toml")).unwrap();
-    assert_eq!((c.samples, c.design_samples), (32, 64));
+    assert_eq!((c.samples(), c.design_samples()), (32, 64));
     // The 32 samples are the first 32 of the 64-sample campaign, bit for bit.
     let full = dir.path().join("full");
     quadmc()

@@ -5,10 +5,11 @@
 
 use nalgebra::{SVector, Vector3, Vector4};
 use quadmc::campaign::Campaign;
+use quadmc::control::ControllerSettings;
+use quadmc::control::controller::{Controller, Mixer};
 use quadmc::control::design::DesignModel;
 use quadmc::control::lqr::{GainSource, Lqr, LqrSettings};
 use quadmc::control::mrac::{LvSource, MracBlock, MracSettings, ProjectionSettings, RegressorStructure};
-use quadmc::control::{Controller, ControllerSettings, Mixer};
 use quadmc::model::plant::{Measurement, Plant};
 use quadmc::model::scenario::Scenario;
 use quadmc::model::vehicle::VehicleParams;
@@ -70,7 +71,7 @@ fn both_controllers_stabilise_the_nominal_plant() {
         }),
     ];
     for s in &settings {
-        let r = fly(&nominal, &nominal, s, &c.scenario);
+        let r = fly(&nominal, &nominal, s, c.scenario());
         assert_eq!(r.outcome, Outcome::Completed, "{s:?}");
         assert!(
             r.metrics.bounded,
@@ -89,8 +90,8 @@ fn both_controllers_stabilise_the_nominal_plant() {
 #[test]
 fn mrac_with_zero_adaptation_gain_flies_exactly_like_its_lqr_baseline() {
     let c = campaign("paper_scenario2.toml");
-    let a = fly(&c.plant, &c.design, &lqr(), &c.scenario);
-    let b = fly(&c.plant, &c.design, &mrac(0.0), &c.scenario);
+    let a = fly(c.plant(), c.design(), &lqr(), c.scenario());
+    let b = fly(c.plant(), c.design(), &mrac(0.0), c.scenario());
     assert_eq!(
         a.metrics, b.metrics,
         "Theta_hat stays 0, so u_ad = 0 and the plant trajectory is the LQR's"
@@ -100,8 +101,8 @@ fn mrac_with_zero_adaptation_gain_flies_exactly_like_its_lqr_baseline() {
 #[test]
 fn simulation_is_deterministic_to_the_bit() {
     let c = campaign("paper_scenario2.toml");
-    let a = fly(&c.plant, &c.design, &mrac(1.0), &c.scenario);
-    let b = fly(&c.plant, &c.design, &mrac(1.0), &c.scenario);
+    let a = fly(c.plant(), c.design(), &mrac(1.0), c.scenario());
+    let b = fly(c.plant(), c.design(), &mrac(1.0), c.scenario());
     assert_eq!(format!("{a:?}"), format!("{b:?}"));
 }
 
@@ -200,7 +201,7 @@ fn adaptive_law_makes_a_matched_linear_plant_follow_the_reference_model() {
 fn paper_gamma_500_does_not_reproduce_the_claim_it_drives_the_motors_into_saturation() {
     for file in ["paper_scenario1.toml", "paper_scenario2.toml"] {
         let c = campaign(file);
-        let r = fly(&c.plant, &c.design, &mrac(500.0), &c.scenario);
+        let r = fly(c.plant(), c.design(), &mrac(500.0), c.scenario());
         assert!(
             matches!(r.outcome, Outcome::Diverged { reason: DivergenceReason::ParameterLimit, t_s } if t_s < 5.0),
             "{file}: {:?}",
@@ -219,9 +220,9 @@ fn paper_gamma_500_does_not_reproduce_the_claim_it_drives_the_motors_into_satura
 fn small_adaptation_gains_reproduce_the_qualitative_claim_in_both_scenarios() {
     for file in ["paper_scenario1.toml", "paper_scenario2.toml"] {
         let c = campaign(file);
-        let base = fly(&c.plant, &c.design, &lqr(), &c.scenario);
+        let base = fly(c.plant(), c.design(), &lqr(), c.scenario());
         for gamma in [0.01, 0.1] {
-            let r = fly(&c.plant, &c.design, &mrac(gamma), &c.scenario);
+            let r = fly(c.plant(), c.design(), &mrac(gamma), c.scenario());
             assert_eq!(r.outcome, Outcome::Completed);
             for ch in 0..4 {
                 assert!(
@@ -247,7 +248,7 @@ fn projection_bounds_every_column_of_theta_hat() {
         regressor: RegressorStructure::Dense,
         ..Default::default()
     });
-    let r = fly(&c.plant, &c.design, &settings, &c.scenario);
+    let r = fly(c.plant(), c.design(), &settings, c.scenario());
     // Four columns, each of norm at most 0.5.
     assert!(
         r.metrics.theta_hat_norm_max <= 1.0 + 1e-12,
@@ -260,11 +261,11 @@ fn projection_bounds_every_column_of_theta_hat() {
 #[test]
 fn faults_take_effect_at_their_time_and_only_then() {
     let c = campaign("paper_scenario2.toml");
-    let plant = Plant::new(c.plant).unwrap();
-    let mixer = Mixer::new(&c.design);
-    let built = lqr().build(&c.design).unwrap();
-    let mut rec = TraceRecorder::new(&plant, &c.scenario, 1);
-    simulate_built(&plant, &mixer, &built, &c.scenario, &mut rec);
+    let plant = Plant::new(*c.plant()).unwrap();
+    let mixer = Mixer::new(c.design());
+    let built = lqr().build(c.design()).unwrap();
+    let mut rec = TraceRecorder::new(&plant, c.scenario(), 1);
+    simulate_built(&plant, &mixer, &built, c.scenario(), &mut rec);
     let before = rec.rows.iter().find(|r| (r.t_s - 9.999).abs() < 1e-9).unwrap();
     let after = rec.rows.iter().find(|r| (r.t_s - 10.0).abs() < 1e-9).unwrap();
     assert_eq!(before.gamma, Vector4::new(1.0, 1.0, 1.0, 1.0));
@@ -274,9 +275,9 @@ fn faults_take_effect_at_their_time_and_only_then() {
 #[test]
 fn a_diverging_run_ends_with_its_reason_and_time_not_a_panic() {
     let c = campaign("paper_scenario1.toml");
-    let mut heavy = c.design;
+    let mut heavy = *c.design();
     heavy.mass = 6.0; // beyond what four 10.2 N motors can lift
-    let r = fly(&heavy, &c.design, &lqr(), &c.scenario);
+    let r = fly(&heavy, c.design(), &lqr(), c.scenario());
     match r.outcome {
         Outcome::Diverged {
             reason: DivergenceReason::AltitudeErrorLimit,
@@ -294,10 +295,10 @@ fn a_non_finite_divergence_keeps_finite_metrics_of_the_flown_part() {
     // (omega x I omega ~ 1e298) but overflows inside the first RK4 step, so the state goes
     // non-finite at the second grid point.
     let c = campaign("paper_scenario1.toml");
-    let mut s = c.scenario.clone();
+    let mut s = c.scenario().clone();
     s.initial.rates = Vector3::new(1e150, 1e150, 0.0);
     s.limits.max_rate_rad_s = f64::INFINITY;
-    let r = fly(&c.plant, &c.design, &lqr(), &s);
+    let r = fly(c.plant(), c.design(), &lqr(), &s);
     assert!(
         matches!(
             r.outcome,

@@ -2,7 +2,7 @@
 //! model against finite differences of the nonlinear plant.
 
 use nalgebra::{Vector3, Vector4};
-use quadmc::control::Mixer;
+use quadmc::control::controller::Mixer;
 use quadmc::control::design::DesignModel;
 use quadmc::model::plant::{self, Measurement, Plant, PlantState};
 use quadmc::model::vehicle::VehicleParams;

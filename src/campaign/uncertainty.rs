@@ -1,608 +1,253 @@
-//! Uncertainty declarations: the `[uncertainty]` table (spec types), the registry of parameters a
-//! campaign can sample (key, unit, allowed range, output column), and the validated distributions
-//! with their quantile functions. Every distribution is sampled through its quantile function of a
-//! uniform number, so plain random, Latin hypercube and Sobol' designs share one path.
+//! `[uncertainty]` into the campaign's uncertainty model: each sampled parameter of the registry
+//! with its validated distribution (in registry order, which is the order of sampling dimensions),
+//! the payload model and the choice of failing motors.
 
-use std::collections::BTreeMap;
+use super::distribution::{Distribution, check_support, choice_cumulative};
+use super::error::Invalid;
+use super::spec::uncertainty::{DistributionSpec, FaultMotorsSpec, PayloadSpec, UncertaintySpec};
+use crate::model::parameters::{self, Parameter, Target};
+use crate::model::scenario::Scenario;
+use crate::model::vehicle::{MOTORS, VehicleParams};
 
-use serde::{Deserialize, Serialize};
-use statrs::distribution::{Beta, ContinuousCDF, Normal};
-
-use super::Invalid;
-use crate::model::parameters::Parameter;
-
-/// A distribution as the campaign file writes it: `{ dist = "normal", mean = 1.9, sd = 0.1 }`.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(tag = "dist", rename_all = "snake_case", deny_unknown_fields)]
-pub enum DistributionSpec {
-    /// Always `value`.
-    Fixed { value: f64 },
-    /// Uniform on [low, high].
-    Uniform { low: f64, high: f64 },
-    /// Normal with mean and standard deviation (unbounded: only for parameters that allow any value).
-    Normal { mean: f64, sd: f64 },
-    /// Normal restricted to [low, high] by true truncation (renormalised density, never clamping).
-    TruncatedNormal { mean: f64, sd: f64, low: f64, high: f64 },
-    /// exp(N(mu, sigma^2)): mu and sigma are of the logarithm; the median is exp(mu).
-    Lognormal { mu: f64, sigma: f64 },
-    /// Beta(alpha, beta) scaled to [low, high] (default [0, 1]).
-    Beta {
-        alpha: f64,
-        beta: f64,
-        #[serde(default)]
-        low: f64,
-        #[serde(default = "one")]
-        high: f64,
-    },
-    /// One of `values`, with probabilities proportional to `weights` (default equal).
-    Choice {
-        values: Vec<f64>,
-        #[serde(default)]
-        weights: Vec<f64>,
-    },
+/// An uncertain parameter and its validated distribution.
+#[derive(Debug, Clone)]
+pub struct UncertainParam {
+    pub def: &'static Parameter,
+    pub distribution: Distribution,
 }
 
-fn one() -> f64 {
-    1.0
+/// The validated `[uncertainty]` table.
+#[derive(Debug, Clone, Default)]
+pub struct Uncertainty {
+    /// In the order of [`parameters::PARAMETERS`].
+    pub parameters: Vec<UncertainParam>,
+    /// Sets of failing motors (1-based) and their cumulative probabilities.
+    pub fault_motors: Option<(Vec<Vec<usize>>, Vec<f64>)>,
+    /// Payload box size when the payload model is used.
+    pub payload_size: Option<[f64; 3]>,
 }
 
-/// `[uncertainty.fault_motors]`: which motors fail, as a choice among sets of motor numbers.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct FaultMotorsSpec {
-    pub sets: Vec<Vec<usize>>,
-    #[serde(default)]
-    pub weights: Vec<f64>,
-}
-
-/// `[uncertainty.payload]`: a payload of sampled mass and mounting position on the `[plant]`
-/// vehicle; mass, centre of gravity and inertia (parallel-axis, products included) are derived.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct PayloadSpec {
-    /// Payload mass (kg).
-    pub mass: DistributionSpec,
-    /// Position of the payload's centre in the body frame (m); default 0.
-    #[serde(default = "zero_dist")]
-    pub x: DistributionSpec,
-    #[serde(default = "zero_dist")]
-    pub y: DistributionSpec,
-    #[serde(default = "zero_dist")]
-    pub z: DistributionSpec,
-    /// Dimensions of the payload as a uniform box (m), for its own inertia; default a point mass.
-    #[serde(default)]
-    pub size: [f64; 3],
-}
-
-fn zero_dist() -> DistributionSpec {
-    DistributionSpec::Fixed { value: 0.0 }
-}
-
-/// `[uncertainty]`
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
-pub struct UncertaintySpec {
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub fault_motors: Option<FaultMotorsSpec>,
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub payload: Option<PayloadSpec>,
-    /// Parameter key (see [`crate::model::parameters::PARAMETERS`]) to distribution.
-    #[serde(flatten)]
-    pub parameters: BTreeMap<String, DistributionSpec>,
-}
-
-/// A validated distribution, ready to map uniforms to values.
-#[derive(Debug, Clone, PartialEq)]
-pub enum Distribution {
-    Fixed(f64),
-    Uniform {
-        low: f64,
-        high: f64,
-    },
-    Normal {
-        mean: f64,
-        sd: f64,
-    },
-    TruncatedNormal {
-        mean: f64,
-        sd: f64,
-        a: f64,
-        b: f64,
-        low: f64,
-        high: f64,
-        upper_tail: bool,
-        p_a: f64,
-        p_b: f64,
-    },
-    Lognormal {
-        mu: f64,
-        sigma: f64,
-    },
-    Beta {
-        dist: Beta,
-        low: f64,
-        high: f64,
-    },
-    Choice {
-        values: Vec<f64>,
-        cumulative: Vec<f64>,
-    },
-}
-
-/// The most extreme probabilities any sampler hands to [`Distribution::quantile`]: Latin
-/// hypercube strata of a very large design reach ~1e-25 at the low end, and 1 - 2^-53 is the
-/// largest f64 below 1. Validation evaluates draws there, so no reachable draw overflows.
-pub const U_LOWEST: f64 = 1e-30;
-pub const U_HIGHEST: f64 = 1.0 - f64::EPSILON / 2.0;
-
-fn std_normal() -> Normal {
-    Normal::new(0.0, 1.0).expect("standard normal")
-}
-
-/// Standard normal quantile, defined on (0, 1).
-fn probit(u: f64) -> f64 {
-    std_normal().inverse_cdf(u)
-}
-
-impl Distribution {
-    /// Validates a spec; `path` names it in errors and `unit` is the parameter's unit.
-    pub fn from_spec(spec: &DistributionSpec, path: &str, unit: &str) -> Result<Self, Invalid> {
-        let dist = Self::from_spec_unchecked(spec, path, unit)?;
-        let (q_lo, q_hi) = (dist.quantile(U_LOWEST), dist.quantile(U_HIGHEST));
-        if !(q_lo.is_finite() && q_hi.is_finite()) {
+impl Uncertainty {
+    /// Validates `[uncertainty]` for a campaign flying `plant` through `scenario`.
+    pub fn from_spec(spec: &UncertaintySpec, scenario: &Scenario, plant: &VehicleParams) -> Result<Self, Invalid> {
+        let mut params = sampled_parameters(spec, scenario)?;
+        let mut payload_size = None;
+        if let Some(payload) = &spec.payload {
+            params.extend(payload_parameters(spec, payload, plant)?);
+            payload_size = Some(payload.size);
+        }
+        let fault_motors = match &spec.fault_motors {
+            Some(fm) => Some(fault_motor_sets(spec, fm)?),
+            None => None,
+        };
+        if spec.parameters.contains_key("fault_time") && !(1..=MOTORS).any(|m| has_gamma(spec, m)) {
             return Err(Invalid::new(
-                path.to_string(),
-                format!("draws from {q_lo} to {q_hi}"),
-                format!("the parameters must keep every draw a finite number ({unit})"),
+                "uncertainty.fault_time",
+                "given",
+                "a fault time needs at least one uncertainty.gamma_i (the effectiveness after the fault)",
             ));
         }
-        Ok(dist)
-    }
-
-    fn from_spec_unchecked(spec: &DistributionSpec, path: &str, unit: &str) -> Result<Self, Invalid> {
-        let finite = |field: &str, v: f64| -> Result<(), Invalid> {
-            if v.is_finite() {
-                Ok(())
-            } else {
-                Err(Invalid::new(
-                    format!("{path}.{field}"),
-                    v,
-                    format!("must be a finite number ({unit})"),
-                ))
-            }
-        };
-        let positive = |field: &str, v: f64, what: &str| -> Result<(), Invalid> {
-            if v.is_finite() && v > 0.0 {
-                Ok(())
-            } else {
-                Err(Invalid::new(
-                    format!("{path}.{field}"),
-                    v,
-                    format!("must be > 0 ({what})"),
-                ))
-            }
-        };
-        let ordered = |low: f64, high: f64| -> Result<(), Invalid> {
-            if low < high {
-                Ok(())
-            } else {
-                Err(Invalid::new(
-                    format!("{path}.high"),
-                    high,
-                    format!("must be greater than {path}.low = {low}: the bounds leave no probability mass"),
-                ))
-            }
-        };
-        Ok(match spec {
-            DistributionSpec::Fixed { value } => {
-                finite("value", *value)?;
-                Distribution::Fixed(*value)
-            }
-            DistributionSpec::Uniform { low, high } => {
-                finite("low", *low)?;
-                finite("high", *high)?;
-                ordered(*low, *high)?;
-                Distribution::Uniform { low: *low, high: *high }
-            }
-            DistributionSpec::Normal { mean, sd } => {
-                finite("mean", *mean)?;
-                positive("sd", *sd, unit)?;
-                Distribution::Normal { mean: *mean, sd: *sd }
-            }
-            DistributionSpec::TruncatedNormal { mean, sd, low, high } => {
-                finite("mean", *mean)?;
-                positive("sd", *sd, unit)?;
-                finite("low", *low)?;
-                finite("high", *high)?;
-                ordered(*low, *high)?;
-                let (a, b) = ((low - mean) / sd, (high - mean) / sd);
-                // Work in the upper tail when the interval lies above the mean, so the probabilities
-                // keep their precision far out.
-                let upper_tail = a > 0.0;
-                let n = std_normal();
-                let (p_a, p_b) = if upper_tail {
-                    (n.sf(a), n.sf(b))
-                } else {
-                    (n.cdf(a), n.cdf(b))
-                };
-                let mass = (p_b - p_a).abs();
-                // No representable mass, or an interval the tail probabilities cannot resolve.
-                let resolvable = mass / p_a.max(p_b) > 1e-12;
-                if mass.is_nan() || mass <= 1e-300 || !resolvable {
-                    return Err(Invalid::new(
-                        format!("{path}.low"),
-                        low,
-                        format!(
-                            "[{low}, {high}] is {:.1} to {:.1} standard deviations from the mean: the bounds leave no probability mass ({mass:.1e})",
-                            a, b
-                        ),
-                    ));
-                }
-                Distribution::TruncatedNormal {
-                    mean: *mean,
-                    sd: *sd,
-                    a,
-                    b,
-                    low: *low,
-                    high: *high,
-                    upper_tail,
-                    p_a,
-                    p_b,
-                }
-            }
-            DistributionSpec::Lognormal { mu, sigma } => {
-                finite("mu", *mu)?;
-                positive("sigma", *sigma, "of the logarithm")?;
-                Distribution::Lognormal { mu: *mu, sigma: *sigma }
-            }
-            DistributionSpec::Beta { alpha, beta, low, high } => {
-                positive("alpha", *alpha, "shape")?;
-                positive("beta", *beta, "shape")?;
-                finite("low", *low)?;
-                finite("high", *high)?;
-                ordered(*low, *high)?;
-                Distribution::Beta {
-                    dist: Beta::new(*alpha, *beta).expect("validated shapes"),
-                    low: *low,
-                    high: *high,
-                }
-            }
-            DistributionSpec::Choice { values, weights } => {
-                let cumulative = choice_cumulative(path, values.len(), weights)?;
-                for (i, v) in values.iter().enumerate() {
-                    finite(&format!("values[{i}]"), *v)?;
-                }
-                Distribution::Choice {
-                    values: values.clone(),
-                    cumulative,
-                }
-            }
+        Ok(Uncertainty {
+            parameters: params,
+            fault_motors,
+            payload_size,
         })
     }
 
-    /// Smallest and largest value the distribution can produce.
-    pub fn support(&self) -> (f64, f64) {
-        match self {
-            Distribution::Fixed(v) => (*v, *v),
-            Distribution::Uniform { low, high } => (*low, *high),
-            Distribution::Normal { .. } => (f64::NEG_INFINITY, f64::INFINITY),
-            // The written bounds, not mean + sd * a, which can round one ulp outside them.
-            Distribution::TruncatedNormal { low, high, .. } => (*low, *high),
-            // Open at 0 and unbounded above, but draws come from u in [U_LOWEST, U_HIGHEST]: the
-            // values there are what the plant can be given (0 or inf when mu overflows exp).
-            Distribution::Lognormal { .. } => (self.quantile(U_LOWEST), self.quantile(U_HIGHEST)),
-            Distribution::Beta { low, high, .. } => (*low, *high),
-            Distribution::Choice { values, .. } => {
-                values.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| {
-                    (lo.min(*v), hi.max(*v))
-                })
-            }
-        }
+    /// Number of dimensions of a sample's uniform vector.
+    pub fn dimensions(&self) -> usize {
+        self.parameters.iter().filter(|p| p.distribution.is_random()).count()
+            + self.fault_motors.as_ref().is_some_and(|(sets, _)| sets.len() > 1) as usize
     }
 
-    /// Whether the value of a draw depends on the uniform (a fixed value uses no dimension).
-    pub fn is_random(&self) -> bool {
-        !matches!(self, Distribution::Fixed(_))
-    }
-
-    /// The value at probability `u` in (0, 1) (the quantile function).
-    pub fn quantile(&self, u: f64) -> f64 {
-        match self {
-            Distribution::Fixed(v) => *v,
-            Distribution::Uniform { low, high } => low + u * (high - low),
-            Distribution::Normal { mean, sd } => mean + sd * probit(u),
-            Distribution::TruncatedNormal {
-                mean,
-                sd,
-                a,
-                b,
-                low,
-                high,
-                upper_tail,
-                p_a,
-                p_b,
-            } => {
-                let z = if *upper_tail {
-                    -probit(p_a - u * (p_a - p_b))
-                } else {
-                    probit(p_a + u * (p_b - p_a))
-                };
-                // The clamps only absorb rounding at the ends of the interval (true truncation
-                // comes from inverting the truncated CDF above).
-                (mean + sd * z.clamp(*a, *b)).clamp(*low, *high)
-            }
-            Distribution::Lognormal { mu, sigma } => (mu + sigma * probit(u)).exp(),
-            Distribution::Beta { dist, low, high } => low + (high - low) * dist.inverse_cdf(u),
-            Distribution::Choice { values, cumulative } => values[choice_index(cumulative, u)],
-        }
+    /// Whether the campaign samples a motor fault (which then replaces `[scenario].faults`).
+    pub fn samples_fault(&self) -> bool {
+        self.fault_motors.is_some()
+            || self
+                .parameters
+                .iter()
+                .any(|p| matches!(p.def.target, Target::FaultGamma(_) | Target::FaultTime))
     }
 }
 
-/// Normalised cumulative weights of a choice among `n` items.
-pub fn choice_cumulative(path: &str, n: usize, weights: &[f64]) -> Result<Vec<f64>, Invalid> {
-    if n == 0 {
-        return Err(Invalid::new(format!("{path}.values"), "[]", "needs at least one value"));
-    }
-    let w: Vec<f64> = if weights.is_empty() {
-        vec![1.0; n]
-    } else {
-        weights.to_vec()
-    };
-    if w.len() != n {
+/// Whether motor `m` (1-based) has a sampled effectiveness after the fault.
+fn has_gamma(spec: &UncertaintySpec, m: usize) -> bool {
+    spec.parameters.contains_key(&format!("gamma_{m}"))
+}
+
+/// The parameters sampled directly under `[uncertainty]`, in registry order.
+fn sampled_parameters(spec: &UncertaintySpec, scenario: &Scenario) -> Result<Vec<UncertainParam>, Invalid> {
+    if let Some(key) = spec
+        .parameters
+        .keys()
+        .find(|k| !parameters::uncertainty_keys().any(|p| p.key == k.as_str()))
+    {
+        let allowed: Vec<&str> = parameters::uncertainty_keys().map(|p| p.key).collect();
         return Err(Invalid::new(
-            format!("{path}.weights"),
-            format!("{} weights", w.len()),
-            format!("needs one weight per value ({n})"),
+            format!("uncertainty.{key}"),
+            key,
+            format!(
+                "unknown parameter; the parameters that can be sampled are {}, and the tables fault_motors and payload",
+                allowed.join(", ")
+            ),
         ));
     }
-    if let Some((i, v)) = w.iter().enumerate().find(|(_, v)| !(v.is_finite() && **v >= 0.0)) {
+    let mut params = Vec::new();
+    for def in parameters::uncertainty_keys() {
+        let Some(dspec) = spec.parameters.get(def.key) else {
+            continue;
+        };
+        let path = format!("uncertainty.{}", def.key);
+        let distribution = validated(def, &path, dspec)?;
+        check_against_scenario(def, &path, &distribution, scenario)?;
+        params.push(UncertainParam { def, distribution });
+    }
+    Ok(params)
+}
+
+/// A distribution valid in itself and within the parameter's range.
+fn validated(def: &Parameter, path: &str, dspec: &DistributionSpec) -> Result<Distribution, Invalid> {
+    let distribution = Distribution::from_spec(dspec, path, def.unit)?;
+    check_support(def, path, &distribution, dspec)?;
+    Ok(distribution)
+}
+
+/// What a parameter's distribution must satisfy given the scenario: faults within the run, a motor
+/// time constant the step resolves, initial angles inside the limits.
+fn check_against_scenario(def: &Parameter, path: &str, d: &Distribution, scenario: &Scenario) -> Result<(), Invalid> {
+    let (lo, hi) = d.support();
+    if matches!(def.target, Target::FaultTime) && hi > scenario.duration_s {
         return Err(Invalid::new(
-            format!("{path}.weights[{i}]"),
-            v,
-            "weights must be finite and >= 0",
+            format!("{path}.high"),
+            hi,
+            format!(
+                "a fault must strike within the run, [0, duration_s = {}] s",
+                scenario.duration_s
+            ),
         ));
     }
-    let total: f64 = w.iter().sum();
-    if total.is_nan() || total <= 0.0 {
+    if def.key == "tau_motor" && lo <= 0.0 {
         return Err(Invalid::new(
-            format!("{path}.weights"),
-            format!("{w:?}"),
-            "weights must not all be 0: they leave no probability mass",
-        ));
-    }
-    let mut acc = 0.0;
-    Ok(w.iter()
-        .map(|x| {
-            acc += x / total;
-            acc
-        })
-        .collect())
-}
-
-/// Index chosen by probability `u` from normalised cumulative weights.
-pub fn choice_index(cumulative: &[f64], u: f64) -> usize {
-    cumulative.iter().position(|c| u < *c).unwrap_or(cumulative.len() - 1)
-}
-
-/// Checks a distribution's support against the parameter's allowed range.
-pub fn check_support(def: &Parameter, path: &str, dist: &Distribution, spec: &DistributionSpec) -> Result<(), Invalid> {
-    let (lo, hi) = dist.support();
-    if def.range.admits(lo, hi) {
-        return Ok(());
-    }
-    let low_ok = def.range.admits_low(lo);
-    let range = def.range;
-    let hint = match spec {
-        DistributionSpec::Normal { .. } => {
-            "; a normal distribution is unbounded: use truncated_normal with bounds inside the range (or lognormal for a positive quantity)"
-        }
-        _ => "",
-    };
-    let (field, value) = match spec {
-        DistributionSpec::Fixed { value } => ("value", *value),
-        DistributionSpec::Choice { .. } => ("values", if low_ok { hi } else { lo }),
-        DistributionSpec::Normal { mean, .. } => ("mean", *mean),
-        DistributionSpec::Lognormal { mu, .. } => ("mu", *mu),
-        _ => {
-            if low_ok {
-                ("high", hi)
-            } else {
-                ("low", lo)
-            }
-        }
-    };
-    Err(Invalid::new(
-        format!("{path}.{field}"),
-        value,
-        format!("{} must stay within {range} ({}){hint}", def.key, def.unit),
-    ))
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    fn dist(spec: DistributionSpec) -> Distribution {
-        Distribution::from_spec(&spec, "u.x", "kg").unwrap()
-    }
-
-    #[test]
-    fn quantiles_of_known_distributions() {
-        let n = dist(DistributionSpec::Normal { mean: 2.0, sd: 0.5 });
-        assert!((n.quantile(0.5) - 2.0).abs() < 1e-15);
-        assert!((n.quantile(0.975) - (2.0 + 0.5 * 1.959963984540054)).abs() < 1e-9);
-        let u = dist(DistributionSpec::Uniform { low: 1.0, high: 3.0 });
-        assert_eq!(u.quantile(0.25), 1.5);
-        let l = dist(DistributionSpec::Lognormal { mu: 0.5, sigma: 0.2 });
-        assert!((l.quantile(0.5) - 0.5f64.exp()).abs() < 1e-12);
-        let b = dist(DistributionSpec::Beta {
-            alpha: 2.0,
-            beta: 2.0,
-            low: 0.5,
-            high: 1.0,
-        });
-        assert!((b.quantile(0.5) - 0.75).abs() < 1e-9);
-        let c = dist(DistributionSpec::Choice {
-            values: vec![1.0, 2.0, 3.0],
-            weights: vec![1.0, 0.0, 3.0],
-        });
-        assert_eq!(c.quantile(0.2), 1.0);
-        assert_eq!(c.quantile(0.3), 3.0);
-    }
-
-    #[test]
-    fn truncated_normal_is_truly_truncated_not_clamped() {
-        let t = dist(DistributionSpec::TruncatedNormal {
-            mean: 0.0,
-            sd: 1.0,
-            low: -1.0,
-            high: 2.0,
-        });
-        // The median of N(0,1) restricted to [-1, 2]: Phi^-1((Phi(-1) + Phi(2)) / 2)
-        let n = std_normal();
-        let expected = n.inverse_cdf((n.cdf(-1.0) + n.cdf(2.0)) / 2.0);
-        assert!((t.quantile(0.5) - expected).abs() < 1e-12);
-        // The bounds are reached only at u = 0 and 1: no probability piles up on them.
-        assert!(t.quantile(1e-6) > -1.0 && t.quantile(1.0 - 1e-6) < 2.0);
-        // Far in the upper tail the quantiles stay accurate and inside.
-        let far = dist(DistributionSpec::TruncatedNormal {
-            mean: 0.0,
-            sd: 1.0,
-            low: 8.0,
-            high: 9.0,
-        });
-        let m = far.quantile(0.5);
-        assert!(m > 8.0 && m < 8.2, "{m}");
-    }
-
-    #[test]
-    fn impossible_bounds_are_rejected() {
-        let e = Distribution::from_spec(
-            &DistributionSpec::Uniform { low: 2.0, high: 1.0 },
-            "uncertainty.mass",
-            "kg",
-        )
-        .unwrap_err();
-        assert_eq!(e.path, "uncertainty.mass.high");
-        let e = Distribution::from_spec(
-            &DistributionSpec::TruncatedNormal {
-                mean: 0.0,
-                sd: 1.0,
-                low: 40.0,
-                high: 41.0,
-            },
-            "uncertainty.x",
-            "m",
-        )
-        .unwrap_err();
-        assert!(e.allowed.contains("no probability mass"), "{}", e.allowed);
-        let e = Distribution::from_spec(
-            &DistributionSpec::Normal { mean: 1.0, sd: -0.1 },
-            "uncertainty.mass",
-            "kg",
-        )
-        .unwrap_err();
-        assert_eq!(e.path, "uncertainty.mass.sd");
-        let e = Distribution::from_spec(
-            &DistributionSpec::Choice {
-                values: vec![1.0],
-                weights: vec![0.0],
-            },
-            "u.c",
+            path,
             "",
-        )
-        .unwrap_err();
-        assert!(e.allowed.contains("probability mass"));
+            "a motor time constant that can come arbitrarily close to 0 s cannot keep scenario.dt_s at a tenth of it: bound it below (truncated_normal, uniform or beta)",
+        ));
     }
-
-    #[test]
-    fn supports_are_checked_against_the_parameter_range() {
-        let mass = crate::model::parameters::by_key("mass").unwrap();
-        let spec = DistributionSpec::Normal { mean: 1.9, sd: 0.1 };
-        let e = check_support(
-            mass,
-            "uncertainty.mass",
-            &Distribution::from_spec(&spec, "uncertainty.mass", "kg").unwrap(),
-            &spec,
-        )
-        .unwrap_err();
-        assert!(e.allowed.contains("truncated_normal"), "{}", e.allowed);
-        let g = crate::model::parameters::by_key("gamma_1").unwrap();
-        let spec = DistributionSpec::Uniform { low: 0.5, high: 1.1 };
-        let e = check_support(
-            g,
-            "uncertainty.gamma_1",
-            &Distribution::from_spec(&spec, "", "").unwrap(),
-            &spec,
-        )
-        .unwrap_err();
-        assert_eq!(e.path, "uncertainty.gamma_1.high");
-        assert!(e.allowed.contains("[0, 1]"), "{}", e.allowed);
-        // A lognormal suits a strictly positive parameter (its support is open at 0 too).
-        let spec = DistributionSpec::Lognormal { mu: 0.6, sigma: 0.1 };
-        check_support(
-            mass,
-            "uncertainty.mass",
-            &Distribution::from_spec(&spec, "", "").unwrap(),
-            &spec,
-        )
-        .unwrap();
-        // ... but not one that must stay within [0, 1].
-        assert!(
-            check_support(
-                g,
-                "uncertainty.gamma_1",
-                &Distribution::from_spec(&spec, "", "").unwrap(),
-                &spec
-            )
-            .is_err()
-        );
+    if def.key == "tau_motor" && scenario.dt_s > lo / 10.0 {
+        return Err(Invalid::new(
+            format!("{path}.low"),
+            lo,
+            format!(
+                "scenario.dt_s = {} s must be at most a tenth of the smallest motor time constant the distribution allows",
+                scenario.dt_s
+            ),
+        ));
     }
-
-    #[test]
-    fn truncated_normal_bounds_are_the_written_ones_to_the_bit() {
-        // (0 - 0.7) / 0.15 * 0.15 + 0.7 rounds to -1.1e-16: the support must still be [0, 1].
-        let g = crate::model::parameters::by_key("gamma_1").unwrap();
-        let spec = DistributionSpec::TruncatedNormal {
-            mean: 0.7,
-            sd: 0.15,
-            low: 0.0,
-            high: 1.0,
-        };
-        let d = Distribution::from_spec(&spec, "uncertainty.gamma_1", "").unwrap();
-        assert_eq!(d.support(), (0.0, 1.0));
-        check_support(g, "uncertainty.gamma_1", &d, &spec).unwrap();
-        for u in [U_LOWEST, 1e-12, 0.5, 1.0 - 1e-12, U_HIGHEST] {
-            let v = d.quantile(u);
-            assert!((0.0..=1.0).contains(&v), "{u}: {v}");
+    if matches!(def.target, Target::InitialAngle(2)) && (lo <= -90.0 || hi >= 90.0) {
+        return Err(Invalid::new(
+            path,
+            format!("[{lo}, {hi}]"),
+            "the initial yaw must stay within (-90, 90) degrees, like the commands",
+        ));
+    }
+    if let Target::InitialAngle(i) = def.target {
+        let max_tilt = scenario.limits.max_tilt_rad.to_degrees();
+        if i < 2 && (lo <= -max_tilt || hi >= max_tilt) {
+            return Err(Invalid::new(
+                path,
+                format!("[{lo}, {hi}]"),
+                format!("initial roll and pitch must stay below scenario.limits.max_tilt_deg = {max_tilt}"),
+            ));
         }
-        let tau = DistributionSpec::TruncatedNormal {
-            mean: 0.025,
-            sd: 0.015,
-            low: 0.01,
-            high: 0.05,
-        };
-        assert_eq!(dist(tau).support().0, 0.01);
     }
+    Ok(())
+}
 
-    #[test]
-    fn parameters_whose_draws_overflow_are_rejected() {
-        for spec in [
-            DistributionSpec::Lognormal { mu: 720.0, sigma: 0.1 },
-            DistributionSpec::Uniform {
-                low: -1e308,
-                high: 1e308,
-            },
-            DistributionSpec::Normal { mean: 0.0, sd: 1e308 },
-        ] {
-            let e = Distribution::from_spec(&spec, "uncertainty.mass", "kg").unwrap_err();
-            assert_eq!(e.path, "uncertainty.mass");
-            assert!(e.allowed.contains("finite"), "{}", e.allowed);
-        }
-        // exp underflows to a massless vehicle: the support check catches it, naming mu.
-        let mass = crate::model::parameters::by_key("mass").unwrap();
-        let spec = DistributionSpec::Lognormal { mu: -800.0, sigma: 0.1 };
-        let d = Distribution::from_spec(&spec, "uncertainty.mass", "kg").unwrap();
-        let e = check_support(mass, "uncertainty.mass", &d, &spec).unwrap_err();
-        assert_eq!(e.path, "uncertainty.mass.mu");
+/// The payload model's mass and position; it derives mass, inertia and CoG, so those cannot be
+/// sampled beside it.
+fn payload_parameters(
+    spec: &UncertaintySpec,
+    payload: &PayloadSpec,
+    plant: &VehicleParams,
+) -> Result<Vec<UncertainParam>, Invalid> {
+    if let Some(def) = parameters::PARAMETERS
+        .iter()
+        .find(|p| p.payload_derived && spec.parameters.contains_key(p.key))
+    {
+        return Err(Invalid::new(
+            format!("uncertainty.{}", def.key),
+            def.key,
+            "the payload model derives mass, inertia and centre of gravity: sample either the payload or these parameters, not both",
+        ));
     }
+    for (i, s) in payload.size.iter().enumerate() {
+        if !(s.is_finite() && *s >= 0.0) {
+            return Err(Invalid::new(
+                format!("uncertainty.payload.size[{i}]"),
+                s,
+                "box dimensions must be finite and >= 0 (m)",
+            ));
+        }
+    }
+    let mut params = Vec::new();
+    for (def, dspec) in parameters::payload_parameters().zip([&payload.mass, &payload.x, &payload.y, &payload.z]) {
+        let path = format!("uncertainty.{}", def.key);
+        let distribution = validated(def, &path, dspec)?;
+        if let Target::PayloadPosition(_) = def.target {
+            let (lo, hi) = distribution.support();
+            if lo.abs().max(hi.abs()) > 2.0 * plant.arm_length {
+                return Err(Invalid::new(
+                    path,
+                    format!("[{lo}, {hi}]"),
+                    format!(
+                        "the payload must be mounted within two arm lengths ({} m) of the origin",
+                        2.0 * plant.arm_length
+                    ),
+                ));
+            }
+        }
+        params.push(UncertainParam { def, distribution });
+    }
+    Ok(params)
+}
+
+/// `[uncertainty.fault_motors]`: the sets and their cumulative probabilities; every motor that can
+/// fail needs its effectiveness after the fault.
+fn fault_motor_sets(spec: &UncertaintySpec, fm: &FaultMotorsSpec) -> Result<(Vec<Vec<usize>>, Vec<f64>), Invalid> {
+    if fm.sets.is_empty() {
+        return Err(Invalid::new(
+            "uncertainty.fault_motors.sets",
+            "[]",
+            "needs at least one set of motors (an empty set [] means no motor fails)",
+        ));
+    }
+    for (i, set) in fm.sets.iter().enumerate() {
+        for (j, &m) in set.iter().enumerate() {
+            if !(1..=MOTORS).contains(&m) {
+                return Err(Invalid::new(
+                    format!("uncertainty.fault_motors.sets[{i}][{j}]"),
+                    m,
+                    "motor numbers are 1-4",
+                ));
+            }
+            if set[..j].contains(&m) {
+                return Err(Invalid::new(
+                    format!("uncertainty.fault_motors.sets[{i}]"),
+                    format!("{set:?}"),
+                    "lists a motor twice",
+                ));
+            }
+            if !has_gamma(spec, m) {
+                return Err(Invalid::new(
+                    format!("uncertainty.fault_motors.sets[{i}][{j}]"),
+                    m,
+                    format!(
+                        "motor {m} can fail but uncertainty.gamma_{m} (its effectiveness after the fault) is not given"
+                    ),
+                ));
+            }
+        }
+    }
+    let cumulative = choice_cumulative("uncertainty.fault_motors", fm.sets.len(), &fm.weights)?;
+    Ok((fm.sets.clone(), cumulative))
 }

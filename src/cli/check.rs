@@ -13,7 +13,8 @@ use quick_junit::{NonSuccessKind, Report, TestCase, TestCaseStatus, TestSuite};
 
 use super::{CliError, input, runtime};
 use crate::campaign::Campaign;
-use crate::checks::{self, CheckResult, CheckSpec, ThresholdsFile, Verdict};
+use crate::campaign::spec::check::{CheckKind, CheckSpec, ThresholdsFile};
+use crate::checks::{self, CheckResult, Verdict};
 use crate::cli::args::{CheckArgs, CheckOptions};
 use crate::results::table::SampleTable;
 use crate::results::{self, parquet};
@@ -28,15 +29,15 @@ pub fn load_checks(campaign: &Campaign, options: &CheckOptions) -> Result<Vec<Ch
                 .map_err(|e| input(anyhow!("{}: {}", path.display(), e.to_string().trim_end())))?;
             file.checks
         }
-        None => campaign.checks.clone(),
+        None => campaign.check_specs().to_vec(),
     };
     if checks.is_empty() {
         return Err(input(anyhow!(
             "no checks: add [[check]] entries to the campaign or pass --thresholds FILE"
         )));
     }
-    let names: Vec<String> = campaign.controllers.iter().map(|c| c.name.clone()).collect();
-    checks::validate(&checks, &names, &campaign.baseline).map_err(|e| {
+    let names = campaign.controller_names().to_vec();
+    checks::validate(&checks, &names, campaign.baseline()).map_err(|e| {
         input(anyhow!(
             "{}{e}",
             options
@@ -57,7 +58,7 @@ pub fn load_checks(campaign: &Campaign, options: &CheckOptions) -> Result<Vec<Ch
 /// The reference summary of a regression check (its own `reference`, or --reference), checked to
 /// hold the statistic the check compares against. `None` for other kinds of check.
 fn load_reference(c: &CheckSpec, options: &CheckOptions) -> Result<Option<checks::Reference>, CliError> {
-    if c.kind != checks::CheckKind::Regression {
+    if c.kind != CheckKind::Regression {
         return Ok(None);
     }
     let name = c.name.clone().unwrap_or_else(|| checks::default_name(c));
@@ -91,7 +92,7 @@ pub fn evaluate(
     checks: &[CheckSpec],
     options: &CheckOptions,
 ) -> Result<Vec<CheckResult>, CliError> {
-    let names: Vec<String> = campaign.controllers.iter().map(|c| c.name.clone()).collect();
+    let names = campaign.controller_names().to_vec();
     let metrics = checks::check_metrics();
     let table = SampleTable::read_selected(&dir.join("samples.parquet"), &names, usize::MAX / 8, &metrics, &[])
         .map_err(input)?;
@@ -102,7 +103,7 @@ pub fn evaluate(
         results.extend(checks::evaluate(
             std::slice::from_ref(c),
             &table,
-            &campaign.baseline,
+            campaign.baseline(),
             reference.as_ref(),
         ));
     }
@@ -213,12 +214,12 @@ pub fn report(
     let junit_path = options.junit.clone().unwrap_or_else(|| dir.join("checks.junit.xml"));
     results::write_bytes_atomic(
         &junit_path,
-        junit(&campaign.name, results, options.fail_on_inconclusive)?.as_bytes(),
+        junit(campaign.name(), results, options.fail_on_inconclusive)?.as_bytes(),
     )
     .map_err(runtime)?;
     let md = format!(
         "## quadmc checks: {}\n\n{summary}\n\n{}\n",
-        campaign.name,
+        campaign.name(),
         table(results, true)
     );
     let md_path = options.markdown.clone().unwrap_or_else(|| dir.join("checks.md"));

@@ -84,7 +84,7 @@ pub fn run(args: &MergeArgs) -> Result<ExitCode, CliError> {
             "the shards miss chunks {missing:?} of 0..{n_chunks}: run the missing shards first"
         )));
     }
-    let out = args.out.clone().unwrap_or_else(|| args.reports.join(&campaign.name));
+    let out = args.out.clone().unwrap_or_else(|| args.reports.join(campaign.name()));
     crate::results::write_bytes_atomic(&out.join("campaign.toml"), text.as_bytes()).map_err(runtime)?;
     let mut manifest = manifests[0].clone();
     manifest.runs = manifests.iter().flat_map(|m| m.runs.clone()).collect();

@@ -51,11 +51,16 @@ pub fn load_campaign(args: &crate::cli::args::CampaignArgs) -> Result<(crate::ca
     let overrides = args
         .overrides
         .iter()
-        .map(|o| crate::campaign::parse_override(o))
+        .map(|o| crate::campaign::paths::parse_override(o))
         .collect::<Result<Vec<_>, _>>()
         .map_err(|e| input(anyhow::anyhow!(e)))?;
-    let campaign = crate::campaign::Campaign::parse_with_overrides(&text, &path.display().to_string(), &overrides)
-        .map_err(input)?;
+    let file = path.display().to_string();
+    let campaign = crate::campaign::Campaign::parse_with_overrides(&text, &file, &overrides).map_err(input)?;
+    // The campaign's own checks are part of its input: a bad one stops every command before it runs.
+    crate::checks::validate(campaign.check_specs(), campaign.controller_names(), campaign.baseline()).map_err(|e| {
+        let inv = crate::campaign::error::Invalid::new(e.path, "", e.message);
+        input(crate::campaign::error::CampaignError::invalid(&file, &text, inv))
+    })?;
     for o in &args.overrides {
         text.push_str(&format!("\n# --set {o}"));
     }

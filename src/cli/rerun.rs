@@ -14,18 +14,18 @@ use crate::sampling::draw_case;
 
 pub fn run(args: &RerunArgs) -> Result<ExitCode, CliError> {
     let (campaign, text) = super::load_campaign(&args.campaign)?;
-    if args.sample >= campaign.samples {
+    if args.sample >= campaign.samples() {
         return Err(input(anyhow!(
             "--sample {}: the campaign has samples 0 to {}",
             args.sample,
-            campaign.samples - 1
+            campaign.samples() - 1
         )));
     }
     let case = draw_case(&campaign, args.sample);
     let dir = args.output.out.clone().unwrap_or_else(|| {
         args.output
             .reports
-            .join(&campaign.name)
+            .join(campaign.name())
             .join("rerun")
             .join(format!("sample-{}", args.sample))
     });
@@ -37,8 +37,8 @@ pub fn run(args: &RerunArgs) -> Result<ExitCode, CliError> {
         )));
     }
     let flights = fly_all(&campaign, &case.plant, &case.scenario)?;
-    let provenance = Provenance::new(&campaign.name, &text, campaign.seed);
-    let title = format!("{} sample {}", campaign.name, args.sample);
+    let provenance = Provenance::new(campaign.name(), &text, campaign.seed());
+    let title = format!("{} sample {}", campaign.name(), args.sample);
     let files = write_outputs(&dir, &title, &flights, &provenance, !args.no_plots)?;
     if !args.output.quiet {
         println!(

@@ -1,5 +1,5 @@
 //! `quadmc run <campaign.toml>`: the campaign runner. Samples are processed in chunks of
-//! `campaign.chunk_size`; each finished chunk is written atomically to `chunks/chunk-NNNNNN.parquet`
+//! `campaign.chunk_size()`; each finished chunk is written atomically to `chunks/chunk-NNNNNN.parquet`
 //! (so memory stays flat and an interrupted run can `--resume`), and when every chunk exists the
 //! chunks are concatenated into `samples.parquet` and summarised.
 
@@ -18,7 +18,7 @@ use crate::cli::args::{RunArgs, Shard};
 use crate::results::manifest::{Manifest, RunStats};
 use crate::results::provenance::Provenance;
 use crate::results::{self, parquet, samples};
-use crate::runner::{Fleet, run_samples};
+use crate::runner::fly_samples;
 
 /// Name of chunk `c`'s file.
 pub fn chunk_file(dir: &Path, c: u64) -> PathBuf {
@@ -32,13 +32,13 @@ pub fn envelope_file(dir: &Path, c: u64) -> PathBuf {
 
 /// Number of chunks of a campaign.
 pub fn chunk_count(campaign: &Campaign) -> u64 {
-    campaign.samples.div_ceil(campaign.chunk_size)
+    campaign.samples().div_ceil(campaign.chunk_size())
 }
 
 /// Samples of chunk `c`.
 pub fn chunk_samples(campaign: &Campaign, c: u64) -> std::ops::Range<u64> {
-    let start = c * campaign.chunk_size;
-    start..(start + campaign.chunk_size).min(campaign.samples)
+    let start = c * campaign.chunk_size();
+    start..(start + campaign.chunk_size()).min(campaign.samples())
 }
 
 /// Chunks of shard K/N: a contiguous range, the shards together covering every chunk once.
@@ -49,8 +49,8 @@ pub fn shard_chunks(n_chunks: u64, shard: Shard) -> std::ops::Range<u64> {
 /// Metadata that identifies what a chunk holds: the design its samples were drawn from.
 fn design_metadata(campaign: &Campaign) -> Vec<(String, String)> {
     vec![
-        ("quadmc_design_samples".into(), campaign.design_samples.to_string()),
-        ("quadmc_sampling".into(), format!("{:?}", campaign.sampling)),
+        ("quadmc_design_samples".into(), campaign.design_samples().to_string()),
+        ("quadmc_sampling".into(), format!("{:?}", campaign.sampling())),
     ]
 }
 
@@ -195,14 +195,14 @@ impl Progress {
 
 pub fn run(args: &RunArgs) -> Result<ExitCode, CliError> {
     let (mut campaign, text) = super::load_campaign(&args.campaign)?;
-    for w in &campaign.warnings {
+    for w in campaign.warnings() {
         eprintln!("warning: {w}");
     }
     let out = args
         .output
         .out
         .clone()
-        .unwrap_or_else(|| args.output.reports.join(&campaign.name));
+        .unwrap_or_else(|| args.output.reports.join(campaign.name()));
     // Checks are validated before anything runs.
     let checks = if args.check {
         Some(super::check::load_checks(&campaign, &args.check_options)?)
@@ -217,17 +217,16 @@ pub fn run(args: &RunArgs) -> Result<ExitCode, CliError> {
         }
         // The samples are the first ones of a design of --max-samples: the same samples a
         // campaign of that size would draw.
-        let cap = args.max_samples.unwrap_or(campaign.samples.saturating_mul(16));
-        if cap < campaign.samples {
+        let cap = args.max_samples.unwrap_or(campaign.samples().saturating_mul(16));
+        if cap < campaign.samples() {
             return Err(input(anyhow!(
-                "--max-samples {cap} is below campaign.samples = {}",
-                campaign.samples
+                "--max-samples {cap} is below campaign.samples() = {}",
+                campaign.samples()
             )));
         }
         campaign = with_samples(&campaign, cap, cap)?;
     }
-    let provenance = Provenance::new(&campaign.name, &text, campaign.seed);
-    let fleet = Fleet::new(&campaign).map_err(|e| input(anyhow!("designing the controllers: {e}")))?;
+    let provenance = Provenance::new(campaign.name(), &text, campaign.seed());
     let threads = args
         .threads
         .unwrap_or_else(|| std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1));
@@ -254,8 +253,8 @@ pub fn run(args: &RunArgs) -> Result<ExitCode, CliError> {
     std::fs::create_dir_all(&chunk_dir)
         .with_context(|| format!("creating {}", chunk_dir.display()))
         .map_err(runtime)?;
-    let n_ctrl = campaign.controllers.len();
-    let names: Vec<String> = campaign.controllers.iter().map(|c| c.name.clone()).collect();
+    let n_ctrl = campaign.controllers().len();
+    let names = campaign.controller_names().to_vec();
 
     // Which chunks exist already (kept with --resume; otherwise a run starts over).
     let mut reuse = vec![false; n_chunks as usize];
@@ -308,9 +307,9 @@ pub fn run(args: &RunArgs) -> Result<ExitCode, CliError> {
         if !reuse[c as usize] {
             let range = chunk_samples(&campaign, c);
             let t = Instant::now();
-            let results = pool.install(|| run_samples(&campaign, &fleet, range.clone(), &|| progress.inc()));
+            let results = pool.install(|| fly_samples(&campaign, range.clone(), &|| progress.inc()));
             sim_time += t.elapsed();
-            let mut df = samples::samples_frame(&campaign.controllers, &results)
+            let mut df = samples::samples_frame(campaign.controllers(), &results)
                 .context("building a chunk table")
                 .map_err(runtime)?;
             let mut md = kv.clone();
@@ -322,7 +321,7 @@ pub fn run(args: &RunArgs) -> Result<ExitCode, CliError> {
             let mut env = crate::simulation::envelope::to_frame(
                 &names,
                 &crate::runner::envelopes(&results, n_ctrl),
-                &campaign.scenario,
+                campaign.scenario(),
             )
             .map_err(runtime)?;
             parquet::write(&envelope_file(&out, c), &mut env, &md).map_err(runtime)?;
@@ -334,7 +333,7 @@ pub fn run(args: &RunArgs) -> Result<ExitCode, CliError> {
             // Judge the checks on the samples so far; stop once every one is decided.
             let done: Vec<PathBuf> = (0..=c).map(|k| chunk_file(&out, k)).collect();
             parquet::concat_files(&done, &out.join("samples.parquet"), &kv).map_err(runtime)?;
-            let partial = with_samples(&campaign, chunk_samples(&campaign, c).end, campaign.design_samples)?;
+            let partial = with_samples(&campaign, chunk_samples(&campaign, c).end, campaign.design_samples())?;
             let results = super::check::evaluate(&out, &partial, checks, &args.check_options)?;
             if results
                 .iter()
@@ -356,10 +355,10 @@ pub fn run(args: &RunArgs) -> Result<ExitCode, CliError> {
             };
             println!(
                 "--until-decided: {verdict} after {n} of at most {} samples",
-                campaign.design_samples
+                campaign.design_samples()
             );
         }
-        campaign = with_samples(&campaign, n, campaign.design_samples)?;
+        campaign = with_samples(&campaign, n, campaign.design_samples())?;
         results::write_bytes_atomic(&out.join("campaign.toml"), campaign.resolved_toml().as_bytes())
             .map_err(runtime)?;
     }
@@ -387,11 +386,11 @@ pub fn run(args: &RunArgs) -> Result<ExitCode, CliError> {
     };
     let mut manifest = Manifest {
         provenance: provenance.clone(),
-        samples: campaign.samples,
-        sampling: format!("{:?}", campaign.sampling),
-        chunk_size: campaign.chunk_size,
+        samples: campaign.samples(),
+        sampling: format!("{:?}", campaign.sampling()),
+        chunk_size: campaign.chunk_size(),
         controllers: names.clone(),
-        baseline: campaign.baseline.clone(),
+        baseline: campaign.baseline().to_string(),
         runs: vec![stats.clone()],
         outputs: Vec::new(),
     };
@@ -419,7 +418,7 @@ pub fn run(args: &RunArgs) -> Result<ExitCode, CliError> {
     if !args.output.quiet {
         println!(
             "{} samples x {} controllers: {} simulations in {:.1} s, {:.0} simulations/s ({:.0} per thread, {} threads)",
-            campaign.samples,
+            campaign.samples(),
             n_ctrl,
             simulations,
             secs,
@@ -442,11 +441,9 @@ pub fn run(args: &RunArgs) -> Result<ExitCode, CliError> {
 /// The campaign with `samples` samples drawn from a design of `design_samples` (spec updated too,
 /// so the resolved campaign.toml reproduces them).
 fn with_samples(campaign: &Campaign, samples: u64, design_samples: u64) -> Result<Campaign, CliError> {
-    let mut spec = campaign.spec.clone();
-    spec.campaign.samples = samples;
-    spec.campaign.trace_samples.retain(|&i| i < samples);
-    spec.campaign.design_samples = (design_samples != samples).then_some(design_samples);
-    Campaign::from_spec(spec).map_err(|e| input(anyhow!("{} = {}: {}", e.path, e.value, e.allowed)))
+    campaign
+        .with_samples(samples, design_samples)
+        .map_err(|e| input(anyhow!("{} = {}: {}", e.path, e.value, e.allowed)))
 }
 
 pub fn write_manifest(dir: &Path, manifest: &Manifest) -> Result<(), CliError> {
@@ -473,17 +470,18 @@ pub fn finalize(
     remove_derived_outputs(dir)?;
     let samples_path = dir.join("samples.parquet");
     parquet::concat_files(chunks, &samples_path, &kv).map_err(runtime)?;
-    let names: Vec<String> = campaign.controllers.iter().map(|c| c.name.clone()).collect();
-    let mut summary = crate::results::summary::summarize(&samples_path, &names, &campaign.baseline).map_err(runtime)?;
+    let names = campaign.controller_names().to_vec();
+    let mut summary =
+        crate::results::summary::summarize(&samples_path, &names, campaign.baseline()).map_err(runtime)?;
     let summary_path = dir.join("summary.parquet");
     parquet::write(&summary_path, &mut summary, &kv).map_err(runtime)?;
     let mut files = vec![samples_path, summary_path];
     files.push(write_envelopes(dir, campaign, chunks, &kv)?);
-    if !campaign.trace_samples.is_empty() {
+    if !campaign.trace_samples().is_empty() {
         files.extend(write_traces(
             dir,
             campaign,
-            &campaign.trace_samples,
+            campaign.trace_samples(),
             "traces.parquet",
             &kv,
         )?);
@@ -519,7 +517,7 @@ fn write_envelopes(
     chunks: &[PathBuf],
     kv: &[(String, String)],
 ) -> Result<PathBuf, CliError> {
-    let names: Vec<String> = campaign.controllers.iter().map(|c| c.name.clone()).collect();
+    let names = campaign.controller_names().to_vec();
     let mut total = vec![crate::simulation::envelope::Envelope::default(); names.len()];
     for chunk in chunks {
         let name = chunk
@@ -534,7 +532,7 @@ fn write_envelopes(
             t.merge(e);
         }
     }
-    let mut df = crate::simulation::envelope::to_frame(&names, &total, &campaign.scenario).map_err(runtime)?;
+    let mut df = crate::simulation::envelope::to_frame(&names, &total, campaign.scenario()).map_err(runtime)?;
     let path = dir.join("envelopes.parquet");
     parquet::write(&path, &mut df, kv).map_err(runtime)?;
     Ok(path)

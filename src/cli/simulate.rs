@@ -13,8 +13,8 @@ pub fn run(args: &SimulateArgs) -> Result<ExitCode, CliError> {
         .output
         .out
         .clone()
-        .unwrap_or_else(|| args.output.reports.join(&campaign.name).join("simulate"));
-    let flights = fly_all(&campaign, &campaign.plant, &campaign.scenario)?;
+        .unwrap_or_else(|| args.output.reports.join(campaign.name()).join("simulate"));
+    let flights = fly_all(&campaign, campaign.plant(), campaign.scenario())?;
     for f in flights.iter().filter(|f| f.panic.is_some()) {
         eprintln!(
             "warning: controller {} panicked: {}",
@@ -22,8 +22,8 @@ pub fn run(args: &SimulateArgs) -> Result<ExitCode, CliError> {
             f.panic.as_deref().unwrap_or("")
         );
     }
-    let provenance = Provenance::new(&campaign.name, &text, campaign.seed);
-    let files = write_outputs(&dir, &campaign.name, &flights, &provenance, !args.no_plots)?;
+    let provenance = Provenance::new(campaign.name(), &text, campaign.seed());
+    let files = write_outputs(&dir, campaign.name(), &flights, &provenance, !args.no_plots)?;
     if !args.output.quiet {
         println!("{}", metrics_table(&flights, false));
         println!("wrote {} files to {}", files.len(), dir.display());

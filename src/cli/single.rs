@@ -8,22 +8,13 @@ use comfy_table::{Table, presets};
 
 use super::{CliError, runtime};
 use crate::campaign::Campaign;
-use crate::control::Mixer;
-use crate::model::plant::Plant;
 use crate::model::scenario::Scenario;
 use crate::model::vehicle::VehicleParams;
 use crate::report::figures;
 use crate::results::{self, frames, provenance::Provenance};
-use crate::simulation::flight::{RunResult, TraceRecorder, TraceRow, simulate_catching};
+use crate::simulation::flight::{RunResult, TraceRow};
 
-/// One controller's flight.
-pub struct Flight {
-    pub controller: String,
-    pub kind: &'static str,
-    pub result: RunResult,
-    pub panic: Option<String>,
-    pub trace: Vec<TraceRow>,
-}
+pub use crate::runner::traced::Flight;
 
 /// Flies `plant_params` through `scenario` under every controller of the campaign.
 pub fn fly_all(
@@ -31,25 +22,8 @@ pub fn fly_all(
     plant_params: &VehicleParams,
     scenario: &Scenario,
 ) -> Result<Vec<Flight>, CliError> {
-    let plant = Plant::new(*plant_params).map_err(|e| super::input(anyhow::anyhow!("plant.{e}")))?;
-    let mixer = Mixer::new(&campaign.design);
-    let mut flights = Vec::new();
-    for c in &campaign.controllers {
-        let built = c
-            .settings
-            .build(&campaign.design)
-            .map_err(|e| super::input(anyhow::anyhow!("controller {}: {e}", c.name)))?;
-        let mut rec = TraceRecorder::new(&plant, scenario, campaign.record_every);
-        let (result, panic) = simulate_catching(&plant, &mixer, &built, scenario, &mut rec);
-        flights.push(Flight {
-            controller: c.name.clone(),
-            kind: c.settings.kind(),
-            result,
-            panic,
-            trace: rec.rows,
-        });
-    }
-    Ok(flights)
+    crate::runner::traced::fly_all(campaign, plant_params, scenario)
+        .map_err(|e| super::input(anyhow::anyhow!("plant.{e}")))
 }
 
 /// Renders the per-controller metrics as a table (terminal or Markdown).

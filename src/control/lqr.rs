@@ -5,8 +5,8 @@ use nalgebra::Vector4;
 use serde::{Deserialize, Serialize};
 
 use super::blocks::ChannelGain;
+use super::controller::{ControlOutput, Controller, design_state};
 use super::design::{DesignModel, LqrWeights, Mat4x12, k_lqr_paper};
-use super::{ControlOutput, Controller, design_state};
 use crate::model::plant::Measurement;
 use crate::model::vehicle::VehicleParams;
 use crate::numerics::linalg::LinalgError;

@@ -1,108 +1,22 @@
 //! Flight controllers. A controller is a value built from a vehicle's nominal ("design") parameters
 //! and its settings; the same plant can be flown under every controller. Controllers see the plant
-//! only through a [`Measurement`] and produce the virtual input u = [dF, M_x, M_y, M_z], which the
-//! [`Mixer`] turns into motor thrust commands with the inverse of the nominal allocation.
+//! only through a [`crate::model::plant::Measurement`] and produce the virtual input u = [dF, M_x, M_y, M_z], which the
+//! [`controller::Mixer`] turns into motor thrust commands with the inverse of the nominal allocation.
 //!
+//! - [`controller`]: the contract every controller meets, and the mixer;
 //! - [`lqr`]: LQR with integral action (eq. 13-21), the baseline.
 //! - [`mrac`]: closed-loop reference model MRAC augmenting that LQR (eq. 22-36).
 
 pub mod blocks;
+pub mod controller;
 pub mod design;
 pub mod lqr;
 pub mod mrac;
 
-use nalgebra::{Matrix4, SVector, Vector4};
 use serde::{Deserialize, Serialize};
 
-use crate::model::plant::{Measurement, allocation_matrix};
 use crate::model::vehicle::VehicleParams;
-use crate::numerics::integrator::OdeState;
 use crate::numerics::linalg::LinalgError;
-use design::N_X;
-
-/// Everything a controller computes at one instant.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct ControlOutput {
-    /// Virtual input [dF (N), M_x, M_y, M_z (N m)].
-    pub u: Vector4<f64>,
-    /// Baseline part u_bl = -K x.
-    pub u_bl: Vector4<f64>,
-}
-
-/// A continuous-time controller with internal state (integrators, reference model, adaptive
-/// parameters) integrated together with the plant.
-pub trait Controller {
-    type State: OdeState;
-
-    /// Controller state at t = 0 for the first measurement.
-    fn initial_state(&self, meas: &Measurement) -> Self::State;
-
-    /// Control output for a measurement and the command y_c = [z (m), phi, theta, psi (rad)];
-    /// writes the controller-state derivative into `d_state`.
-    fn evaluate(
-        &self,
-        meas: &Measurement,
-        y_c: &Vector4<f64>,
-        state: &Self::State,
-        d_state: &mut Self::State,
-    ) -> ControlOutput;
-
-    /// Applied to the controller state after every integration step (default: nothing). The MRAC
-    /// clamps Theta_hat to its projection bound here, which makes the bound hold exactly in
-    /// discrete time.
-    fn after_step(&self, _state: &mut Self::State) {}
-
-    /// Frobenius norm of the adaptive parameters (0 for a non-adaptive controller).
-    fn theta_hat_norm(&self, _state: &Self::State) -> f64 {
-        0.0
-    }
-
-    /// Outputs [z, phi, theta, psi] of the reference model, when the controller has one.
-    fn reference_outputs(&self, _state: &Self::State) -> Option<Vector4<f64>> {
-        None
-    }
-}
-
-/// Design state x = [e_I; z, phi, theta, psi; z_dot, p, q, r] of eq. 15 from a measurement and the
-/// integrated tracking errors.
-#[inline]
-pub fn design_state(e_i: &Vector4<f64>, meas: &Measurement) -> SVector<f64, N_X> {
-    let (e, r) = (&meas.euler, &meas.rates);
-    SVector::<f64, N_X>::from([
-        e_i[0], e_i[1], e_i[2], e_i[3], meas.z, e.x, e.y, e.z, meas.z_dot, r.x, r.y, r.z,
-    ])
-}
-
-/// Maps the virtual input to motor thrust commands through the inverse of the nominal (healthy,
-/// design-parameter) allocation: [F; M] = A_alloc T with F = m_hat g + dF.
-#[derive(Debug, Clone, PartialEq)]
-pub struct Mixer {
-    alloc_inv: Matrix4<f64>,
-    hover_thrust_total: f64,
-}
-
-impl Mixer {
-    pub fn new(nominal: &VehicleParams) -> Self {
-        let alloc_inv = allocation_matrix(nominal)
-            .try_inverse()
-            .expect("the X-frame allocation is invertible for l, k_q > 0");
-        Self {
-            alloc_inv,
-            hover_thrust_total: nominal.mass * nominal.gravity,
-        }
-    }
-
-    /// Motor thrust commands (N) for a virtual input, before saturation.
-    #[inline]
-    pub fn thrusts(&self, u: &Vector4<f64>) -> Vector4<f64> {
-        self.alloc_inv * Vector4::new(self.hover_thrust_total + u[0], u[1], u[2], u[3])
-    }
-
-    /// Per-motor thrust for u = 0 (the nominal trim), m_hat g / 4 (N).
-    pub fn trim_thrust(&self) -> Vector4<f64> {
-        self.thrusts(&Vector4::zeros())
-    }
-}
 
 /// Settings of one controller as a campaign file gives them.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -144,22 +58,5 @@ impl ControllerSettings {
             ControllerSettings::Lqr(_) => "lqr",
             ControllerSettings::Mrac(_) => "mrac",
         }
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn mixer_inverts_the_nominal_allocation() {
-        let p = VehicleParams::paper_nominal();
-        let mixer = Mixer::new(&p);
-        let u = Vector4::new(0.7, 0.12, -0.08, 0.03);
-        let t = mixer.thrusts(&u);
-        let w = allocation_matrix(&p) * t;
-        assert!((w - Vector4::new(p.mass * p.gravity + u[0], u[1], u[2], u[3])).norm() < 1e-12);
-        let trim = mixer.trim_thrust();
-        assert!((trim - Vector4::repeat(p.hover_thrust_per_motor())).norm() < 1e-12);
     }
 }

@@ -13,9 +13,9 @@ use nalgebra::{SMatrix, SVector, Vector4};
 use serde::{Deserialize, Serialize};
 
 use super::blocks::{ChannelBlocks, ChannelGain};
+use super::controller::{ControlOutput, Controller, design_state};
 use super::design::{self, DesignModel, Mat12, Mat12x4, N_X, l_v_paper};
 use super::lqr::{Lqr, LqrSettings};
-use super::{ControlOutput, Controller, design_state};
 use crate::model::plant::Measurement;
 use crate::model::vehicle::VehicleParams;
 use crate::numerics::integrator::OdeState;

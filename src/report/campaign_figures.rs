@@ -45,7 +45,7 @@ pub fn campaign_figures(dir: &Path, data: &ReportData) -> Result<Vec<Figure>, Ou
     let plots = dir.join("plots");
     std::fs::create_dir_all(&plots).map_err(|e| OutputError::io(&plots, e))?;
     let mut figs = Vec::new();
-    let name = &data.campaign.name;
+    let name = &data.campaign.name();
     let t = &data.table;
     let ctrls = &t.controllers;
     let add = |figs: &mut Vec<Figure>, path: PathBuf, title: &str, caption: &str| {
@@ -109,7 +109,7 @@ pub fn campaign_figures(dir: &Path, data: &ReportData) -> Result<Vec<Figure>, Ou
     );
 
     // 2. Paired scatter against the baseline.
-    let base = ctrls.iter().position(|c| *c == data.campaign.baseline).unwrap_or(0);
+    let base = ctrls.iter().position(|c| *c == data.campaign.baseline()).unwrap_or(0);
     let base_rows = t.row_by_sample(base);
     for (c, cname) in ctrls.iter().enumerate().filter(|(c, _)| *c != base) {
         let rows = t.row_by_sample(c);
@@ -162,7 +162,11 @@ pub fn campaign_figures(dir: &Path, data: &ReportData) -> Result<Vec<Figure>, Ou
             }
             if !base_div.is_empty() {
                 points.push(PointSet {
-                    label: format!("{} diverged ({}), at the right", data.campaign.baseline, base_div.len()),
+                    label: format!(
+                        "{} diverged ({}), at the right",
+                        data.campaign.baseline(),
+                        base_div.len()
+                    ),
                     color: plotters::style::RGBColor(120, 60, 160),
                     marker: Marker::Cross,
                     size: 5,
@@ -171,7 +175,7 @@ pub fn campaign_figures(dir: &Path, data: &ReportData) -> Result<Vec<Figure>, Ou
             }
             panels.push(LinePanel {
                 title: format!("RMSE of {label}, paired by sample"),
-                x_label: format!("{} ({unit})", data.campaign.baseline),
+                x_label: format!("{} ({unit})", data.campaign.baseline()),
                 y_label: format!("{cname} ({unit})"),
                 points,
                 diagonal: true,
@@ -183,7 +187,7 @@ pub fn campaign_figures(dir: &Path, data: &ReportData) -> Result<Vec<Figure>, Ou
         let path = plots.join(format!("paired_{}.png", file_safe(cname)));
         plot::line_grid(
             &path,
-            &format!("{name}: {cname} against {}", data.campaign.baseline),
+            &format!("{name}: {cname} against {}", data.campaign.baseline()),
             &panels,
             2,
         )?;

@@ -121,7 +121,7 @@ pub fn render(data: &ReportData, figures: &[Figure]) -> Result<String, String> {
         col("p_value")?,
     );
     let find = |k: &str, c: &str, m: &str| (0..kind.len()).find(|&i| kind[i] == k && ctrl[i] == c && metric[i] == m);
-    let names: Vec<String> = data.campaign.controllers.iter().map(|c| c.name.clone()).collect();
+    let names = data.campaign.controller_names().to_vec();
 
     let summary_rows: Vec<SummaryRow> = names
         .iter()
@@ -154,7 +154,7 @@ pub fn render(data: &ReportData, figures: &[Figure]) -> Result<String, String> {
 
     let mut paired_rows = Vec::new();
     let mut mcnemar_rows = Vec::new();
-    for c in names.iter().filter(|c| **c != data.campaign.baseline) {
+    for c in names.iter().filter(|c| **c != data.campaign.baseline()) {
         for m in crate::results::summary::distribution_metrics()
             .into_iter()
             .filter(|m| *m != "flown_s")
@@ -255,7 +255,6 @@ pub fn render(data: &ReportData, figures: &[Figure]) -> Result<String, String> {
     let mut env = minijinja::Environment::new();
     env.add_template("report.html", TEMPLATE).map_err(|e| e.to_string())?;
     let tmpl = env.get_template("report.html").map_err(|e| e.to_string())?;
-    let spec = &data.campaign.spec.campaign;
     #[derive(Serialize)]
     struct Ctx<'a> {
         name: &'a str,
@@ -279,15 +278,15 @@ pub fn render(data: &ReportData, figures: &[Figure]) -> Result<String, String> {
         campaign_toml: &'a str,
     }
     tmpl.render(minijinja::value::Serde(Ctx {
-        name: &data.campaign.name,
-        description: &spec.description,
-        samples: data.campaign.samples,
-        sampling: serde_json::to_value(data.campaign.sampling)
+        name: data.campaign.name(),
+        description: data.campaign.description(),
+        samples: data.campaign.samples(),
+        sampling: serde_json::to_value(data.campaign.sampling())
             .ok()
             .and_then(|v| v.as_str().map(str::to_string))
             .unwrap_or_default(),
         controllers: &names,
-        baseline: &data.campaign.baseline,
+        baseline: data.campaign.baseline(),
         rmse_headers,
         summary_rows,
         paired_rows,

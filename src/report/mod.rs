@@ -57,7 +57,7 @@ impl ReportData {
             .map_err(|e| OutputError::format(&toml_path, e.to_string()))?;
         let manifest = Manifest::read(dir)?;
         let summary = parquet::read(&dir.join("summary.parquet"))?;
-        let names: Vec<String> = campaign.controllers.iter().map(|c| c.name.clone()).collect();
+        let names = campaign.controller_names().to_vec();
         let samples = dir.join("samples.parquet");
         let table = SampleTable::read(
             &samples,
@@ -73,7 +73,7 @@ impl ReportData {
                 Some(EnvelopeData {
                     envelopes,
                     times,
-                    commands: analysis::envelope_commands(&campaign.scenario),
+                    commands: analysis::envelope_commands(campaign.scenario()),
                 })
             }
             Err(_) => None,
@@ -115,7 +115,7 @@ impl ReportData {
 
     /// The worst sample's trajectory of a controller: (sample, [(t, [z m, phi, theta, psi deg])]).
     pub fn worst_trace(&self, controller: &str) -> Option<(u64, Vec<TracePoint>)> {
-        let c = self.campaign.controllers.iter().position(|n| n.name == controller)?;
+        let c = self.campaign.controllers().iter().position(|n| n.name == controller)?;
         let sample = self.worst.get(c)?.first()?.sample;
         let df = self.worst_traces.as_ref()?;
         let samples: Vec<u64> = df

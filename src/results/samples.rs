@@ -5,7 +5,7 @@
 
 use polars::prelude::*;
 
-use crate::campaign::NamedController;
+use crate::campaign::controllers::NamedController;
 use crate::control::ControllerSettings;
 use crate::control::lqr::GainSource;
 use crate::control::mrac::{LvSource, RegressorStructure};
@@ -195,7 +195,7 @@ pub fn samples_frame(controllers: &[NamedController], results: &[SampleResult]) 
 /// mass, inertia and CoG) are in the table but are not inputs.
 pub fn sampled_columns(campaign: &crate::campaign::Campaign) -> Vec<&'static str> {
     campaign
-        .uncertainty
+        .uncertainty()
         .parameters
         .iter()
         .filter(|p| p.distribution.is_random())

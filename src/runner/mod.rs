@@ -1,36 +1,17 @@
-//! The campaign runner's compute: every controller flies every sampled vehicle, samples in
-//! parallel with rayon, results in sample order. No files here; `commands::run` owns chunks,
-//! outputs and progress.
+//! Flying a campaign's samples: every controller flies every sampled vehicle, samples in parallel
+//! with rayon, results in sample order. This is the one way results are produced from a campaign:
+//! `run`, `rerun` and any search over the uncertainty set call it. No files here; [`traced`] flies
+//! one vehicle with full time series.
+
+pub mod traced;
 
 use rayon::prelude::*;
 
 use crate::campaign::Campaign;
-use crate::control::{BuiltController, Mixer};
 use crate::model::plant::Plant;
-use crate::numerics::linalg::LinalgError;
 use crate::sampling::{SampledCase, draw_case};
 use crate::simulation::envelope::{Envelope, EnvelopeRecorder, FlightBins};
 use crate::simulation::flight::{RunResult, simulate_catching};
-
-/// The controllers of a campaign, designed once on the design model and shared by all threads.
-pub struct Fleet {
-    pub controllers: Vec<BuiltController>,
-    pub mixer: Mixer,
-}
-
-impl Fleet {
-    pub fn new(campaign: &Campaign) -> Result<Self, LinalgError> {
-        let controllers = campaign
-            .controllers
-            .iter()
-            .map(|c| c.settings.build(&campaign.design))
-            .collect::<Result<_, _>>()?;
-        Ok(Self {
-            controllers,
-            mixer: Mixer::new(&campaign.design),
-        })
-    }
-}
 
 /// How one controller's flight of one sample ended.
 #[derive(Debug, Clone, PartialEq)]
@@ -52,16 +33,17 @@ pub struct SampleResult {
 }
 
 /// Draws sample `index` and flies it under every controller.
-pub fn run_sample(campaign: &Campaign, fleet: &Fleet, index: u64) -> SampleResult {
+pub fn fly_sample(campaign: &Campaign, index: u64) -> SampleResult {
     let case = draw_case(campaign, index);
-    let n = fleet.controllers.len();
+    let n = campaign.controllers().len();
     let (flights, bins) = match Plant::new(case.plant) {
-        Ok(plant) => fleet
-            .controllers
+        Ok(plant) => campaign
+            .controllers()
             .iter()
             .map(|ctrl| {
                 let mut rec = EnvelopeRecorder::new(&case.scenario);
-                let (result, panic) = simulate_catching(&plant, &fleet.mixer, ctrl, &case.scenario, &mut rec);
+                let (result, panic) =
+                    simulate_catching(&plant, campaign.mixer(), &ctrl.built, &case.scenario, &mut rec);
                 (FlightOutcome::Flown { result, panic }, Some(Box::new(rec.flight)))
             })
             .unzip(),
@@ -73,18 +55,17 @@ pub fn run_sample(campaign: &Campaign, fleet: &Fleet, index: u64) -> SampleResul
     SampleResult { case, flights, bins }
 }
 
-/// Runs samples `range` in parallel (on the current rayon pool) and returns them in index order;
+/// Flies samples `range` in parallel (on the current rayon pool) and returns them in index order;
 /// `progress` is called once per finished sample.
-pub fn run_samples(
+pub fn fly_samples(
     campaign: &Campaign,
-    fleet: &Fleet,
     range: std::ops::Range<u64>,
     progress: &(dyn Fn() + Sync),
 ) -> Vec<SampleResult> {
     range
         .into_par_iter()
         .map(|i| {
-            let r = run_sample(campaign, fleet, i);
+            let r = fly_sample(campaign, i);
             progress();
             r
         })

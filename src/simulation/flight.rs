@@ -8,7 +8,8 @@
 
 use nalgebra::{Vector3, Vector4};
 
-use crate::control::{BuiltController, ControlOutput, Controller, Mixer};
+use crate::control::BuiltController;
+use crate::control::controller::{ControlOutput, Controller, Mixer};
 use crate::model::plant::{self, Measurement, Plant, PlantState};
 use crate::model::scenario::Scenario;
 use crate::numerics::integrator::{OdeState, Rk4};

@@ -1,13 +1,16 @@
 //! The campaign file exactly as written: serde types that mirror the TOML, with defaults and
-//! `deny_unknown_fields` everywhere. Semantic checks and unit conversion happen in
-//! [`super::Campaign::from_spec`]; nothing here interprets values.
+//! `deny_unknown_fields` everywhere. Semantic checks and unit conversion happen when a
+//! [`super::Campaign`] is built from it; nothing here interprets values.
+
+pub mod check;
+pub mod uncertainty;
 
 use serde::{Deserialize, Serialize};
 
-use super::uncertainty::UncertaintySpec;
 use crate::control::ControllerSettings;
 use crate::model::vehicle::VehicleParams;
-use crate::sampling::SamplingMethod;
+use check::CheckSpec;
+use uncertainty::UncertaintySpec;
 
 /// A whole campaign file.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -34,7 +37,7 @@ pub struct CampaignSpec {
     pub uncertainty: UncertaintySpec,
     /// Threshold checks (`[[check]]`), judged by `quadmc check` and `quadmc run --check`.
     #[serde(default, rename = "check", skip_serializing_if = "Vec::is_empty")]
-    pub checks: Vec<crate::checks::CheckSpec>,
+    pub checks: Vec<CheckSpec>,
 }
 
 /// `[campaign]`
@@ -69,6 +72,25 @@ pub struct CampaignSection {
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub trace_samples: Vec<u64>,
 }
+
+/// How the uniform vectors of the samples are laid out.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum SamplingMethod {
+    /// Independent uniforms from each sample's stream.
+    #[default]
+    Random,
+    /// Latin hypercube: in every dimension each of the N strata holds exactly one sample; the
+    /// strata are assigned by a keyed permutation of the sample index, the position inside the
+    /// stratum by the sample's stream.
+    LatinHypercube,
+    /// Owen-scrambled Sobol' points (Burley 2020, `sobol_burley`), point i for sample i; at most
+    /// 65 536 samples, balanced for powers of two.
+    Sobol,
+}
+
+/// Largest sample count the Sobol' design supports (the points of `sobol_burley`).
+pub const SOBOL_MAX_SAMPLES: u64 = 1 << 16;
 
 fn default_chunk_size() -> u64 {
     256
