@@ -16,6 +16,7 @@ pub mod cli;
 pub mod control;
 pub mod model;
 pub mod numerics;
+pub mod pipeline;
 pub mod report;
 pub mod results;
 pub mod runner;

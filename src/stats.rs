@@ -1,5 +1,6 @@
 //! Small-sample statistics for Monte Carlo verdicts: exact binomial (Clopper-Pearson) intervals,
-//! distribution-free quantile intervals from order statistics, the exact McNemar test, and the
+//! distribution-free quantile intervals from order statistics, the exact McNemar test and bounds
+//! on a paired rate difference, the sample counts that would decide a bound, and the
 //! linear-interpolation sample quantile (Hyndman-Fan type 7, the default of NumPy and polars).
 //! Distribution functions come from statrs.
 
@@ -119,9 +120,89 @@ pub fn samples_for_zero_failures(rate: f64, conf: f64) -> u64 {
     ((1.0 - conf).ln() / (1.0 - rate).ln()).ceil() as u64
 }
 
+/// A sample count at which a rate with the observed frequency would be decided against `bound`
+/// (doubling then bisection, up to 10^7); None if the observed rate sits on the bound. Not always
+/// the smallest: with the projected count rounded, "decided" is not monotone in the sample count.
+pub fn samples_to_decide(k: u64, n: u64, bound: f64, conf: f64, upper: bool) -> Option<u64> {
+    let rate = if n > 0 { k as f64 / n as f64 } else { 0.0 };
+    if (rate - bound).abs() < 1e-12 && k > 0 {
+        return None;
+    }
+    let mut m = n.max(1);
+    while m <= 10_000_000 {
+        let kk = (rate * m as f64).round() as u64;
+        let decided = if upper {
+            clopper_pearson_upper(kk, m, conf) <= bound || clopper_pearson_lower(kk, m, conf) > bound
+        } else {
+            clopper_pearson_lower(kk, m, conf) >= bound || clopper_pearson_upper(kk, m, conf) < bound
+        };
+        if decided {
+            // refine between m/2 and m
+            let (mut lo, mut hi) = (m / 2, m);
+            while lo + 1 < hi {
+                let mid = (lo + hi) / 2;
+                let kk = (rate * mid as f64).round() as u64;
+                let ok = if upper {
+                    clopper_pearson_upper(kk, mid, conf) <= bound || clopper_pearson_lower(kk, mid, conf) > bound
+                } else {
+                    clopper_pearson_lower(kk, mid, conf) >= bound || clopper_pearson_upper(kk, mid, conf) < bound
+                };
+                if ok { hi = mid } else { lo = mid }
+            }
+            return Some(hi);
+        }
+        m *= 2;
+    }
+    None
+}
+
+/// One-sided bounds at `conf` of the paired difference of divergence rates (controller −
+/// baseline) = (c − b) / n, from `c` pairs where only the controller diverged, `b` where only the
+/// baseline did, and `n` pairs in all. Exact and conservative: the share c / (b + c) of discordant
+/// pairs and the discordant count b + c each get a Clopper-Pearson bound at (1 + conf) / 2
+/// (Bonferroni), and the difference is bounded by combining them.
+pub fn paired_rate_difference_bounds(c: u64, b: u64, n: u64, conf: f64) -> (f64, f64) {
+    if n == 0 {
+        return (f64::NEG_INFINITY, f64::INFINITY);
+    }
+    let half = (1.0 + conf) / 2.0;
+    let m = b + c;
+    let (pi_lo, pi_hi) = if m > 0 {
+        (clopper_pearson_lower(c, m, half), clopper_pearson_upper(c, m, half))
+    } else {
+        (0.0, 1.0)
+    };
+    let m_lo = clopper_pearson_lower(m, n, half) * n as f64;
+    let m_hi = clopper_pearson_upper(m, n, half) * n as f64;
+    let scale = |a: f64, large: f64, small: f64| if a > 0.0 { a * large } else { a * small };
+    let hi = scale(2.0 * pi_hi - 1.0, m_hi, m_lo) / n as f64;
+    let lo = scale(2.0 * pi_lo - 1.0, m_lo, m_hi) / n as f64;
+    (lo, hi)
+}
+
+/// The smallest number of runs whose largest order statistic bounds the q-quantile from above at
+/// confidence `conf` (0 when none up to 10^7 does): fewer runs cannot bound it however they fall.
+pub fn samples_to_bound_quantile(q: f64, conf: f64) -> u64 {
+    (1..=10_000_000u64)
+        .find(|&n| binomial_cdf(n - 1, n, q) >= conf)
+        .unwrap_or(0)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn samples_needed_for_a_rate() {
+        // zero failures: 299 runs bound the rate below 1% at 95%
+        assert_eq!(samples_to_decide(0, 10, 0.01, 0.95, true), Some(299));
+    }
+
+    #[test]
+    fn runs_needed_to_bound_a_quantile() {
+        // the maximum of n runs bounds p95 at 95% once 1 - 0.95^n >= 0.95: n = 59
+        assert_eq!(samples_to_bound_quantile(0.95, 0.95), 59);
+    }
 
     #[test]
     fn clopper_pearson_matches_reference_values() {

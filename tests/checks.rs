@@ -6,8 +6,11 @@ use std::path::PathBuf;
 use assert_cmd::Command;
 use predicates::prelude::*;
 use quadmc::campaign::spec::check::{CheckKind, CheckSpec, DivergedRuns, PairedTest};
-use quadmc::checks::{Verdict, evaluate};
-use quadmc::results::table::SampleTable;
+use quadmc::checks::judge_specs;
+use quadmc::checks::result::{CheckResult, Verdict};
+use quadmc::results::summary::Summary;
+use quadmc::results::table::{Outcome, SampleTable};
+use quadmc::simulation::metrics::Metric;
 
 /// A constructed table: controllers "lqr" and "mrac", `n` samples, with the given per-sample
 /// outcome (0 completed, 1 diverged) and rmse_z_m values.
@@ -18,7 +21,11 @@ fn table(lqr: &[(u8, f64)], mrac: &[(u8, f64)]) -> SampleTable {
         for (c, rows) in [lqr, mrac].iter().enumerate() {
             sample.push(s as u32);
             controller.push(c as u32);
-            outcome.push(rows[s].0);
+            outcome.push(if rows[s].0 == 0 {
+                Outcome::Completed
+            } else {
+                Outcome::Diverged
+            });
             value.push(rows[s].1);
             bounded.push(rows[s].0 == 0);
         }
@@ -31,7 +38,7 @@ fn table(lqr: &[(u8, f64)], mrac: &[(u8, f64)]) -> SampleTable {
         controller,
         outcome,
         bounded,
-        metrics: vec![("rmse_z_m".into(), value)],
+        metrics: vec![(Metric::RmseZ, value)],
         parameters: vec![],
     }
 }
@@ -55,9 +62,14 @@ fn spec(kind: CheckKind, metric: &str) -> CheckSpec {
     }
 }
 
-fn verdict(c: &CheckSpec, t: &SampleTable) -> (Verdict, quadmc::checks::CheckResult) {
+fn verdict(c: &CheckSpec, t: &SampleTable) -> (Verdict, CheckResult) {
     let r = evaluate(std::slice::from_ref(c), t, "lqr", None).remove(0);
     (r.verdict, r)
+}
+
+/// Judges checks on a table (the library's judge, with an optional reference summary).
+fn evaluate(checks: &[CheckSpec], t: &SampleTable, baseline: &str, reference: Option<&Summary>) -> Vec<CheckResult> {
+    judge_specs(checks, t, baseline, reference).unwrap()
 }
 
 /// Values 1..=n scaled to (0, 1].
@@ -220,15 +232,30 @@ fn paired_checks_on_fraction_better_median_difference_and_mcnemar() {
 
 #[test]
 fn regression_checks_compare_against_a_reference_summary() {
-    use polars::prelude::*;
-    let reference = df!(
-        "kind" => ["distribution", "rate"],
-        "controller" => ["mrac", "mrac"],
-        "metric" => ["rmse_z_m", "divergence_rate"],
-        "p95" => [Some(0.95), None],
-        "estimate" => [None, Some(0.0)],
-    )
-    .unwrap();
+    use quadmc::results::summary::{DistributionRow, RateEvent, RateRow, Stats, SummaryRow};
+    // A reference with the p95 of mrac's rmse_z_m = 0.95 and a divergence rate of 0.
+    let reference = Summary {
+        rows: vec![
+            SummaryRow::Distribution(DistributionRow {
+                controller: "mrac".into(),
+                metric: Metric::RmseZ,
+                n: 100,
+                stats: Stats {
+                    p95: Some(0.95),
+                    ..Stats::default()
+                },
+            }),
+            SummaryRow::Rate(RateRow {
+                controller: "mrac".into(),
+                event: RateEvent::Divergence,
+                n: 100,
+                successes: 0,
+                estimate: 0.0,
+                ci_low: 0.0,
+                ci_high: 0.0,
+            }),
+        ],
+    };
     let t = table(&uniform(100), &uniform(100));
     let mut c = spec(CheckKind::Regression, "rmse_z_m");
     c.statistic = Some("p95".into());

@@ -8,6 +8,8 @@ use std::path::PathBuf;
 
 use clap::{Args, Parser, Subcommand};
 
+use crate::pipeline::chunks::Shard;
+
 #[derive(Debug, Parser)]
 #[command(name = "quadmc", version, about = "Monte Carlo robustness analysis of quadrotor flight controllers: LQR with integral action vs closed-loop-reference MRAC", long_about = None)]
 pub struct Cli {
@@ -74,28 +76,6 @@ pub struct ReportArgs {
     /// Print nothing but errors.
     #[arg(long, short)]
     pub quiet: bool,
-}
-
-/// Which part of a campaign a run covers: `K/N` runs shard K (0-based) of N.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub struct Shard {
-    pub index: u64,
-    pub count: u64,
-}
-
-impl std::str::FromStr for Shard {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Self, String> {
-        let (k, n) = s
-            .split_once('/')
-            .ok_or_else(|| format!("`{s}`: a shard is K/N, e.g. 0/4 (K from 0 to N-1)"))?;
-        let index: u64 = k.trim().parse().map_err(|_| format!("`{k}` is not a shard index"))?;
-        let count: u64 = n.trim().parse().map_err(|_| format!("`{n}` is not a shard count"))?;
-        if count == 0 || index >= count {
-            return Err(format!("shard {index}/{count}: K must lie in 0..N-1 and N >= 1"));
-        }
-        Ok(Shard { index, count })
-    }
 }
 
 #[derive(Debug, Args)]

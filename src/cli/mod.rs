@@ -1,5 +1,7 @@
-//! The work of each subcommand, composed from the library's modules. Errors carry the exit code
-//! they map to.
+//! The command line: clap types ([`args`]) and one short recipe per subcommand over the library's
+//! pipeline. Commands never import each other; what they share is here. Errors carry the exit
+//! code they map to: 0 success, 1 a check failed (or was inconclusive when told to fail), 2 bad
+//! input, 3 an output could not be written.
 
 pub mod args;
 pub mod check;
@@ -8,11 +10,23 @@ pub mod report;
 pub mod rerun;
 pub mod run;
 pub mod simulate;
-pub mod single;
 
+use std::path::Path;
 use std::process::ExitCode;
 
-use crate::cli::args::{Cli, Command};
+use anyhow::anyhow;
+
+use crate::campaign::Campaign;
+use crate::campaign::error::{CampaignError, Invalid};
+use crate::campaign::paths::parse_override;
+use crate::campaign::spec::check::ThresholdsFile;
+use crate::checks::CheckReport;
+use crate::checks::build::CheckError;
+use crate::checks::export::table::{Style, render};
+use crate::checks::result::Verdict;
+use crate::pipeline::PipelineError;
+use crate::pipeline::checks::CheckPlan;
+use args::{CampaignArgs, CheckOptions, Cli, Command};
 
 /// A failure and the exit code it maps to.
 #[derive(Debug, thiserror::Error)]
@@ -42,29 +56,13 @@ pub fn runtime(e: impl Into<anyhow::Error>) -> CliError {
     CliError::Runtime(e.into())
 }
 
-/// Loads and validates the campaign of the command line, with its `--set` overrides. Returns the
-/// campaign and the text its provenance hash is computed from (file plus overrides).
-pub fn load_campaign(args: &crate::cli::args::CampaignArgs) -> Result<(crate::campaign::Campaign, String), CliError> {
-    let path = &args.campaign;
-    let mut text =
-        std::fs::read_to_string(path).map_err(|e| input(anyhow::anyhow!("cannot read {}: {e}", path.display())))?;
-    let overrides = args
-        .overrides
-        .iter()
-        .map(|o| crate::campaign::paths::parse_override(o))
-        .collect::<Result<Vec<_>, _>>()
-        .map_err(|e| input(anyhow::anyhow!(e)))?;
-    let file = path.display().to_string();
-    let campaign = crate::campaign::Campaign::parse_with_overrides(&text, &file, &overrides).map_err(input)?;
-    // The campaign's own checks are part of its input: a bad one stops every command before it runs.
-    crate::checks::validate(campaign.check_specs(), campaign.controller_names(), campaign.baseline()).map_err(|e| {
-        let inv = crate::campaign::error::Invalid::new(e.path, "", e.message);
-        input(crate::campaign::error::CampaignError::invalid(&file, &text, inv))
-    })?;
-    for o in &args.overrides {
-        text.push_str(&format!("\n# --set {o}"));
+impl From<PipelineError> for CliError {
+    fn from(e: PipelineError) -> Self {
+        match e {
+            PipelineError::Input(_) => input(e),
+            PipelineError::Output(_) | PipelineError::Runtime(_) => runtime(e),
+        }
     }
-    Ok((campaign, text))
 }
 
 /// Runs a parsed command line.
@@ -76,5 +74,95 @@ pub fn run(cli: Cli) -> Result<ExitCode, CliError> {
         Command::Simulate(args) => simulate::run(&args),
         Command::Report(args) => report::run(&args),
         Command::Check(args) => check::run(&args),
+    }
+}
+
+/// Loads and validates the campaign of the command line, with its `--set` overrides and its own
+/// checks. Returns the campaign and the text its provenance hash is computed from (file plus
+/// overrides).
+pub fn load_campaign(args: &CampaignArgs) -> Result<(Campaign, String), CliError> {
+    let path = &args.campaign;
+    let mut text = std::fs::read_to_string(path).map_err(|e| input(anyhow!("cannot read {}: {e}", path.display())))?;
+    let overrides = args
+        .overrides
+        .iter()
+        .map(|o| parse_override(o))
+        .collect::<Result<Vec<_>, _>>()
+        .map_err(|e| input(anyhow!(e)))?;
+    let file = path.display().to_string();
+    let campaign = Campaign::parse_with_overrides(&text, &file, &overrides).map_err(input)?;
+    // The campaign's own checks are part of its input: a bad one stops every command before it runs.
+    crate::checks::build::validate(campaign.check_specs(), campaign.controller_names(), campaign.baseline()).map_err(
+        |e| match e {
+            CheckError::Invalid { path, message } => {
+                input(CampaignError::invalid(&file, &text, Invalid::new(path, "", message)))
+            }
+            other => input(other),
+        },
+    )?;
+    for o in &args.overrides {
+        text.push_str(&format!("\n# --set {o}"));
+    }
+    Ok((campaign, text))
+}
+
+/// The campaign a finished folder holds (its resolved `campaign.toml`).
+pub fn folder_campaign(dir: &Path) -> Result<Campaign, CliError> {
+    let path = dir.join("campaign.toml");
+    let text = std::fs::read_to_string(&path).map_err(|e| input(anyhow!("cannot read {}: {e}", path.display())))?;
+    Campaign::parse(&text, &path.display().to_string()).map_err(input)
+}
+
+/// The checks to judge (from --thresholds, or the campaign's own), validated and with their
+/// regression references read, before anything runs.
+pub fn check_plan(campaign: &Campaign, options: &CheckOptions) -> Result<CheckPlan, CliError> {
+    let specs = match &options.thresholds {
+        Some(path) => {
+            let text =
+                std::fs::read_to_string(path).map_err(|e| input(anyhow!("cannot read {}: {e}", path.display())))?;
+            let file: ThresholdsFile = toml::from_str(&text)
+                .map_err(|e| input(anyhow!("{}: {}", path.display(), e.to_string().trim_end())))?;
+            file.checks
+        }
+        None => campaign.check_specs().to_vec(),
+    };
+    if specs.is_empty() {
+        return Err(input(anyhow!(
+            "no checks: add [[check]] entries to the campaign or pass --thresholds FILE"
+        )));
+    }
+    let checks = crate::checks::build_all(
+        &specs,
+        campaign.controller_names(),
+        campaign.baseline(),
+        options.reference.as_deref(),
+    )
+    .map_err(|e| match (&e, &options.thresholds) {
+        (CheckError::Invalid { .. }, Some(path)) => input(anyhow!("{}: {e}", path.display())),
+        _ => input(e),
+    })?;
+    Ok(CheckPlan {
+        checks,
+        fail_on_inconclusive: options.fail_on_inconclusive,
+        junit: options.junit.clone(),
+        markdown: options.markdown.clone(),
+    })
+}
+
+/// Prints judged checks: the table, the summary line and why each undecided or failed one is.
+pub fn print_checks(report: &CheckReport) {
+    println!("{}", render(&report.checks, Style::Terminal));
+    println!("{}", report.summary);
+    for r in report.checks.iter().filter(|r| r.verdict != Verdict::Pass) {
+        println!("  {} [{}]: {}", r.name, r.verdict.as_str(), r.message);
+    }
+}
+
+/// The exit code of judged checks.
+pub fn checks_exit(report: Option<&CheckReport>) -> ExitCode {
+    if report.is_some_and(CheckReport::failed) {
+        ExitCode::from(1)
+    } else {
+        ExitCode::SUCCESS
     }
 }

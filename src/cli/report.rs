@@ -5,8 +5,8 @@ use std::process::ExitCode;
 
 use anyhow::anyhow;
 
+use super::args::ReportArgs;
 use super::{CliError, input, runtime};
-use crate::cli::args::ReportArgs;
 
 pub fn run(args: &ReportArgs) -> Result<ExitCode, CliError> {
     for f in ["campaign.toml", "manifest.json", "samples.parquet", "summary.parquet"] {
@@ -17,7 +17,8 @@ pub fn run(args: &ReportArgs) -> Result<ExitCode, CliError> {
             )));
         }
     }
-    let files = crate::report::build_campaign_report(&args.dir).map_err(runtime)?;
+    let checks = crate::pipeline::checks::read_report(&args.dir);
+    let files = crate::report::build_campaign_report(&args.dir, checks.as_ref()).map_err(runtime)?;
     if !args.quiet {
         println!(
             "wrote {} files; open {}",

@@ -6,9 +6,9 @@ use std::process::ExitCode;
 
 use anyhow::anyhow;
 
-use super::single::{fly_all, metrics_table, write_outputs};
+use super::args::RerunArgs;
 use super::{CliError, input};
-use crate::cli::args::RerunArgs;
+use crate::report::terminal::{TableStyle, metrics_table};
 use crate::results::provenance::Provenance;
 use crate::sampling::draw_case;
 
@@ -30,16 +30,15 @@ pub fn run(args: &RerunArgs) -> Result<ExitCode, CliError> {
             .join(format!("sample-{}", args.sample))
     });
     // Such a sample is an `invalid` row of the campaign: say so rather than fail obscurely.
-    if let Err(e) = crate::model::plant::Plant::new(case.plant) {
-        return Err(input(anyhow!(
+    let flights = crate::runner::traced::fly_all(&campaign, &case.plant, &case.scenario).map_err(|e| {
+        input(anyhow!(
             "sample {} is `invalid` in the campaign: its sampled plant is not a physical vehicle ({e}), so there is nothing to fly",
             args.sample
-        )));
-    }
-    let flights = fly_all(&campaign, &case.plant, &case.scenario)?;
+        ))
+    })?;
     let provenance = Provenance::new(campaign.name(), &text, campaign.seed());
     let title = format!("{} sample {}", campaign.name(), args.sample);
-    let files = write_outputs(&dir, &title, &flights, &provenance, !args.no_plots)?;
+    let files = crate::pipeline::single::write_outputs(&dir, &title, &flights, &provenance, !args.no_plots)?;
     if !args.output.quiet {
         println!(
             "sample {} (seed {}): mass {:.4} kg, CoG ({:.4}, {:.4}, {:.4}) m",
@@ -51,7 +50,7 @@ pub fn run(args: &RerunArgs) -> Result<ExitCode, CliError> {
                 f.t_s, f.motors, f.gamma
             );
         }
-        println!("{}", metrics_table(&flights, false));
+        println!("{}", metrics_table(&flights, TableStyle::Terminal));
         println!("wrote {} files to {}", files.len(), dir.display());
     }
     Ok(ExitCode::SUCCESS)

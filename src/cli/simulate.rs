@@ -2,9 +2,11 @@
 
 use std::process::ExitCode;
 
-use super::CliError;
-use super::single::{fly_all, metrics_table, write_outputs};
-use crate::cli::args::SimulateArgs;
+use anyhow::anyhow;
+
+use super::args::SimulateArgs;
+use super::{CliError, input};
+use crate::report::terminal::{TableStyle, metrics_table};
 use crate::results::provenance::Provenance;
 
 pub fn run(args: &SimulateArgs) -> Result<ExitCode, CliError> {
@@ -14,7 +16,8 @@ pub fn run(args: &SimulateArgs) -> Result<ExitCode, CliError> {
         .out
         .clone()
         .unwrap_or_else(|| args.output.reports.join(campaign.name()).join("simulate"));
-    let flights = fly_all(&campaign, campaign.plant(), campaign.scenario())?;
+    let flights = crate::runner::traced::fly_all(&campaign, campaign.plant(), campaign.scenario())
+        .map_err(|e| input(anyhow!("plant.{e}")))?;
     for f in flights.iter().filter(|f| f.panic.is_some()) {
         eprintln!(
             "warning: controller {} panicked: {}",
@@ -23,9 +26,9 @@ pub fn run(args: &SimulateArgs) -> Result<ExitCode, CliError> {
         );
     }
     let provenance = Provenance::new(campaign.name(), &text, campaign.seed());
-    let files = write_outputs(&dir, campaign.name(), &flights, &provenance, !args.no_plots)?;
+    let files = crate::pipeline::single::write_outputs(&dir, campaign.name(), &flights, &provenance, !args.no_plots)?;
     if !args.output.quiet {
-        println!("{}", metrics_table(&flights, false));
+        println!("{}", metrics_table(&flights, TableStyle::Terminal));
         println!("wrote {} files to {}", files.len(), dir.display());
     }
     Ok(ExitCode::SUCCESS)

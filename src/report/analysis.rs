@@ -3,30 +3,44 @@
 //! divergence rates, partial rank correlation coefficients, the failure map, envelopes, running
 //! estimates and the worst samples. Plot and HTML code only draw what this produces.
 
+use std::path::Path;
+
 use nalgebra::DMatrix;
 use statrs::distribution::{ContinuousCDF, StudentsT};
 
-pub use crate::results::table::SampleTable;
+use crate::results::files::OutputError;
+use crate::results::table::{Outcome, SampleTable};
 use crate::simulation::envelope::{self, Envelope, TIME_POINTS};
+use crate::simulation::metrics::Metric;
 use crate::stats;
 
-/// The RMSE channels: column, label, unit.
-pub const RMSE_CHANNELS: [(&str, &str, &str); 4] = [
-    ("rmse_z_m", "z", "m"),
-    ("rmse_phi_deg", "φ", "deg"),
-    ("rmse_theta_deg", "θ", "deg"),
-    ("rmse_psi_deg", "ψ", "deg"),
-];
+/// A response of the sensitivity analysis: divergence (the 0/1 outcome over flown runs) or a
+/// metric over completed runs.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Response {
+    Diverged,
+    Metric(Metric),
+}
 
-/// Metrics the sensitivity analysis covers (`diverged` is the 0/1 outcome over flown runs).
-pub const SENSITIVITY_METRICS: [&str; 7] = [
-    "diverged",
-    "rmse_z_m",
-    "rmse_phi_deg",
-    "rmse_theta_deg",
-    "rmse_psi_deg",
-    "final_window_error_max",
-    "saturation_fraction",
+impl Response {
+    /// Its name in tables: `diverged` or the metric's column.
+    pub fn name(self) -> &'static str {
+        match self {
+            Response::Diverged => "diverged",
+            Response::Metric(m) => m.column(),
+        }
+    }
+}
+
+/// The responses the sensitivity analysis covers.
+pub const SENSITIVITY_RESPONSES: [Response; 7] = [
+    Response::Diverged,
+    Response::Metric(Metric::RmseZ),
+    Response::Metric(Metric::RmsePhi),
+    Response::Metric(Metric::RmseTheta),
+    Response::Metric(Metric::RmsePsi),
+    Response::Metric(Metric::FinalWindowErrorMax),
+    Response::Metric(Metric::SaturationFraction),
 ];
 
 /// At most this many samples (the first ones) enter scatter plots and the rank correlations, so a
@@ -113,10 +127,10 @@ pub fn ranks(v: &[f64]) -> Vec<f64> {
 }
 
 /// One sensitivity result.
-#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct Sensitivity {
     pub controller: String,
-    pub metric: String,
+    pub response: Response,
     pub parameter: String,
     pub prcc: f64,
     pub p_value: f64,
@@ -127,25 +141,19 @@ pub struct Sensitivity {
 pub fn sensitivity(table: &SampleTable) -> Vec<Sensitivity> {
     let mut out = Vec::new();
     for (c, name) in table.controllers.iter().enumerate() {
-        for metric in SENSITIVITY_METRICS {
-            let rows: Vec<usize> = table
-                .rows(c)
-                .filter(|&i| {
-                    if metric == "diverged" {
-                        table.outcome[i] != 2
-                    } else {
-                        table.outcome[i] == 0 && table.metric(metric)[i].is_finite()
-                    }
-                })
-                .collect();
+        for response_kind in SENSITIVITY_RESPONSES {
+            let rows: Vec<usize> = match response_kind {
+                Response::Diverged => table.flown_rows(c).collect(),
+                Response::Metric(m) => table
+                    .rows(c)
+                    .filter(|&i| table.outcome[i] == Outcome::Completed && table.metric(m)[i].is_finite())
+                    .collect(),
+            };
             let response: Vec<f64> = rows
                 .iter()
-                .map(|&i| {
-                    if metric == "diverged" {
-                        (table.outcome[i] == 1) as u8 as f64
-                    } else {
-                        table.metric(metric)[i]
-                    }
+                .map(|&i| match response_kind {
+                    Response::Diverged => (table.outcome[i] == Outcome::Diverged) as u8 as f64,
+                    Response::Metric(m) => table.metric(m)[i],
                 })
                 .collect();
             let params: Vec<Vec<f64>> = table
@@ -156,7 +164,7 @@ pub fn sensitivity(table: &SampleTable) -> Vec<Sensitivity> {
             for ((pname, _), (r, p)) in table.parameters.iter().zip(prcc(&params, &response)) {
                 out.push(Sensitivity {
                     controller: name.clone(),
-                    metric: metric.into(),
+                    response: response_kind,
                     parameter: pname.clone(),
                     prcc: r,
                     p_value: p,
@@ -169,10 +177,10 @@ pub fn sensitivity(table: &SampleTable) -> Vec<Sensitivity> {
 }
 
 /// The parameters that drive `metric` for a controller: |PRCC| >= 0.1 and p < 0.01, strongest first.
-pub fn drivers<'a>(sens: &'a [Sensitivity], controller: &str, metric: &str) -> Vec<&'a Sensitivity> {
+pub fn drivers<'a>(sens: &'a [Sensitivity], controller: &str, response: Response) -> Vec<&'a Sensitivity> {
     let mut v: Vec<&Sensitivity> = sens
         .iter()
-        .filter(|s| s.controller == controller && s.metric == metric && s.prcc.abs() >= 0.1 && s.p_value < 0.01)
+        .filter(|s| s.controller == controller && s.response == response && s.prcc.abs() >= 0.1 && s.p_value < 0.01)
         .collect();
     v.sort_by(|a, b| b.prcc.abs().total_cmp(&a.prcc.abs()));
     v
@@ -181,17 +189,17 @@ pub fn drivers<'a>(sens: &'a [Sensitivity], controller: &str, metric: &str) -> V
 /// The two parameters of the failure map: the strongest drivers of divergence over all
 /// controllers, or of the final-window error when nothing diverged.
 pub fn failure_map_parameters(sens: &[Sensitivity], table: &SampleTable) -> Option<(String, String)> {
-    let any_divergence = table.outcome.contains(&1);
-    let metric = if any_divergence {
-        "diverged"
+    let any_divergence = table.outcome.contains(&Outcome::Diverged);
+    let response = if any_divergence {
+        Response::Diverged
     } else {
-        "final_window_error_max"
+        Response::Metric(Metric::FinalWindowErrorMax)
     };
     let mut best: Vec<(String, f64)> = Vec::new();
     for (p, _) in &table.parameters {
         let m = sens
             .iter()
-            .filter(|s| &s.parameter == p && s.metric == metric && s.prcc.is_finite())
+            .filter(|s| &s.parameter == p && s.response == response && s.prcc.is_finite())
             .map(|s| s.prcc.abs())
             .fold(0.0, f64::max);
         best.push((p.clone(), m));
@@ -209,7 +217,7 @@ pub fn failure_map_parameters(sens: &[Sensitivity], table: &SampleTable) -> Opti
 pub fn divergence_by_bin(table: &SampleTable, c: usize, param: &[f64], bins: usize) -> Vec<(f64, f64, f64, f64)> {
     let mut rows: Vec<usize> = table
         .rows(c)
-        .filter(|&i| table.outcome[i] != 2 && param[i].is_finite())
+        .filter(|&i| table.outcome[i].flown() && param[i].is_finite())
         .collect();
     rows.sort_by(|&a, &b| param[a].total_cmp(&param[b]));
     let n = rows.len();
@@ -220,7 +228,7 @@ pub fn divergence_by_bin(table: &SampleTable, c: usize, param: &[f64], bins: usi
     (0..bins)
         .map(|b| {
             let part = &rows[b * n / bins..(b + 1) * n / bins];
-            let k = part.iter().filter(|&&i| table.outcome[i] == 1).count() as u64;
+            let k = part.iter().filter(|&&i| table.outcome[i] == Outcome::Diverged).count() as u64;
             let centre = part.iter().map(|&i| param[i]).sum::<f64>() / part.len() as f64;
             let (lo, hi) = stats::clopper_pearson(k, part.len() as u64, crate::results::summary::CONFIDENCE);
             (centre, k as f64 / part.len() as f64, lo, hi)
@@ -236,7 +244,7 @@ pub struct Convergence {
     pub p95: Vec<(f64, f64, f64, f64)>,
 }
 
-pub fn convergence(table: &SampleTable, c: usize, metric: &str, checkpoints: usize) -> Convergence {
+pub fn convergence(table: &SampleTable, c: usize, metric: Metric, checkpoints: usize) -> Convergence {
     let rows = table.row_by_sample(c);
     let values = table.metric(metric);
     let n = table.n_samples;
@@ -253,9 +261,12 @@ pub fn convergence(table: &SampleTable, c: usize, metric: &str, checkpoints: usi
             .iter()
             .flatten()
             .copied()
-            .filter(|&i| table.outcome[i] != 2)
+            .filter(|&i| table.outcome[i].flown())
             .collect();
-        let k = prefix.iter().filter(|&&i| table.outcome[i] == 1).count() as u64;
+        let k = prefix
+            .iter()
+            .filter(|&&i| table.outcome[i] == Outcome::Diverged)
+            .count() as u64;
         let flown = prefix.len() as u64;
         if flown > 0 {
             let (lo, hi) = stats::clopper_pearson(k, flown, conf);
@@ -263,7 +274,7 @@ pub fn convergence(table: &SampleTable, c: usize, metric: &str, checkpoints: usi
         }
         let mut v: Vec<f64> = prefix
             .iter()
-            .filter(|&&i| table.outcome[i] == 0)
+            .filter(|&&i| table.outcome[i] == Outcome::Completed)
             .map(|&i| values[i])
             .filter(|x| x.is_finite())
             .collect();
@@ -291,11 +302,11 @@ pub struct WorstSample {
 /// The `k` worst samples of controller `c`: diverged ones first (earliest divergence first), then
 /// the largest final-window tracking error.
 pub fn worst_samples(table: &SampleTable, c: usize, k: usize) -> Vec<WorstSample> {
-    let fw = table.metric("final_window_error_max");
-    let mut rows: Vec<usize> = table.rows(c).filter(|&i| table.outcome[i] != 2).collect();
+    let fw = table.metric(Metric::FinalWindowErrorMax);
+    let mut rows: Vec<usize> = table.flown_rows(c).collect();
     rows.sort_by(|&a, &b| {
         let key = |i: usize| {
-            if table.outcome[i] == 1 {
+            if table.outcome[i] == Outcome::Diverged {
                 (0, table.divergence_time[i])
             } else {
                 (1, -fw[i])
@@ -309,13 +320,25 @@ pub fn worst_samples(table: &SampleTable, c: usize, k: usize) -> Vec<WorstSample
         .map(|&i| WorstSample {
             controller: table.controllers[c].clone(),
             sample: table.sample[i] as u64,
-            outcome: if table.outcome[i] == 1 { "diverged" } else { "completed" }.into(),
+            outcome: table.outcome[i].as_str().into(),
             divergence_time_s: table.divergence_time[i],
             final_window_error_max: fw[i],
-            rmse_z_m: table.metric("rmse_z_m")[i],
-            rmse_phi_deg: table.metric("rmse_phi_deg")[i],
+            rmse_z_m: table.metric(Metric::RmseZ)[i],
+            rmse_phi_deg: table.metric(Metric::RmsePhi)[i],
         })
         .collect()
+}
+
+/// The `k` worst samples of every controller over the whole campaign (reads five columns).
+pub fn worst_over_all(samples: &Path, controllers: &[String], k: usize) -> Result<Vec<Vec<WorstSample>>, OutputError> {
+    let table = SampleTable::read(
+        samples,
+        controllers,
+        usize::MAX / 8,
+        &[Metric::FinalWindowErrorMax, Metric::RmseZ, Metric::RmsePhi],
+        &[],
+    )?;
+    Ok((0..controllers.len()).map(|c| worst_samples(&table, c, k)).collect())
 }
 
 /// Percentile bands of one controller's outputs: per channel, (t, p5, p25, p50, p75, p95) of

@@ -8,7 +8,7 @@ use std::path::{Path, PathBuf};
 use polars::prelude::*;
 
 use super::plot::{self, BarPanel, LinePanel, LineStyle, Series};
-use crate::results::OutputError;
+use crate::results::files::OutputError;
 
 /// Values of an f64 column (NaN for nulls).
 pub fn f64_column(df: &DataFrame, name: &str) -> PolarsResult<Vec<f64>> {

@@ -7,11 +7,13 @@ use std::path::{Path, PathBuf};
 use base64::Engine;
 use serde::Serialize;
 
-use super::ReportData;
-use super::analysis::{self, RMSE_CHANNELS};
+use super::analysis::{self, Response};
 use super::campaign_figures::{Figure, parameter_label};
-use super::figures::{f64_column, str_column};
-use crate::results::{OutputError, write_bytes_atomic};
+use super::data::ReportData;
+use crate::results::files::{OutputError, write_bytes_atomic};
+use crate::results::format;
+use crate::results::summary::{RateEvent, RateRow};
+use crate::simulation::metrics::Metric;
 
 const TEMPLATE: &str = include_str!("templates/report.html");
 
@@ -77,11 +79,7 @@ struct WorstRow {
 }
 
 fn num(v: f64) -> String {
-    if v.is_finite() {
-        super::plot::format_value(v)
-    } else {
-        "–".into()
-    }
+    format::finite(v)
 }
 
 fn pct(est: f64, lo: f64, hi: f64) -> String {
@@ -92,6 +90,10 @@ fn pct(est: f64, lo: f64, hi: f64) -> String {
     }
 }
 
+fn rate_pct(r: Option<&RateRow>) -> String {
+    r.map(|r| pct(r.estimate, r.ci_low, r.ci_high)).unwrap_or_default()
+}
+
 /// Renders and writes `index.html`.
 pub fn write_report(dir: &Path, data: &ReportData, figures: &[Figure]) -> Result<PathBuf, OutputError> {
     let html = render(data, figures).map_err(|e| OutputError::format(dir, e))?;
@@ -100,92 +102,86 @@ pub fn write_report(dir: &Path, data: &ReportData, figures: &[Figure]) -> Result
     Ok(path)
 }
 
-/// The HTML text of the report.
-pub fn render(data: &ReportData, figures: &[Figure]) -> Result<String, String> {
+/// Per controller: runs, rates and the RMSE quantiles.
+fn summary_rows(data: &ReportData) -> Vec<SummaryRow> {
     let s = &data.summary;
-    let e = |e: polars::prelude::PolarsError| e.to_string();
-    let kind = str_column(s, "kind").map_err(e)?;
-    let ctrl = str_column(s, "controller").map_err(e)?;
-    let metric = str_column(s, "metric").map_err(e)?;
-    let col = |n: &str| f64_column(s, n).map_err(|x| x.to_string());
-    let (n, succ, est, lo, hi, p50, p95, plo, phi, pval) = (
-        col("n")?,
-        col("successes")?,
-        col("estimate")?,
-        col("ci_low")?,
-        col("ci_high")?,
-        col("p50")?,
-        col("p95")?,
-        col("p50_ci_low")?,
-        col("p50_ci_high")?,
-        col("p_value")?,
-    );
-    let find = |k: &str, c: &str, m: &str| (0..kind.len()).find(|&i| kind[i] == k && ctrl[i] == c && metric[i] == m);
-    let names = data.campaign.controller_names().to_vec();
-
-    let summary_rows: Vec<SummaryRow> = names
+    let nan = |v: Option<f64>| v.unwrap_or(f64::NAN);
+    data.campaign
+        .controller_names()
         .iter()
         .map(|c| {
-            let d = find("rate", c, "divergence_rate");
-            let b = find("rate", c, "bounded_rate");
+            let d = s.rate(c, RateEvent::Divergence);
             SummaryRow {
                 controller: c.clone(),
-                runs: d.map(|i| format!("{}", n[i])).unwrap_or_default(),
-                divergence: d.map(|i| pct(est[i], lo[i], hi[i])).unwrap_or_default(),
-                bounded: b.map(|i| pct(est[i], lo[i], hi[i])).unwrap_or_default(),
-                rmse: RMSE_CHANNELS
+                runs: d.map(|r| r.n.to_string()).unwrap_or_default(),
+                divergence: rate_pct(d),
+                bounded: rate_pct(s.rate(c, RateEvent::Bounded)),
+                rmse: Metric::RMSE
                     .iter()
                     .map(|(m, _, _)| {
-                        find("distribution", c, m)
-                            .map(|i| format!("{} / {}", num(p50[i]), num(p95[i])))
+                        s.distribution(c, *m)
+                            .map(|d| format!("{} / {}", num(nan(d.stats.p50)), num(nan(d.stats.p95))))
                             .unwrap_or_default()
                     })
                     .collect(),
-                saturation: find("distribution", c, "saturation_fraction")
-                    .map(|i| format!("{:.1}%", 100.0 * p50[i]))
+                saturation: s
+                    .distribution(c, Metric::SaturationFraction)
+                    .map(|d| format!("{:.1}%", 100.0 * nan(d.stats.p50)))
                     .unwrap_or_default(),
             }
         })
-        .collect();
-    let rmse_headers: Vec<String> = RMSE_CHANNELS
-        .iter()
-        .map(|(_, l, u)| format!("RMSE {l} ({u}) p50 / p95"))
-        .collect();
+        .collect()
+}
 
-    let mut paired_rows = Vec::new();
-    let mut mcnemar_rows = Vec::new();
-    for c in names.iter().filter(|c| **c != data.campaign.baseline()) {
-        for m in crate::results::summary::distribution_metrics()
-            .into_iter()
-            .filter(|m| *m != "flown_s")
-        {
-            if let Some(i) = find("paired", c, m).filter(|&i| n[i] > 0.0) {
-                paired_rows.push(PairedRow {
+/// Per controller but the baseline: paired comparisons of every metric, and McNemar on divergence.
+fn paired_rows(data: &ReportData) -> (Vec<PairedRow>, Vec<McNemarRow>) {
+    let s = &data.summary;
+    let nan = |v: Option<f64>| v.unwrap_or(f64::NAN);
+    let mut paired = Vec::new();
+    let mut mcnemar = Vec::new();
+    for c in data
+        .campaign
+        .controller_names()
+        .iter()
+        .filter(|c| c.as_str() != data.campaign.baseline())
+    {
+        for m in Metric::ALL.into_iter().filter(|m| *m != Metric::FlownS) {
+            if let Some(p) = s.paired(c, m).filter(|p| p.n > 0) {
+                paired.push(PairedRow {
                     controller: c.clone(),
-                    metric: m.into(),
-                    n: format!("{}", n[i]),
-                    better: pct(est[i], lo[i], hi[i]),
-                    median: format!("{} [{}, {}]", num(p50[i]), num(plo[i]), num(phi[i])),
+                    metric: m.column().into(),
+                    n: p.n.to_string(),
+                    better: pct(nan(p.fraction_better), p.ci_low, p.ci_high),
+                    median: format!(
+                        "{} [{}, {}]",
+                        num(nan(p.median)),
+                        num(nan(p.median_ci[0])),
+                        num(nan(p.median_ci[1]))
+                    ),
                 });
             }
         }
-        if let Some(i) = find("paired", c, "divergence") {
-            mcnemar_rows.push(McNemarRow {
+        if let Some(m) = s.mcnemar(c) {
+            mcnemar.push(McNemarRow {
                 controller: c.clone(),
-                only_base: format!("{}", succ[i]),
-                only_ctrl: format!("{}", n[i] - succ[i]),
-                p: format!("{:.3}", pval[i]),
+                only_base: m.only_baseline.to_string(),
+                only_ctrl: (m.discordant - m.only_baseline).to_string(),
+                p: format!("{:.3}", m.p_value),
             });
         }
     }
+    (paired, mcnemar)
+}
 
-    let mut sensitivity_rows: Vec<SensitivityRow> = data
+/// The sensitivity results worth reading (|PRCC| >= 0.1), by controller and response.
+fn sensitivity_rows(data: &ReportData) -> Vec<SensitivityRow> {
+    let mut rows: Vec<SensitivityRow> = data
         .sensitivity
         .iter()
         .filter(|x| x.prcc.is_finite() && x.prcc.abs() >= 0.1)
         .map(|x| SensitivityRow {
             controller: x.controller.clone(),
-            metric: x.metric.clone(),
+            metric: x.response.name().into(),
             parameter: parameter_label(&x.parameter),
             prcc: format!("{:+.3}", x.prcc),
             p: if x.p_value < 1e-4 {
@@ -196,12 +192,17 @@ pub fn render(data: &ReportData, figures: &[Figure]) -> Result<String, String> {
             n: x.n,
         })
         .collect();
-    sensitivity_rows.sort_by_key(|r| (r.controller.clone(), r.metric.clone()));
+    rows.sort_by_key(|r| (r.controller.clone(), r.metric.clone()));
+    rows
+}
 
-    let drivers: Vec<Driver> = names
+/// Per controller, the parameters that drive divergence, in a sentence.
+fn drivers(data: &ReportData) -> Vec<Driver> {
+    data.campaign
+        .controller_names()
         .iter()
         .filter_map(|c| {
-            let d = analysis::drivers(&data.sensitivity, c, "diverged");
+            let d = analysis::drivers(&data.sensitivity, c, Response::Diverged);
             if d.is_empty() {
                 return None;
             }
@@ -215,9 +216,12 @@ pub fn render(data: &ReportData, figures: &[Figure]) -> Result<String, String> {
                 text: format!("divergence is driven by {}", list.join(", ")),
             })
         })
-        .collect();
+        .collect()
+}
 
-    let figures_ctx: Vec<FigureCtx> = figures
+/// The figures as data URIs.
+fn figure_contexts(data: &ReportData, figures: &[Figure]) -> Vec<FigureCtx> {
+    figures
         .iter()
         .map(|f| {
             let bytes = std::fs::read(data.dir.join(&f.file)).unwrap_or_default();
@@ -230,11 +234,13 @@ pub fn render(data: &ReportData, figures: &[Figure]) -> Result<String, String> {
                 ),
             }
         })
-        .collect();
+        .collect()
+}
 
+/// The worst samples, with the command that flies each again.
+fn worst_rows(data: &ReportData) -> Vec<WorstRow> {
     let campaign_file = data.dir.join("campaign.toml");
-    let worst: Vec<WorstRow> = data
-        .worst
+    data.worst
         .iter()
         .flatten()
         .map(|w| WorstRow {
@@ -250,8 +256,17 @@ pub fn render(data: &ReportData, figures: &[Figure]) -> Result<String, String> {
             rmse_phi: num(w.rmse_phi_deg),
             command: format!("quadmc rerun {} --sample {}", campaign_file.display(), w.sample),
         })
-        .collect();
+        .collect()
+}
 
+/// The HTML text of the report.
+pub fn render(data: &ReportData, figures: &[Figure]) -> Result<String, String> {
+    let names = data.campaign.controller_names();
+    let rmse_headers: Vec<String> = Metric::RMSE
+        .iter()
+        .map(|(_, l, u)| format!("RMSE {l} ({u}) p50 / p95"))
+        .collect();
+    let (paired_rows, mcnemar_rows) = paired_rows(data);
     let mut env = minijinja::Environment::new();
     env.add_template("report.html", TEMPLATE).map_err(|e| e.to_string())?;
     let tmpl = env.get_template("report.html").map_err(|e| e.to_string())?;
@@ -267,7 +282,7 @@ pub fn render(data: &ReportData, figures: &[Figure]) -> Result<String, String> {
         summary_rows: Vec<SummaryRow>,
         paired_rows: Vec<PairedRow>,
         mcnemar_rows: Vec<McNemarRow>,
-        checks: &'a Option<serde_json::Value>,
+        checks: Option<&'a crate::checks::CheckReport>,
         drivers: Vec<Driver>,
         analysis_cap: usize,
         sensitivity_rows: Vec<SensitivityRow>,
@@ -285,18 +300,18 @@ pub fn render(data: &ReportData, figures: &[Figure]) -> Result<String, String> {
             .ok()
             .and_then(|v| v.as_str().map(str::to_string))
             .unwrap_or_default(),
-        controllers: &names,
+        controllers: names,
         baseline: data.campaign.baseline(),
         rmse_headers,
-        summary_rows,
+        summary_rows: summary_rows(data),
         paired_rows,
         mcnemar_rows,
-        checks: &data.checks,
-        drivers,
+        checks: data.checks.as_ref(),
+        drivers: drivers(data),
         analysis_cap: analysis::ANALYSIS_SAMPLE_CAP,
-        sensitivity_rows,
-        figures: figures_ctx,
-        worst,
+        sensitivity_rows: sensitivity_rows(data),
+        figures: figure_contexts(data, figures),
+        worst: worst_rows(data),
         provenance: &data.manifest.provenance,
         runs: &data.manifest.runs,
         campaign_toml: &data.campaign_toml,

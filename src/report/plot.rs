@@ -7,7 +7,7 @@ use std::sync::Once;
 use plotters::prelude::*;
 use plotters::style::FontStyle;
 
-use crate::results::OutputError;
+use crate::results::files::OutputError;
 
 static FONT_REGULAR: &[u8] = include_bytes!("../../assets/fonts/DejaVuSans.ttf");
 static FONT_BOLD: &[u8] = include_bytes!("../../assets/fonts/DejaVuSans-Bold.ttf");
@@ -590,7 +590,7 @@ fn draw_bar_panel(
                 .map_err(|e| e.to_string())?;
         }
         let text = if v.is_finite() {
-            format_value(*v)
+            crate::results::format::sig3(*v)
         } else {
             "n/a".to_string()
         };
@@ -612,19 +612,6 @@ fn draw_bar_panel(
     Ok(())
 }
 
-/// Number with 3 significant digits for labels.
-pub fn format_value(v: f64) -> String {
-    if v == 0.0 {
-        return "0".into();
-    }
-    let mag = v.abs().log10().floor() as i32;
-    if !(-3..5).contains(&mag) {
-        return format!("{v:.2e}");
-    }
-    let decimals = (2 - mag).max(0) as usize;
-    format!("{v:.decimals$}")
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -635,9 +622,6 @@ mod tests {
         assert_eq!(tick_label(-0.0001, 2.0), "0");
         assert_eq!(tick_label(0.0085, 0.0045), "0.0085");
         assert_eq!(tick_label(2.5, 20.0), "2.5");
-        assert_eq!(format_value(0.29954), "0.300");
-        assert_eq!(format_value(2.504), "2.50");
-        assert_eq!(format_value(123.4), "123");
     }
 
     #[test]

@@ -4,8 +4,9 @@ use std::path::Path;
 
 use serde::{Deserialize, Serialize};
 
+use super::files::{OutputError, write_bytes_atomic};
 use super::provenance::Provenance;
-use super::{OutputError, write_bytes_atomic};
+use crate::campaign::Campaign;
 
 /// Timings and counts of one run, for the manifest.
 #[derive(Debug, Clone, Default, Serialize, Deserialize, PartialEq)]
@@ -41,6 +42,20 @@ pub struct Manifest {
 }
 
 impl Manifest {
+    /// The manifest of `campaign`'s outputs after `runs` (outputs listed when written).
+    pub fn new(provenance: &Provenance, campaign: &Campaign, runs: Vec<RunStats>) -> Self {
+        Self {
+            provenance: provenance.clone(),
+            samples: campaign.samples(),
+            sampling: format!("{:?}", campaign.sampling()),
+            chunk_size: campaign.chunk_size(),
+            controllers: campaign.controller_names().to_vec(),
+            baseline: campaign.baseline().to_string(),
+            runs,
+            outputs: Vec::new(),
+        }
+    }
+
     pub fn write(&self, dir: &Path) -> Result<(), OutputError> {
         let json = serde_json::to_string_pretty(self).map_err(|e| OutputError::format(dir, e.to_string()))?;
         write_bytes_atomic(&dir.join("manifest.json"), json.as_bytes())

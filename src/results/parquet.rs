@@ -8,7 +8,7 @@ use polars_io::SerReader;
 use polars_io::parquet::read::ParquetReader;
 use polars_io::parquet::write::{KeyValueMetadata, ParquetCompression, ParquetWriter};
 
-use super::{OutputError, write_bytes_atomic};
+use super::files::{OutputError, write_bytes_atomic};
 
 /// Encodes `df` as Parquet with the given key-value metadata.
 pub fn encode(df: &mut DataFrame, metadata: &[(String, String)]) -> PolarsResult<Vec<u8>> {
@@ -93,7 +93,7 @@ pub fn concat_files(
     }
     tmp.as_file().sync_all().map_err(|e| OutputError::io(out, e))?;
     tmp.persist(out).map_err(|e| OutputError::io(out, e.error))?;
-    super::make_readable(out)?;
+    super::files::make_readable(out)?;
     Ok(rows)
 }
 

@@ -1,5 +1,5 @@
-//! Campaign statistics from `samples.parquet`, in one long table (`summary.parquet`) with a `kind`
-//! column:
+//! Campaign statistics from `samples.parquet` as a typed [`Summary`], written as one long table
+//! (`summary.parquet`) with a `kind` column:
 //!
 //! - `distribution`: per controller and metric, over completed runs: n, mean, std, min, p50, p90,
 //!   p95, p99, max, and p5, p25, p75 for box plots (linear-interpolation quantiles; polars group-by);
@@ -18,31 +18,311 @@
 use std::path::Path;
 
 use polars::prelude::*;
-use polars_io::SerReader;
-use polars_io::parquet::read::ParquetReader;
 
-use crate::results::OutputError;
-use crate::simulation::metrics::METRIC_COLUMNS;
+use super::columns;
+use super::files::OutputError;
+use super::table::{Outcome, SampleTable};
+use crate::simulation::metrics::Metric;
 use crate::stats;
 
 /// Confidence of every interval in the summary.
 pub const CONFIDENCE: f64 = 0.95;
 
-/// Metrics summarised as distributions (every metric column but `bounded`).
-pub fn distribution_metrics() -> Vec<&'static str> {
-    METRIC_COLUMNS.iter().copied().filter(|m| *m != "bounded").collect()
+/// Names of the [`Stats`] columns, in column order.
+const STAT_NAMES: [&str; 11] = [
+    "mean", "std", "min", "p50", "p90", "p95", "p99", "max", "p5", "p25", "p75",
+];
+
+/// Statistics of a distribution (None where not finite, e.g. without completed runs).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Stats {
+    pub mean: Option<f64>,
+    pub std: Option<f64>,
+    pub min: Option<f64>,
+    pub p50: Option<f64>,
+    pub p90: Option<f64>,
+    pub p95: Option<f64>,
+    pub p99: Option<f64>,
+    pub max: Option<f64>,
+    pub p5: Option<f64>,
+    pub p25: Option<f64>,
+    pub p75: Option<f64>,
 }
 
-fn read_columns(path: &Path, columns: &[&str]) -> Result<DataFrame, OutputError> {
-    let file = std::fs::File::open(path).map_err(|e| OutputError::io(path, e))?;
-    ParquetReader::new(file)
-        .with_columns(Some(columns.iter().map(|c| c.to_string()).collect()))
-        .finish()
-        .map_err(|e| OutputError::polars(path, e))
+impl Stats {
+    /// In the order of the summary's columns.
+    fn to_array(self) -> [Option<f64>; 11] {
+        [
+            self.mean, self.std, self.min, self.p50, self.p90, self.p95, self.p99, self.max, self.p5, self.p25,
+            self.p75,
+        ]
+    }
+
+    fn from_array(a: [Option<f64>; 11]) -> Self {
+        let [mean, std, min, p50, p90, p95, p99, max, p5, p25, p75] = a;
+        Self {
+            mean,
+            std,
+            min,
+            p50,
+            p90,
+            p95,
+            p99,
+            max,
+            p5,
+            p25,
+            p75,
+        }
+    }
+
+    /// [p5, p25, p50, p75, p95], when all exist (box plots).
+    pub fn box_quantiles(&self) -> Option<[f64; 5]> {
+        Some([self.p5?, self.p25?, self.p50?, self.p75?, self.p95?])
+    }
+
+    /// A stored quantile.
+    pub fn quantile(&self, q: Quantile) -> Option<f64> {
+        match q {
+            Quantile::P50 => self.p50,
+            Quantile::P90 => self.p90,
+            Quantile::P95 => self.p95,
+            Quantile::P99 => self.p99,
+        }
+    }
 }
 
+/// The quantiles a summary stores that a regression check can compare.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Quantile {
+    P50,
+    P90,
+    P95,
+    P99,
+}
+
+impl Quantile {
+    pub const ALL: [Quantile; 4] = [Quantile::P50, Quantile::P90, Quantile::P95, Quantile::P99];
+
+    /// `p95`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Quantile::P50 => "p50",
+            Quantile::P90 => "p90",
+            Quantile::P95 => "p95",
+            Quantile::P99 => "p99",
+        }
+    }
+
+    pub fn from_name(name: &str) -> Option<Self> {
+        Quantile::ALL.into_iter().find(|q| q.name() == name)
+    }
+
+    /// The probability: 0.95 for p95.
+    pub fn probability(self) -> f64 {
+        match self {
+            Quantile::P50 => 0.5,
+            Quantile::P90 => 0.9,
+            Quantile::P95 => 0.95,
+            Quantile::P99 => 0.99,
+        }
+    }
+}
+
+/// The events whose rates the summary holds.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum RateEvent {
+    /// The run diverged.
+    Divergence,
+    /// The run completed with its final-window error within the bound.
+    Bounded,
+}
+
+impl RateEvent {
+    /// The summary's `metric` value: `divergence_rate`.
+    pub fn column(self) -> &'static str {
+        match self {
+            RateEvent::Divergence => "divergence_rate",
+            RateEvent::Bounded => "bounded_rate",
+        }
+    }
+}
+
+/// `distribution` row.
+#[derive(Debug, Clone, PartialEq)]
+pub struct DistributionRow {
+    pub controller: String,
+    pub metric: Metric,
+    /// Completed runs with a value.
+    pub n: u64,
+    pub stats: Stats,
+}
+
+/// `rate` row.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RateRow {
+    pub controller: String,
+    pub event: RateEvent,
+    /// Flown runs.
+    pub n: u64,
+    pub successes: u64,
+    /// successes / n (NaN without flown runs), with its two-sided interval.
+    pub estimate: f64,
+    pub ci_low: f64,
+    pub ci_high: f64,
+}
+
+/// `paired` row of a metric against the baseline.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PairedRow {
+    pub controller: String,
+    pub baseline: String,
+    pub metric: Metric,
+    /// Samples both completed.
+    pub n: u64,
+    /// Samples where the controller's value is lower.
+    pub better: u64,
+    pub fraction_better: Option<f64>,
+    pub ci_low: f64,
+    pub ci_high: f64,
+    /// Median of controller - baseline, with its distribution-free interval.
+    pub median: Option<f64>,
+    pub median_ci: [Option<f64>; 2],
+}
+
+/// `paired` row of divergence against the baseline: McNemar's exact test.
+#[derive(Debug, Clone, PartialEq)]
+pub struct McNemarRow {
+    pub controller: String,
+    pub baseline: String,
+    /// Discordant pairs.
+    pub discordant: u64,
+    /// Discordant pairs where only the baseline diverged.
+    pub only_baseline: u64,
+    pub p_value: f64,
+}
+
+/// One row of the summary.
+#[derive(Debug, Clone, PartialEq)]
+pub enum SummaryRow {
+    Distribution(DistributionRow),
+    Rate(RateRow),
+    Paired(PairedRow),
+    McNemar(McNemarRow),
+}
+
+/// A campaign's statistics, with typed lookups.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct Summary {
+    pub rows: Vec<SummaryRow>,
+}
+
+impl Summary {
+    pub fn distribution(&self, controller: &str, metric: Metric) -> Option<&DistributionRow> {
+        self.rows.iter().find_map(|r| match r {
+            SummaryRow::Distribution(d) if d.controller == controller && d.metric == metric => Some(d),
+            _ => None,
+        })
+    }
+
+    pub fn rate(&self, controller: &str, event: RateEvent) -> Option<&RateRow> {
+        self.rows.iter().find_map(|r| match r {
+            SummaryRow::Rate(d) if d.controller == controller && d.event == event => Some(d),
+            _ => None,
+        })
+    }
+
+    pub fn paired(&self, controller: &str, metric: Metric) -> Option<&PairedRow> {
+        self.rows.iter().find_map(|r| match r {
+            SummaryRow::Paired(d) if d.controller == controller && d.metric == metric => Some(d),
+            _ => None,
+        })
+    }
+
+    pub fn mcnemar(&self, controller: &str) -> Option<&McNemarRow> {
+        self.rows.iter().find_map(|r| match r {
+            SummaryRow::McNemar(d) if d.controller == controller => Some(d),
+            _ => None,
+        })
+    }
+
+    /// The long table written as `summary.parquet`.
+    pub fn to_frame(&self) -> PolarsResult<DataFrame> {
+        let mut f = Frame::default();
+        for row in &self.rows {
+            f.push(row);
+        }
+        f.into_frame()
+    }
+
+    /// A summary read back from its table.
+    pub fn from_frame(df: &DataFrame) -> PolarsResult<Self> {
+        let kind = columns::strs(df, "kind")?;
+        let controller = columns::strs(df, "controller")?;
+        let baseline = columns::strs(df, "baseline")?;
+        let metric = columns::strs(df, "metric")?;
+        let n = columns::u64s(df, "n", 0)?;
+        let successes = columns::u64s(df, "successes", 0)?;
+        let stats: Vec<Vec<Option<f64>>> = STAT_NAMES
+            .iter()
+            .map(|s| columns::opt_f64s(df, s))
+            .collect::<PolarsResult<_>>()?;
+        let opt = |name: &str| columns::opt_f64s(df, name);
+        let (estimate, ci_low, ci_high) = (opt("estimate")?, opt("ci_low")?, opt("ci_high")?);
+        let (p50_lo, p50_hi, p_value) = (opt("p50_ci_low")?, opt("p50_ci_high")?, opt("p_value")?);
+        let nan = |v: Option<f64>| v.unwrap_or(f64::NAN);
+        let bad = |i: usize| polars_err!(ComputeError: "summary row {i}: unknown {} metric {:?}", kind[i], metric[i]);
+        let mut rows = Vec::with_capacity(df.height());
+        for i in 0..df.height() {
+            let typed = Metric::from_column(&metric[i]);
+            rows.push(match (kind[i].as_str(), metric[i].as_str()) {
+                ("distribution", _) => SummaryRow::Distribution(DistributionRow {
+                    controller: controller[i].clone(),
+                    metric: typed.ok_or_else(|| bad(i))?,
+                    n: n[i],
+                    stats: Stats::from_array(std::array::from_fn(|k| stats[k][i])),
+                }),
+                ("rate", m) => SummaryRow::Rate(RateRow {
+                    controller: controller[i].clone(),
+                    event: match m {
+                        "divergence_rate" => RateEvent::Divergence,
+                        "bounded_rate" => RateEvent::Bounded,
+                        _ => return Err(bad(i)),
+                    },
+                    n: n[i],
+                    successes: successes[i],
+                    estimate: nan(estimate[i]),
+                    ci_low: nan(ci_low[i]),
+                    ci_high: nan(ci_high[i]),
+                }),
+                ("paired", "divergence") => SummaryRow::McNemar(McNemarRow {
+                    controller: controller[i].clone(),
+                    baseline: baseline[i].clone(),
+                    discordant: n[i],
+                    only_baseline: successes[i],
+                    p_value: nan(p_value[i]),
+                }),
+                ("paired", _) => SummaryRow::Paired(PairedRow {
+                    controller: controller[i].clone(),
+                    baseline: baseline[i].clone(),
+                    metric: typed.ok_or_else(|| bad(i))?,
+                    n: n[i],
+                    better: successes[i],
+                    fraction_better: estimate[i],
+                    ci_low: nan(ci_low[i]),
+                    ci_high: nan(ci_high[i]),
+                    median: stats[3][i],
+                    median_ci: [p50_lo[i], p50_hi[i]],
+                }),
+                _ => return Err(polars_err!(ComputeError: "summary row {i}: unknown kind {:?}", kind[i])),
+            });
+        }
+        Ok(Self { rows })
+    }
+}
+
+/// The columns of `summary.parquet`, filled row by row.
 #[derive(Default)]
-struct Rows {
+struct Frame {
     kind: Vec<&'static str>,
     controller: Vec<String>,
     baseline: Vec<Option<String>>,
@@ -57,37 +337,74 @@ struct Rows {
     p_value: Vec<Option<f64>>,
 }
 
-const STAT_NAMES: [&str; 11] = [
-    "mean", "std", "min", "p50", "p90", "p95", "p99", "max", "p5", "p25", "p75",
-];
-
-impl Rows {
-    #[allow(clippy::too_many_arguments)]
-    fn push(
-        &mut self,
-        kind: &'static str,
-        controller: &str,
-        baseline: Option<&str>,
-        metric: &str,
-        n: u64,
-        successes: Option<u64>,
-        stats: [Option<f64>; 11],
-        interval: (Option<f64>, Option<f64>, Option<f64>),
-        p50_ci: [Option<f64>; 2],
-        p_value: Option<f64>,
-    ) {
+impl Frame {
+    fn push(&mut self, row: &SummaryRow) {
+        let none2 = [None; 2];
+        let (kind, controller, baseline, metric, n, successes, stats, interval, p50_ci, p_value) = match row {
+            SummaryRow::Distribution(d) => (
+                "distribution",
+                &d.controller,
+                None,
+                d.metric.column(),
+                d.n,
+                None,
+                d.stats,
+                [None; 3],
+                none2,
+                None,
+            ),
+            SummaryRow::Rate(r) => (
+                "rate",
+                &r.controller,
+                None,
+                r.event.column(),
+                r.n,
+                Some(r.successes),
+                Stats::default(),
+                [Some(r.estimate), Some(r.ci_low), Some(r.ci_high)],
+                none2,
+                None,
+            ),
+            SummaryRow::Paired(p) => (
+                "paired",
+                &p.controller,
+                Some(&p.baseline),
+                p.metric.column(),
+                p.n,
+                Some(p.better),
+                Stats {
+                    p50: p.median,
+                    ..Stats::default()
+                },
+                [p.fraction_better, Some(p.ci_low), Some(p.ci_high)],
+                p.median_ci,
+                None,
+            ),
+            SummaryRow::McNemar(m) => (
+                "paired",
+                &m.controller,
+                Some(&m.baseline),
+                "divergence",
+                m.discordant,
+                Some(m.only_baseline),
+                Stats::default(),
+                [None; 3],
+                none2,
+                Some(m.p_value),
+            ),
+        };
         self.kind.push(kind);
-        self.controller.push(controller.to_string());
-        self.baseline.push(baseline.map(str::to_string));
+        self.controller.push(controller.clone());
+        self.baseline.push(baseline.cloned());
         self.metric.push(metric.to_string());
         self.n.push(n);
         self.successes.push(successes);
-        for (col, v) in self.stats.iter_mut().zip(stats) {
+        for (col, v) in self.stats.iter_mut().zip(stats.to_array()) {
             col.push(v);
         }
-        self.estimate.push(interval.0);
-        self.ci_low.push(interval.1);
-        self.ci_high.push(interval.2);
+        self.estimate.push(interval[0]);
+        self.ci_low.push(interval[1]);
+        self.ci_high.push(interval[2]);
         for (col, v) in self.p50_ci.iter_mut().zip(p50_ci) {
             col.push(v);
         }
@@ -109,280 +426,172 @@ impl Rows {
         columns.push(Column::new("estimate".into(), self.estimate));
         columns.push(Column::new("ci_low".into(), self.ci_low));
         columns.push(Column::new("ci_high".into(), self.ci_high));
-        columns.push(Column::new("p50_ci_low".into(), self.p50_ci[0].clone()));
-        columns.push(Column::new("p50_ci_high".into(), self.p50_ci[1].clone()));
+        let [lo, hi] = self.p50_ci;
+        columns.push(Column::new("p50_ci_low".into(), lo));
+        columns.push(Column::new("p50_ci_high".into(), hi));
         columns.push(Column::new("p_value".into(), self.p_value));
         DataFrame::new_infer_height(columns)
     }
 }
 
-fn f64s(df: &DataFrame, name: &str) -> PolarsResult<Vec<f64>> {
-    Ok(df
-        .column(name)?
-        .cast(&DataType::Float64)?
-        .f64()?
-        .iter()
-        .map(|v| v.unwrap_or(f64::NAN))
-        .collect())
-}
-
-const COMPLETED: u8 = 0;
-const DIVERGED: u8 = 1;
-const INVALID: u8 = 2;
-
-/// The per-row facts every statistic needs, compactly: sample index, controller and outcome codes.
-struct Index {
-    sample: Vec<u32>,
-    controller: Vec<u32>,
-    outcome: Vec<u8>,
-    bounded: Vec<bool>,
-    n_samples: usize,
-}
-
-impl Index {
-    fn read(path: &Path, controllers: &[String]) -> Result<Self, OutputError> {
-        let perr = |e: PolarsError| OutputError::polars(path, e);
-        let df = read_columns(path, &["sample", "controller", "outcome", "bounded"])?;
-        let sample: Vec<u32> = df
-            .column("sample")
-            .map_err(perr)?
-            .u64()
-            .map_err(perr)?
-            .iter()
-            .map(|v| v.unwrap_or(0) as u32)
-            .collect();
-        let mut controller = Vec::with_capacity(df.height());
-        for v in df.column("controller").map_err(perr)?.str().map_err(perr)?.iter() {
-            let name = v.unwrap_or("");
-            let code = controllers.iter().position(|c| c == name).ok_or_else(|| {
-                OutputError::format(path, format!("controller {name:?} is not one of the campaign's"))
-            })?;
-            controller.push(code as u32);
-        }
-        let outcome = df
-            .column("outcome")
-            .map_err(perr)?
-            .str()
-            .map_err(perr)?
-            .iter()
-            .map(|v| match v {
-                Some("completed") => COMPLETED,
-                Some("diverged") => DIVERGED,
-                _ => INVALID,
-            })
-            .collect();
-        let bounded = df
-            .column("bounded")
-            .map_err(perr)?
-            .bool()
-            .map_err(perr)?
-            .iter()
-            .map(|v| v.unwrap_or(false))
-            .collect();
-        let n_samples = sample.iter().max().map(|m| *m as usize + 1).unwrap_or(0);
-        Ok(Self {
-            sample,
-            controller,
-            outcome,
-            bounded,
-            n_samples,
-        })
-    }
-
-    /// Values of controller `c` by sample (NaN where it did not complete).
-    fn by_sample(&self, values: &[f64], c: u32) -> Vec<f64> {
-        let mut v = vec![f64::NAN; self.n_samples];
-        for i in 0..self.sample.len() {
-            if self.controller[i] == c && self.outcome[i] == COMPLETED {
-                v[self.sample[i] as usize] = values[i];
-            }
-        }
-        v
-    }
-}
-
 /// Computes the summary of a samples file; `controllers` in campaign order, `baseline` among them.
-pub fn summarize(path: &Path, controllers: &[String], baseline: &str) -> Result<DataFrame, OutputError> {
-    let perr = |e: PolarsError| OutputError::polars(path, e);
-    let mut rows = Rows::default();
-    let idx = Index::read(path, controllers)?;
-    let base_code = controllers
+pub fn summarize(path: &Path, controllers: &[String], baseline: &str) -> Result<Summary, OutputError> {
+    let idx = SampleTable::read(path, controllers, usize::MAX / 8, &[], &[])?;
+    let base = controllers
         .iter()
         .position(|c| c == baseline)
-        .expect("the baseline is a controller") as u32;
+        .expect("the baseline is a controller");
+    let mut summary = Summary::default();
+    rates(&idx, base, &mut summary);
+    // Distributions and paired comparisons, one metric column in memory at a time.
+    for metric in Metric::ALL {
+        let perr = |e: PolarsError| OutputError::polars(path, e);
+        let values = columns::f64s(&columns::read(path, &[metric.column()], None)?, metric.column()).map_err(perr)?;
+        distributions(&idx, metric, &values, &mut summary).map_err(perr)?;
+        paired(&idx, base, metric, &values, &mut summary);
+    }
+    Ok(summary)
+}
 
-    // Rates, and McNemar on divergence against the baseline.
-    let outcome_by_sample = |c: u32| -> Vec<Option<bool>> {
+/// Per controller: divergence and bounded rates, and McNemar's test on divergence against the
+/// baseline.
+fn rates(idx: &SampleTable, base: usize, summary: &mut Summary) {
+    // Per sample, whether controller c's flown run diverged.
+    let diverged_by_sample = |c: usize| -> Vec<Option<bool>> {
         let mut v = vec![None; idx.n_samples];
-        for i in 0..idx.sample.len() {
-            if idx.controller[i] == c && idx.outcome[i] != INVALID {
-                v[idx.sample[i] as usize] = Some(idx.outcome[i] == DIVERGED);
-            }
+        for i in idx.flown_rows(c) {
+            v[idx.sample[i] as usize] = Some(idx.outcome[i] == Outcome::Diverged);
         }
         v
     };
-    let base_div = outcome_by_sample(base_code);
-    for (code, c) in controllers.iter().enumerate() {
-        let code = code as u32;
-        let mine: Vec<usize> = (0..idx.sample.len())
-            .filter(|&i| idx.controller[i] == code && idx.outcome[i] != INVALID)
-            .collect();
+    let base_div = diverged_by_sample(base);
+    for (c, name) in idx.controllers.iter().enumerate() {
+        let mine: Vec<usize> = idx.flown_rows(c).collect();
         let flown = mine.len() as u64;
-        let diverged = mine.iter().filter(|&&i| idx.outcome[i] == DIVERGED).count() as u64;
-        let bnd = mine.iter().filter(|&&i| idx.bounded[i]).count() as u64;
-        for (metric, k) in [("divergence_rate", diverged), ("bounded_rate", bnd)] {
+        let diverged = mine.iter().filter(|&&i| idx.outcome[i] == Outcome::Diverged).count() as u64;
+        let bounded = mine.iter().filter(|&&i| idx.bounded[i]).count() as u64;
+        for (event, k) in [(RateEvent::Divergence, diverged), (RateEvent::Bounded, bounded)] {
             let (lo, hi) = stats::clopper_pearson(k, flown, CONFIDENCE);
-            let est = if flown > 0 { k as f64 / flown as f64 } else { f64::NAN };
-            rows.push(
-                "rate",
-                c,
-                None,
-                metric,
-                flown,
-                Some(k),
-                [None; 11],
-                (Some(est), Some(lo), Some(hi)),
-                [None; 2],
-                None,
-            );
+            summary.rows.push(SummaryRow::Rate(RateRow {
+                controller: name.clone(),
+                event,
+                n: flown,
+                successes: k,
+                estimate: if flown > 0 { k as f64 / flown as f64 } else { f64::NAN },
+                ci_low: lo,
+                ci_high: hi,
+            }));
         }
-        if code != base_code {
+        if c != base {
             let (mut only_base, mut only_ctrl) = (0u64, 0u64);
-            for (b, x) in base_div.iter().zip(&outcome_by_sample(code)) {
+            for (b, x) in base_div.iter().zip(&diverged_by_sample(c)) {
                 match (b, x) {
                     (Some(true), Some(false)) => only_base += 1,
                     (Some(false), Some(true)) => only_ctrl += 1,
                     _ => {}
                 }
             }
-            let p = stats::mcnemar_exact(only_base, only_ctrl);
-            rows.push(
-                "paired",
-                c,
-                Some(baseline),
-                "divergence",
-                only_base + only_ctrl,
-                Some(only_base),
-                [None; 11],
-                (None, None, None),
-                [None; 2],
-                Some(p),
-            );
+            summary.rows.push(SummaryRow::McNemar(McNemarRow {
+                controller: name.clone(),
+                baseline: idx.controllers[base].clone(),
+                discordant: only_base + only_ctrl,
+                only_baseline: only_base,
+                p_value: stats::mcnemar_exact(only_base, only_ctrl),
+            }));
         }
     }
+}
 
-    // Distributions (polars group-by over completed runs) and paired comparisons, one metric column
-    // in memory at a time.
-    for metric in distribution_metrics() {
-        let values = f64s(&read_columns(path, &[metric])?, metric).map_err(perr)?;
-        let keep: Vec<usize> = (0..values.len())
-            .filter(|&i| idx.outcome[i] == COMPLETED && !values[i].is_nan())
-            .collect();
-        let df = DataFrame::new_infer_height(vec![
-            Column::new(
-                "c".into(),
-                keep.iter().map(|&i| idx.controller[i]).collect::<Vec<u32>>(),
-            ),
-            Column::new("v".into(), keep.iter().map(|&i| values[i]).collect::<Vec<f64>>()),
+/// Per controller: the distribution of a metric over completed runs (polars group-by).
+fn distributions(idx: &SampleTable, metric: Metric, values: &[f64], summary: &mut Summary) -> PolarsResult<()> {
+    let keep: Vec<usize> = (0..values.len())
+        .filter(|&i| idx.outcome[i] == Outcome::Completed && !values[i].is_nan())
+        .collect();
+    let df = DataFrame::new_infer_height(vec![
+        Column::new(
+            "c".into(),
+            keep.iter().map(|&i| idx.controller[i]).collect::<Vec<u32>>(),
+        ),
+        Column::new("v".into(), keep.iter().map(|&i| values[i]).collect::<Vec<f64>>()),
+    ])?;
+    let q = |p: f64| col("v").quantile(lit(p), QuantileMethod::Linear);
+    let agg = df
+        .lazy()
+        .group_by([col("c")])
+        .agg([
+            col("v").count().alias("n"),
+            col("v").mean().alias("mean"),
+            col("v").std(1).alias("std"),
+            col("v").min().alias("min"),
+            q(0.5).alias("p50"),
+            q(0.9).alias("p90"),
+            q(0.95).alias("p95"),
+            q(0.99).alias("p99"),
+            col("v").max().alias("max"),
+            q(0.05).alias("p5"),
+            q(0.25).alias("p25"),
+            q(0.75).alias("p75"),
         ])
-        .map_err(perr)?;
-        let q = |p: f64| col("v").quantile(lit(p), QuantileMethod::Linear);
-        let agg = df
-            .lazy()
-            .group_by([col("c")])
-            .agg([
-                col("v").count().alias("n"),
-                col("v").mean().alias("mean"),
-                col("v").std(1).alias("std"),
-                col("v").min().alias("min"),
-                q(0.5).alias("p50"),
-                q(0.9).alias("p90"),
-                q(0.95).alias("p95"),
-                q(0.99).alias("p99"),
-                col("v").max().alias("max"),
-                q(0.05).alias("p5"),
-                q(0.25).alias("p25"),
-                q(0.75).alias("p75"),
-            ])
-            .collect()
-            .map_err(perr)?;
-        let agg_code: Vec<u32> = agg
-            .column("c")
-            .map_err(perr)?
-            .u32()
-            .map_err(perr)?
-            .iter()
-            .map(|v| v.unwrap_or(u32::MAX))
-            .collect();
-        let mut stat_cols = Vec::new();
-        for name in STAT_NAMES {
-            stat_cols.push(f64s(&agg, name).map_err(perr)?);
-        }
-        let counts = f64s(&agg, "n").map_err(perr)?;
-        for (code, c) in controllers.iter().enumerate() {
-            match agg_code.iter().position(|x| *x == code as u32) {
-                Some(j) => {
-                    let st: [Option<f64>; 11] =
-                        std::array::from_fn(|k| Some(stat_cols[k][j]).filter(|v| v.is_finite()));
-                    rows.push(
-                        "distribution",
-                        c,
-                        None,
-                        metric,
-                        counts[j] as u64,
-                        None,
-                        st,
-                        (None, None, None),
-                        [None; 2],
-                        None,
-                    );
-                }
-                None => rows.push(
-                    "distribution",
-                    c,
-                    None,
-                    metric,
-                    0,
-                    None,
-                    [None; 11],
-                    (None, None, None),
-                    [None; 2],
-                    None,
-                ),
-            }
-        }
-
-        let b = idx.by_sample(&values, base_code);
-        for (code, c) in controllers
-            .iter()
-            .enumerate()
-            .filter(|(code, _)| *code as u32 != base_code)
-        {
-            let x = idx.by_sample(&values, code as u32);
-            let mut diffs: Vec<f64> = x.iter().zip(&b).map(|(x, b)| x - b).filter(|d| d.is_finite()).collect();
-            diffs.sort_by(f64::total_cmp);
-            let n = diffs.len() as u64;
-            let better = diffs.iter().filter(|d| **d < 0.0).count() as u64;
-            let (lo, hi) = stats::clopper_pearson(better, n, CONFIDENCE);
-            let est = if n > 0 { Some(better as f64 / n as f64) } else { None };
-            let median = stats::quantile_sorted(&diffs, 0.5);
-            let (mlo, mhi) = stats::quantile_interval(&diffs, 0.5, CONFIDENCE);
-            let finite = |v: f64| Some(v).filter(|v| v.is_finite());
-            let mut st = [None; 11];
-            st[3] = finite(median);
-            rows.push(
-                "paired",
-                c,
-                Some(baseline),
-                metric,
-                n,
-                Some(better),
-                st,
-                (est, Some(lo), Some(hi)),
-                [finite(mlo), finite(mhi)],
-                None,
-            );
-        }
+        .collect()?;
+    let agg_code = columns::u64s(&agg, "c", u64::MAX)?;
+    let stat_cols: Vec<Vec<f64>> = STAT_NAMES
+        .iter()
+        .map(|name| columns::f64s(&agg, name))
+        .collect::<PolarsResult<_>>()?;
+    let counts = columns::f64s(&agg, "n")?;
+    for (code, name) in idx.controllers.iter().enumerate() {
+        let (n, stats) = match agg_code.iter().position(|x| *x == code as u64) {
+            Some(j) => (
+                counts[j] as u64,
+                Stats::from_array(std::array::from_fn(|k| Some(stat_cols[k][j]).filter(|v| v.is_finite()))),
+            ),
+            None => (0, Stats::default()),
+        };
+        summary.rows.push(SummaryRow::Distribution(DistributionRow {
+            controller: name.clone(),
+            metric,
+            n,
+            stats,
+        }));
     }
-    rows.into_frame().map_err(perr)
+    Ok(())
+}
+
+/// Per controller but the baseline: paired differences of a metric over samples both completed.
+fn paired(idx: &SampleTable, base: usize, metric: Metric, values: &[f64], summary: &mut Summary) {
+    // Values of controller c by sample (NaN where it did not complete).
+    let by_sample = |c: usize| {
+        let mut v = vec![f64::NAN; idx.n_samples];
+        for i in idx.rows(c).filter(|&i| idx.outcome[i] == Outcome::Completed) {
+            v[idx.sample[i] as usize] = values[i];
+        }
+        v
+    };
+    let b = by_sample(base);
+    for (c, name) in idx.controllers.iter().enumerate().filter(|(c, _)| *c != base) {
+        let mut diffs: Vec<f64> = by_sample(c)
+            .iter()
+            .zip(&b)
+            .map(|(x, b)| x - b)
+            .filter(|d| d.is_finite())
+            .collect();
+        diffs.sort_by(f64::total_cmp);
+        let n = diffs.len() as u64;
+        let better = diffs.iter().filter(|d| **d < 0.0).count() as u64;
+        let (lo, hi) = stats::clopper_pearson(better, n, CONFIDENCE);
+        let (mlo, mhi) = stats::quantile_interval(&diffs, 0.5, CONFIDENCE);
+        let finite = |v: f64| Some(v).filter(|v| v.is_finite());
+        summary.rows.push(SummaryRow::Paired(PairedRow {
+            controller: name.clone(),
+            baseline: idx.controllers[base].clone(),
+            metric,
+            n,
+            better,
+            fraction_better: (n > 0).then(|| better as f64 / n as f64),
+            ci_low: lo,
+            ci_high: hi,
+            median: finite(stats::quantile_sorted(&diffs, 0.5)),
+            median_ci: [finite(mlo), finite(mhi)],
+        }));
+    }
 }

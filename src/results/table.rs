@@ -1,130 +1,105 @@
-//! Reading `samples.parquet` back compactly: per row the sample index, controller and outcome
-//! codes and the requested metric and parameter columns, for reports and threshold checks.
+//! Reading `samples.parquet` back compactly and typed: per row the sample index, controller, an
+//! [`Outcome`] and the requested metric and parameter columns, for statistics, reports and checks.
 
 use std::path::Path;
 
 use polars::prelude::*;
-use polars_io::SerReader;
-use polars_io::parquet::read::ParquetReader;
 
-use super::OutputError;
+use super::columns;
+use super::files::OutputError;
+use crate::simulation::metrics::Metric;
+
+/// How a row's run ended, as `samples.parquet` records it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Outcome {
+    /// Flown to the end of the scenario.
+    Completed,
+    /// Stopped at a divergence limit (or by a panic).
+    Diverged,
+    /// Not flown: the sampled parameters are not a physical vehicle.
+    Invalid,
+}
+
+impl Outcome {
+    /// The `outcome` column's value.
+    pub fn from_column(value: Option<&str>) -> Self {
+        match value {
+            Some("completed") => Outcome::Completed,
+            Some("diverged") => Outcome::Diverged,
+            _ => Outcome::Invalid,
+        }
+    }
+
+    /// Whether the run was flown (completed or diverged).
+    pub fn flown(self) -> bool {
+        self != Outcome::Invalid
+    }
+
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Outcome::Completed => "completed",
+            Outcome::Diverged => "diverged",
+            Outcome::Invalid => "invalid",
+        }
+    }
+}
 
 /// Per-row view of a samples table.
+#[derive(Debug, Clone)]
 pub struct SampleTable {
     pub controllers: Vec<String>,
     pub n_samples: usize,
-    /// Row-major by (sample, controller) as in samples.parquet: outcome codes 0 completed,
-    /// 1 diverged, 2 invalid.
+    /// Row-major by (sample, controller) as in samples.parquet.
     pub sample: Vec<u32>,
+    /// Index into `controllers`.
     pub controller: Vec<u32>,
-    pub outcome: Vec<u8>,
+    pub outcome: Vec<Outcome>,
     pub divergence_time: Vec<f64>,
     pub bounded: Vec<bool>,
-    /// Metric columns by name.
-    pub metrics: Vec<(String, Vec<f64>)>,
-    /// Parameter columns that vary across samples, by name.
+    /// Metric columns read.
+    pub metrics: Vec<(Metric, Vec<f64>)>,
+    /// Parameter columns that vary across samples, by column name.
     pub parameters: Vec<(String, Vec<f64>)>,
 }
 
-fn read_columns(path: &Path, columns: &[String], rows: Option<usize>) -> Result<DataFrame, OutputError> {
-    let file = std::fs::File::open(path).map_err(|e| OutputError::io(path, e))?;
-    ParquetReader::new(file)
-        .with_columns(Some(columns.to_vec()))
-        .with_slice(rows.map(|n| (0, n)))
-        .finish()
-        .map_err(|e| OutputError::polars(path, e))
-}
-
-fn f64s(df: &DataFrame, name: &str) -> PolarsResult<Vec<f64>> {
-    Ok(df
-        .column(name)?
-        .cast(&DataType::Float64)?
-        .f64()?
-        .iter()
-        .map(|v| v.unwrap_or(f64::NAN))
-        .collect())
-}
-
 impl SampleTable {
-    /// Reads what the report needs of `samples.parquet`: the first `cap` samples, every metric and
-    /// the varying parameters.
-    pub fn read(path: &Path, controllers: &[String], cap: usize, parameters: &[&str]) -> Result<Self, OutputError> {
-        let metrics: Vec<&str> = crate::simulation::metrics::METRIC_COLUMNS
-            .iter()
-            .copied()
-            .filter(|m| *m != "bounded")
-            .collect();
-        Self::read_selected(path, controllers, cap, &metrics, parameters)
-    }
-
     /// Reads the first `cap` samples with the given metrics and parameter columns (those that vary).
-    pub fn read_selected(
+    pub fn read(
         path: &Path,
         controllers: &[String],
         cap: usize,
-        metrics: &[&str],
+        metrics: &[Metric],
         parameter_columns: &[&str],
     ) -> Result<Self, OutputError> {
         let perr = |e: PolarsError| OutputError::polars(path, e);
-        let metric_names: Vec<String> = metrics.iter().map(|m| m.to_string()).collect();
-        let mut cols: Vec<String> = ["sample", "controller", "outcome", "divergence_time_s", "bounded"]
-            .iter()
-            .map(|s| s.to_string())
-            .collect();
-        cols.extend(metric_names.iter().cloned());
-        cols.extend(parameter_columns.iter().map(|s| s.to_string()));
-        let df = read_columns(path, &cols, Some(cap.saturating_mul(controllers.len())))?;
-        let sample: Vec<u32> = df
-            .column("sample")
+        let mut cols = vec!["sample", "controller", "outcome", "divergence_time_s", "bounded"];
+        cols.extend(metrics.iter().map(|m| m.column()));
+        cols.extend(parameter_columns);
+        let df = columns::read(path, &cols, Some(cap.saturating_mul(controllers.len())))?;
+        let sample: Vec<u32> = columns::u64s(&df, "sample", 0)
             .map_err(perr)?
-            .u64()
-            .map_err(perr)?
-            .iter()
-            .map(|v| v.unwrap_or(0) as u32)
+            .into_iter()
+            .map(|v| v as u32)
             .collect();
-        let mut controller: Vec<u32> = Vec::with_capacity(df.height());
-        for v in df.column("controller").map_err(perr)?.str().map_err(perr)?.iter() {
-            let name = v.unwrap_or("");
-            let code = controllers.iter().position(|c| c == name).ok_or_else(|| {
-                OutputError::format(
-                    path,
-                    format!(
-                        "controller {name:?} is not one of the campaign's ({})",
-                        controllers.join(", ")
-                    ),
-                )
-            })?;
-            controller.push(code as u32);
-        }
-        let outcome: Vec<u8> = df
+        let controller = controller_codes(path, &df, controllers)?;
+        let outcome = df
             .column("outcome")
             .map_err(perr)?
             .str()
             .map_err(perr)?
             .iter()
-            .map(|v| match v {
-                Some("completed") => 0,
-                Some("diverged") => 1,
-                _ => 2,
-            })
+            .map(Outcome::from_column)
             .collect();
-        let bounded = df
-            .column("bounded")
-            .map_err(perr)?
-            .bool()
-            .map_err(perr)?
+        let bounded = columns::bools(&df, "bounded").map_err(perr)?;
+        let divergence_time = columns::f64s(&df, "divergence_time_s").map_err(perr)?;
+        let metrics = metrics
             .iter()
-            .map(|v| v.unwrap_or(false))
-            .collect();
-        let divergence_time = f64s(&df, "divergence_time_s").map_err(perr)?;
-        let metrics = metric_names
-            .iter()
-            .map(|m| Ok((m.clone(), f64s(&df, m)?)))
+            .map(|m| Ok((*m, columns::f64s(&df, m.column())?)))
             .collect::<PolarsResult<Vec<_>>>()
             .map_err(perr)?;
         let mut parameters = Vec::new();
         for &p in parameter_columns {
-            let v = f64s(&df, p).map_err(perr)?;
+            let v = columns::f64s(&df, p).map_err(perr)?;
             let first = v.iter().copied().find(|x| x.is_finite());
             if first.is_some_and(|f| v.iter().any(|x| x.is_finite() && *x != f)) {
                 parameters.push((p.to_string(), v));
@@ -144,13 +119,29 @@ impl SampleTable {
         })
     }
 
-    pub fn metric(&self, name: &str) -> &[f64] {
-        &self.metrics.iter().find(|(n, _)| n == name).expect("a metric column").1
+    /// A metric's column; it must have been read.
+    pub fn metric(&self, m: Metric) -> &[f64] {
+        &self
+            .metrics
+            .iter()
+            .find(|(n, _)| *n == m)
+            .unwrap_or_else(|| panic!("metric {m} was not read"))
+            .1
+    }
+
+    /// Index of a controller by name.
+    pub fn controller_index(&self, name: &str) -> Option<usize> {
+        self.controllers.iter().position(|c| c == name)
     }
 
     /// Rows of controller `c`.
     pub fn rows(&self, c: usize) -> impl Iterator<Item = usize> + '_ {
         (0..self.sample.len()).filter(move |&i| self.controller[i] as usize == c)
+    }
+
+    /// Rows of controller `c` that were flown (completed or diverged).
+    pub fn flown_rows(&self, c: usize) -> impl Iterator<Item = usize> + '_ {
+        self.rows(c).filter(|&i| self.outcome[i].flown())
     }
 
     /// Per sample, controller `c`'s row (None if absent).
@@ -171,4 +162,24 @@ impl SampleTable {
         }
         v
     }
+}
+
+/// The `controller` column as indices into the campaign's controllers.
+fn controller_codes(path: &Path, df: &DataFrame, controllers: &[String]) -> Result<Vec<u32>, OutputError> {
+    let perr = |e: PolarsError| OutputError::polars(path, e);
+    let mut codes = Vec::with_capacity(df.height());
+    for v in df.column("controller").map_err(perr)?.str().map_err(perr)?.iter() {
+        let name = v.unwrap_or("");
+        let code = controllers.iter().position(|c| c == name).ok_or_else(|| {
+            OutputError::format(
+                path,
+                format!(
+                    "controller {name:?} is not one of the campaign's ({})",
+                    controllers.join(", ")
+                ),
+            )
+        })?;
+        codes.push(code as u32);
+    }
+    Ok(codes)
 }

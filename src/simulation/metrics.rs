@@ -120,6 +120,85 @@ pub const METRIC_COLUMNS: [&str; 19] = [
     "bounded",
 ];
 
+/// A per-run metric with a value (every column of [`METRIC_COLUMNS`] but the `bounded` flag): the
+/// typed key statistics, checks and reports use.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub enum Metric {
+    RmseZ,
+    RmsePhi,
+    RmseTheta,
+    RmsePsi,
+    MaxAbsErrZ,
+    MaxAbsErrPhi,
+    MaxAbsErrTheta,
+    MaxAbsErrPsi,
+    RmsePostFaultZ,
+    RmsePostFaultPhi,
+    RmsePostFaultTheta,
+    RmsePostFaultPsi,
+    ThrustCmdRmsDev,
+    ThrustCmdVariation,
+    SaturationFraction,
+    ThetaHatNormMax,
+    FinalWindowErrorMax,
+    FlownS,
+}
+
+impl Metric {
+    /// Every metric, in column order.
+    pub const ALL: [Metric; 18] = {
+        use Metric::*;
+        [
+            RmseZ,
+            RmsePhi,
+            RmseTheta,
+            RmsePsi,
+            MaxAbsErrZ,
+            MaxAbsErrPhi,
+            MaxAbsErrTheta,
+            MaxAbsErrPsi,
+            RmsePostFaultZ,
+            RmsePostFaultPhi,
+            RmsePostFaultTheta,
+            RmsePostFaultPsi,
+            ThrustCmdRmsDev,
+            ThrustCmdVariation,
+            SaturationFraction,
+            ThetaHatNormMax,
+            FinalWindowErrorMax,
+            FlownS,
+        ]
+    };
+
+    /// The tracking RMSE of [z, phi, theta, psi], with the channel's label and unit.
+    pub const RMSE: [(Metric, &'static str, &'static str); 4] = [
+        (Metric::RmseZ, "z", "m"),
+        (Metric::RmsePhi, "φ", "deg"),
+        (Metric::RmseTheta, "θ", "deg"),
+        (Metric::RmsePsi, "ψ", "deg"),
+    ];
+
+    /// Its column in `samples.parquet` and everywhere else (`rmse_z_m`).
+    pub fn column(self) -> &'static str {
+        METRIC_COLUMNS[self as usize]
+    }
+
+    pub fn from_column(column: &str) -> Option<Metric> {
+        Metric::ALL.into_iter().find(|m| m.column() == column)
+    }
+
+    /// Its value in a run's metrics.
+    pub fn of(self, m: &RunMetrics) -> f64 {
+        m.values()[self as usize]
+    }
+}
+
+impl std::fmt::Display for Metric {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.column())
+    }
+}
+
 impl RunMetrics {
     /// Values in the order of [`METRIC_COLUMNS`] (`bounded` as 0/1).
     pub fn values(&self) -> [f64; 19] {
@@ -264,6 +343,17 @@ impl MetricsAccumulator {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn metric_keys_name_the_columns_in_order() {
+        for (i, m) in Metric::ALL.iter().enumerate() {
+            assert_eq!(*m as usize, i);
+            assert_eq!(Metric::from_column(m.column()), Some(*m));
+        }
+        assert_eq!(METRIC_COLUMNS.len(), Metric::ALL.len() + 1);
+        assert_eq!(METRIC_COLUMNS[Metric::ALL.len()], "bounded");
+        assert_eq!(Metric::FinalWindowErrorMax.column(), "final_window_error_max");
+    }
 
     #[test]
     fn rmse_and_window_of_a_known_error_sequence() {

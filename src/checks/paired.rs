@@ -1,0 +1,180 @@
+//! `kind = "paired"`: a controller against a baseline on the same samples. The fraction of samples
+//! where it is lower is at least `min` (Clopper-Pearson), or the median paired difference is at
+//! most `max` (order statistics), or (McNemar) its rate of an event minus the baseline's is at most
+//! `max` (exact conditional bounds on the discordant pairs).
+
+use super::result::{CheckResult, Common, Verdict, at_least, at_most};
+use crate::campaign::spec::check::CheckKind;
+use crate::results::format;
+use crate::results::table::{Outcome, SampleTable};
+use crate::simulation::metrics::Metric;
+use crate::stats;
+
+/// The event a McNemar check compares.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum PairedEvent {
+    /// The run diverged (`metric = "divergence"`).
+    Divergence,
+    /// The run did not end bounded (`metric = "bounded"`).
+    Unbounded,
+}
+
+impl PairedEvent {
+    fn name(self) -> &'static str {
+        match self {
+            PairedEvent::Divergence => "divergence",
+            PairedEvent::Unbounded => "unbounded",
+        }
+    }
+
+    fn happened(self, t: &SampleTable, row: usize) -> bool {
+        match self {
+            PairedEvent::Divergence => t.outcome[row] == Outcome::Diverged,
+            PairedEvent::Unbounded => !t.bounded[row],
+        }
+    }
+}
+
+/// What a paired check tests.
+#[derive(Debug, Clone, PartialEq)]
+pub enum PairedTest {
+    FractionBetter { metric: Metric, min: f64 },
+    MedianDifference { metric: Metric, max: f64 },
+    McNemar { event: PairedEvent, max: f64 },
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub struct PairedCheck {
+    pub common: Common,
+    pub baseline: String,
+    pub test: PairedTest,
+}
+
+impl PairedCheck {
+    pub fn judge(&self, t: &SampleTable) -> CheckResult {
+        let ci = t
+            .controller_index(&self.common.controller)
+            .expect("validated controller");
+        let bi = t.controller_index(&self.baseline).expect("validated baseline");
+        let pairs: Vec<(usize, usize)> = t
+            .row_by_sample(ci)
+            .into_iter()
+            .zip(t.row_by_sample(bi))
+            .filter_map(|(x, b)| Some((x?, b?)))
+            .collect();
+        let r = self.common.result(CheckKind::Paired);
+        match self.test {
+            PairedTest::McNemar { event, max } => self.mcnemar(r, t, &pairs, event, max),
+            PairedTest::FractionBetter { metric, min } => self.fraction_better(r, &differences(t, &pairs, metric), min),
+            PairedTest::MedianDifference { metric, max } => {
+                self.median_difference(r, &differences(t, &pairs, metric), max)
+            }
+        }
+        .finish()
+    }
+
+    fn mcnemar(
+        &self,
+        mut r: CheckResult,
+        t: &SampleTable,
+        pairs: &[(usize, usize)],
+        event: PairedEvent,
+        bound: f64,
+    ) -> CheckResult {
+        let (c, base) = (&self.common.controller, &self.baseline);
+        let (mut only_base, mut only_ctrl, mut n) = (0u64, 0u64, 0u64);
+        for &(x, b) in pairs {
+            if !(t.outcome[x].flown() && t.outcome[b].flown()) {
+                continue;
+            }
+            n += 1;
+            match (event.happened(t, b), event.happened(t, x)) {
+                (true, false) => only_base += 1,
+                (false, true) => only_ctrl += 1,
+                _ => {}
+            }
+        }
+        let (lo, hi) = stats::paired_rate_difference_bounds(only_ctrl, only_base, n, self.common.confidence);
+        r.n = n;
+        r.estimate = if n > 0 {
+            (only_ctrl as f64 - only_base as f64) / n as f64
+        } else {
+            f64::NAN
+        };
+        r.low = lo;
+        r.high = hi;
+        r.bound = bound;
+        r.verdict = if n == 0 {
+            Verdict::Inconclusive
+        } else {
+            at_most(lo, hi, bound)
+        };
+        r.bound_text = format!("<= {}", format::bound(bound));
+        let e = event.name();
+        r.message = format!(
+            "{e}-rate difference {c} − {base} over {n} paired runs: only {base} {e} {only_base}, only {c} {e} {only_ctrl} (two-sided exact McNemar p = {}); one-sided {} bounds, conditional Clopper-Pearson on the discordant pairs with the discordant count bounded too",
+            format::bound(stats::mcnemar_exact(only_base, only_ctrl)),
+            self.common.percent()
+        );
+        r
+    }
+
+    fn fraction_better(&self, mut r: CheckResult, diffs: &[f64], bound: f64) -> CheckResult {
+        let conf = self.common.confidence;
+        let n = diffs.len() as u64;
+        let k = diffs.iter().filter(|d| **d < 0.0).count() as u64;
+        r.n = n;
+        r.estimate = if n > 0 { k as f64 / n as f64 } else { f64::NAN };
+        r.low = stats::clopper_pearson_lower(k, n, conf);
+        r.high = stats::clopper_pearson_upper(k, n, conf);
+        r.bound = bound;
+        r.verdict = at_least(r.low, r.high, bound);
+        r.bound_text = format!(">= {}", format::bound(bound));
+        r.message = format!(
+            "{} lower than {} in {k} of {n} samples both completed; one-sided {} Clopper-Pearson bounds",
+            self.common.controller,
+            self.baseline,
+            self.common.percent()
+        );
+        if r.verdict == Verdict::Inconclusive {
+            r.samples_needed = stats::samples_to_decide(k, n, bound, conf, false);
+        }
+        r
+    }
+
+    fn median_difference(&self, mut r: CheckResult, diffs: &[f64], bound: f64) -> CheckResult {
+        let conf = self.common.confidence;
+        let n = diffs.len() as u64;
+        r.n = n;
+        r.estimate = stats::quantile_sorted(diffs, 0.5);
+        r.low = stats::quantile_lower_bound(diffs, 0.5, conf);
+        r.high = stats::quantile_upper_bound(diffs, 0.5, conf);
+        r.bound = bound;
+        r.verdict = if n == 0 {
+            Verdict::Inconclusive
+        } else {
+            at_most(r.low, r.high, bound)
+        };
+        r.bound_text = format!("<= {}", format::bound(bound));
+        r.message = format!(
+            "median of {} − {} over {n} samples both completed; one-sided {} order-statistic bounds",
+            self.common.controller,
+            self.baseline,
+            self.common.percent()
+        );
+        r
+    }
+}
+
+/// Controller minus baseline of a metric over the pairs both completed, finite, sorted.
+fn differences(t: &SampleTable, pairs: &[(usize, usize)], metric: Metric) -> Vec<f64> {
+    let values = t.metric(metric);
+    let mut diffs: Vec<f64> = pairs
+        .iter()
+        .filter(|(x, b)| t.outcome[*x] == Outcome::Completed && t.outcome[*b] == Outcome::Completed)
+        .map(|(x, b)| values[*x] - values[*b])
+        .filter(|d| d.is_finite())
+        .collect();
+    diffs.sort_by(f64::total_cmp);
+    diffs
+}

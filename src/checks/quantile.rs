@@ -1,0 +1,90 @@
+//! `kind = "quantile"`: the q-quantile of a metric is at most `max`, judged on distribution-free
+//! order-statistic bounds; diverged runs count as +inf unless the check excludes them.
+
+use super::result::{CheckResult, Common, Verdict, at_most};
+use crate::campaign::spec::check::{CheckKind, DivergedRuns};
+use crate::results::format;
+use crate::results::table::{Outcome, SampleTable};
+use crate::simulation::metrics::Metric;
+use crate::stats;
+
+#[derive(Debug, Clone, PartialEq)]
+pub struct QuantileCheck {
+    pub common: Common,
+    pub metric: Metric,
+    /// In (0, 1).
+    pub q: f64,
+    pub max: f64,
+    pub diverged: DivergedRuns,
+}
+
+impl QuantileCheck {
+    pub fn judge(&self, t: &SampleTable) -> CheckResult {
+        let (q, conf, bound) = (self.q, self.common.confidence, self.max);
+        let mut r = self.common.result(CheckKind::Quantile);
+        let c = t
+            .controller_index(&self.common.controller)
+            .expect("validated controller");
+        let v = quantile_values(t, c, self.metric, self.diverged);
+        r.n = v.len() as u64;
+        r.estimate = stats::quantile_sorted(&v, q);
+        r.low = stats::quantile_lower_bound(&v, q, conf);
+        r.high = stats::quantile_upper_bound(&v, q, conf);
+        r.bound = bound;
+        r.verdict = if v.is_empty() {
+            Verdict::Inconclusive
+        } else {
+            at_most(r.low, r.high, bound)
+        };
+        r.bound_text = format!("<= {}", format::bound(bound));
+        let diverged = t.flown_rows(c).filter(|&i| t.outcome[i] == Outcome::Diverged).count();
+        r.message = format!(
+            "p{} of {} over {} runs ({} diverged, counted as {}); one-sided {} order-statistic bounds",
+            q * 100.0,
+            self.common.metric,
+            r.n,
+            diverged,
+            diverged_text(self.diverged),
+            self.common.percent()
+        );
+        if r.verdict == Verdict::Inconclusive && r.high.is_infinite() {
+            let needed = stats::samples_to_bound_quantile(q, conf);
+            if r.n < needed {
+                r.message.push_str(&format!(
+                    "; at least {needed} runs are needed to bound p{} from above",
+                    q * 100.0
+                ));
+            } else {
+                r.message.push_str(&format!(
+                    "; the order statistic that bounds p{} from above is a diverged run (+inf)",
+                    q * 100.0
+                ));
+            }
+        }
+        r.finish()
+    }
+}
+
+/// Values of `metric` for a quantile statistic of controller `c`: completed runs, and diverged runs
+/// as +inf unless excluded; sorted.
+pub fn quantile_values(t: &SampleTable, c: usize, metric: Metric, diverged: DivergedRuns) -> Vec<f64> {
+    let values = t.metric(metric);
+    let mut v: Vec<f64> = t
+        .flown_rows(c)
+        .filter_map(|i| match (t.outcome[i], diverged) {
+            (Outcome::Completed, _) => Some(values[i]).filter(|x| !x.is_nan()),
+            (Outcome::Diverged, DivergedRuns::Worst) => Some(f64::INFINITY),
+            _ => None,
+        })
+        .collect();
+    v.sort_by(f64::total_cmp);
+    v
+}
+
+/// How diverged runs count, in words.
+pub fn diverged_text(d: DivergedRuns) -> &'static str {
+    match d {
+        DivergedRuns::Worst => "+inf",
+        DivergedRuns::Exclude => "excluded",
+    }
+}

@@ -1,0 +1,123 @@
+//! `kind = "regression"`: a statistic must not grow by more than `max_increase` (relative for a
+//! quantile, absolute for a rate) beyond its value in a reference summary (a previous run's
+//! `summary.parquet`), judged on the same one-sided bounds as the quantile and rate checks.
+
+use super::quantile::{diverged_text, quantile_values};
+use super::rate::{count_events, rate_bounds};
+use super::result::{CheckResult, Common, Verdict, at_least, at_most};
+use crate::campaign::spec::check::{CheckKind, DivergedRuns};
+use crate::results::format;
+use crate::results::summary::{Quantile, RateEvent, Summary};
+use crate::results::table::SampleTable;
+use crate::simulation::metrics::Metric;
+use crate::stats;
+
+/// The statistic compared.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum RegressionTarget {
+    Quantile {
+        metric: Metric,
+        quantile: Quantile,
+        diverged: DivergedRuns,
+    },
+    Rate(RateEvent),
+}
+
+impl RegressionTarget {
+    /// Its value for `controller` in a reference summary, when the summary holds one.
+    pub fn reference_value(&self, reference: &Summary, controller: &str) -> Option<f64> {
+        let v = match *self {
+            RegressionTarget::Quantile { metric, quantile, .. } => {
+                reference.distribution(controller, metric)?.stats.quantile(quantile)?
+            }
+            RegressionTarget::Rate(event) => reference.rate(controller, event)?.estimate,
+        };
+        v.is_finite().then_some(v)
+    }
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub struct RegressionCheck {
+    pub common: Common,
+    pub target: RegressionTarget,
+    /// The statistic in the reference summary.
+    pub reference: f64,
+    pub max_increase: f64,
+}
+
+impl RegressionCheck {
+    pub fn judge(&self, t: &SampleTable) -> CheckResult {
+        let conf = self.common.confidence;
+        let (old, inc) = (self.reference, self.max_increase);
+        let c = t
+            .controller_index(&self.common.controller)
+            .expect("validated controller");
+        let mut r = self.common.result(CheckKind::Regression);
+        match self.target {
+            RegressionTarget::Rate(event) => {
+                let (k, n) = count_events(t, c, event);
+                rate_bounds(&mut r, k, n, conf);
+                match event {
+                    RateEvent::Divergence => {
+                        r.bound = old + inc;
+                        r.verdict = at_most(r.low, r.high, r.bound);
+                        r.bound_text = format!(
+                            "<= {} (reference {} + {})",
+                            format::bound(r.bound),
+                            format::bound(old),
+                            format::bound(inc)
+                        );
+                    }
+                    RateEvent::Bounded => {
+                        r.bound = old - inc;
+                        r.verdict = at_least(r.low, r.high, r.bound);
+                        r.bound_text = format!(
+                            ">= {} (reference {} - {})",
+                            format::bound(r.bound),
+                            format::bound(old),
+                            format::bound(inc)
+                        );
+                    }
+                }
+                r.message = format!(
+                    "{} rate now {k} of {n}; one-sided {} Clopper-Pearson bounds",
+                    self.common.metric,
+                    self.common.percent()
+                );
+            }
+            RegressionTarget::Quantile {
+                metric,
+                quantile,
+                diverged,
+            } => {
+                let q = quantile.probability();
+                let v = quantile_values(t, c, metric, diverged);
+                r.n = v.len() as u64;
+                r.estimate = stats::quantile_sorted(&v, q);
+                r.low = stats::quantile_lower_bound(&v, q, conf);
+                r.high = stats::quantile_upper_bound(&v, q, conf);
+                r.bound = old * (1.0 + inc);
+                r.verdict = if v.is_empty() {
+                    Verdict::Inconclusive
+                } else {
+                    at_most(r.low, r.high, r.bound)
+                };
+                r.bound_text = format!(
+                    "<= {} (reference {} + {}%)",
+                    format::bound(r.bound),
+                    format::bound(old),
+                    inc * 100.0
+                );
+                r.message = format!(
+                    "{} of {} over {} runs (diverged {}) against the reference; one-sided {} order-statistic bounds",
+                    quantile.name(),
+                    self.common.metric,
+                    r.n,
+                    diverged_text(diverged),
+                    self.common.percent()
+                );
+            }
+        }
+        r.finish()
+    }
+}

@@ -1,0 +1,71 @@
+//! Judging a campaign folder's checks and writing their outputs: `checks.json`, the JUnit XML and
+//! Markdown files (and `$GITHUB_STEP_SUMMARY` when set).
+
+use std::io::Write;
+use std::path::{Path, PathBuf};
+
+use super::PipelineError;
+use crate::campaign::Campaign;
+use crate::checks::export::{json, junit, markdown};
+use crate::checks::{self, Check, CheckReport};
+use crate::results::files::{OutputError, write_bytes_atomic};
+use crate::results::table::SampleTable;
+
+/// The checks of a run and where their outputs go.
+pub struct CheckPlan {
+    pub checks: Vec<Check>,
+    /// An inconclusive check fails the job.
+    pub fail_on_inconclusive: bool,
+    /// JUnit XML output (default `<dir>/checks.junit.xml`).
+    pub junit: Option<PathBuf>,
+    /// Markdown output (default `<dir>/checks.md`).
+    pub markdown: Option<PathBuf>,
+}
+
+/// Judges the checks on the campaign's `samples.parquet` in `dir`.
+pub fn judge(dir: &Path, campaign: &Campaign, plan: &CheckPlan) -> Result<CheckReport, PipelineError> {
+    let table = SampleTable::read(
+        &dir.join("samples.parquet"),
+        campaign.controller_names(),
+        usize::MAX / 8,
+        &checks::metrics_needed(&plan.checks),
+        &[],
+    )
+    .map_err(|e| PipelineError::Input(e.to_string()))?;
+    let results = plan.checks.iter().map(|c| c.judge(&table)).collect();
+    Ok(CheckReport::new(results, plan.fail_on_inconclusive))
+}
+
+/// Writes `checks.json`, the JUnit and Markdown files; returns the files written.
+pub fn write_outputs(
+    dir: &Path,
+    campaign: &str,
+    report: &CheckReport,
+    plan: &CheckPlan,
+) -> Result<Vec<PathBuf>, PipelineError> {
+    let json_path = dir.join("checks.json");
+    write_bytes_atomic(&json_path, &json::to_bytes(report))?;
+    let junit_path = plan.junit.clone().unwrap_or_else(|| dir.join("checks.junit.xml"));
+    let xml = junit::to_bytes(campaign, report).map_err(|e| PipelineError::Runtime(e.to_string()))?;
+    write_bytes_atomic(&junit_path, &xml)?;
+    let md = markdown::to_bytes(campaign, report);
+    let md_path = plan.markdown.clone().unwrap_or_else(|| dir.join("checks.md"));
+    write_bytes_atomic(&md_path, &md)?;
+    if let Some(step) = std::env::var_os("GITHUB_STEP_SUMMARY") {
+        let step = PathBuf::from(step);
+        std::fs::OpenOptions::new()
+            .create(true)
+            .append(true)
+            .open(&step)
+            .and_then(|mut f| f.write_all(&md))
+            .map_err(|e| OutputError::io(&step, e))?;
+    }
+    Ok(vec![json_path, junit_path, md_path])
+}
+
+/// The judged checks of a finished folder (`checks.json`), when there are any.
+pub fn read_report(dir: &Path) -> Option<CheckReport> {
+    std::fs::read(dir.join("checks.json"))
+        .ok()
+        .and_then(|b| json::from_bytes(&b).ok())
+}

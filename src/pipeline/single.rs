@@ -1,0 +1,46 @@
+//! The outputs of one vehicle's flights (`simulate`, `rerun`): `timeseries.parquet`,
+//! `metrics.parquet`, `metrics.md` and the figures of the paper.
+
+use std::path::{Path, PathBuf};
+
+use super::PipelineError;
+use crate::report::figures;
+use crate::report::terminal::{TableStyle, metrics_table};
+use crate::results::files::{OutputError, write_bytes_atomic};
+use crate::results::provenance::Provenance;
+use crate::results::{frames, parquet};
+use crate::runner::traced::Flight;
+use crate::simulation::flight::{RunResult, TraceRow};
+
+/// Writes the flights' outputs into `dir` (figures when `plots`); returns the files written.
+pub fn write_outputs(
+    dir: &Path,
+    title: &str,
+    flights: &[Flight],
+    provenance: &Provenance,
+    plots: bool,
+) -> Result<Vec<PathBuf>, PipelineError> {
+    let runs: Vec<(&str, &[TraceRow])> = flights
+        .iter()
+        .map(|f| (f.controller.as_str(), f.trace.as_slice()))
+        .collect();
+    let ts_path = dir.join("timeseries.parquet");
+    let mut ts = frames::timeseries(&runs).map_err(|e| OutputError::polars(&ts_path, e))?;
+    let rows: Vec<(&str, &str, &RunResult)> = flights
+        .iter()
+        .map(|f| (f.controller.as_str(), f.kind, &f.result))
+        .collect();
+    let metrics_path = dir.join("metrics.parquet");
+    let mut metrics = frames::metrics(&rows).map_err(|e| OutputError::polars(&metrics_path, e))?;
+    let kv = provenance.key_values();
+    parquet::write(&ts_path, &mut ts, &kv)?;
+    parquet::write(&metrics_path, &mut metrics, &kv)?;
+    let md_path = dir.join("metrics.md");
+    let md = format!("# {title}\n\n{}\n", metrics_table(flights, TableStyle::Markdown));
+    write_bytes_atomic(&md_path, md.as_bytes())?;
+    let mut files = vec![ts_path, metrics_path, md_path];
+    if plots {
+        files.extend(figures::single_run_figures(dir, title, &ts, &metrics)?);
+    }
+    Ok(files)
+}

@@ -1,0 +1,107 @@
+//! Tables for the terminal and Markdown: the campaign summary per controller, and one vehicle's
+//! metrics per controller.
+
+use comfy_table::{Table, presets};
+
+use crate::results::summary::{RateEvent, RateRow, Summary};
+use crate::runner::traced::Flight;
+use crate::simulation::metrics::{Metric, Outcome};
+
+/// How a table is drawn.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum TableStyle {
+    Terminal,
+    Markdown,
+}
+
+fn table(style: TableStyle) -> Table {
+    let mut t = Table::new();
+    t.load_style(match style {
+        TableStyle::Markdown => presets::ASCII_MARKDOWN,
+        TableStyle::Terminal => presets::UTF8_FULL_CONDENSED,
+    });
+    t
+}
+
+/// The campaign summary: per controller, divergence and bounded rates with intervals and the
+/// median and p95 of the RMSEs.
+pub fn summary_table(summary: &Summary, controllers: &[String]) -> String {
+    let mut t = table(TableStyle::Terminal);
+    t.set_header(vec![
+        "controller",
+        "runs",
+        "diverged (95% CI)",
+        "bounded (95% CI)",
+        "RMSE z m p50 / p95",
+        "φ deg",
+        "θ deg",
+        "ψ deg",
+    ]);
+    let pct = |r: Option<&RateRow>| {
+        r.map(|r| {
+            format!(
+                "{:.1}% [{:.1}, {:.1}]",
+                100.0 * r.estimate,
+                100.0 * r.ci_low,
+                100.0 * r.ci_high
+            )
+        })
+        .unwrap_or_default()
+    };
+    let nan = |v: Option<f64>| v.unwrap_or(f64::NAN);
+    for c in controllers {
+        let d = summary.rate(c, RateEvent::Divergence);
+        let q = |m: Metric| {
+            summary
+                .distribution(c, m)
+                .map(|d| format!("{:.3} / {:.3}", nan(d.stats.p50), nan(d.stats.p95)))
+                .unwrap_or_default()
+        };
+        let mut row = vec![
+            c.clone(),
+            d.map(|r| r.n.to_string()).unwrap_or_default(),
+            pct(d),
+            pct(summary.rate(c, RateEvent::Bounded)),
+        ];
+        row.extend(Metric::RMSE.iter().map(|(m, _, _)| q(*m)));
+        t.add_row(row);
+    }
+    t.to_string()
+}
+
+/// Renders the per-controller metrics as a table (terminal or Markdown).
+pub fn metrics_table(flights: &[Flight], style: TableStyle) -> String {
+    let mut t = table(style);
+    t.set_header(vec![
+        "controller",
+        "outcome",
+        "RMSE z (m)",
+        "RMSE φ (deg)",
+        "RMSE θ (deg)",
+        "RMSE ψ (deg)",
+        "saturated",
+        "max ‖Θ̂‖",
+        "bounded",
+    ]);
+    for f in flights {
+        let m = &f.result.metrics;
+        let outcome = match f.result.outcome {
+            Outcome::Completed => "completed".to_string(),
+            Outcome::Diverged { reason, t_s } => {
+                format!("diverged: {} at {t_s:.3} s", reason.as_str())
+            }
+        };
+        t.add_row(vec![
+            f.controller.clone(),
+            outcome,
+            format!("{:.4}", m.rmse[0]),
+            format!("{:.3}", m.rmse[1]),
+            format!("{:.3}", m.rmse[2]),
+            format!("{:.3}", m.rmse[3]),
+            format!("{:.1}%", 100.0 * m.saturation_fraction),
+            format!("{:.3}", m.theta_hat_norm_max),
+            if m.bounded { "yes" } else { "no" }.to_string(),
+        ]);
+    }
+    t.to_string()
+}
