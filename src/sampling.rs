@@ -82,38 +82,52 @@ pub struct SampledCase {
 /// Draws sample `index` of a campaign.
 pub fn draw_case(campaign: &Campaign, index: u64) -> SampledCase {
     let seed = sample_seed(campaign.seed(), index);
-    let mut rng = ChaCha8Rng::seed_from_u64(seed);
-    let unc = &campaign.uncertainty();
-    let n_dims = unc.dimensions();
-    let mut u = vec![0.0; n_dims];
-    for (d, slot) in u.iter_mut().enumerate() {
-        let v: f64 = rng.sample(Open01);
-        *slot = match campaign.sampling() {
-            SamplingMethod::Random => v,
-            SamplingMethod::LatinHypercube => {
-                let key = splitmix64(campaign.seed() ^ 0x4c48_535f_0000_0000 ^ d as u64);
-                (permute(index, campaign.design_samples(), key) as f64 + v) / campaign.design_samples() as f64
-            }
-            SamplingMethod::Sobol => {
-                let s = sobol_burley::sample(index as u32, d as u32, (splitmix64(campaign.seed()) >> 32) as u32) as f64;
-                // Points are f32 grid values k / 2^23 and can be 0: the offset keeps them inside
-                // (0, 1) without leaving their cell.
-                s + 0.5 / (1u64 << 24) as f64
-            }
-        };
-    }
+    let u = uniforms(campaign, seed, index);
+    let mut case = case_at(campaign, &u);
+    (case.index, case.seed) = (index, seed);
+    case
+}
 
+/// Sample `index`'s point u in (0, 1)^d of the campaign's design, from its stream `seed`.
+pub fn uniforms(campaign: &Campaign, seed: u64, index: u64) -> Vec<f64> {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    (0..campaign.uncertainty().dimensions())
+        .map(|d| {
+            let v: f64 = rng.sample(Open01);
+            match campaign.sampling() {
+                SamplingMethod::Random => v,
+                SamplingMethod::LatinHypercube => {
+                    let key = splitmix64(campaign.seed() ^ 0x4c48_535f_0000_0000 ^ d as u64);
+                    (permute(index, campaign.design_samples(), key) as f64 + v) / campaign.design_samples() as f64
+                }
+                SamplingMethod::Sobol => {
+                    let s =
+                        sobol_burley::sample(index as u32, d as u32, (splitmix64(campaign.seed()) >> 32) as u32) as f64;
+                    // Points are f32 grid values k / 2^23 and can be 0: the offset keeps them inside
+                    // (0, 1) without leaving their cell.
+                    s + 0.5 / (1u64 << 24) as f64
+                }
+            }
+        })
+        .collect()
+}
+
+/// The case at point `u` of the unit cube (one coordinate per random uncertainty, in registry
+/// order, then the choice of failing motors): each value is its distribution's quantile at its
+/// coordinate. Index and seed are 0: [`draw_case`] sets them for a campaign sample.
+pub fn case_at(campaign: &Campaign, u: &[f64]) -> SampledCase {
+    let unc = campaign.uncertainty();
+    assert_eq!(u.len(), unc.dimensions(), "one coordinate per dimension");
+    let mut coordinates = u.iter().copied();
     let mut plant = *campaign.plant();
     let mut fault_gamma = [None; MOTORS];
     let mut fault_time = None;
     let mut initial = campaign.scenario().initial;
     let mut payload_mass = 0.0;
     let mut payload_pos = [0.0; 3];
-    let mut d = 0;
     for p in &unc.parameters {
         let value = if p.distribution.is_random() {
-            d += 1;
-            p.distribution.quantile(u[d - 1])
+            p.distribution.quantile(coordinates.next().expect("a coordinate"))
         } else {
             p.distribution.quantile(0.5)
         };
@@ -132,7 +146,6 @@ pub fn draw_case(campaign: &Campaign, index: u64) -> SampledCase {
         plant = plant.with_payload(payload_mass, payload_pos, size);
         payload = Some([payload_mass, payload_pos[0], payload_pos[1], payload_pos[2]]);
     }
-
     let mut scenario = campaign.scenario().clone();
     scenario.initial = initial;
     let mut fault = None;
@@ -140,8 +153,7 @@ pub fn draw_case(campaign: &Campaign, index: u64) -> SampledCase {
         let motors: Vec<usize> = match &unc.fault_motors {
             Some((sets, cumulative)) => {
                 let v = if sets.len() > 1 {
-                    d += 1;
-                    u[d - 1]
+                    coordinates.next().expect("a coordinate")
                 } else {
                     0.5
                 };
@@ -150,28 +162,40 @@ pub fn draw_case(campaign: &Campaign, index: u64) -> SampledCase {
             None => (1..=MOTORS).filter(|m| fault_gamma[m - 1].is_some()).collect(),
         };
         let t_s = fault_time.unwrap_or_else(|| campaign.scenario().first_fault_s().unwrap_or(0.0));
-        let mut gamma = plant.gamma;
-        for &m in &motors {
-            gamma[m - 1] = fault_gamma[m - 1].expect("validated: every motor that can fail has a gamma");
-        }
-        scenario.faults = motors
-            .iter()
-            .map(|&m| FaultEvent {
-                t_s,
-                motor: m - 1,
-                gamma: gamma[m - 1],
-            })
-            .collect();
-        fault = Some(SampledFault { t_s, motors, gamma });
+        let f = SampledFault::new(&plant, motors, fault_gamma, t_s);
+        scenario.faults = f.events();
+        fault = Some(f);
     }
-    debug_assert_eq!(d, n_dims);
     SampledCase {
-        index,
-        seed,
+        index: 0,
+        seed: 0,
         plant,
         scenario,
         fault,
         payload,
+    }
+}
+
+impl SampledFault {
+    /// The fault of `motors` (1-based) at `t_s`, each dropping to its sampled effectiveness.
+    fn new(plant: &VehicleParams, motors: Vec<usize>, fault_gamma: [Option<f64>; MOTORS], t_s: f64) -> Self {
+        let mut gamma = plant.gamma;
+        for &m in &motors {
+            gamma[m - 1] = fault_gamma[m - 1].expect("validated: every motor that can fail has a gamma");
+        }
+        Self { t_s, motors, gamma }
+    }
+
+    /// The scenario's fault events.
+    fn events(&self) -> Vec<FaultEvent> {
+        self.motors
+            .iter()
+            .map(|&m| FaultEvent {
+                t_s: self.t_s,
+                motor: m - 1,
+                gamma: self.gamma[m - 1],
+            })
+            .collect()
     }
 }
 

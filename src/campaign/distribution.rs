@@ -61,6 +61,44 @@ fn probit(u: f64) -> f64 {
     std_normal().inverse_cdf(u)
 }
 
+/// N(mean, sd^2) truly truncated to [low, high] (validated finite and ordered), with the tail
+/// probabilities its quantile function inverts.
+fn truncated_normal(path: &str, mean: f64, sd: f64, low: f64, high: f64) -> Result<Distribution, Invalid> {
+    let (a, b) = ((low - mean) / sd, (high - mean) / sd);
+    // Work in the upper tail when the interval lies above the mean, so the probabilities keep
+    // their precision far out.
+    let upper_tail = a > 0.0;
+    let n = std_normal();
+    let (p_a, p_b) = if upper_tail {
+        (n.sf(a), n.sf(b))
+    } else {
+        (n.cdf(a), n.cdf(b))
+    };
+    let mass = (p_b - p_a).abs();
+    // No representable mass, or an interval the tail probabilities cannot resolve.
+    let resolvable = mass / p_a.max(p_b) > 1e-12;
+    if mass.is_nan() || mass <= 1e-300 || !resolvable {
+        return Err(Invalid::new(
+            format!("{path}.low"),
+            low,
+            format!(
+                "[{low}, {high}] is {a:.1} to {b:.1} standard deviations from the mean: the bounds leave no probability mass ({mass:.1e})"
+            ),
+        ));
+    }
+    Ok(Distribution::TruncatedNormal {
+        mean,
+        sd,
+        a,
+        b,
+        low,
+        high,
+        upper_tail,
+        p_a,
+        p_b,
+    })
+}
+
 impl Distribution {
     /// Validates a spec; `path` names it in errors and `unit` is the parameter's unit.
     pub fn from_spec(spec: &DistributionSpec, path: &str, unit: &str) -> Result<Self, Invalid> {
@@ -132,40 +170,7 @@ impl Distribution {
                 finite("low", *low)?;
                 finite("high", *high)?;
                 ordered(*low, *high)?;
-                let (a, b) = ((low - mean) / sd, (high - mean) / sd);
-                // Work in the upper tail when the interval lies above the mean, so the probabilities
-                // keep their precision far out.
-                let upper_tail = a > 0.0;
-                let n = std_normal();
-                let (p_a, p_b) = if upper_tail {
-                    (n.sf(a), n.sf(b))
-                } else {
-                    (n.cdf(a), n.cdf(b))
-                };
-                let mass = (p_b - p_a).abs();
-                // No representable mass, or an interval the tail probabilities cannot resolve.
-                let resolvable = mass / p_a.max(p_b) > 1e-12;
-                if mass.is_nan() || mass <= 1e-300 || !resolvable {
-                    return Err(Invalid::new(
-                        format!("{path}.low"),
-                        low,
-                        format!(
-                            "[{low}, {high}] is {:.1} to {:.1} standard deviations from the mean: the bounds leave no probability mass ({mass:.1e})",
-                            a, b
-                        ),
-                    ));
-                }
-                Distribution::TruncatedNormal {
-                    mean: *mean,
-                    sd: *sd,
-                    a,
-                    b,
-                    low: *low,
-                    high: *high,
-                    upper_tail,
-                    p_a,
-                    p_b,
-                }
+                truncated_normal(path, *mean, *sd, *low, *high)?
             }
             DistributionSpec::Lognormal { mu, sigma } => {
                 finite("mu", *mu)?;

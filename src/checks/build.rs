@@ -39,113 +39,116 @@ pub struct Reference {
 /// Validates checks against a campaign's controllers before anything runs.
 /// `baseline` is the campaign's baseline controller (the default of paired checks).
 pub fn validate(checks: &[CheckSpec], controllers: &[String], baseline: &str) -> Result<(), CheckError> {
-    let metrics: Vec<&str> = Metric::ALL.iter().map(|m| m.column()).collect();
     for (i, c) in checks.iter().enumerate() {
-        if !controllers.contains(&c.controller) {
-            return Err(err(
-                i,
-                "controller",
-                format!(
-                    "{:?} is not a controller of the campaign ({})",
-                    c.controller,
-                    controllers.join(", ")
-                ),
-            ));
-        }
-        if let Some(b) = &c.baseline
-            && !controllers.contains(b)
-        {
-            return Err(err(
-                i,
-                "baseline",
-                format!("{b:?} is not a controller of the campaign ({})", controllers.join(", ")),
-            ));
-        }
-        if c.kind == CheckKind::Paired && c.baseline.as_deref().unwrap_or(baseline) == c.controller {
-            return Err(err(
-                i,
-                "baseline",
-                format!(
-                    "{:?} is the checked controller itself: a paired check compares two controllers",
-                    c.controller
-                ),
-            ));
-        }
+        check_controllers(i, c, controllers, baseline)?;
         if !(c.confidence > 0.5 && c.confidence < 1.0) {
             return Err(err(i, "confidence", format!("{} must lie in (0.5, 1)", c.confidence)));
         }
-        let metric_ok = match (c.kind, c.test) {
-            (CheckKind::Rate, _) | (CheckKind::Paired, Some(PairedTest::Mcnemar)) => {
-                ["divergence", "bounded"].contains(&c.metric.as_str())
-            }
-            (CheckKind::Regression, _) => {
-                metrics.contains(&c.metric.as_str()) || ["divergence", "bounded"].contains(&c.metric.as_str())
-            }
-            _ => metrics.contains(&c.metric.as_str()),
-        };
-        if !metric_ok {
-            let allowed = match c.kind {
-                CheckKind::Rate => "divergence or bounded".to_string(),
-                _ => metrics.join(", "),
-            };
-            return Err(err(
-                i,
-                "metric",
-                format!("{:?} is not a metric this check can use ({allowed})", c.metric),
-            ));
+        check_metric(i, c)?;
+        check_bounds(i, c)?;
+    }
+    Ok(())
+}
+
+/// The controller and baseline are the campaign's, and a paired check compares two.
+fn check_controllers(i: usize, c: &CheckSpec, controllers: &[String], baseline: &str) -> Result<(), CheckError> {
+    if !controllers.contains(&c.controller) {
+        return Err(err(
+            i,
+            "controller",
+            format!(
+                "{:?} is not a controller of the campaign ({})",
+                c.controller,
+                controllers.join(", ")
+            ),
+        ));
+    }
+    if let Some(b) = &c.baseline
+        && !controllers.contains(b)
+    {
+        return Err(err(
+            i,
+            "baseline",
+            format!("{b:?} is not a controller of the campaign ({})", controllers.join(", ")),
+        ));
+    }
+    if c.kind == CheckKind::Paired && c.baseline.as_deref().unwrap_or(baseline) == c.controller {
+        return Err(err(
+            i,
+            "baseline",
+            format!(
+                "{:?} is the checked controller itself: a paired check compares two controllers",
+                c.controller
+            ),
+        ));
+    }
+    Ok(())
+}
+
+/// The metric is one the kind of check can judge.
+fn check_metric(i: usize, c: &CheckSpec) -> Result<(), CheckError> {
+    let metrics: Vec<&str> = Metric::ALL.iter().map(|m| m.column()).collect();
+    let event = ["divergence", "bounded"].contains(&c.metric.as_str());
+    let metric_ok = match (c.kind, c.test) {
+        (CheckKind::Rate, _) | (CheckKind::Paired, Some(PairedTest::Mcnemar)) => event,
+        (CheckKind::Regression, _) => metrics.contains(&c.metric.as_str()) || event,
+        _ => metrics.contains(&c.metric.as_str()),
+    };
+    if metric_ok {
+        return Ok(());
+    }
+    let allowed = match c.kind {
+        CheckKind::Rate => "divergence or bounded".to_string(),
+        _ => metrics.join(", "),
+    };
+    Err(err(
+        i,
+        "metric",
+        format!("{:?} is not a metric this check can use ({allowed})", c.metric),
+    ))
+}
+
+/// The kind's bound (and quantile or statistic) is given and can be decided.
+fn check_bounds(i: usize, c: &CheckSpec) -> Result<(), CheckError> {
+    let need =
+        |field: &str, v: Option<f64>| v.ok_or_else(|| err(i, field, format!("a {:?} check needs `{field}`", c.kind)));
+    // A probability bound at 0 or 1 cannot fail (or cannot pass): it is a mistake.
+    let probability = |field: &str, v: Option<f64>| -> Result<(), CheckError> {
+        let v = need(field, v)?;
+        if v > 0.0 && v < 1.0 {
+            Ok(())
+        } else {
+            Err(err(i, field, format!("{v} must lie in (0, 1) for a rate")))
         }
-        let need = |field: &str, v: Option<f64>| {
-            v.ok_or_else(|| err(i, field, format!("a {:?} check needs `{field}`", c.kind)))
-        };
-        // A probability bound at 0 or 1 cannot fail (or cannot pass): it is a mistake.
-        let probability = |field: &str, v: Option<f64>| -> Result<(), CheckError> {
-            let v = need(field, v)?;
-            if v > 0.0 && v < 1.0 {
-                Ok(())
-            } else {
-                Err(err(i, field, format!("{v} must lie in (0, 1) for a rate")))
+    };
+    match c.kind {
+        CheckKind::Quantile => {
+            let q = need("quantile", c.quantile)?;
+            if !(q > 0.0 && q < 1.0) {
+                return Err(err(i, "quantile", format!("{q} must lie in (0, 1)")));
             }
-        };
-        match c.kind {
-            CheckKind::Quantile => {
-                let q = need("quantile", c.quantile)?;
-                if !(q > 0.0 && q < 1.0) {
-                    return Err(err(i, "quantile", format!("{q} must lie in (0, 1)")));
-                }
+            need("max", c.max)?;
+        }
+        CheckKind::Rate if c.metric == "divergence" => probability("max", c.max)?,
+        CheckKind::Rate => probability("min", c.min)?,
+        CheckKind::Paired => match c.test.unwrap_or(PairedTest::FractionBetter) {
+            PairedTest::FractionBetter => probability("min", c.min)?,
+            PairedTest::MedianDifference | PairedTest::Mcnemar => {
                 need("max", c.max)?;
             }
-            CheckKind::Rate => {
-                if c.metric == "divergence" {
-                    probability("max", c.max)?;
-                } else {
-                    probability("min", c.min)?;
-                }
-            }
-            CheckKind::Paired => match c.test.unwrap_or(PairedTest::FractionBetter) {
-                PairedTest::FractionBetter => {
-                    probability("min", c.min)?;
-                }
-                PairedTest::MedianDifference => {
-                    need("max", c.max)?;
-                }
-                PairedTest::Mcnemar => {
-                    need("max", c.max)?;
-                }
-            },
-            CheckKind::Regression => {
-                need("max_increase", c.max_increase)?;
-                let stat = c.statistic.as_deref().unwrap_or("p95");
-                if !["p50", "p90", "p95", "p99"].contains(&stat)
-                    && !["divergence", "bounded"].contains(&c.metric.as_str())
-                {
-                    return Err(err(i, "statistic", format!("{stat:?}: use p50, p90, p95 or p99")));
-                }
+        },
+        CheckKind::Regression => {
+            need("max_increase", c.max_increase)?;
+            let stat = c.statistic.as_deref().unwrap_or("p95");
+            if Quantile::from_name(stat).is_none() && !["divergence", "bounded"].contains(&c.metric.as_str()) {
+                return Err(err(i, "statistic", format!("{stat:?}: use p50, p90, p95 or p99")));
             }
         }
     }
     Ok(())
 }
 
+/// The name a check gets when its spec gives none.
 pub fn default_name(c: &CheckSpec) -> String {
     match c.kind {
         CheckKind::Quantile => format!(

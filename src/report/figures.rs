@@ -8,33 +8,13 @@ use std::path::{Path, PathBuf};
 use polars::prelude::*;
 
 use super::plot::{self, BarPanel, LinePanel, LineStyle, Series};
+use crate::results::columns;
 use crate::results::files::OutputError;
-
-/// Values of an f64 column (NaN for nulls).
-pub fn f64_column(df: &DataFrame, name: &str) -> PolarsResult<Vec<f64>> {
-    Ok(df
-        .column(name)?
-        .cast(&DataType::Float64)?
-        .f64()?
-        .iter()
-        .map(|v| v.unwrap_or(f64::NAN))
-        .collect())
-}
-
-/// Values of a string column ("" for nulls).
-pub fn str_column(df: &DataFrame, name: &str) -> PolarsResult<Vec<String>> {
-    Ok(df
-        .column(name)?
-        .str()?
-        .iter()
-        .map(|v| v.unwrap_or("").to_string())
-        .collect())
-}
 
 /// Controllers in order of first appearance.
 pub fn controllers_in(df: &DataFrame) -> PolarsResult<Vec<String>> {
     let mut out: Vec<String> = Vec::new();
-    for c in str_column(df, "controller")? {
+    for c in columns::strs(df, "controller")? {
         if !out.contains(&c) {
             out.push(c);
         }
@@ -51,7 +31,7 @@ struct Traces {
 impl Traces {
     fn new(ts: &DataFrame) -> PolarsResult<Self> {
         let controllers = controllers_in(ts)?;
-        let names = str_column(ts, "controller")?;
+        let names = columns::strs(ts, "controller")?;
         let rows_of = controllers
             .iter()
             .map(|c| {
@@ -66,12 +46,12 @@ impl Traces {
         Ok(Self {
             controllers,
             rows_of,
-            t: f64_column(ts, "t_s")?,
+            t: columns::f64s(ts, "t_s")?,
         })
     }
 
     fn series(&self, ts: &DataFrame, column: &str, ctrl: usize) -> PolarsResult<Vec<(f64, f64)>> {
-        let v = f64_column(ts, column)?;
+        let v = columns::f64s(ts, column)?;
         Ok(self.rows_of[ctrl].iter().map(|&i| (self.t[i], v[i])).collect())
     }
 }
@@ -87,20 +67,66 @@ pub fn single_run_figures(
     ts: &DataFrame,
     metrics: &DataFrame,
 ) -> Result<Vec<PathBuf>, OutputError> {
-    let err = polars_err(dir);
-    let traces = Traces::new(ts).map_err(&err)?;
-    let mut written = Vec::new();
-    let names = str_column(metrics, "controller").map_err(&err)?;
-    let diverged_at = f64_column(metrics, "divergence_time_s").map_err(&err)?;
-    // Legend label of a controller, with its divergence time when it diverged.
-    let label = |c: &str| -> String {
-        match names.iter().position(|n| n == c).map(|i| diverged_at[i]) {
+    let run = Run::new(ts, metrics).map_err(polars_err(dir))?;
+    let mut written = vec![
+        tracking(dir, title, &run)?,
+        rmse_bars(dir, title, &run)?,
+        pwm(dir, title, &run)?,
+    ];
+    written.extend(adaptation(dir, title, &run)?);
+    Ok(written)
+}
+
+/// One flight of every controller, as the figures read it.
+struct Run<'a> {
+    ts: &'a DataFrame,
+    traces: Traces,
+    names: Vec<String>,
+    metrics: &'a DataFrame,
+    diverged_at: Vec<f64>,
+}
+
+impl<'a> Run<'a> {
+    fn new(ts: &'a DataFrame, metrics: &'a DataFrame) -> PolarsResult<Self> {
+        Ok(Self {
+            ts,
+            traces: Traces::new(ts)?,
+            names: columns::strs(metrics, "controller")?,
+            metrics,
+            diverged_at: columns::f64s(metrics, "divergence_time_s")?,
+        })
+    }
+
+    /// Legend label of a controller, with its divergence time when it diverged.
+    fn label(&self, c: &str) -> String {
+        match self.names.iter().position(|n| n == c).map(|i| self.diverged_at[i]) {
             Some(t) if t.is_finite() => format!("{c} (diverged at {t:.2} s)"),
             _ => c.to_string(),
         }
-    };
+    }
 
-    // Figs 3 and 5: altitude and Euler angles against the command.
+    /// One solid line per controller of a time-series column.
+    fn lines(&self, column: &str) -> PolarsResult<Vec<Series>> {
+        self.traces
+            .controllers
+            .iter()
+            .enumerate()
+            .map(|(i, c)| {
+                Ok(Series {
+                    label: self.label(c),
+                    color: plot::color(i),
+                    style: LineStyle::Solid,
+                    width: 2,
+                    points: self.traces.series(self.ts, column, i)?,
+                })
+            })
+            .collect()
+    }
+}
+
+/// Figs 3 and 5: altitude and Euler angles against the command.
+fn tracking(dir: &Path, title: &str, run: &Run) -> Result<PathBuf, OutputError> {
+    let perr = polars_err(dir);
     let channels = [
         ("z_m", "z_cmd_m", "Altitude z", "z (m, up)"),
         ("phi_deg", "phi_cmd_deg", "Roll angle φ", "φ (deg)"),
@@ -109,22 +135,13 @@ pub fn single_run_figures(
     ];
     let mut panels = Vec::new();
     for (col, cmd, name, unit) in channels {
-        let mut series = Vec::new();
-        for (i, c) in traces.controllers.iter().enumerate() {
-            series.push(Series {
-                label: label(c),
-                color: plot::color(i),
-                style: LineStyle::Solid,
-                width: 2,
-                points: traces.series(ts, col, i).map_err(&err)?,
-            });
-        }
+        let mut series = run.lines(col).map_err(&perr)?;
         series.push(Series {
             label: "command".into(),
             color: plotters::style::BLACK,
             style: LineStyle::Dashed,
             width: 2,
-            points: traces.series(ts, cmd, 0).map_err(&err)?,
+            points: run.traces.series(run.ts, cmd, 0).map_err(&perr)?,
         });
         panels.push(LinePanel {
             title: name.into(),
@@ -136,9 +153,11 @@ pub fn single_run_figures(
     }
     let path = dir.join("fig_tracking.png");
     plot::line_grid(&path, &format!("{title}: altitude and attitude tracking"), &panels, 2)?;
-    written.push(path);
+    Ok(path)
+}
 
-    // Figs 4 and 7: RMSE per channel and controller (over the flown part for a diverged run).
+/// Figs 4 and 7: RMSE per channel and controller (over the flown part for a diverged run).
+fn rmse_bars(dir: &Path, title: &str, run: &Run) -> Result<PathBuf, OutputError> {
     let mut bar_panels = Vec::new();
     for (col, label, unit) in [
         ("rmse_z_m", "RMSE of z", "RMSE (m)"),
@@ -146,14 +165,15 @@ pub fn single_run_figures(
         ("rmse_theta_deg", "RMSE of θ", "RMSE (deg)"),
         ("rmse_psi_deg", "RMSE of ψ", "RMSE (deg)"),
     ] {
-        let values = f64_column(metrics, col).map_err(&err)?;
-        let bars = names
+        let values = columns::f64s(run.metrics, col).map_err(polars_err(dir))?;
+        let bars = run
+            .names
             .iter()
             .zip(values)
             .enumerate()
             .map(|(i, (n, v))| {
                 (
-                    if diverged_at[i].is_finite() {
+                    if run.diverged_at[i].is_finite() {
                         format!("{n} (diverged)")
                     } else {
                         n.clone()
@@ -171,59 +191,46 @@ pub fn single_run_figures(
     }
     let path = dir.join("fig_rmse.png");
     plot::bar_grid(&path, &format!("{title}: RMSE against the command"), &bar_panels, 2)?;
-    written.push(path);
+    Ok(path)
+}
 
-    // Fig 6: PWM of each motor.
+/// Fig 6: PWM of each motor.
+fn pwm(dir: &Path, title: &str, run: &Run) -> Result<PathBuf, OutputError> {
     let mut panels = Vec::new();
     for m in 1..=4 {
-        let mut series = Vec::new();
-        for (i, c) in traces.controllers.iter().enumerate() {
-            series.push(Series {
-                label: label(c),
-                color: plot::color(i),
-                style: LineStyle::Solid,
-                width: 2,
-                points: traces.series(ts, &format!("pwm_{m}_us"), i).map_err(&err)?,
-            });
-        }
         let position = ["front-right", "front-left", "rear-left", "rear-right"][m - 1];
         panels.push(LinePanel {
             title: format!("Motor {m} ({position})"),
             x_label: "time (s)".into(),
             y_label: "PWM (µs)".into(),
-            series,
+            series: run.lines(&format!("pwm_{m}_us")).map_err(polars_err(dir))?,
             ..Default::default()
         });
     }
     let path = dir.join("fig_pwm.png");
     plot::line_grid(&path, &format!("{title}: motor PWM commands"), &panels, 2)?;
-    written.push(path);
+    Ok(path)
+}
 
-    // Adaptive-parameter norm, when any controller adapts.
-    let mut series = Vec::new();
-    for (i, c) in traces.controllers.iter().enumerate() {
-        let pts = traces.series(ts, "theta_hat_norm", i).map_err(&err)?;
-        if pts.iter().any(|p| p.1 != 0.0) {
-            series.push(Series {
-                label: label(c),
-                color: plot::color(i),
-                style: LineStyle::Solid,
-                width: 2,
-                points: pts,
-            });
-        }
+/// The adaptive-parameter norm, when any controller adapts.
+fn adaptation(dir: &Path, title: &str, run: &Run) -> Result<Option<PathBuf>, OutputError> {
+    let series: Vec<Series> = run
+        .lines("theta_hat_norm")
+        .map_err(polars_err(dir))?
+        .into_iter()
+        .filter(|s| s.points.iter().any(|p| p.1 != 0.0))
+        .collect();
+    if series.is_empty() {
+        return Ok(None);
     }
-    if !series.is_empty() {
-        let panel = LinePanel {
-            title: "Adaptive parameters".into(),
-            x_label: "time (s)".into(),
-            y_label: "‖Θ̂‖ (Frobenius)".into(),
-            series,
-            ..Default::default()
-        };
-        let path = dir.join("fig_adaptation.png");
-        plot::line_grid(&path, &format!("{title}: adaptive parameter norm"), &[panel], 1)?;
-        written.push(path);
-    }
-    Ok(written)
+    let panel = LinePanel {
+        title: "Adaptive parameters".into(),
+        x_label: "time (s)".into(),
+        y_label: "‖Θ̂‖ (Frobenius)".into(),
+        series,
+        ..Default::default()
+    };
+    let path = dir.join("fig_adaptation.png");
+    plot::line_grid(&path, &format!("{title}: adaptive parameter norm"), &[panel], 1)?;
+    Ok(Some(path))
 }

@@ -4,6 +4,7 @@
 use std::path::Path;
 use std::sync::Once;
 
+use plotters::coord::types::RangedCoordf64;
 use plotters::prelude::*;
 use plotters::style::FontStyle;
 
@@ -214,10 +215,64 @@ pub fn line_grid(path: &Path, title: &str, panels: &[LinePanel], cols: usize) ->
     })
 }
 
+/// The chart of one line panel on its drawing area.
+type Chart<'a, 'b> = ChartContext<'a, BitMapBackend<'b>, Cartesian2d<RangedCoordf64, RangedCoordf64>>;
+
 fn draw_line_panel(
     area: &DrawingArea<BitMapBackend<'_>, plotters::coord::Shift>,
     panel: &LinePanel,
 ) -> Result<(), String> {
+    let (x0, x1, y0, y1) = line_panel_ranges(panel);
+    let mut chart = ChartBuilder::on(area)
+        .margin(14)
+        .caption(&panel.title, ("sans-serif", 24))
+        .x_label_area_size(48)
+        .y_label_area_size(78)
+        .build_cartesian_2d(x0..x1, y0..y1)
+        .map_err(|e| e.to_string())?;
+    let (xspan, yspan) = (x1 - x0, y1 - y0);
+    chart
+        .configure_mesh()
+        .x_desc(&panel.x_label)
+        .y_desc(&panel.y_label)
+        .axis_desc_style(("sans-serif", 20))
+        .label_style(("sans-serif", 17))
+        .x_label_formatter(&|v| tick_label(*v, xspan))
+        .y_label_formatter(&|v| tick_label(*v, yspan))
+        .light_line_style(RGBColor(235, 235, 235))
+        .bold_line_style(RGBColor(210, 210, 210))
+        .draw()
+        .map_err(|e| e.to_string())?;
+    let clip_y = |y: f64| y.clamp(y0, y1);
+    draw_bands(&mut chart, &panel.bands, &clip_y)?;
+    if panel.diagonal {
+        draw_diagonal(&mut chart, x0, x1)?;
+    }
+    draw_point_sets(&mut chart, &panel.points)?;
+    draw_series(&mut chart, &panel.series)?;
+    draw_error_bars(&mut chart, &panel.error_bars, &clip_y)?;
+    let has_legend =
+        !(panel.series.is_empty() && panel.bands.is_empty() && panel.points.is_empty() && panel.error_bars.is_empty());
+    if has_legend {
+        chart
+            .configure_series_labels()
+            .position(if panel.legend_lower_right {
+                SeriesLabelPosition::LowerRight
+            } else {
+                SeriesLabelPosition::UpperRight
+            })
+            .background_style(WHITE.mix(0.85))
+            .border_style(RGBColor(180, 180, 180))
+            .label_font(("sans-serif", 17))
+            .draw()
+            .map_err(|e| e.to_string())?;
+    }
+    Ok(())
+}
+
+/// The axes of a line panel, (x0, x1, y0, y1): the data's finite range (padded, but a time series
+/// keeps its exact x range), one square range for a diagonal, or the panel's own ranges.
+fn line_panel_ranges(panel: &LinePanel) -> (f64, f64, f64, f64) {
     let xs_all = panel
         .series
         .iter()
@@ -263,28 +318,11 @@ fn draw_line_panel(
     if let Some(r) = panel.y_range {
         (y0, y1) = r;
     }
-    let mut chart = ChartBuilder::on(area)
-        .margin(14)
-        .caption(&panel.title, ("sans-serif", 24))
-        .x_label_area_size(48)
-        .y_label_area_size(78)
-        .build_cartesian_2d(x0..x1, y0..y1)
-        .map_err(|e| e.to_string())?;
-    let (xspan, yspan) = (x1 - x0, y1 - y0);
-    chart
-        .configure_mesh()
-        .x_desc(&panel.x_label)
-        .y_desc(&panel.y_label)
-        .axis_desc_style(("sans-serif", 20))
-        .label_style(("sans-serif", 17))
-        .x_label_formatter(&|v| tick_label(*v, xspan))
-        .y_label_formatter(&|v| tick_label(*v, yspan))
-        .light_line_style(RGBColor(235, 235, 235))
-        .bold_line_style(RGBColor(210, 210, 210))
-        .draw()
-        .map_err(|e| e.to_string())?;
-    let clip_y = |y: f64| y.clamp(y0, y1);
-    for b in &panel.bands {
+    (x0, x1, y0, y1)
+}
+
+fn draw_bands(chart: &mut Chart<'_, '_>, bands: &[Band], clip_y: &dyn Fn(f64) -> f64) -> Result<(), String> {
+    for b in bands {
         let pts: Vec<&(f64, f64, f64)> = b
             .points
             .iter()
@@ -303,58 +341,55 @@ fn draw_line_panel(
             .label(&b.label)
             .legend(move |(x, y)| Rectangle::new([(x, y - 6), (x + 24, y + 6)], legend_color.filled()));
     }
-    if panel.diagonal {
-        let style = ShapeStyle {
-            color: RGBColor(120, 120, 120).to_rgba(),
-            filled: false,
-            stroke_width: 1,
-        };
-        chart
-            .draw_series(DashedLineSeries::new(vec![(x0, x0), (x1, x1)], 6, 4, style))
-            .map_err(|e| e.to_string())?
-            .label("y = x")
-            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 24, y)], style));
-    }
-    for p in panel.points.iter().filter(|p| !p.points.is_empty()) {
+    Ok(())
+}
+
+fn draw_diagonal(chart: &mut Chart<'_, '_>, x0: f64, x1: f64) -> Result<(), String> {
+    let style = ShapeStyle {
+        color: RGBColor(120, 120, 120).to_rgba(),
+        filled: false,
+        stroke_width: 1,
+    };
+    chart
+        .draw_series(DashedLineSeries::new(vec![(x0, x0), (x1, x1)], 6, 4, style))
+        .map_err(|e| e.to_string())?
+        .label("y = x")
+        .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 24, y)], style));
+    Ok(())
+}
+
+fn draw_point_sets(chart: &mut Chart<'_, '_>, sets: &[PointSet]) -> Result<(), String> {
+    for p in sets.iter().filter(|p| !p.points.is_empty()) {
         let color = p.color;
         let size = p.size;
         let pts = p.points.iter().copied().filter(|q| q.0.is_finite() && q.1.is_finite());
-        let anno = match p.marker {
-            Marker::Dot => chart
-                .draw_series(pts.map(|q| Circle::new(q, size, color.mix(0.55).filled())))
-                .map_err(|e| e.to_string())?,
-            Marker::Cross => {
-                let a = chart
-                    .draw_series(pts.map(|q| {
-                        Cross::new(
-                            q,
-                            size + 1,
-                            ShapeStyle {
-                                color: color.to_rgba(),
-                                filled: false,
-                                stroke_width: 2,
-                            },
-                        )
-                    }))
-                    .map_err(|e| e.to_string())?;
-                a.label(&p.label).legend(move |(x, y)| {
-                    Cross::new(
-                        (x + 12, y),
-                        6,
-                        ShapeStyle {
-                            color: color.to_rgba(),
-                            filled: false,
-                            stroke_width: 2,
-                        },
-                    )
-                });
-                continue;
-            }
+        let cross = ShapeStyle {
+            color: color.to_rgba(),
+            filled: false,
+            stroke_width: 2,
         };
-        anno.label(&p.label)
-            .legend(move |(x, y)| Circle::new((x + 12, y), 5, color.filled()));
+        match p.marker {
+            Marker::Dot => {
+                chart
+                    .draw_series(pts.map(|q| Circle::new(q, size, color.mix(0.55).filled())))
+                    .map_err(|e| e.to_string())?
+                    .label(&p.label)
+                    .legend(move |(x, y)| Circle::new((x + 12, y), 5, color.filled()));
+            }
+            Marker::Cross => {
+                chart
+                    .draw_series(pts.map(|q| Cross::new(q, size + 1, cross)))
+                    .map_err(|e| e.to_string())?
+                    .label(&p.label)
+                    .legend(move |(x, y)| Cross::new((x + 12, y), 6, cross));
+            }
+        }
     }
-    for s in &panel.series {
+    Ok(())
+}
+
+fn draw_series(chart: &mut Chart<'_, '_>, series: &[Series]) -> Result<(), String> {
+    for s in series {
         let style = ShapeStyle {
             color: s.color.to_rgba(),
             filled: false,
@@ -390,7 +425,11 @@ fn draw_line_panel(
             )
         });
     }
-    for e in &panel.error_bars {
+    Ok(())
+}
+
+fn draw_error_bars(chart: &mut Chart<'_, '_>, bars: &[ErrorBars], clip_y: &dyn Fn(f64) -> f64) -> Result<(), String> {
+    for e in bars {
         let style = ShapeStyle {
             color: e.color.to_rgba(),
             filled: false,
@@ -423,22 +462,6 @@ fn draw_line_panel(
                     },
                 )
             });
-    }
-    let has_legend =
-        !(panel.series.is_empty() && panel.bands.is_empty() && panel.points.is_empty() && panel.error_bars.is_empty());
-    if has_legend {
-        chart
-            .configure_series_labels()
-            .position(if panel.legend_lower_right {
-                SeriesLabelPosition::LowerRight
-            } else {
-                SeriesLabelPosition::UpperRight
-            })
-            .background_style(WHITE.mix(0.85))
-            .border_style(RGBColor(180, 180, 180))
-            .label_font(("sans-serif", 17))
-            .draw()
-            .map_err(|e| e.to_string())?;
     }
     Ok(())
 }

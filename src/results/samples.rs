@@ -11,6 +11,7 @@ use crate::control::lqr::GainSource;
 use crate::control::mrac::{LvSource, RegressorStructure};
 use crate::model::parameters::{PARAMETERS, Parameter, Target};
 use crate::runner::{FlightOutcome, SampleResult};
+use crate::sampling::SampledCase;
 use crate::simulation::flight::RunResult;
 use crate::simulation::metrics::METRIC_COLUMNS;
 
@@ -59,135 +60,226 @@ fn settings_columns(s: &ControllerSettings) -> SettingsColumns {
 /// Builds the rows of `results` (in order: sample, then controller).
 pub fn samples_frame(controllers: &[NamedController], results: &[SampleResult]) -> PolarsResult<DataFrame> {
     let n = results.len() * controllers.len();
-    let mut sample = Vec::with_capacity(n);
-    let mut seed = Vec::with_capacity(n);
-    let mut controller = Vec::with_capacity(n);
-    let mut kind = Vec::with_capacity(n);
-    let mut gain = Vec::with_capacity(n);
-    let mut m_gamma = Vec::with_capacity(n);
-    let mut m_nu = Vec::with_capacity(n);
-    let mut m_lv = Vec::with_capacity(n);
-    let mut m_reg = Vec::with_capacity(n);
-    let mut m_proj = Vec::with_capacity(n);
-    let recorded: Vec<&Parameter> = PARAMETERS.iter().filter(|p| p.column.is_some()).collect();
-    let mut param_cols: Vec<Vec<Option<f64>>> = recorded.iter().map(|_| Vec::with_capacity(n)).collect();
-    let mut fault_motors: Vec<String> = Vec::with_capacity(n);
-    let mut outcome = Vec::with_capacity(n);
-    let mut reason: Vec<Option<&str>> = Vec::with_capacity(n);
-    let mut t_div: Vec<Option<f64>> = Vec::with_capacity(n);
-    let mut message: Vec<Option<String>> = Vec::with_capacity(n);
-    let mut metrics: Vec<Vec<f64>> = (0..METRIC_COLUMNS.len()).map(|_| Vec::with_capacity(n)).collect();
-    let mut bounded = Vec::with_capacity(n);
-
+    let mut ids = Identity::with_capacity(n);
+    let mut params = Parameters::with_capacity(n);
+    let mut outcomes = Outcomes::with_capacity(n);
     for r in results {
-        let case = &r.case;
-        // Fault and initial state as the scenario of this sample holds them.
-        let mut gamma_after = case.plant.gamma;
-        for f in &case.scenario.faults {
-            gamma_after[f.motor] = f.gamma;
-        }
-        let first_fault = case.scenario.first_fault_s();
-        let mut motors: Vec<usize> = case.scenario.faults.iter().map(|f| f.motor + 1).collect();
-        motors.sort_unstable();
-        motors.dedup();
-        let motors = motors.iter().map(|m| m.to_string()).collect::<Vec<_>>().join(",");
-        let init = &case.scenario.initial;
-        let values: Vec<Option<f64>> = recorded
-            .iter()
-            .map(|p| match p.target {
-                Target::Vehicle { get, .. } => Some(get(&case.plant)),
-                Target::FaultGamma(i) => Some(gamma_after[i]),
-                Target::FaultTime => first_fault,
-                Target::InitialAngle(i) => Some(init.euler[i].to_degrees()),
-                Target::InitialRate(i) => Some(init.rates[i].to_degrees()),
-                Target::PayloadMass => case.payload.map(|p| p[0]),
-                Target::PayloadPosition(i) => case.payload.map(|p| p[i + 1]),
-            })
-            .collect();
-
+        let values = parameter_values(&r.case);
+        let motors = failed_motors(&r.case);
         for (c, flight) in controllers.iter().zip(&r.flights) {
-            sample.push(case.index);
-            seed.push(case.seed);
-            controller.push(c.name.as_str());
-            kind.push(c.settings.kind());
-            let sc = settings_columns(&c.settings);
-            gain.push(sc.gain);
-            m_gamma.push(sc.gamma);
-            m_nu.push(sc.nu);
-            m_lv.push(sc.l_v);
-            m_reg.push(sc.regressor);
-            m_proj.push(sc.projection);
-            for (col, v) in param_cols.iter_mut().zip(&values) {
-                col.push(*v);
-            }
-            fault_motors.push(motors.clone());
-            let (result, msg, invalid) = match flight {
-                FlightOutcome::Flown { result, panic } => (*result, panic.clone(), false),
-                FlightOutcome::Invalid(m) => (RunResult::panicked(), Some(m.clone()), true),
-            };
-            outcome.push(if invalid { "invalid" } else { result.outcome.as_str() });
-            reason.push(if invalid {
-                None
-            } else {
-                result.outcome.reason().map(|r| r.as_str())
-            });
-            t_div.push(if invalid {
-                None
-            } else {
-                result.outcome.divergence_time_s().filter(|t| t.is_finite())
-            });
-            message.push(msg);
-            let values = result.metrics.values();
-            for (col, v) in metrics.iter_mut().zip(values) {
-                col.push(v);
-            }
-            bounded.push(result.metrics.bounded);
+            ids.push(&r.case, c);
+            params.push(&values, &motors);
+            outcomes.push(flight);
+        }
+    }
+    let mut columns = ids.into_columns();
+    columns.extend(params.into_columns());
+    columns.extend(outcomes.into_columns());
+    DataFrame::new_infer_height(columns)
+}
+
+/// The parameters recorded per sample, in registry order.
+fn recorded() -> impl Iterator<Item = &'static Parameter> {
+    PARAMETERS.iter().filter(|p| p.column.is_some())
+}
+
+/// Every recorded parameter's value as the sample's plant and scenario hold it (faults and initial
+/// state from the scenario; None where it does not apply).
+fn parameter_values(case: &SampledCase) -> Vec<Option<f64>> {
+    let mut gamma_after = case.plant.gamma;
+    for f in &case.scenario.faults {
+        gamma_after[f.motor] = f.gamma;
+    }
+    let first_fault = case.scenario.first_fault_s();
+    let init = &case.scenario.initial;
+    recorded()
+        .map(|p| match p.target {
+            Target::Vehicle { get, .. } => Some(get(&case.plant)),
+            Target::FaultGamma(i) => Some(gamma_after[i]),
+            Target::FaultTime => first_fault,
+            Target::InitialAngle(i) => Some(init.euler[i].to_degrees()),
+            Target::InitialRate(i) => Some(init.rates[i].to_degrees()),
+            Target::PayloadMass => case.payload.map(|p| p[0]),
+            Target::PayloadPosition(i) => case.payload.map(|p| p[i + 1]),
+        })
+        .collect()
+}
+
+/// The failing motors of a sample, 1-based and comma-separated ("" without a fault).
+fn failed_motors(case: &SampledCase) -> String {
+    let mut motors: Vec<usize> = case.scenario.faults.iter().map(|f| f.motor + 1).collect();
+    motors.sort_unstable();
+    motors.dedup();
+    motors.iter().map(|m| m.to_string()).collect::<Vec<_>>().join(",")
+}
+
+/// Which sample and controller a row is: index, seed, name, type and settings.
+struct Identity<'a> {
+    sample: Vec<u64>,
+    seed: Vec<u64>,
+    controller: Vec<&'a str>,
+    kind: Vec<&'static str>,
+    gain: Vec<Option<&'static str>>,
+    gamma: Vec<Option<f64>>,
+    nu: Vec<Option<f64>>,
+    l_v: Vec<Option<&'static str>>,
+    regressor: Vec<Option<&'static str>>,
+    projection: Vec<Option<f64>>,
+}
+
+impl<'a> Identity<'a> {
+    fn with_capacity(n: usize) -> Self {
+        Self {
+            sample: Vec::with_capacity(n),
+            seed: Vec::with_capacity(n),
+            controller: Vec::with_capacity(n),
+            kind: Vec::with_capacity(n),
+            gain: Vec::with_capacity(n),
+            gamma: Vec::with_capacity(n),
+            nu: Vec::with_capacity(n),
+            l_v: Vec::with_capacity(n),
+            regressor: Vec::with_capacity(n),
+            projection: Vec::with_capacity(n),
         }
     }
 
-    let mut columns = vec![
-        Column::new("sample".into(), sample),
-        Column::new("seed".into(), seed),
-        Column::new("controller".into(), controller),
-        Column::new("controller_type".into(), kind),
-        Column::new("lqr_gain".into(), gain),
-        Column::new("mrac_gamma".into(), m_gamma),
-        Column::new("mrac_nu".into(), m_nu),
-        Column::new("mrac_l_v".into(), m_lv),
-        Column::new("mrac_regressor".into(), m_reg),
-        Column::new("mrac_projection_theta_max".into(), m_proj),
-    ];
-    // Parameters in registry order; which motors failed (not a parameter) follows the fault time.
-    let mut fault_motors = Some(fault_motors);
-    for (p, col) in recorded.iter().zip(param_cols) {
-        let name = p.column.expect("recorded parameters have a column");
-        columns.push(if p.nullable() {
-            Column::new(name.into(), col)
+    fn push(&mut self, case: &SampledCase, c: &'a NamedController) {
+        self.sample.push(case.index);
+        self.seed.push(case.seed);
+        self.controller.push(c.name.as_str());
+        self.kind.push(c.settings.kind());
+        let sc = settings_columns(&c.settings);
+        self.gain.push(sc.gain);
+        self.gamma.push(sc.gamma);
+        self.nu.push(sc.nu);
+        self.l_v.push(sc.l_v);
+        self.regressor.push(sc.regressor);
+        self.projection.push(sc.projection);
+    }
+
+    fn into_columns(self) -> Vec<Column> {
+        vec![
+            Column::new("sample".into(), self.sample),
+            Column::new("seed".into(), self.seed),
+            Column::new("controller".into(), self.controller),
+            Column::new("controller_type".into(), self.kind),
+            Column::new("lqr_gain".into(), self.gain),
+            Column::new("mrac_gamma".into(), self.gamma),
+            Column::new("mrac_nu".into(), self.nu),
+            Column::new("mrac_l_v".into(), self.l_v),
+            Column::new("mrac_regressor".into(), self.regressor),
+            Column::new("mrac_projection_theta_max".into(), self.projection),
+        ]
+    }
+}
+
+/// The sampled parameters of each row, and which motors failed.
+struct Parameters {
+    values: Vec<Vec<Option<f64>>>,
+    fault_motors: Vec<String>,
+}
+
+impl Parameters {
+    fn with_capacity(n: usize) -> Self {
+        Self {
+            values: recorded().map(|_| Vec::with_capacity(n)).collect(),
+            fault_motors: Vec::with_capacity(n),
+        }
+    }
+
+    fn push(&mut self, values: &[Option<f64>], motors: &str) {
+        for (col, v) in self.values.iter_mut().zip(values) {
+            col.push(*v);
+        }
+        self.fault_motors.push(motors.to_string());
+    }
+
+    /// Parameters in registry order; which motors failed (not a parameter) follows the fault time.
+    fn into_columns(self) -> Vec<Column> {
+        let mut columns = Vec::new();
+        let mut fault_motors = Some(self.fault_motors);
+        for (p, col) in recorded().zip(self.values) {
+            let name = p.column.expect("recorded parameters have a column");
+            columns.push(if p.nullable() {
+                Column::new(name.into(), col)
+            } else {
+                Column::new(
+                    name.into(),
+                    col.into_iter().map(|v| v.expect("always set")).collect::<Vec<f64>>(),
+                )
+            });
+            if matches!(p.target, Target::FaultTime) {
+                columns.push(Column::new(
+                    "fault_motors".into(),
+                    fault_motors.take().expect("one fault time"),
+                ));
+            }
+        }
+        columns
+    }
+}
+
+/// How each row's flight ended and its metrics.
+struct Outcomes {
+    outcome: Vec<&'static str>,
+    reason: Vec<Option<&'static str>>,
+    t_div: Vec<Option<f64>>,
+    message: Vec<Option<String>>,
+    metrics: Vec<Vec<f64>>,
+    bounded: Vec<bool>,
+}
+
+impl Outcomes {
+    fn with_capacity(n: usize) -> Self {
+        Self {
+            outcome: Vec::with_capacity(n),
+            reason: Vec::with_capacity(n),
+            t_div: Vec::with_capacity(n),
+            message: Vec::with_capacity(n),
+            metrics: (0..METRIC_COLUMNS.len()).map(|_| Vec::with_capacity(n)).collect(),
+            bounded: Vec::with_capacity(n),
+        }
+    }
+
+    fn push(&mut self, flight: &FlightOutcome) {
+        let (result, msg, invalid) = match flight {
+            FlightOutcome::Flown { result, panic } => (*result, panic.clone(), false),
+            FlightOutcome::Invalid(m) => (RunResult::panicked(), Some(m.clone()), true),
+        };
+        self.outcome
+            .push(if invalid { "invalid" } else { result.outcome.as_str() });
+        self.reason.push(if invalid {
+            None
         } else {
-            Column::new(
-                name.into(),
-                col.into_iter().map(|v| v.expect("always set")).collect::<Vec<f64>>(),
-            )
+            result.outcome.reason().map(|r| r.as_str())
         });
-        if matches!(p.target, Target::FaultTime) {
-            columns.push(Column::new(
-                "fault_motors".into(),
-                fault_motors.take().expect("one fault time"),
-            ));
+        self.t_div.push(if invalid {
+            None
+        } else {
+            result.outcome.divergence_time_s().filter(|t| t.is_finite())
+        });
+        self.message.push(msg);
+        for (col, v) in self.metrics.iter_mut().zip(result.metrics.values()) {
+            col.push(v);
         }
+        self.bounded.push(result.metrics.bounded);
     }
-    columns.push(Column::new("outcome".into(), outcome));
-    columns.push(Column::new("divergence_reason".into(), reason));
-    columns.push(Column::new("divergence_time_s".into(), t_div));
-    columns.push(Column::new("message".into(), message));
-    for (name, col) in METRIC_COLUMNS.iter().zip(metrics) {
-        if *name == "bounded" {
-            continue;
+
+    fn into_columns(self) -> Vec<Column> {
+        let mut columns = vec![
+            Column::new("outcome".into(), self.outcome),
+            Column::new("divergence_reason".into(), self.reason),
+            Column::new("divergence_time_s".into(), self.t_div),
+            Column::new("message".into(), self.message),
+        ];
+        for (name, col) in METRIC_COLUMNS.iter().zip(self.metrics) {
+            if *name != "bounded" {
+                columns.push(Column::new((*name).into(), col));
+            }
         }
-        columns.push(Column::new((*name).into(), col));
+        columns.push(Column::new("bounded".into(), self.bounded));
+        columns
     }
-    columns.push(Column::new("bounded".into(), bounded));
-    DataFrame::new_infer_height(columns)
 }
 
 /// Columns of the parameters a campaign samples (its random uncertain inputs, in dimension order):
