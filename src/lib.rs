@@ -1,11 +1,11 @@
 //! quadmc: Monte Carlo robustness analysis of quadrotor flight controllers.
 //!
-//! Data flows one way, one module per step:
-//! campaign file ([`campaign`]) -> sampled parameters ([`sampling`]) -> one simulation ([`sim`]:
-//! [`plant`], [`control`], [`integrator`]) -> per-run [`metrics`] and [`envelope`]s -> parallel
-//! samples ([`runner`]) -> outputs ([`output`]: Parquet, manifest) -> statistics ([`summary`],
-//! [`stats`]) -> reports ([`report`]: analysis, PNG figures, HTML) -> threshold verdicts
-//! ([`checks`]). [`cli`] and [`commands`] are the command line.
+//! Data flows one way through stages, each importing only earlier ones (`docs/architecture.md`,
+//! enforced by `tests/architecture.rs`):
+//! [`numerics`] and [`stats`] -> the physical [`model`] -> [`control`] -> one [`simulation`] ->
+//! the validated [`campaign`] -> [`sampling`] of cases -> the [`runner`] that flies them ->
+//! [`results`] (tables, summary, Parquet) -> threshold [`checks`] -> the [`report`] -> the
+//! [`pipeline`] of a campaign run (chunks, resume, shards, finalize) -> the [`cli`].
 //!
 //! The model is the one of "Closed-Loop MRAC Augmented LQR with Integral Action for Quadrotor UAV
 //! under the Uncertainties", with the corrections documented in `docs/model.md`.

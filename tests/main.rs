@@ -1,5 +1,6 @@
 //! The one integration-test binary (each test binary links polars; one keeps the build small).
 
+mod architecture;
 mod campaign_files;
 mod campaign_runner;
 mod checks;

@@ -1,5 +1,8 @@
-//! Writing results: atomic file writes, Parquet with provenance metadata, and the tables built from
-//! simulation results (time series, metrics). Nothing here simulates or draws.
+//! A campaign's results as tables and files: the per-sample table built from flown samples
+//! ([`samples`]) and read back typed ([`table`], through the one column reader [`columns`]), the
+//! statistics over it ([`summary`]), envelope and time-series tables ([`envelopes`], [`frames`]),
+//! Parquet with provenance metadata ([`parquet`], [`provenance`]), the [`manifest`], atomic file
+//! writes ([`files`]) and how numbers are written ([`format`](mod@format)). Nothing here simulates or draws.
 
 pub mod columns;
 pub mod envelopes;
