@@ -67,6 +67,39 @@ fn the_report_is_rebuilt_identically_from_the_parquet_files() {
 }
 
 #[test]
+fn a_rebuilt_report_keeps_verdicts_whose_bounds_are_infinite() {
+    // p99 of 64 runs cannot be bounded from above (299 runs are needed): the bound is +inf,
+    // written to checks.json as null. `report` must still read the verdicts back.
+    let dir = tempfile::tempdir().unwrap();
+    let thresholds = dir.path().join("t.toml");
+    std::fs::write(
+        &thresholds,
+        "[[check]]\nname = \"unbounded p99\"\nkind = \"quantile\"\ncontroller = \"mrac\"\nmetric = \"rmse_z_m\"\nquantile = 0.99\nmax = 0.35\n",
+    )
+    .unwrap();
+    let out = dir.path().join("c");
+    run_campaign(
+        &smoke(),
+        &out,
+        &["--check", "--thresholds", thresholds.to_str().unwrap()],
+    );
+    let json = std::fs::read_to_string(out.join("checks.json")).unwrap();
+    assert!(json.contains("\"high\": null"), "{json}");
+    let checks_section = |html: &str| html.contains("Threshold checks") && html.contains("unbounded p99");
+    assert!(checks_section(
+        &std::fs::read_to_string(out.join("index.html")).unwrap()
+    ));
+    std::fs::remove_file(out.join("index.html")).unwrap();
+    quadmc()
+        .args(["report", out.to_str().unwrap(), "--quiet"])
+        .assert()
+        .success();
+    assert!(checks_section(
+        &std::fs::read_to_string(out.join("index.html")).unwrap()
+    ));
+}
+
+#[test]
 fn envelopes_are_identical_for_any_thread_count_and_shard_split() {
     let dir = tempfile::tempdir().unwrap();
     let a = dir.path().join("a");

@@ -24,15 +24,15 @@ pub enum RegressionTarget {
 }
 
 impl RegressionTarget {
-    /// Its value for `controller` in a reference summary, when the summary holds one.
+    /// Its value for `controller` in a reference summary, when the summary has the row (NaN when
+    /// the row holds no value: the check is then inconclusive).
     pub fn reference_value(&self, reference: &Summary, controller: &str) -> Option<f64> {
-        let v = match *self {
-            RegressionTarget::Quantile { metric, quantile, .. } => {
-                reference.distribution(controller, metric)?.stats.quantile(quantile)?
-            }
-            RegressionTarget::Rate(event) => reference.rate(controller, event)?.estimate,
-        };
-        v.is_finite().then_some(v)
+        match *self {
+            RegressionTarget::Quantile { metric, quantile, .. } => reference
+                .distribution(controller, metric)
+                .map(|d| d.stats.quantile(quantile).unwrap_or(f64::NAN)),
+            RegressionTarget::Rate(event) => reference.rate(controller, event).map(|r| r.estimate),
+        }
     }
 }
 

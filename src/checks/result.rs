@@ -34,10 +34,16 @@ pub struct CheckResult {
     pub controller: String,
     pub metric: String,
     pub verdict: Verdict,
+    /// JSON has no NaN or infinity: they are written as null and read back as NaN (the texts keep
+    /// which infinity it was).
+    #[serde(deserialize_with = "nan_if_null")]
     pub estimate: f64,
     /// One-sided confidence bounds [low, high] at the check's confidence.
+    #[serde(deserialize_with = "nan_if_null")]
     pub low: f64,
+    #[serde(deserialize_with = "nan_if_null")]
     pub high: f64,
+    #[serde(deserialize_with = "nan_if_null")]
     pub bound: f64,
     pub n: u64,
     pub message: String,
@@ -46,6 +52,10 @@ pub struct CheckResult {
     pub estimate_text: String,
     pub interval_text: String,
     pub bound_text: String,
+}
+
+fn nan_if_null<'de, D: serde::Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
+    Ok(Option::<f64>::deserialize(d)?.unwrap_or(f64::NAN))
 }
 
 /// What every check has: its name, the controller it judges, the metric as written, and the

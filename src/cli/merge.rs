@@ -10,7 +10,7 @@ use crate::pipeline::merge;
 use crate::report::terminal::summary_table;
 
 pub fn run(args: &MergeArgs) -> Result<ExitCode, CliError> {
-    let (campaign, _) = merge::shard_campaign(&args.dirs[0])?;
+    let campaign = super::folder_campaign(&args.dirs[0])?;
     let out = args.out.clone().unwrap_or_else(|| args.reports.join(campaign.name()));
     let (finalized, n_chunks) = merge::merge(&args.dirs, &out, None)?;
     if !args.quiet {

@@ -91,26 +91,34 @@ pub fn load_campaign(args: &CampaignArgs) -> Result<(Campaign, String), CliError
         .map_err(|e| input(anyhow!(e)))?;
     let file = path.display().to_string();
     let campaign = Campaign::parse_with_overrides(&text, &file, &overrides).map_err(input)?;
-    // The campaign's own checks are part of its input: a bad one stops every command before it runs.
-    crate::checks::build::validate(campaign.check_specs(), campaign.controller_names(), campaign.baseline()).map_err(
-        |e| match e {
-            CheckError::Invalid { path, message } => {
-                input(CampaignError::invalid(&file, &text, Invalid::new(path, "", message)))
-            }
-            other => input(other),
-        },
-    )?;
+    own_checks(&campaign, &file, &text)?;
     for o in &args.overrides {
         text.push_str(&format!("\n# --set {o}"));
     }
     Ok((campaign, text))
 }
 
-/// The campaign a finished folder holds (its resolved `campaign.toml`).
+/// The campaign's own checks are part of its input: a bad one stops every command before it runs,
+/// located in the campaign file.
+fn own_checks(campaign: &Campaign, file: &str, text: &str) -> Result<(), CliError> {
+    crate::checks::build::validate(campaign.check_specs(), campaign.controller_names(), campaign.baseline()).map_err(
+        |e| match e {
+            CheckError::Invalid { path, message } => {
+                input(CampaignError::invalid(file, text, Invalid::new(path, "", message)))
+            }
+            other => input(other),
+        },
+    )
+}
+
+/// The campaign a finished folder holds (its resolved `campaign.toml`), its checks validated.
 pub fn folder_campaign(dir: &Path) -> Result<Campaign, CliError> {
     let path = dir.join("campaign.toml");
     let text = std::fs::read_to_string(&path).map_err(|e| input(anyhow!("cannot read {}: {e}", path.display())))?;
-    Campaign::parse(&text, &path.display().to_string()).map_err(input)
+    let file = path.display().to_string();
+    let campaign = Campaign::parse(&text, &file).map_err(input)?;
+    own_checks(&campaign, &file, &text)?;
+    Ok(campaign)
 }
 
 /// The checks to judge (from --thresholds, or the campaign's own), validated and with their

@@ -80,15 +80,14 @@ pub fn finalize(
     manifest.outputs.push("index.html".into());
     manifest.outputs.push("plots/".into());
     manifest.write(dir)?;
-    let checks = match checks {
-        Some(plan) => {
-            let report = checks::judge(dir, campaign, plan)?;
-            checks::write_outputs(dir, campaign.name(), &report, plan)?;
-            Some(report)
-        }
-        None => None,
-    };
-    files.extend(crate::report::build_campaign_report(dir, checks.as_ref())?);
+    // The report shows the verdicts; their own files come after it, so an unwritable JUnit path
+    // still leaves the report.
+    let report = checks.map(|plan| checks::judge(dir, campaign, plan)).transpose()?;
+    files.extend(crate::report::build_campaign_report(dir, report.as_ref())?);
+    if let (Some(plan), Some(report)) = (checks, &report) {
+        checks::write_outputs(dir, campaign.name(), report, plan)?;
+    }
+    let checks = report;
     Ok(Finalized { files, summary, checks })
 }
 

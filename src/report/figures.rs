@@ -10,6 +10,7 @@ use polars::prelude::*;
 use super::plot::{self, BarPanel, LinePanel, LineStyle, Series};
 use crate::results::columns;
 use crate::results::files::OutputError;
+use crate::simulation::metrics::Metric;
 
 /// Controllers in order of first appearance.
 pub fn controllers_in(df: &DataFrame) -> PolarsResult<Vec<String>> {
@@ -159,13 +160,8 @@ fn tracking(dir: &Path, title: &str, run: &Run) -> Result<PathBuf, OutputError> 
 /// Figs 4 and 7: RMSE per channel and controller (over the flown part for a diverged run).
 fn rmse_bars(dir: &Path, title: &str, run: &Run) -> Result<PathBuf, OutputError> {
     let mut bar_panels = Vec::new();
-    for (col, label, unit) in [
-        ("rmse_z_m", "RMSE of z", "RMSE (m)"),
-        ("rmse_phi_deg", "RMSE of φ", "RMSE (deg)"),
-        ("rmse_theta_deg", "RMSE of θ", "RMSE (deg)"),
-        ("rmse_psi_deg", "RMSE of ψ", "RMSE (deg)"),
-    ] {
-        let values = columns::f64s(run.metrics, col).map_err(polars_err(dir))?;
+    for (metric, channel, unit) in Metric::RMSE {
+        let values = columns::f64s(run.metrics, metric.column()).map_err(polars_err(dir))?;
         let bars = run
             .names
             .iter()
@@ -184,8 +180,8 @@ fn rmse_bars(dir: &Path, title: &str, run: &Run) -> Result<PathBuf, OutputError>
             })
             .collect();
         bar_panels.push(BarPanel {
-            title: label.into(),
-            y_label: unit.into(),
+            title: format!("RMSE of {channel}"),
+            y_label: format!("RMSE ({unit})"),
             bars,
         });
     }

@@ -254,39 +254,55 @@ impl Summary {
         f.into_frame()
     }
 
-    /// A summary read back from its table.
+    /// A summary read back from its table. Only `kind`, `controller` and `metric` are required:
+    /// a missing column reads as nulls and rows of an unknown kind or metric are skipped, so a
+    /// summary filtered or trimmed by another tool still gives the rows it has.
     pub fn from_frame(df: &DataFrame) -> PolarsResult<Self> {
+        let h = df.height();
+        let present = |name: &str| df.column(name).is_ok();
+        let opt = |name: &str| -> PolarsResult<Vec<Option<f64>>> {
+            if present(name) {
+                columns::opt_f64s(df, name)
+            } else {
+                Ok(vec![None; h])
+            }
+        };
+        let count = |name: &str| -> PolarsResult<Vec<u64>> {
+            if present(name) {
+                columns::u64s(df, name, 0)
+            } else {
+                Ok(vec![0; h])
+            }
+        };
         let kind = columns::strs(df, "kind")?;
         let controller = columns::strs(df, "controller")?;
-        let baseline = columns::strs(df, "baseline")?;
         let metric = columns::strs(df, "metric")?;
-        let n = columns::u64s(df, "n", 0)?;
-        let successes = columns::u64s(df, "successes", 0)?;
-        let stats: Vec<Vec<Option<f64>>> = STAT_NAMES
-            .iter()
-            .map(|s| columns::opt_f64s(df, s))
-            .collect::<PolarsResult<_>>()?;
-        let opt = |name: &str| columns::opt_f64s(df, name);
+        let baseline = if present("baseline") {
+            columns::strs(df, "baseline")?
+        } else {
+            vec![String::new(); h]
+        };
+        let (n, successes) = (count("n")?, count("successes")?);
+        let stats: Vec<Vec<Option<f64>>> = STAT_NAMES.iter().map(|s| opt(s)).collect::<PolarsResult<_>>()?;
         let (estimate, ci_low, ci_high) = (opt("estimate")?, opt("ci_low")?, opt("ci_high")?);
         let (p50_lo, p50_hi, p_value) = (opt("p50_ci_low")?, opt("p50_ci_high")?, opt("p_value")?);
         let nan = |v: Option<f64>| v.unwrap_or(f64::NAN);
-        let bad = |i: usize| polars_err!(ComputeError: "summary row {i}: unknown {} metric {:?}", kind[i], metric[i]);
-        let mut rows = Vec::with_capacity(df.height());
-        for i in 0..df.height() {
+        let mut rows = Vec::with_capacity(h);
+        for i in 0..h {
             let typed = Metric::from_column(&metric[i]);
-            rows.push(match (kind[i].as_str(), metric[i].as_str()) {
-                ("distribution", _) => SummaryRow::Distribution(DistributionRow {
+            let row = match (kind[i].as_str(), metric[i].as_str(), typed) {
+                ("distribution", _, Some(metric)) => SummaryRow::Distribution(DistributionRow {
                     controller: controller[i].clone(),
-                    metric: typed.ok_or_else(|| bad(i))?,
+                    metric,
                     n: n[i],
                     stats: Stats::from_array(std::array::from_fn(|k| stats[k][i])),
                 }),
-                ("rate", m) => SummaryRow::Rate(RateRow {
+                ("rate", m @ ("divergence_rate" | "bounded_rate"), _) => SummaryRow::Rate(RateRow {
                     controller: controller[i].clone(),
-                    event: match m {
-                        "divergence_rate" => RateEvent::Divergence,
-                        "bounded_rate" => RateEvent::Bounded,
-                        _ => return Err(bad(i)),
+                    event: if m == "divergence_rate" {
+                        RateEvent::Divergence
+                    } else {
+                        RateEvent::Bounded
                     },
                     n: n[i],
                     successes: successes[i],
@@ -294,17 +310,17 @@ impl Summary {
                     ci_low: nan(ci_low[i]),
                     ci_high: nan(ci_high[i]),
                 }),
-                ("paired", "divergence") => SummaryRow::McNemar(McNemarRow {
+                ("paired", "divergence", _) => SummaryRow::McNemar(McNemarRow {
                     controller: controller[i].clone(),
                     baseline: baseline[i].clone(),
                     discordant: n[i],
                     only_baseline: successes[i],
                     p_value: nan(p_value[i]),
                 }),
-                ("paired", _) => SummaryRow::Paired(PairedRow {
+                ("paired", _, Some(metric)) => SummaryRow::Paired(PairedRow {
                     controller: controller[i].clone(),
                     baseline: baseline[i].clone(),
-                    metric: typed.ok_or_else(|| bad(i))?,
+                    metric,
                     n: n[i],
                     better: successes[i],
                     fraction_better: estimate[i],
@@ -313,8 +329,9 @@ impl Summary {
                     median: stats[3][i],
                     median_ci: [p50_lo[i], p50_hi[i]],
                 }),
-                _ => return Err(polars_err!(ComputeError: "summary row {i}: unknown kind {:?}", kind[i])),
-            });
+                _ => continue,
+            };
+            rows.push(row);
         }
         Ok(Self { rows })
     }
@@ -593,5 +610,83 @@ fn paired(idx: &SampleTable, base: usize, metric: Metric, values: &[f64], summar
             median: finite(stats::quantile_sorted(&diffs, 0.5)),
             median_ci: [finite(mlo), finite(mhi)],
         }));
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn example() -> Summary {
+        Summary {
+            rows: vec![
+                SummaryRow::Rate(RateRow {
+                    controller: "lqr".into(),
+                    event: RateEvent::Divergence,
+                    n: 10,
+                    successes: 1,
+                    estimate: 0.1,
+                    ci_low: 0.0025,
+                    ci_high: 0.445,
+                }),
+                SummaryRow::McNemar(McNemarRow {
+                    controller: "mrac".into(),
+                    baseline: "lqr".into(),
+                    discordant: 3,
+                    only_baseline: 1,
+                    p_value: 1.0,
+                }),
+                SummaryRow::Distribution(DistributionRow {
+                    controller: "mrac".into(),
+                    metric: Metric::RmseZ,
+                    n: 9,
+                    stats: Stats {
+                        p50: Some(0.3),
+                        p95: Some(0.4),
+                        ..Stats::default()
+                    },
+                }),
+                SummaryRow::Paired(PairedRow {
+                    controller: "mrac".into(),
+                    baseline: "lqr".into(),
+                    metric: Metric::RmseZ,
+                    n: 9,
+                    better: 8,
+                    fraction_better: Some(8.0 / 9.0),
+                    ci_low: 0.5,
+                    ci_high: 0.99,
+                    median: Some(-0.01),
+                    median_ci: [Some(-0.02), None],
+                }),
+            ],
+        }
+    }
+
+    #[test]
+    fn a_summary_reads_back_from_its_table() {
+        let s = example();
+        let df = s.to_frame().unwrap();
+        assert_eq!(df.height(), 4);
+        assert_eq!(Summary::from_frame(&df).unwrap(), s);
+        assert_eq!(s.distribution("mrac", Metric::RmseZ).unwrap().stats.p95, Some(0.4));
+        assert_eq!(s.mcnemar("mrac").unwrap().only_baseline, 1);
+        assert!(s.paired("lqr", Metric::RmseZ).is_none());
+    }
+
+    #[test]
+    fn a_trimmed_table_keeps_the_rows_it_has() {
+        let df = df!(
+            "kind" => ["distribution", "rate", "other"],
+            "controller" => ["mrac", "mrac", "mrac"],
+            "metric" => ["rmse_z_m", "divergence_rate", "x"],
+            "p95" => [Some(0.95), None, None],
+            "estimate" => [None, Some(0.0), None],
+        )
+        .unwrap();
+        let s = Summary::from_frame(&df).unwrap();
+        assert_eq!(s.rows.len(), 2, "the unknown row is skipped");
+        assert_eq!(s.distribution("mrac", Metric::RmseZ).unwrap().stats.p95, Some(0.95));
+        assert_eq!(s.rate("mrac", RateEvent::Divergence).unwrap().estimate, 0.0);
+        assert!(Summary::from_frame(&df!("a" => [1]).unwrap()).is_err());
     }
 }
