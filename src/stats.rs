@@ -64,13 +64,32 @@ pub fn quantile_sorted(sorted: &[f64], p: f64) -> f64 {
             let lo = h.floor() as usize;
             let hi = (lo + 1).min(n - 1);
             let frac = h - lo as f64;
-            // Infinite order statistics (diverged runs counted as +inf) must not give inf - inf.
-            if frac == 0.0 || !sorted[hi].is_finite() || !sorted[lo].is_finite() {
-                return if frac == 0.0 { sorted[lo] } else { sorted[hi] };
+            // Infinite order statistics (diverged runs counted as +inf, or -inf in a paired
+            // difference) must not give inf - inf: any weight on an infinity is that infinity.
+            if frac == 0.0 || !sorted[lo].is_finite() {
+                return sorted[lo];
+            }
+            if !sorted[hi].is_finite() {
+                return sorted[hi];
             }
             sorted[lo] + frac * (sorted[hi] - sorted[lo])
         }
     }
+}
+
+/// Mean of values (+inf when one is +inf, -inf when one is -inf; NaN for none or both).
+pub fn mean(values: &[f64]) -> f64 {
+    values.iter().sum::<f64>() / values.len() as f64
+}
+
+/// Sample standard deviation (n - 1), two-pass; NaN for fewer than two values or an infinite one.
+pub fn sample_sd(values: &[f64]) -> f64 {
+    let n = values.len();
+    if n < 2 || values.iter().any(|v| !v.is_finite()) {
+        return f64::NAN;
+    }
+    let m = mean(values);
+    (values.iter().map(|v| (v - m) * (v - m)).sum::<f64>() / (n - 1) as f64).sqrt()
 }
 
 /// Distribution-free two-sided confidence interval for the `p`-quantile from the order statistics

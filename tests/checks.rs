@@ -232,14 +232,27 @@ fn paired_checks_on_fraction_better_median_difference_and_mcnemar() {
 
 #[test]
 fn regression_checks_compare_against_a_reference_summary() {
-    use quadmc::results::summary::{DistributionRow, RateEvent, RateRow, Stats, SummaryRow};
-    // A reference with the p95 of mrac's rmse_z_m = 0.95 and a divergence rate of 0.
+    use quadmc::results::summary::{DistributionRow, RateEvent, RateRow, Scope, Stats, SummaryRow};
+    // A reference with the p95 of mrac's rmse_z_m = 0.95 (in both scopes) and a divergence rate of 0.
     let reference = Summary {
         rows: vec![
             SummaryRow::Distribution(DistributionRow {
                 controller: "mrac".into(),
                 metric: Metric::RmseZ,
+                scope: Scope::DivergedAsWorst,
                 n: 100,
+                diverged: 0,
+                stats: Stats {
+                    p95: Some(0.95),
+                    ..Stats::default()
+                },
+            }),
+            SummaryRow::Distribution(DistributionRow {
+                controller: "mrac".into(),
+                metric: Metric::RmseZ,
+                scope: Scope::CompletedOnly,
+                n: 100,
+                diverged: 0,
                 stats: Stats {
                     p95: Some(0.95),
                     ..Stats::default()
@@ -249,6 +262,7 @@ fn regression_checks_compare_against_a_reference_summary() {
                 controller: "mrac".into(),
                 event: RateEvent::Divergence,
                 n: 100,
+                diverged: 0,
                 successes: 0,
                 estimate: 0.0,
                 ci_low: 0.0,

@@ -243,6 +243,7 @@ pub fn build(spec: &CheckSpec, campaign_baseline: &str, reference: Option<&Refer
                     max: c.max.expect("validated"),
                 },
             },
+            diverged: c.diverged,
         }),
         CheckKind::Regression => {
             let stat = c.statistic.as_deref().unwrap_or("p95");

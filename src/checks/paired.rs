@@ -4,7 +4,7 @@
 //! `max` (exact conditional bounds on the discordant pairs).
 
 use super::result::{CheckResult, Common, Verdict, at_least, at_most};
-use crate::campaign::spec::check::CheckKind;
+use crate::campaign::spec::check::{CheckKind, DivergedRuns};
 use crate::results::format;
 use crate::results::table::{Outcome, SampleTable};
 use crate::simulation::metrics::Metric;
@@ -48,6 +48,9 @@ pub struct PairedCheck {
     pub common: Common,
     pub baseline: String,
     pub test: PairedTest,
+    /// For the fraction better and the median difference: whether a diverged run counts as worse
+    /// than any completed run (a sample both diverged on is a tie) or the sample is left out.
+    pub diverged: DivergedRuns,
 }
 
 impl PairedCheck {
@@ -65,9 +68,11 @@ impl PairedCheck {
         let r = self.common.result(CheckKind::Paired);
         match self.test {
             PairedTest::McNemar { event, max } => self.mcnemar(r, t, &pairs, event, max),
-            PairedTest::FractionBetter { metric, min } => self.fraction_better(r, &differences(t, &pairs, metric), min),
+            PairedTest::FractionBetter { metric, min } => {
+                self.fraction_better(r, &differences(t, &pairs, metric, self.diverged), min)
+            }
             PairedTest::MedianDifference { metric, max } => {
-                self.median_difference(r, &differences(t, &pairs, metric), max)
+                self.median_difference(r, &differences(t, &pairs, metric, self.diverged), max)
             }
         }
         .finish()
@@ -131,9 +136,10 @@ impl PairedCheck {
         r.verdict = at_least(r.low, r.high, bound);
         r.bound_text = format!(">= {}", format::bound(bound));
         r.message = format!(
-            "{} lower than {} in {k} of {n} samples both completed; one-sided {} Clopper-Pearson bounds",
+            "{} lower than {} in {k} of {n} samples {}; one-sided {} Clopper-Pearson bounds",
             self.common.controller,
             self.baseline,
+            over(self.diverged),
             self.common.percent()
         );
         if r.verdict == Verdict::Inconclusive {
@@ -157,23 +163,42 @@ impl PairedCheck {
         };
         r.bound_text = format!("<= {}", format::bound(bound));
         r.message = format!(
-            "median of {} − {} over {n} samples both completed; one-sided {} order-statistic bounds",
+            "median of {} − {} over {n} samples {}; one-sided {} order-statistic bounds",
             self.common.controller,
             self.baseline,
+            over(self.diverged),
             self.common.percent()
         );
         r
     }
 }
 
-/// Controller minus baseline of a metric over the pairs both completed, finite, sorted.
-fn differences(t: &SampleTable, pairs: &[(usize, usize)], metric: Metric) -> Vec<f64> {
+/// Which samples a paired statistic is over, in words.
+fn over(diverged: DivergedRuns) -> &'static str {
+    match diverged {
+        DivergedRuns::Worst => "both flew (a diverged run counts as worst)",
+        DivergedRuns::Exclude => "both completed",
+    }
+}
+
+/// Controller minus baseline of a metric, sorted. With diverged runs as worst: over the pairs both
+/// flew, a diverged run worse than any completed one (±inf), both diverged a tie (0); otherwise
+/// over the pairs both completed. Pairs where the metric does not apply are left out.
+fn differences(t: &SampleTable, pairs: &[(usize, usize)], metric: Metric, diverged: DivergedRuns) -> Vec<f64> {
     let values = t.metric(metric);
+    let value = |i: usize| match (t.outcome[i], diverged) {
+        (Outcome::Completed, _) => Some(values[i]).filter(|v| !v.is_nan()),
+        (Outcome::Diverged, DivergedRuns::Worst) => Some(metric.worst_if_diverged(values[i])),
+        _ => None,
+    };
     let mut diffs: Vec<f64> = pairs
         .iter()
-        .filter(|(x, b)| t.outcome[*x] == Outcome::Completed && t.outcome[*b] == Outcome::Completed)
-        .map(|(x, b)| values[*x] - values[*b])
-        .filter(|d| d.is_finite())
+        .filter_map(|&(x, b)| {
+            let (vx, vb) = (value(x)?, value(b)?);
+            let both_diverged = t.outcome[x] == Outcome::Diverged && t.outcome[b] == Outcome::Diverged;
+            Some(if both_diverged { 0.0 } else { vx - vb })
+        })
+        .filter(|d| !d.is_nan())
         .collect();
     diffs.sort_by(f64::total_cmp);
     diffs

@@ -7,7 +7,7 @@ use super::rate::{count_events, rate_bounds};
 use super::result::{CheckResult, Common, Verdict, at_least, at_most};
 use crate::campaign::spec::check::{CheckKind, DivergedRuns};
 use crate::results::format;
-use crate::results::summary::{Quantile, RateEvent, Summary};
+use crate::results::summary::{Quantile, RateEvent, Scope, Summary};
 use crate::results::table::SampleTable;
 use crate::simulation::metrics::Metric;
 use crate::stats;
@@ -28,8 +28,12 @@ impl RegressionTarget {
     /// the row holds no value: the check is then inconclusive).
     pub fn reference_value(&self, reference: &Summary, controller: &str) -> Option<f64> {
         match *self {
-            RegressionTarget::Quantile { metric, quantile, .. } => reference
-                .distribution(controller, metric)
+            RegressionTarget::Quantile {
+                metric,
+                quantile,
+                diverged,
+            } => reference
+                .distribution(controller, metric, Scope::of(diverged))
                 .map(|d| d.stats.quantile(quantile).unwrap_or(f64::NAN)),
             RegressionTarget::Rate(event) => reference.rate(controller, event).map(|r| r.estimate),
         }

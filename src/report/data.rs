@@ -12,7 +12,7 @@ use crate::results::columns;
 use crate::results::files::OutputError;
 use crate::results::manifest::Manifest;
 use crate::results::parquet;
-use crate::results::summary::Summary;
+use crate::results::summary::{Scope, Summary};
 use crate::results::table::SampleTable;
 use crate::simulation::envelope::Envelope;
 use crate::simulation::metrics::Metric;
@@ -102,9 +102,13 @@ impl ReportData {
         })
     }
 
-    /// [p5, p25, p50, p75, p95] of a metric for a controller, from the summary.
+    /// [p5, p25, p50, p75, p95] of a metric for a controller, from the summary, diverged runs
+    /// counting as worst (+inf).
     pub fn quantiles(&self, controller: &str, metric: Metric) -> Option<[f64; 5]> {
-        self.summary.distribution(controller, metric)?.stats.box_quantiles()
+        self.summary
+            .distribution(controller, metric, Scope::DivergedAsWorst)?
+            .stats
+            .box_quantiles()
     }
 
     /// The worst sample's trajectory of a controller: (sample, [(t, [z m, phi, theta, psi deg])]).

@@ -12,7 +12,7 @@ use super::campaign_figures::{Figure, parameter_label};
 use super::data::ReportData;
 use crate::results::files::{OutputError, write_bytes_atomic};
 use crate::results::format;
-use crate::results::summary::{RateEvent, RateRow};
+use crate::results::summary::{RateEvent, RateRow, Scope};
 use crate::simulation::metrics::Metric;
 
 const TEMPLATE: &str = include_str!("templates/report.html");
@@ -119,13 +119,13 @@ fn summary_rows(data: &ReportData) -> Vec<SummaryRow> {
                 rmse: Metric::RMSE
                     .iter()
                     .map(|(m, _, _)| {
-                        s.distribution(c, *m)
+                        s.distribution(c, *m, Scope::DivergedAsWorst)
                             .map(|d| format!("{} / {}", num(nan(d.stats.p50)), num(nan(d.stats.p95))))
                             .unwrap_or_default()
                     })
                     .collect(),
                 saturation: s
-                    .distribution(c, Metric::SaturationFraction)
+                    .distribution(c, Metric::SaturationFraction, Scope::DivergedAsWorst)
                     .map(|d| format!("{:.1}%", 100.0 * nan(d.stats.p50)))
                     .unwrap_or_default(),
             }
@@ -146,7 +146,7 @@ fn paired_rows(data: &ReportData) -> (Vec<PairedRow>, Vec<McNemarRow>) {
         .filter(|c| c.as_str() != data.campaign.baseline())
     {
         for m in Metric::ALL.into_iter().filter(|m| *m != Metric::FlownS) {
-            if let Some(p) = s.paired(c, m).filter(|p| p.n > 0) {
+            if let Some(p) = s.paired(c, m, Scope::DivergedAsWorst).filter(|p| p.n > 0) {
                 paired.push(PairedRow {
                     controller: c.clone(),
                     metric: m.column().into(),

@@ -3,7 +3,7 @@
 
 use comfy_table::{Table, presets};
 
-use crate::results::summary::{RateEvent, RateRow, Summary};
+use crate::results::summary::{RateEvent, RateRow, Scope, Summary};
 use crate::runner::traced::Flight;
 use crate::simulation::metrics::{Metric, Outcome};
 
@@ -53,7 +53,7 @@ pub fn summary_table(summary: &Summary, controllers: &[String]) -> String {
         let d = summary.rate(c, RateEvent::Divergence);
         let q = |m: Metric| {
             summary
-                .distribution(c, m)
+                .distribution(c, m, Scope::DivergedAsWorst)
                 .map(|d| format!("{:.3} / {:.3}", nan(d.stats.p50), nan(d.stats.p95)))
                 .unwrap_or_default()
         };

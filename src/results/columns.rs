@@ -51,9 +51,15 @@ pub fn strs(df: &DataFrame, name: &str) -> PolarsResult<Vec<String>> {
     Ok(opt_strs(df, name)?.into_iter().map(Option::unwrap_or_default).collect())
 }
 
-/// Values of a string column, nulls kept.
+/// Values of a string column (plain or dictionary), nulls kept.
 pub fn opt_strs(df: &DataFrame, name: &str) -> PolarsResult<Vec<Option<String>>> {
-    Ok(df.column(name)?.str()?.iter().map(|v| v.map(str::to_string)).collect())
+    Ok(df
+        .column(name)?
+        .cast(&DataType::String)?
+        .str()?
+        .iter()
+        .map(|v| v.map(str::to_string))
+        .collect())
 }
 
 /// Values of a boolean column (false for nulls).

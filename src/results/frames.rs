@@ -6,10 +6,10 @@ use polars::prelude::*;
 use crate::simulation::flight::{RunResult, TraceRow};
 use crate::simulation::metrics::METRIC_COLUMNS;
 
-/// Column-wise accumulator of f64 columns.
+/// Column-wise accumulator of f64 columns; NaN (no value, e.g. no reference model) is a null.
 struct Columns {
     names: Vec<String>,
-    data: Vec<Vec<f64>>,
+    data: Vec<Vec<Option<f64>>>,
 }
 
 impl Columns {
@@ -21,6 +21,7 @@ impl Columns {
     }
 
     fn push(&mut self, name: &str, v: f64) {
+        let v = Some(v).filter(|v| !v.is_nan());
         match self.names.iter().position(|n| n == name) {
             Some(i) => self.data[i].push(v),
             None => {
@@ -127,7 +128,9 @@ pub fn metrics(rows: &[(&str, &str, &RunResult)]) -> PolarsResult<DataFrame> {
         } else {
             columns.push(Column::new(
                 (*name).into(),
-                rows.iter().map(|r| r.2.metrics.values()[j]).collect::<Vec<_>>(),
+                rows.iter()
+                    .map(|r| Some(r.2.metrics.values()[j]).filter(|v| !v.is_nan()))
+                    .collect::<Vec<_>>(),
             ));
         }
     }

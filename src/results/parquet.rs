@@ -1,23 +1,143 @@
-//! Parquet files through polars-io: ZSTD-compressed, with string key-value metadata (tool version,
-//! campaign hash, seed, git revision) that pyarrow, DuckDB and polars all expose.
+//! Parquet files: ZSTD-compressed, written with Arrow's oldest compatible types (large UTF-8
+//! strings rather than string views, which older pyarrow cannot read), string columns of a few
+//! distinct values (outcomes, reasons) as dictionaries, row groups of bounded size, and string
+//! key-value metadata (tool version, campaign hash, seed, git revision) that pyarrow, DuckDB and
+//! polars all expose. Read back through polars-io.
 
+use std::io::Write;
 use std::path::Path;
 
 use polars::prelude::*;
+use polars_arrow::array::{Array, DictionaryArray, Utf8Array};
+use polars_arrow::datatypes::{ArrowDataType, ArrowSchema, IntegerType};
+use polars_arrow::record_batch::RecordBatchT;
 use polars_io::SerReader;
 use polars_io::parquet::read::ParquetReader;
-use polars_io::parquet::write::{KeyValueMetadata, ParquetCompression, ParquetWriter};
+use polars_parquet::write::{
+    CompressionOptions, FileWriter, KeyValue, RowGroupIterator, StatisticsOptions, Version, WriteOptions,
+    get_dtype_encoding, schema_to_metadata_key,
+};
 
 use super::files::{OutputError, write_bytes_atomic};
+
+/// Columns written as dictionaries (a handful of distinct strings each).
+const DICTIONARY_COLUMNS: [&str; 5] = ["outcome", "divergence_reason", "controller_type", "kind", "scope"];
+
+/// Most rows in one row group: readers can then read a large file a row group at a time.
+pub const ROW_GROUP_ROWS: usize = 65_536;
 
 /// Encodes `df` as Parquet with the given key-value metadata.
 pub fn encode(df: &mut DataFrame, metadata: &[(String, String)]) -> PolarsResult<Vec<u8>> {
     let mut bytes = Vec::new();
-    ParquetWriter::new(&mut bytes)
-        .with_compression(ParquetCompression::Zstd(None))
-        .with_key_value_metadata(Some(KeyValueMetadata::from_static(metadata.to_vec())))
-        .finish(df)?;
+    let mut w = Writer::new(&mut bytes, df.schema())?;
+    w.write(df)?;
+    w.finish(metadata)?;
     Ok(bytes)
+}
+
+/// A Parquet file written frame by frame.
+pub struct Writer<W: Write> {
+    file: FileWriter<W>,
+    schema: ArrowSchema,
+    options: WriteOptions,
+}
+
+impl<W: Write> Writer<W> {
+    /// A file of frames with `schema`.
+    pub fn new(sink: W, schema: &Schema) -> PolarsResult<Self> {
+        let schema: ArrowSchema = schema
+            .iter_fields()
+            .map(|f| {
+                let mut field = f.to_arrow(CompatLevel::oldest());
+                if DICTIONARY_COLUMNS.contains(&field.name.as_str()) && field.dtype == ArrowDataType::LargeUtf8 {
+                    field.dtype = dictionary_type();
+                }
+                (field.name.clone(), field)
+            })
+            .collect();
+        let options = WriteOptions {
+            statistics: StatisticsOptions::default(),
+            version: Version::V1,
+            compression: CompressionOptions::Zstd(None),
+            data_page_size: None,
+        };
+        Ok(Self {
+            file: FileWriter::try_new(sink, schema.clone(), options)?,
+            schema,
+            options,
+        })
+    }
+
+    /// Appends a frame's rows, in row groups of at most [`ROW_GROUP_ROWS`].
+    pub fn write(&mut self, df: &DataFrame) -> PolarsResult<()> {
+        let mut offset = 0;
+        while offset < df.height() {
+            let mut part = df.slice(offset as i64, ROW_GROUP_ROWS);
+            offset += part.height();
+            part.rechunk_mut();
+            let batches = part.iter_chunks(CompatLevel::oldest(), false).map(|batch| {
+                let arrays = batch
+                    .into_arrays()
+                    .into_iter()
+                    .zip(self.schema.iter_values())
+                    .map(|(array, field)| as_field_type(array, &field.dtype))
+                    .collect::<PolarsResult<Vec<_>>>()?;
+                RecordBatchT::try_new(part.height(), std::sync::Arc::new(self.schema.clone()), arrays)
+            });
+            let encodings = self
+                .schema
+                .iter_values()
+                .map(|f| get_dtype_encoding(&f.dtype))
+                .collect();
+            let row_groups = RowGroupIterator::try_new(batches, &self.schema, self.options, encodings)?;
+            for group in row_groups {
+                self.file.write(u64::MAX, group?)?;
+            }
+        }
+        Ok(())
+    }
+
+    /// Writes the footer with the Arrow schema and `metadata`.
+    pub fn finish(mut self, metadata: &[(String, String)]) -> PolarsResult<()> {
+        let mut kv = vec![schema_to_metadata_key(&self.schema)];
+        kv.extend(metadata.iter().map(|(k, v)| KeyValue {
+            key: k.clone(),
+            value: Some(v.clone()),
+        }));
+        self.file.end(Some(kv))?;
+        Ok(())
+    }
+}
+
+fn dictionary_type() -> ArrowDataType {
+    ArrowDataType::Dictionary(IntegerType::UInt32, Box::new(ArrowDataType::LargeUtf8), false)
+}
+
+/// An array as its field's type: a string column of [`DICTIONARY_COLUMNS`] as a dictionary.
+fn as_field_type(array: Box<dyn Array>, dtype: &ArrowDataType) -> PolarsResult<Box<dyn Array>> {
+    if *dtype != dictionary_type() || array.dtype() == dtype {
+        return Ok(array);
+    }
+    let strings = array
+        .as_any()
+        .downcast_ref::<Utf8Array<i64>>()
+        .ok_or_else(|| polars_err!(ComputeError: "a dictionary column must hold strings"))?;
+    let mut values: Vec<&str> = Vec::new();
+    let keys: Vec<Option<u32>> = strings
+        .iter()
+        .map(|s| {
+            s.map(|s| match values.iter().position(|v| *v == s) {
+                Some(k) => k as u32,
+                None => {
+                    values.push(s);
+                    (values.len() - 1) as u32
+                }
+            })
+        })
+        .collect();
+    let keys = polars_arrow::array::PrimitiveArray::<u32>::from(keys);
+    let values = Utf8Array::<i64>::from_slice(values);
+    Ok(DictionaryArray::try_new(dtype.clone(), keys, values.boxed())?.boxed())
 }
 
 /// Writes `df` to `path` atomically with the given key-value metadata.
@@ -50,28 +170,14 @@ pub fn concat_files(
         .map_err(|e| OutputError::io(out, e))?;
     let mut rows = 0u64;
     {
-        let mut writer = None;
+        let perr = |e: PolarsError| OutputError::polars(out, e);
+        let mut writer: Option<Writer<&mut std::fs::File>> = None;
         let mut pending: Option<DataFrame> = None;
-        let flush = |pending: &mut Option<DataFrame>,
-                     writer: &mut Option<polars_io::parquet::write::BatchedWriter<&mut std::fs::File>>|
-         -> Result<(), OutputError> {
-            if let (Some(mut df), Some(w)) = (pending.take(), writer.as_mut()) {
-                df.rechunk_mut();
-                w.write_batch(&df).map_err(|e| OutputError::polars(out, e))?;
-            }
-            Ok(())
-        };
         for input in inputs {
             let df = read(input)?;
             rows += df.height() as u64;
             if writer.is_none() {
-                writer = Some(
-                    ParquetWriter::new(tmp.as_file_mut())
-                        .with_compression(ParquetCompression::Zstd(None))
-                        .with_key_value_metadata(Some(KeyValueMetadata::from_static(metadata.to_vec())))
-                        .batched(df.schema())
-                        .map_err(|e| OutputError::polars(out, e))?,
-                );
+                writer = Some(Writer::new(tmp.as_file_mut(), df.schema()).map_err(perr)?);
             }
             match pending.as_mut() {
                 Some(p) => {
@@ -79,17 +185,19 @@ pub fn concat_files(
                 }
                 None => pending = Some(df),
             }
-            if pending.as_ref().is_some_and(|p| p.height() >= CONCAT_ROW_GROUP_ROWS) {
-                flush(&mut pending, &mut writer)?;
+            if pending.as_ref().is_some_and(|p| p.height() >= CONCAT_ROW_GROUP_ROWS)
+                && let (Some(df), Some(w)) = (pending.take(), writer.as_mut())
+            {
+                w.write(&df).map_err(perr)?;
             }
         }
-        flush(&mut pending, &mut writer)?;
-        match writer {
-            Some(w) => {
-                w.finish().map_err(|e| OutputError::polars(out, e))?;
-            }
-            None => return Err(OutputError::format(out, "nothing to concatenate")),
+        let Some(mut w) = writer else {
+            return Err(OutputError::format(out, "nothing to concatenate"));
+        };
+        if let Some(df) = pending.take() {
+            w.write(&df).map_err(perr)?;
         }
+        w.finish(metadata).map_err(perr)?;
     }
     tmp.as_file().sync_all().map_err(|e| OutputError::io(out, e))?;
     tmp.persist(out).map_err(|e| OutputError::io(out, e.error))?;

@@ -225,7 +225,9 @@ struct Outcomes {
     reason: Vec<Option<&'static str>>,
     t_div: Vec<Option<f64>>,
     message: Vec<Option<String>>,
-    metrics: Vec<Vec<f64>>,
+    /// Null where a metric does not apply (NaN: no fault to measure after, no final window reached,
+    /// nothing flown).
+    metrics: Vec<Vec<Option<f64>>>,
     bounded: Vec<bool>,
 }
 
@@ -260,7 +262,7 @@ impl Outcomes {
         });
         self.message.push(msg);
         for (col, v) in self.metrics.iter_mut().zip(result.metrics.values()) {
-            col.push(v);
+            col.push(Some(v).filter(|v| !v.is_nan()));
         }
         self.bounded.push(result.metrics.bounded);
     }

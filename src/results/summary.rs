@@ -1,17 +1,23 @@
 //! Campaign statistics from `samples.parquet` as a typed [`Summary`], written as one long table
-//! (`summary.parquet`) with a `kind` column:
+//! (`summary.parquet`) with a `kind` column. Every distribution statistic exists in two
+//! [`Scope`]s: `diverged_as_worst` (the default everywhere: a run that diverged counts as worse
+//! than any completed run, +inf for an error, so a controller cannot look better by diverging) and
+//! `completed_only` (conditional on completion, labelled as such wherever it is shown). Every row
+//! says what it is over: `n`, and `diverged`, how many of those runs diverged.
 //!
-//! - `distribution`: per controller and metric, over completed runs: n, mean, std, min, p50, p90,
-//!   p95, p99, max, and p5, p25, p75 for box plots (linear-interpolation quantiles; polars group-by);
+//! - `distribution`: per controller, metric and scope: n, diverged, mean, std, min, p5, p25, p50,
+//!   p75, p90, p95, p99, max (type-7 quantiles; mean +inf and std null once a run counts as +inf);
 //! - `rate`: per controller, `divergence_rate` and `bounded_rate` over flown runs (invalid samples
 //!   excluded) with two-sided 95% Clopper-Pearson intervals;
-//! - `paired`: per controller against the baseline and metric, over samples both completed:
+//! - `paired`: per controller against the baseline, metric and scope, over samples both flew
+//!   (`diverged_as_worst`; both diverged is a tie) or both completed (`completed_only`):
 //!   `estimate` = fraction of samples where the controller's value is lower (better), with its
 //!   Clopper-Pearson interval in `ci_low`/`ci_high`; `p50` = median paired difference
 //!   (controller - baseline) with its distribution-free interval in `p50_ci_low`/`p50_ci_high`;
 //!   and, for metric `divergence`, McNemar's exact test (`p_value`; `successes` = discordant pairs
 //!   where only the baseline diverged, `n` = all discordant pairs).
 //!
+//! Values that do not apply are nulls (a statistic of no runs, a rate of no flown runs).
 //! Columns are read from the Parquet file a few at a time, so memory grows by 8 bytes per row of
 //! one column, never with the whole table.
 
@@ -22,60 +28,126 @@ use polars::prelude::*;
 use super::columns;
 use super::files::OutputError;
 use super::table::{Outcome, SampleTable};
+use crate::campaign::spec::check::DivergedRuns;
 use crate::simulation::metrics::Metric;
 use crate::stats;
 
 /// Confidence of every interval in the summary.
 pub const CONFIDENCE: f64 = 0.95;
 
-/// Names of the [`Stats`] columns, in column order.
-const STAT_NAMES: [&str; 11] = [
-    "mean", "std", "min", "p50", "p90", "p95", "p99", "max", "p5", "p25", "p75",
-];
+/// Which runs a distribution statistic is over.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Scope {
+    /// Every flown run, a diverged one counting as worse than any completed run
+    /// ([`Metric::worst_if_diverged`]): the default.
+    DivergedAsWorst,
+    /// Completed runs only: conditional on completion.
+    CompletedOnly,
+}
 
-/// Statistics of a distribution (None where not finite, e.g. without completed runs).
+impl Scope {
+    pub const ALL: [Scope; 2] = [Scope::DivergedAsWorst, Scope::CompletedOnly];
+
+    /// The `scope` column's value.
+    pub fn name(self) -> &'static str {
+        match self {
+            Scope::DivergedAsWorst => "diverged_as_worst",
+            Scope::CompletedOnly => "completed_only",
+        }
+    }
+
+    pub fn from_name(name: &str) -> Option<Self> {
+        Scope::ALL.into_iter().find(|s| s.name() == name)
+    }
+
+    /// The scope of a check that counts diverged runs as `diverged` says.
+    pub fn of(diverged: DivergedRuns) -> Self {
+        match diverged {
+            DivergedRuns::Worst => Scope::DivergedAsWorst,
+            DivergedRuns::Exclude => Scope::CompletedOnly,
+        }
+    }
+
+    /// How a table or figure says what it is over.
+    pub fn describe(self) -> &'static str {
+        match self {
+            Scope::DivergedAsWorst => "diverged runs count as worst",
+            Scope::CompletedOnly => "completed runs only",
+        }
+    }
+}
+
+/// Statistics of a distribution (None where they do not exist, e.g. without runs).
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct Stats {
     pub mean: Option<f64>,
     pub std: Option<f64>,
     pub min: Option<f64>,
+    pub p5: Option<f64>,
+    pub p25: Option<f64>,
     pub p50: Option<f64>,
+    pub p75: Option<f64>,
     pub p90: Option<f64>,
     pub p95: Option<f64>,
     pub p99: Option<f64>,
     pub max: Option<f64>,
-    pub p5: Option<f64>,
-    pub p25: Option<f64>,
-    pub p75: Option<f64>,
 }
 
+/// Names of the [`Stats`] columns, in column order (the quantiles together, ascending).
+const STATS: [&str; 11] = [
+    "mean", "std", "min", "p5", "p25", "p50", "p75", "p90", "p95", "p99", "max",
+];
+
 impl Stats {
-    /// In the order of the summary's columns.
+    /// Of sorted values (+inf for a run counted as worst): type-7 quantiles; the mean is +inf and
+    /// the standard deviation null once a value is infinite.
+    pub fn of_sorted(v: &[f64]) -> Self {
+        if v.is_empty() {
+            return Self::default();
+        }
+        let q = |p: f64| Some(stats::quantile_sorted(v, p));
+        let finite = |x: f64| Some(x).filter(|x| !x.is_nan());
+        Self {
+            mean: finite(stats::mean(v)),
+            std: finite(stats::sample_sd(v)),
+            min: Some(v[0]),
+            p5: q(0.05),
+            p25: q(0.25),
+            p50: q(0.5),
+            p75: q(0.75),
+            p90: q(0.9),
+            p95: q(0.95),
+            p99: q(0.99),
+            max: Some(v[v.len() - 1]),
+        }
+    }
+
+    /// In the order of [`STATS`].
     fn to_array(self) -> [Option<f64>; 11] {
         [
-            self.mean, self.std, self.min, self.p50, self.p90, self.p95, self.p99, self.max, self.p5, self.p25,
-            self.p75,
+            self.mean, self.std, self.min, self.p5, self.p25, self.p50, self.p75, self.p90, self.p95, self.p99,
+            self.max,
         ]
     }
 
     fn from_array(a: [Option<f64>; 11]) -> Self {
-        let [mean, std, min, p50, p90, p95, p99, max, p5, p25, p75] = a;
+        let [mean, std, min, p5, p25, p50, p75, p90, p95, p99, max] = a;
         Self {
             mean,
             std,
             min,
+            p5,
+            p25,
             p50,
+            p75,
             p90,
             p95,
             p99,
             max,
-            p5,
-            p25,
-            p75,
         }
     }
 
-    /// [p5, p25, p50, p75, p95], when all exist (box plots).
+    /// [p5, p25, p50, p75, p95], when all exist (box plots; +inf where runs counted as worst).
     pub fn box_quantiles(&self) -> Option<[f64; 5]> {
         Some([self.p5?, self.p25?, self.p50?, self.p75?, self.p95?])
     }
@@ -152,9 +224,19 @@ impl RateEvent {
 pub struct DistributionRow {
     pub controller: String,
     pub metric: Metric,
-    /// Completed runs with a value.
+    pub scope: Scope,
+    /// Runs the statistics are over.
     pub n: u64,
+    /// Of those, runs that diverged (0 for `completed_only`).
+    pub diverged: u64,
     pub stats: Stats,
+}
+
+impl DistributionRow {
+    /// Share of the runs that diverged.
+    pub fn diverged_share(&self) -> f64 {
+        self.diverged as f64 / self.n as f64
+    }
 }
 
 /// `rate` row.
@@ -164,6 +246,8 @@ pub struct RateRow {
     pub event: RateEvent,
     /// Flown runs.
     pub n: u64,
+    /// Of those, runs that diverged.
+    pub diverged: u64,
     pub successes: u64,
     /// successes / n (NaN without flown runs), with its two-sided interval.
     pub estimate: f64,
@@ -177,8 +261,11 @@ pub struct PairedRow {
     pub controller: String,
     pub baseline: String,
     pub metric: Metric,
-    /// Samples both completed.
+    pub scope: Scope,
+    /// Samples both flew (`diverged_as_worst`) or both completed (`completed_only`).
     pub n: u64,
+    /// Of those, samples where the controller diverged.
+    pub diverged: u64,
     /// Samples where the controller's value is lower.
     pub better: u64,
     pub fraction_better: Option<f64>,
@@ -194,11 +281,22 @@ pub struct PairedRow {
 pub struct McNemarRow {
     pub controller: String,
     pub baseline: String,
+    /// Samples both flew.
+    pub pairs: u64,
+    /// Samples where the controller diverged.
+    pub diverged: u64,
     /// Discordant pairs.
     pub discordant: u64,
     /// Discordant pairs where only the baseline diverged.
     pub only_baseline: u64,
     pub p_value: f64,
+}
+
+impl McNemarRow {
+    /// Discordant pairs where only the controller diverged.
+    pub fn only_controller(&self) -> u64 {
+        self.discordant - self.only_baseline
+    }
 }
 
 /// One row of the summary.
@@ -217,9 +315,11 @@ pub struct Summary {
 }
 
 impl Summary {
-    pub fn distribution(&self, controller: &str, metric: Metric) -> Option<&DistributionRow> {
+    pub fn distribution(&self, controller: &str, metric: Metric, scope: Scope) -> Option<&DistributionRow> {
         self.rows.iter().find_map(|r| match r {
-            SummaryRow::Distribution(d) if d.controller == controller && d.metric == metric => Some(d),
+            SummaryRow::Distribution(d) if d.controller == controller && d.metric == metric && d.scope == scope => {
+                Some(d)
+            }
             _ => None,
         })
     }
@@ -231,9 +331,9 @@ impl Summary {
         })
     }
 
-    pub fn paired(&self, controller: &str, metric: Metric) -> Option<&PairedRow> {
+    pub fn paired(&self, controller: &str, metric: Metric, scope: Scope) -> Option<&PairedRow> {
         self.rows.iter().find_map(|r| match r {
-            SummaryRow::Paired(d) if d.controller == controller && d.metric == metric => Some(d),
+            SummaryRow::Paired(d) if d.controller == controller && d.metric == metric && d.scope == scope => Some(d),
             _ => None,
         })
     }
@@ -255,8 +355,9 @@ impl Summary {
     }
 
     /// A summary read back from its table. Only `kind`, `controller` and `metric` are required:
-    /// a missing column reads as nulls and rows of an unknown kind or metric are skipped, so a
-    /// summary filtered or trimmed by another tool still gives the rows it has.
+    /// a missing column reads as nulls (a missing `scope` as `diverged_as_worst`) and rows of an
+    /// unknown kind, scope or metric are skipped, so a summary filtered or trimmed by another tool
+    /// still gives the rows it has.
     pub fn from_frame(df: &DataFrame) -> PolarsResult<Self> {
         let h = df.height();
         let present = |name: &str| df.column(name).is_ok();
@@ -274,30 +375,39 @@ impl Summary {
                 Ok(vec![0; h])
             }
         };
+        let text = |name: &str| -> PolarsResult<Vec<String>> {
+            if present(name) {
+                columns::strs(df, name)
+            } else {
+                Ok(vec![String::new(); h])
+            }
+        };
         let kind = columns::strs(df, "kind")?;
         let controller = columns::strs(df, "controller")?;
         let metric = columns::strs(df, "metric")?;
-        let baseline = if present("baseline") {
-            columns::strs(df, "baseline")?
-        } else {
-            vec![String::new(); h]
-        };
-        let (n, successes) = (count("n")?, count("successes")?);
-        let stats: Vec<Vec<Option<f64>>> = STAT_NAMES.iter().map(|s| opt(s)).collect::<PolarsResult<_>>()?;
+        let (baseline, scope) = (text("baseline")?, text("scope")?);
+        let (n, diverged, successes, pairs) = (count("n")?, count("diverged")?, count("successes")?, count("pairs")?);
+        let stats: Vec<Vec<Option<f64>>> = STATS.iter().map(|s| opt(s)).collect::<PolarsResult<_>>()?;
         let (estimate, ci_low, ci_high) = (opt("estimate")?, opt("ci_low")?, opt("ci_high")?);
         let (p50_lo, p50_hi, p_value) = (opt("p50_ci_low")?, opt("p50_ci_high")?, opt("p_value")?);
         let nan = |v: Option<f64>| v.unwrap_or(f64::NAN);
         let mut rows = Vec::with_capacity(h);
         for i in 0..h {
             let typed = Metric::from_column(&metric[i]);
-            let row = match (kind[i].as_str(), metric[i].as_str(), typed) {
-                ("distribution", _, Some(metric)) => SummaryRow::Distribution(DistributionRow {
+            let scope = match scope[i].as_str() {
+                "" => Some(Scope::DivergedAsWorst),
+                s => Scope::from_name(s),
+            };
+            let row = match (kind[i].as_str(), metric[i].as_str(), typed, scope) {
+                ("distribution", _, Some(metric), Some(scope)) => SummaryRow::Distribution(DistributionRow {
                     controller: controller[i].clone(),
                     metric,
+                    scope,
                     n: n[i],
+                    diverged: diverged[i],
                     stats: Stats::from_array(std::array::from_fn(|k| stats[k][i])),
                 }),
-                ("rate", m @ ("divergence_rate" | "bounded_rate"), _) => SummaryRow::Rate(RateRow {
+                ("rate", m @ ("divergence_rate" | "bounded_rate"), _, _) => SummaryRow::Rate(RateRow {
                     controller: controller[i].clone(),
                     event: if m == "divergence_rate" {
                         RateEvent::Divergence
@@ -305,28 +415,33 @@ impl Summary {
                         RateEvent::Bounded
                     },
                     n: n[i],
+                    diverged: diverged[i],
                     successes: successes[i],
                     estimate: nan(estimate[i]),
                     ci_low: nan(ci_low[i]),
                     ci_high: nan(ci_high[i]),
                 }),
-                ("paired", "divergence", _) => SummaryRow::McNemar(McNemarRow {
+                ("paired", "divergence", _, _) => SummaryRow::McNemar(McNemarRow {
                     controller: controller[i].clone(),
                     baseline: baseline[i].clone(),
+                    pairs: pairs[i],
+                    diverged: diverged[i],
                     discordant: n[i],
                     only_baseline: successes[i],
                     p_value: nan(p_value[i]),
                 }),
-                ("paired", _, Some(metric)) => SummaryRow::Paired(PairedRow {
+                ("paired", _, Some(metric), Some(scope)) => SummaryRow::Paired(PairedRow {
                     controller: controller[i].clone(),
                     baseline: baseline[i].clone(),
                     metric,
+                    scope,
                     n: n[i],
+                    diverged: diverged[i],
                     better: successes[i],
                     fraction_better: estimate[i],
                     ci_low: nan(ci_low[i]),
                     ci_high: nan(ci_high[i]),
-                    median: stats[3][i],
+                    median: stats[5][i],
                     median_ci: [p50_lo[i], p50_hi[i]],
                 }),
                 _ => continue,
@@ -337,15 +452,19 @@ impl Summary {
     }
 }
 
-/// The columns of `summary.parquet`, filled row by row.
+/// The columns of `summary.parquet`, filled row by row. Float values that do not exist (NaN)
+/// are written as nulls.
 #[derive(Default)]
 struct Frame {
     kind: Vec<&'static str>,
+    scope: Vec<Option<&'static str>>,
     controller: Vec<String>,
     baseline: Vec<Option<String>>,
     metric: Vec<String>,
     n: Vec<u64>,
+    diverged: Vec<Option<u64>>,
     successes: Vec<Option<u64>>,
+    pairs: Vec<Option<u64>>,
     stats: [Vec<Option<f64>>; 11],
     estimate: Vec<Option<f64>>,
     ci_low: Vec<Option<f64>>,
@@ -354,90 +473,129 @@ struct Frame {
     p_value: Vec<Option<f64>>,
 }
 
+/// A float as a cell: null where it does not exist.
+fn cell(v: f64) -> Option<f64> {
+    Some(v).filter(|v| !v.is_nan())
+}
+
+/// One row's cells before they go into [`Frame`].
+struct Cells<'a> {
+    kind: &'static str,
+    scope: Option<Scope>,
+    controller: &'a str,
+    baseline: Option<&'a str>,
+    metric: &'static str,
+    n: u64,
+    diverged: Option<u64>,
+    successes: Option<u64>,
+    pairs: Option<u64>,
+    stats: Stats,
+    interval: [Option<f64>; 3],
+    p50_ci: [Option<f64>; 2],
+    p_value: Option<f64>,
+}
+
 impl Frame {
     fn push(&mut self, row: &SummaryRow) {
-        let none2 = [None; 2];
-        let (kind, controller, baseline, metric, n, successes, stats, interval, p50_ci, p_value) = match row {
-            SummaryRow::Distribution(d) => (
-                "distribution",
-                &d.controller,
-                None,
-                d.metric.column(),
-                d.n,
-                None,
-                d.stats,
-                [None; 3],
-                none2,
-                None,
-            ),
-            SummaryRow::Rate(r) => (
-                "rate",
-                &r.controller,
-                None,
-                r.event.column(),
-                r.n,
-                Some(r.successes),
-                Stats::default(),
-                [Some(r.estimate), Some(r.ci_low), Some(r.ci_high)],
-                none2,
-                None,
-            ),
-            SummaryRow::Paired(p) => (
-                "paired",
-                &p.controller,
-                Some(&p.baseline),
-                p.metric.column(),
-                p.n,
-                Some(p.better),
-                Stats {
+        let c = match row {
+            SummaryRow::Distribution(d) => Cells {
+                kind: "distribution",
+                scope: Some(d.scope),
+                controller: &d.controller,
+                baseline: None,
+                metric: d.metric.column(),
+                n: d.n,
+                diverged: Some(d.diverged),
+                successes: None,
+                pairs: None,
+                stats: d.stats,
+                interval: [None; 3],
+                p50_ci: [None; 2],
+                p_value: None,
+            },
+            SummaryRow::Rate(r) => Cells {
+                kind: "rate",
+                scope: None,
+                controller: &r.controller,
+                baseline: None,
+                metric: r.event.column(),
+                n: r.n,
+                diverged: Some(r.diverged),
+                successes: Some(r.successes),
+                pairs: None,
+                stats: Stats::default(),
+                interval: [cell(r.estimate), cell(r.ci_low), cell(r.ci_high)],
+                p50_ci: [None; 2],
+                p_value: None,
+            },
+            SummaryRow::Paired(p) => Cells {
+                kind: "paired",
+                scope: Some(p.scope),
+                controller: &p.controller,
+                baseline: Some(&p.baseline),
+                metric: p.metric.column(),
+                n: p.n,
+                diverged: Some(p.diverged),
+                successes: Some(p.better),
+                pairs: None,
+                stats: Stats {
                     p50: p.median,
                     ..Stats::default()
                 },
-                [p.fraction_better, Some(p.ci_low), Some(p.ci_high)],
-                p.median_ci,
-                None,
-            ),
-            SummaryRow::McNemar(m) => (
-                "paired",
-                &m.controller,
-                Some(&m.baseline),
-                "divergence",
-                m.discordant,
-                Some(m.only_baseline),
-                Stats::default(),
-                [None; 3],
-                none2,
-                Some(m.p_value),
-            ),
+                interval: [p.fraction_better, cell(p.ci_low), cell(p.ci_high)],
+                p50_ci: p.median_ci,
+                p_value: None,
+            },
+            SummaryRow::McNemar(m) => Cells {
+                kind: "paired",
+                scope: None,
+                controller: &m.controller,
+                baseline: Some(&m.baseline),
+                metric: "divergence",
+                n: m.discordant,
+                diverged: Some(m.diverged),
+                successes: Some(m.only_baseline),
+                pairs: Some(m.pairs),
+                stats: Stats::default(),
+                interval: [None; 3],
+                p50_ci: [None; 2],
+                p_value: cell(m.p_value),
+            },
         };
-        self.kind.push(kind);
-        self.controller.push(controller.clone());
-        self.baseline.push(baseline.cloned());
-        self.metric.push(metric.to_string());
-        self.n.push(n);
-        self.successes.push(successes);
-        for (col, v) in self.stats.iter_mut().zip(stats.to_array()) {
-            col.push(v);
+        self.kind.push(c.kind);
+        self.scope.push(c.scope.map(Scope::name));
+        self.controller.push(c.controller.to_string());
+        self.baseline.push(c.baseline.map(str::to_string));
+        self.metric.push(c.metric.to_string());
+        self.n.push(c.n);
+        self.diverged.push(c.diverged);
+        self.successes.push(c.successes);
+        self.pairs.push(c.pairs);
+        for (col, v) in self.stats.iter_mut().zip(c.stats.to_array()) {
+            col.push(v.and_then(cell));
         }
-        self.estimate.push(interval[0]);
-        self.ci_low.push(interval[1]);
-        self.ci_high.push(interval[2]);
-        for (col, v) in self.p50_ci.iter_mut().zip(p50_ci) {
-            col.push(v);
+        self.estimate.push(c.interval[0].and_then(cell));
+        self.ci_low.push(c.interval[1]);
+        self.ci_high.push(c.interval[2]);
+        for (col, v) in self.p50_ci.iter_mut().zip(c.p50_ci) {
+            col.push(v.and_then(cell));
         }
-        self.p_value.push(p_value);
+        self.p_value.push(c.p_value);
     }
 
     fn into_frame(self) -> PolarsResult<DataFrame> {
         let mut columns = vec![
             Column::new("kind".into(), self.kind),
+            Column::new("scope".into(), self.scope),
             Column::new("controller".into(), self.controller),
             Column::new("baseline".into(), self.baseline),
             Column::new("metric".into(), self.metric),
             Column::new("n".into(), self.n),
+            Column::new("diverged".into(), self.diverged),
             Column::new("successes".into(), self.successes),
+            Column::new("pairs".into(), self.pairs),
         ];
-        for (name, col) in STAT_NAMES.iter().zip(self.stats) {
+        for (name, col) in STATS.iter().zip(self.stats) {
             columns.push(Column::new((*name).into(), col));
         }
         columns.push(Column::new("estimate".into(), self.estimate));
@@ -464,8 +622,10 @@ pub fn summarize(path: &Path, controllers: &[String], baseline: &str) -> Result<
     for metric in Metric::ALL {
         let perr = |e: PolarsError| OutputError::polars(path, e);
         let values = columns::f64s(&columns::read(path, &[metric.column()], None)?, metric.column()).map_err(perr)?;
-        distributions(&idx, metric, &values, &mut summary).map_err(perr)?;
-        paired(&idx, base, metric, &values, &mut summary);
+        for scope in Scope::ALL {
+            distributions(&idx, metric, scope, &values, &mut summary);
+            paired(&idx, base, metric, scope, &values, &mut summary);
+        }
     }
     Ok(summary)
 }
@@ -493,6 +653,7 @@ fn rates(idx: &SampleTable, base: usize, summary: &mut Summary) {
                 controller: name.clone(),
                 event,
                 n: flown,
+                diverged,
                 successes: k,
                 estimate: if flown > 0 { k as f64 / flown as f64 } else { f64::NAN },
                 ci_low: lo,
@@ -500,17 +661,22 @@ fn rates(idx: &SampleTable, base: usize, summary: &mut Summary) {
             }));
         }
         if c != base {
-            let (mut only_base, mut only_ctrl) = (0u64, 0u64);
+            let (mut pairs, mut mine_diverged, mut only_base, mut only_ctrl) = (0u64, 0u64, 0u64, 0u64);
             for (b, x) in base_div.iter().zip(&diverged_by_sample(c)) {
+                let (Some(b), Some(x)) = (b, x) else { continue };
+                pairs += 1;
+                mine_diverged += *x as u64;
                 match (b, x) {
-                    (Some(true), Some(false)) => only_base += 1,
-                    (Some(false), Some(true)) => only_ctrl += 1,
+                    (true, false) => only_base += 1,
+                    (false, true) => only_ctrl += 1,
                     _ => {}
                 }
             }
             summary.rows.push(SummaryRow::McNemar(McNemarRow {
                 controller: name.clone(),
                 baseline: idx.controllers[base].clone(),
+                pairs,
+                diverged: mine_diverged,
                 discordant: only_base + only_ctrl,
                 only_baseline: only_base,
                 p_value: stats::mcnemar_exact(only_base, only_ctrl),
@@ -519,90 +685,78 @@ fn rates(idx: &SampleTable, base: usize, summary: &mut Summary) {
     }
 }
 
-/// Per controller: the distribution of a metric over completed runs (polars group-by).
-fn distributions(idx: &SampleTable, metric: Metric, values: &[f64], summary: &mut Summary) -> PolarsResult<()> {
-    let keep: Vec<usize> = (0..values.len())
-        .filter(|&i| idx.outcome[i] == Outcome::Completed && !values[i].is_nan())
-        .collect();
-    let df = DataFrame::new_infer_height(vec![
-        Column::new(
-            "c".into(),
-            keep.iter().map(|&i| idx.controller[i]).collect::<Vec<u32>>(),
-        ),
-        Column::new("v".into(), keep.iter().map(|&i| values[i]).collect::<Vec<f64>>()),
-    ])?;
-    let q = |p: f64| col("v").quantile(lit(p), QuantileMethod::Linear);
-    let agg = df
-        .lazy()
-        .group_by([col("c")])
-        .agg([
-            col("v").count().alias("n"),
-            col("v").mean().alias("mean"),
-            col("v").std(1).alias("std"),
-            col("v").min().alias("min"),
-            q(0.5).alias("p50"),
-            q(0.9).alias("p90"),
-            q(0.95).alias("p95"),
-            q(0.99).alias("p99"),
-            col("v").max().alias("max"),
-            q(0.05).alias("p5"),
-            q(0.25).alias("p25"),
-            q(0.75).alias("p75"),
-        ])
-        .collect()?;
-    let agg_code = columns::u64s(&agg, "c", u64::MAX)?;
-    let stat_cols: Vec<Vec<f64>> = STAT_NAMES
-        .iter()
-        .map(|name| columns::f64s(&agg, name))
-        .collect::<PolarsResult<_>>()?;
-    let counts = columns::f64s(&agg, "n")?;
-    for (code, name) in idx.controllers.iter().enumerate() {
-        let (n, stats) = match agg_code.iter().position(|x| *x == code as u64) {
-            Some(j) => (
-                counts[j] as u64,
-                Stats::from_array(std::array::from_fn(|k| Some(stat_cols[k][j]).filter(|v| v.is_finite()))),
-            ),
-            None => (0, Stats::default()),
-        };
+/// The value of a row for a statistic in `scope`: a completed run's value, a diverged run's
+/// worst value ([`Metric::worst_if_diverged`]) when diverged runs count; None where the metric
+/// does not apply (NaN) or the run does not count.
+fn scoped_value(idx: &SampleTable, metric: Metric, scope: Scope, values: &[f64], i: usize) -> Option<f64> {
+    match (idx.outcome[i], scope) {
+        (Outcome::Completed, _) => Some(values[i]).filter(|v| !v.is_nan()),
+        (Outcome::Diverged, Scope::DivergedAsWorst) => Some(metric.worst_if_diverged(values[i])),
+        _ => None,
+    }
+}
+
+/// Per controller: the distribution of a metric in a scope.
+fn distributions(idx: &SampleTable, metric: Metric, scope: Scope, values: &[f64], summary: &mut Summary) {
+    for (c, name) in idx.controllers.iter().enumerate() {
+        let rows: Vec<usize> = idx
+            .rows(c)
+            .filter(|&i| scoped_value(idx, metric, scope, values, i).is_some())
+            .collect();
+        let mut v: Vec<f64> = rows
+            .iter()
+            .filter_map(|&i| scoped_value(idx, metric, scope, values, i))
+            .collect();
+        v.sort_by(f64::total_cmp);
         summary.rows.push(SummaryRow::Distribution(DistributionRow {
             controller: name.clone(),
             metric,
-            n,
-            stats,
+            scope,
+            n: v.len() as u64,
+            diverged: rows.iter().filter(|&&i| idx.outcome[i] == Outcome::Diverged).count() as u64,
+            stats: Stats::of_sorted(&v),
         }));
     }
-    Ok(())
 }
 
-/// Per controller but the baseline: paired differences of a metric over samples both completed.
-fn paired(idx: &SampleTable, base: usize, metric: Metric, values: &[f64], summary: &mut Summary) {
-    // Values of controller c by sample (NaN where it did not complete).
+/// Per controller but the baseline: paired differences of a metric in a scope. With diverged runs
+/// as worst, a sample both diverged on is a tie (difference 0).
+fn paired(idx: &SampleTable, base: usize, metric: Metric, scope: Scope, values: &[f64], summary: &mut Summary) {
+    // Values of controller c by sample, and whether it diverged there.
     let by_sample = |c: usize| {
-        let mut v = vec![f64::NAN; idx.n_samples];
-        for i in idx.rows(c).filter(|&i| idx.outcome[i] == Outcome::Completed) {
-            v[idx.sample[i] as usize] = values[i];
+        let mut v = vec![None; idx.n_samples];
+        for i in idx.rows(c) {
+            if let Some(x) = scoped_value(idx, metric, scope, values, i) {
+                v[idx.sample[i] as usize] = Some((x, idx.outcome[i] == Outcome::Diverged));
+            }
         }
         v
     };
     let b = by_sample(base);
     for (c, name) in idx.controllers.iter().enumerate().filter(|(c, _)| *c != base) {
+        let mut diverged = 0u64;
         let mut diffs: Vec<f64> = by_sample(c)
             .iter()
             .zip(&b)
-            .map(|(x, b)| x - b)
-            .filter(|d| d.is_finite())
+            .filter_map(|(x, b)| {
+                let ((x, x_div), (b, b_div)) = ((*x)?, (*b)?);
+                diverged += x_div as u64;
+                Some(if x_div && b_div { 0.0 } else { x - b }).filter(|d| !d.is_nan())
+            })
             .collect();
         diffs.sort_by(f64::total_cmp);
         let n = diffs.len() as u64;
         let better = diffs.iter().filter(|d| **d < 0.0).count() as u64;
         let (lo, hi) = stats::clopper_pearson(better, n, CONFIDENCE);
         let (mlo, mhi) = stats::quantile_interval(&diffs, 0.5, CONFIDENCE);
-        let finite = |v: f64| Some(v).filter(|v| v.is_finite());
+        let finite = |v: f64| Some(v).filter(|v| !v.is_nan());
         summary.rows.push(SummaryRow::Paired(PairedRow {
             controller: name.clone(),
             baseline: idx.controllers[base].clone(),
             metric,
+            scope,
             n,
+            diverged,
             better,
             fraction_better: (n > 0).then(|| better as f64 / n as f64),
             ci_low: lo,
@@ -624,6 +778,7 @@ mod tests {
                     controller: "lqr".into(),
                     event: RateEvent::Divergence,
                     n: 10,
+                    diverged: 1,
                     successes: 1,
                     estimate: 0.1,
                     ci_low: 0.0025,
@@ -632,6 +787,8 @@ mod tests {
                 SummaryRow::McNemar(McNemarRow {
                     controller: "mrac".into(),
                     baseline: "lqr".into(),
+                    pairs: 10,
+                    diverged: 2,
                     discordant: 3,
                     only_baseline: 1,
                     p_value: 1.0,
@@ -639,7 +796,9 @@ mod tests {
                 SummaryRow::Distribution(DistributionRow {
                     controller: "mrac".into(),
                     metric: Metric::RmseZ,
-                    n: 9,
+                    scope: Scope::DivergedAsWorst,
+                    n: 10,
+                    diverged: 1,
                     stats: Stats {
                         p50: Some(0.3),
                         p95: Some(0.4),
@@ -650,7 +809,9 @@ mod tests {
                     controller: "mrac".into(),
                     baseline: "lqr".into(),
                     metric: Metric::RmseZ,
+                    scope: Scope::CompletedOnly,
                     n: 9,
+                    diverged: 0,
                     better: 8,
                     fraction_better: Some(8.0 / 9.0),
                     ci_low: 0.5,
@@ -668,9 +829,16 @@ mod tests {
         let df = s.to_frame().unwrap();
         assert_eq!(df.height(), 4);
         assert_eq!(Summary::from_frame(&df).unwrap(), s);
-        assert_eq!(s.distribution("mrac", Metric::RmseZ).unwrap().stats.p95, Some(0.4));
-        assert_eq!(s.mcnemar("mrac").unwrap().only_baseline, 1);
-        assert!(s.paired("lqr", Metric::RmseZ).is_none());
+        assert_eq!(
+            s.distribution("mrac", Metric::RmseZ, Scope::DivergedAsWorst)
+                .unwrap()
+                .stats
+                .p95,
+            Some(0.4)
+        );
+        assert!(s.distribution("mrac", Metric::RmseZ, Scope::CompletedOnly).is_none());
+        assert_eq!(s.mcnemar("mrac").unwrap().only_controller(), 2);
+        assert!(s.paired("lqr", Metric::RmseZ, Scope::CompletedOnly).is_none());
     }
 
     #[test]
@@ -685,7 +853,13 @@ mod tests {
         .unwrap();
         let s = Summary::from_frame(&df).unwrap();
         assert_eq!(s.rows.len(), 2, "the unknown row is skipped");
-        assert_eq!(s.distribution("mrac", Metric::RmseZ).unwrap().stats.p95, Some(0.95));
+        assert_eq!(
+            s.distribution("mrac", Metric::RmseZ, Scope::DivergedAsWorst)
+                .unwrap()
+                .stats
+                .p95,
+            Some(0.95)
+        );
         assert_eq!(s.rate("mrac", RateEvent::Divergence).unwrap().estimate, 0.0);
         assert!(Summary::from_frame(&df!("a" => [1]).unwrap()).is_err());
     }

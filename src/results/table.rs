@@ -82,13 +82,10 @@ impl SampleTable {
             .map(|v| v as u32)
             .collect();
         let controller = controller_codes(path, &df, controllers)?;
-        let outcome = df
-            .column("outcome")
-            .map_err(perr)?
-            .str()
+        let outcome = columns::opt_strs(&df, "outcome")
             .map_err(perr)?
             .iter()
-            .map(Outcome::from_column)
+            .map(|v| Outcome::from_column(v.as_deref()))
             .collect();
         let bounded = columns::bools(&df, "bounded").map_err(perr)?;
         let divergence_time = columns::f64s(&df, "divergence_time_s").map_err(perr)?;
@@ -168,9 +165,8 @@ impl SampleTable {
 fn controller_codes(path: &Path, df: &DataFrame, controllers: &[String]) -> Result<Vec<u32>, OutputError> {
     let perr = |e: PolarsError| OutputError::polars(path, e);
     let mut codes = Vec::with_capacity(df.height());
-    for v in df.column("controller").map_err(perr)?.str().map_err(perr)?.iter() {
-        let name = v.unwrap_or("");
-        let code = controllers.iter().position(|c| c == name).ok_or_else(|| {
+    for name in columns::strs(df, "controller").map_err(perr)? {
+        let code = controllers.iter().position(|c| *c == name).ok_or_else(|| {
             OutputError::format(
                 path,
                 format!(

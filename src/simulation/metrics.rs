@@ -191,6 +191,17 @@ impl Metric {
     pub fn of(self, m: &RunMetrics) -> f64 {
         m.values()[self as usize]
     }
+
+    /// The value a diverged run counts with when diverged runs count as worse than any completed
+    /// run: +inf for every error, effort and adaptation metric (more is worse); for `flown_s`,
+    /// where less is worse, the time it flew (0 when a panic left none).
+    pub fn worst_if_diverged(self, value: f64) -> f64 {
+        match self {
+            Metric::FlownS if value.is_nan() => 0.0,
+            Metric::FlownS => value,
+            _ => f64::INFINITY,
+        }
+    }
 }
 
 impl std::fmt::Display for Metric {
