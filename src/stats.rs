@@ -207,9 +207,62 @@ pub fn samples_to_bound_quantile(q: f64, conf: f64) -> u64 {
         .unwrap_or(0)
 }
 
+/// The smallest sample count n in [n0, cap] at which counts projected from observed rates,
+/// round(rate * n) each, satisfy `decided`; None when none does. Exact for decisions that depend on
+/// the counts alone (the projected counts change only where one of them steps, and every such n is
+/// visited).
+pub fn smallest_projected_n(rates: &[f64], n0: u64, cap: u64, decided: impl Fn(&[u64]) -> bool) -> Option<u64> {
+    let mut n = n0.max(1);
+    while n <= cap {
+        let counts: Vec<u64> = rates.iter().map(|r| (r * n as f64).round() as u64).collect();
+        if decided(&counts) {
+            return Some(n);
+        }
+        // round(r n) reaches k + 1 at n = (k + 0.5) / r: jump to just below the nearest such step
+        // (float rounding may put it one early; the loop then advances by one).
+        let next = rates
+            .iter()
+            .zip(&counts)
+            .filter(|(r, _)| **r > 0.0)
+            .map(|(r, &k)| ((k as f64 + 0.5) / r).floor() as u64)
+            .min()?;
+        n = next.max(n + 1);
+    }
+    None
+}
+
+/// Paired samples at which McNemar's exact test would reject equal failure rates at level `alpha`,
+/// projecting the observed discordant rates: `b` pairs where only the first member failed and `c`
+/// where only the second did, out of `n` pairs. None when the rates are equal (no sample count
+/// decides) or none up to `cap` does.
+pub fn samples_to_decide_mcnemar(b: u64, c: u64, n: u64, alpha: f64, cap: u64) -> Option<u64> {
+    if b == c || n == 0 {
+        return None;
+    }
+    let rates = [b as f64 / n as f64, c as f64 / n as f64];
+    smallest_projected_n(&rates, n, cap, |k| mcnemar_exact(k[0], k[1]) < alpha)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_smallest_projected_count_that_decides_mcnemar() {
+        // 3 only-second failures in 2000 pairs, none the other way: p = 0.25. Six against none
+        // give p = 2^-5 = 0.031 < 0.05; round(0.0015 n) = 6 first at n = 3667.
+        assert!((mcnemar_exact(0, 3) - 0.25).abs() < 1e-12);
+        assert_eq!(samples_to_decide_mcnemar(0, 3, 2000, 0.05, 10_000_000), Some(3667));
+        assert!(mcnemar_exact(0, 5) > 0.05 && mcnemar_exact(0, 6) < 0.05);
+        // Brute force over every n agrees on an uneven case.
+        let (b, c, n) = (7u64, 19u64, 1000u64);
+        let brute = (n..20_000).find(|&m| {
+            let k = |x: u64| (x as f64 / n as f64 * m as f64).round() as u64;
+            mcnemar_exact(k(b), k(c)) < 0.01
+        });
+        assert_eq!(samples_to_decide_mcnemar(b, c, n, 0.01, 20_000), brute);
+        assert_eq!(samples_to_decide_mcnemar(4, 4, 100, 0.05, 1_000_000), None);
+    }
 
     #[test]
     fn samples_needed_for_a_rate() {

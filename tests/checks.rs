@@ -37,6 +37,7 @@ fn table(lqr: &[(u8, f64)], mrac: &[(u8, f64)]) -> SampleTable {
         sample,
         controller,
         outcome,
+        fault: vec![false; bounded.len()],
         bounded,
         metrics: vec![(Metric::RmseZ, value)],
         parameters: vec![],
@@ -348,7 +349,7 @@ fn exit_codes_and_outputs_through_the_binary() {
     assert!(
         std::fs::read_to_string(out.join("checks.md"))
             .unwrap()
-            .contains("| mrac: divergence rate <= 0.1")
+            .contains("| `mrac: divergence rate <= 0.1`")
     );
     assert!(
         std::fs::read_to_string(out.join("index.html"))
@@ -545,4 +546,194 @@ fn until_decided_adds_chunks_of_a_bigger_campaign_until_every_check_is_decided()
         .unwrap()
         .head(Some(64));
     assert!(a.equals_missing(&b));
+}
+
+/// `xmllint`, or None when it is not installed (CI installs it and sets QUADMC_REQUIRE_XMLLINT).
+fn xmllint() -> Option<PathBuf> {
+    let found = std::env::var_os("PATH").and_then(|paths| {
+        std::env::split_paths(&paths)
+            .map(|p| p.join("xmllint"))
+            .find(|p| p.is_file())
+    });
+    if found.is_none() && std::env::var_os("QUADMC_REQUIRE_XMLLINT").is_some() {
+        panic!("QUADMC_REQUIRE_XMLLINT is set but xmllint is not installed");
+    }
+    found
+}
+
+fn junit_schema() -> PathBuf {
+    PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/tests/junit/junit.xsd"))
+}
+
+/// xmllint's verdict on `xml` against the JUnit schema: Ok, or its complaint.
+fn schema_valid(xmllint: &std::path::Path, xml: &str) -> Result<(), String> {
+    let dir = tempfile::tempdir().unwrap();
+    let file = dir.path().join("junit.xml");
+    std::fs::write(&file, xml).unwrap();
+    let out = std::process::Command::new(xmllint)
+        .arg("--noout")
+        .arg("--schema")
+        .arg(junit_schema())
+        .arg(&file)
+        .output()
+        .unwrap();
+    if out.status.success() {
+        Ok(())
+    } else {
+        Err(String::from_utf8_lossy(&out.stderr).into_owned())
+    }
+}
+
+/// Count of `<tag` openings in `xml`, for agreement with the count attributes.
+fn count_elements(xml: &str, tag: &str) -> usize {
+    xml.matches(&format!("<{tag}>")).count() + xml.matches(&format!("<{tag} ")).count()
+}
+
+/// The value of attribute `name` on the first `<tag ` element.
+fn attribute(xml: &str, tag: &str, name: &str) -> Option<usize> {
+    let start = xml.find(&format!("<{tag} "))?;
+    let element = &xml[start..start + xml[start..].find('>')?];
+    let at = element.find(&format!(" {name}=\""))? + name.len() + 3;
+    element[at..].split('"').next()?.parse().ok()
+}
+
+#[test]
+fn junit_is_schema_valid_and_hostile_check_names_stay_text() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("c");
+    quadmc()
+        .args(["run", smoke().to_str().unwrap(), "--out", out.to_str().unwrap(), "-q"])
+        .assert()
+        .code(0);
+    // One check passes, one fails, one is inconclusive; their names carry markup, quotes, a
+    // pipe, backticks and non-ASCII text.
+    let hostile = [
+        r#"<b>bold</b> & "quoted" 'single' | pipe"#,
+        "`code` *star* _under_ [link](http://x) μ ≤ 0.3 ✓",
+        "</testcase><testcase name=\"injected\">",
+    ];
+    let thresholds = dir.path().join("hostile.toml");
+    let toml_string = |s: &str| toml::Value::String(s.to_string()).to_string();
+    std::fs::write(
+        &thresholds,
+        format!(
+            "[[check]]\nname = {}\nkind = \"quantile\"\ncontroller = \"mrac\"\nmetric = \"rmse_z_m\"\nquantile = 0.5\nmax = 10.0\n\n\
+             [[check]]\nname = {}\nkind = \"quantile\"\ncontroller = \"mrac\"\nmetric = \"rmse_z_m\"\nquantile = 0.5\nmax = 0.1\n\n\
+             [[check]]\nname = {}\nkind = \"rate\"\ncontroller = \"mrac\"\nmetric = \"divergence\"\nmax = 0.01\n",
+            toml_string(hostile[0]),
+            toml_string(hostile[1]),
+            toml_string(hostile[2]),
+        ),
+    )
+    .unwrap();
+    let xmllint = xmllint();
+    for (fail_on_inconclusive, failures, skipped) in [(false, 1, 1), (true, 2, 0)] {
+        let mut cmd = quadmc();
+        cmd.args([
+            "check",
+            out.to_str().unwrap(),
+            "--thresholds",
+            thresholds.to_str().unwrap(),
+        ]);
+        if fail_on_inconclusive {
+            cmd.arg("--fail-on-inconclusive");
+        }
+        cmd.assert().code(1);
+        let junit = std::fs::read_to_string(out.join("checks.junit.xml")).unwrap();
+        if let Some(xmllint) = &xmllint {
+            schema_valid(xmllint, &junit).unwrap_or_else(|e| panic!("{e}\n{junit}"));
+        }
+        // The counts say what the test cases say, on the suite and on the document.
+        assert_eq!(count_elements(&junit, "testcase"), 3, "{junit}");
+        assert_eq!(count_elements(&junit, "failure"), failures, "{junit}");
+        assert_eq!(count_elements(&junit, "skipped"), skipped, "{junit}");
+        for tag in ["testsuites", "testsuite"] {
+            assert_eq!(attribute(&junit, tag, "tests"), Some(3), "{tag}: {junit}");
+            assert_eq!(attribute(&junit, tag, "failures"), Some(failures), "{tag}: {junit}");
+            assert_eq!(attribute(&junit, tag, "errors"), Some(0), "{tag}: {junit}");
+        }
+        assert_eq!(attribute(&junit, "testsuite", "skipped"), Some(skipped), "{junit}");
+        assert!(!junit.contains("name=\"injected\""), "{junit}");
+        assert!(
+            junit.contains("&lt;b&gt;bold&lt;/b&gt; &amp; &quot;quoted&quot;"),
+            "{junit}"
+        );
+
+        // Markdown: every row keeps its six cells, and the names are literal code spans.
+        let md = std::fs::read_to_string(out.join("checks.md")).unwrap();
+        let rows: Vec<&str> = md.lines().filter(|l| l.starts_with('|')).collect();
+        assert_eq!(rows.len(), 5, "header, rule and three checks: {md}");
+        for row in &rows {
+            let unescaped_pipes = row
+                .match_indices('|')
+                .filter(|(i, _)| !row[..*i].ends_with('\\'))
+                .count();
+            assert_eq!(unescaped_pipes, 7, "six cells in {row:?}");
+        }
+        assert!(md.contains(r#"| `<b>bold</b> & "quoted" 'single' \| pipe`"#), "{md}");
+        assert!(
+            md.contains("| `` `code` *star* _under_ [link](http://x) μ ≤ 0.3 ✓ `` |"),
+            "{md}"
+        );
+
+        // The report shows the names as text.
+        let html = std::fs::read_to_string(out.join("index.html")).unwrap();
+        assert!(html.contains("&lt;b&gt;bold&lt;&#x2f;b&gt;"), "escaped in the report");
+        assert!(!html.contains("<b>bold</b>"));
+    }
+
+    // The schema is strict where consumers are: the attribute quick-junit writes on
+    // <testsuites> and a suite without its failure count are both rejected.
+    if let Some(xmllint) = &xmllint {
+        let junit = std::fs::read_to_string(out.join("checks.junit.xml")).unwrap();
+        let with_skipped = junit.replacen(
+            "<testsuites name=\"quadmc\"",
+            "<testsuites name=\"quadmc\" skipped=\"0\"",
+            1,
+        );
+        assert!(schema_valid(xmllint, &with_skipped).is_err());
+        let without_failures = junit.replacen(" failures=\"2\"", "", 2);
+        assert_ne!(without_failures, junit);
+        assert!(schema_valid(xmllint, &without_failures).is_err());
+        let negative_count = junit.replacen("tests=\"3\"", "tests=\"-3\"", 1);
+        assert!(schema_valid(xmllint, &negative_count).is_err());
+    }
+}
+
+#[test]
+fn check_names_that_xml_or_ci_cannot_carry_are_input_errors() {
+    let dir = tempfile::tempdir().unwrap();
+    let campaign = std::fs::read_to_string(smoke()).unwrap();
+    for (name, expected) in [
+        ("\"line\\nbreak\"", "control characters"),
+        ("\"bell\\u0007\"", "control characters"),
+        ("\"   \"", "not all blank"),
+        (&format!("\"{}\"", "x".repeat(201)), "1 to 200 characters"),
+    ] {
+        let file = dir.path().join("bad.toml");
+        std::fs::write(
+            &file,
+            format!(
+                "{campaign}\n[[check]]\nname = {name}\nkind = \"rate\"\ncontroller = \"mrac\"\nmetric = \"divergence\"\nmax = 0.1\n"
+            ),
+        )
+        .unwrap();
+        let out = dir.path().join("never");
+        quadmc()
+            .args(["run", file.to_str().unwrap(), "--out", out.to_str().unwrap()])
+            .assert()
+            .code(2)
+            .stderr(predicate::str::contains(".name").and(predicate::str::contains(expected)));
+        assert!(!out.exists(), "rejected before anything ran");
+    }
+    let file = dir.path().join("dup.toml");
+    let check =
+        "[[check]]\nname = \"same\"\nkind = \"rate\"\ncontroller = \"mrac\"\nmetric = \"divergence\"\nmax = 0.1\n";
+    std::fs::write(&file, format!("{campaign}\n{check}\n{check}")).unwrap();
+    let out = dir.path().join("never");
+    quadmc()
+        .args(["run", file.to_str().unwrap(), "--out", out.to_str().unwrap()])
+        .assert()
+        .code(2)
+        .stderr(predicate::str::contains("is also the name of check["));
 }

@@ -7,6 +7,7 @@ mod checks;
 mod cli;
 mod closed_loop;
 mod design;
+mod failure_aware;
 mod golden;
 mod physics;
 mod report;

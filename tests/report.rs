@@ -158,7 +158,7 @@ fn strings_from_the_campaign_file_are_escaped_and_drivers_are_named() {
     assert!(!html.contains("<script>alert"), "unescaped campaign text in the report");
     assert!(html.contains("&lt;script&gt;alert("), "escaped description missing");
     assert!(
-        html.contains("divergence is driven by mass (kg)"),
+        html.contains(" runs, driven by mass (kg)"),
         "the drivers of divergence must be named"
     );
 }

@@ -40,12 +40,43 @@ pub struct Reference {
 /// `baseline` is the campaign's baseline controller (the default of paired checks).
 pub fn validate(checks: &[CheckSpec], controllers: &[String], baseline: &str) -> Result<(), CheckError> {
     for (i, c) in checks.iter().enumerate() {
+        check_name(i, c, &checks[..i])?;
         check_controllers(i, c, controllers, baseline)?;
         if !(c.confidence > 0.5 && c.confidence < 1.0) {
             return Err(err(i, "confidence", format!("{} must lie in (0.5, 1)", c.confidence)));
         }
         check_metric(i, c)?;
         check_bounds(i, c)?;
+    }
+    Ok(())
+}
+
+/// Longest check name: it heads a JUnit test case, a Markdown row and a report row.
+pub const MAX_NAME_CHARS: usize = 200;
+
+/// A check's name (given or default) is printable, of reasonable length and unique: it is the
+/// test-case name CI shows, and XML cannot carry most control characters at all.
+fn check_name(i: usize, c: &CheckSpec, earlier: &[CheckSpec]) -> Result<(), CheckError> {
+    let name = c.name.clone().unwrap_or_else(|| default_name(c));
+    let chars = name.chars().count();
+    if name.trim().is_empty() || chars > MAX_NAME_CHARS || name.chars().any(char::is_control) {
+        return Err(err(
+            i,
+            "name",
+            format!(
+                "{name:?} must have 1 to {MAX_NAME_CHARS} characters, not all blank, and no control characters (newline, tab ...)"
+            ),
+        ));
+    }
+    if let Some(j) = earlier
+        .iter()
+        .position(|e| e.name.clone().unwrap_or_else(|| default_name(e)) == name)
+    {
+        return Err(err(
+            i,
+            "name",
+            format!("{name:?} is also the name of check[{j}]; give each check its own name"),
+        ));
     }
     Ok(())
 }
@@ -176,8 +207,13 @@ pub fn default_name(c: &CheckSpec) -> String {
                 c.max.unwrap_or(0.0)
             ),
             PairedTest::Mcnemar => format!(
-                "{}: divergence rate at most {} above the baseline's",
+                "{}: {} rate at most {} above the baseline's",
                 c.controller,
+                if c.metric == "bounded" {
+                    "not-bounded"
+                } else {
+                    "divergence"
+                },
                 c.max.unwrap_or(f64::NAN)
             ),
         },

@@ -185,11 +185,9 @@ fn over(diverged: DivergedRuns) -> &'static str {
 /// flew, a diverged run worse than any completed one (±inf), both diverged a tie (0); otherwise
 /// over the pairs both completed. Pairs where the metric does not apply are left out.
 fn differences(t: &SampleTable, pairs: &[(usize, usize)], metric: Metric, diverged: DivergedRuns) -> Vec<f64> {
-    let values = t.metric(metric);
-    let value = |i: usize| match (t.outcome[i], diverged) {
-        (Outcome::Completed, _) => Some(values[i]).filter(|v| !v.is_nan()),
-        (Outcome::Diverged, DivergedRuns::Worst) => Some(metric.worst_if_diverged(values[i])),
-        _ => None,
+    let value = |i: usize| match diverged {
+        DivergedRuns::Worst => t.value_or_worst(metric, i),
+        DivergedRuns::Exclude => t.completed_value(metric, i),
     };
     let mut diffs: Vec<f64> = pairs
         .iter()

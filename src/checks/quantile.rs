@@ -66,15 +66,13 @@ impl QuantileCheck {
 }
 
 /// Values of `metric` for a quantile statistic of controller `c`: completed runs, and diverged runs
-/// as +inf unless excluded; sorted.
+/// as worst (+inf; for `flown_s` the time flown) unless excluded; sorted.
 pub fn quantile_values(t: &SampleTable, c: usize, metric: Metric, diverged: DivergedRuns) -> Vec<f64> {
-    let values = t.metric(metric);
     let mut v: Vec<f64> = t
-        .flown_rows(c)
-        .filter_map(|i| match (t.outcome[i], diverged) {
-            (Outcome::Completed, _) => Some(values[i]).filter(|x| !x.is_nan()),
-            (Outcome::Diverged, DivergedRuns::Worst) => Some(f64::INFINITY),
-            _ => None,
+        .rows(c)
+        .filter_map(|i| match diverged {
+            DivergedRuns::Worst => t.value_or_worst(metric, i),
+            DivergedRuns::Exclude => t.completed_value(metric, i),
         })
         .collect();
     v.sort_by(f64::total_cmp);

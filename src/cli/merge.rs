@@ -14,7 +14,10 @@ pub fn run(args: &MergeArgs) -> Result<ExitCode, CliError> {
     let out = args.out.clone().unwrap_or_else(|| args.reports.join(campaign.name()));
     let (finalized, n_chunks) = merge::merge(&args.dirs, &out, None)?;
     if !args.quiet {
-        println!("{}", summary_table(&finalized.summary, campaign.controller_names()));
+        println!(
+            "{}",
+            summary_table(&finalized.summary, campaign.controller_names(), campaign.baseline())
+        );
         println!(
             "merged {} shards ({} chunks) into {} ({} files)",
             args.dirs.len(),

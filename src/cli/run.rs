@@ -94,7 +94,10 @@ fn print(report: &RunReport, out: &std::path::Path) {
         );
         return;
     };
-    println!("{}", summary_table(&finalized.summary, c.controller_names()));
+    println!(
+        "{}",
+        summary_table(&finalized.summary, c.controller_names(), c.baseline())
+    );
     println!(
         "{} samples x {} controllers: {} simulations in {:.1} s, {:.0} simulations/s ({:.0} per thread, {} threads)",
         c.samples(),

@@ -55,9 +55,10 @@ pub fn chunk_samples(campaign: &Campaign, c: u64) -> std::ops::Range<u64> {
 }
 
 /// The outputs derived from a campaign's chunks.
-pub const DERIVED_OUTPUTS: [&str; 9] = [
+pub const DERIVED_OUTPUTS: [&str; 10] = [
     "samples.parquet",
     "summary.parquet",
+    "sensitivity.parquet",
     "envelopes.parquet",
     "traces.parquet",
     "worst.parquet",

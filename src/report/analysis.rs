@@ -47,23 +47,44 @@ pub const SENSITIVITY_RESPONSES: [Response; 7] = [
 /// report of a huge campaign stays light; distributions, rates and running estimates use all.
 pub const ANALYSIS_SAMPLE_CAP: usize = 20_000;
 
-/// Empirical CDF of a controller's completed values of a metric, thinned to at most `points`.
+/// Empirical CDF of values, thinned to at most `points`: F(x) is the share of all values <= x,
+/// so +inf values (diverged runs counted as worst) leave the curve below 1, at the share that
+/// completed.
 pub fn ecdf(values: impl Iterator<Item = f64>, points: usize) -> Vec<(f64, f64)> {
-    let mut v: Vec<f64> = values.filter(|x| x.is_finite()).collect();
+    let mut v: Vec<f64> = values.filter(|x| !x.is_nan()).collect();
     v.sort_by(f64::total_cmp);
     let n = v.len();
-    if n == 0 {
+    let finite = v.iter().take_while(|x| x.is_finite()).count();
+    if finite == 0 {
         return Vec::new();
     }
-    let step = (n / points.max(1)).max(1);
-    let mut out: Vec<(f64, f64)> = (0..n)
+    let step = (finite / points.max(1)).max(1);
+    let mut out: Vec<(f64, f64)> = (0..finite)
         .step_by(step)
         .map(|i| (v[i], (i + 1) as f64 / n as f64))
         .collect();
-    if out.last().map(|p| p.1) != Some(1.0) {
-        out.push((v[n - 1], 1.0));
+    let top = finite as f64 / n as f64;
+    if out.last().map(|p| p.1) != Some(top) {
+        out.push((v[finite - 1], top));
     }
     out
+}
+
+/// An axis range that keeps the bulk of the values readable: the range of the finite values, or,
+/// where a few outliers would squash the rest into a corner, the 1st to 99th percentile with a
+/// margin (what lies beyond is drawn on the edge).
+pub fn robust_range(values: impl Iterator<Item = f64>) -> Option<(f64, f64)> {
+    let mut v: Vec<f64> = values.filter(|x| x.is_finite()).collect();
+    if v.is_empty() {
+        return None;
+    }
+    v.sort_by(f64::total_cmp);
+    let (min, max) = (v[0], v[v.len() - 1]);
+    let (p1, p99) = (stats::quantile_sorted(&v, 0.01), stats::quantile_sorted(&v, 0.99));
+    let bulk = (p99 - p1).max(1e-12 * p99.abs().max(1.0));
+    let lo = if p1 - min > 0.25 * bulk { p1 - 0.1 * bulk } else { min };
+    let hi = if max - p99 > 0.25 * bulk { p99 + 0.1 * bulk } else { max };
+    Some((lo, hi))
 }
 
 /// Partial rank correlation coefficients of each parameter with a response, with the p-value of
@@ -137,7 +158,26 @@ pub struct Sensitivity {
     pub n: usize,
 }
 
-/// PRCCs of every varying parameter on every sensitivity metric, per controller.
+/// Fewest residual degrees of freedom (n - 1 - k) a partial rank correlation is computed with.
+pub const MIN_PRCC_DF: usize = 20;
+
+/// Divergences (and completions) needed before the report attributes divergence to
+/// parameters: a rank correlation with a handful of events says little, whatever its p-value.
+pub const MIN_ATTRIBUTED_EVENTS: usize = 10;
+
+/// Whether `diverged` of `flown` runs are enough, on both sides, to attribute divergence.
+pub fn divergence_attributable(diverged: usize, flown: usize) -> bool {
+    diverged.min(flown - diverged) >= MIN_ATTRIBUTED_EVENTS
+}
+
+/// Runs needed for the PRCCs of `k` parameters.
+pub fn prcc_min_runs(k: usize) -> usize {
+    k + 1 + MIN_PRCC_DF
+}
+
+/// PRCCs of every varying parameter on every sensitivity response, per controller: divergence
+/// over flown runs, each metric over completed runs; NaN where there are fewer than
+/// [`prcc_min_runs`] of them.
 pub fn sensitivity(table: &SampleTable) -> Vec<Sensitivity> {
     let mut out = Vec::new();
     for (c, name) in table.controllers.iter().enumerate() {
@@ -161,7 +201,13 @@ pub fn sensitivity(table: &SampleTable) -> Vec<Sensitivity> {
                 .iter()
                 .map(|(_, v)| rows.iter().map(|&i| v[i]).collect())
                 .collect();
-            for ((pname, _), (r, p)) in table.parameters.iter().zip(prcc(&params, &response)) {
+            // Too few runs for the degrees of freedom: no coefficient, and the report says why.
+            let results = if rows.len() >= prcc_min_runs(params.len()) {
+                prcc(&params, &response)
+            } else {
+                vec![(f64::NAN, f64::NAN); params.len()]
+            };
+            for ((pname, _), (r, p)) in table.parameters.iter().zip(results) {
                 out.push(Sensitivity {
                     controller: name.clone(),
                     response: response_kind,
@@ -186,20 +232,29 @@ pub fn drivers<'a>(sens: &'a [Sensitivity], controller: &str, response: Response
     v
 }
 
-/// The two parameters of the failure map: the strongest drivers of divergence over all
-/// controllers, or of the final-window error when nothing diverged.
+/// The two parameters of the failure map: the strongest drivers of divergence over the
+/// controllers with enough divergences to attribute, or of the final-window error when none has.
 pub fn failure_map_parameters(sens: &[Sensitivity], table: &SampleTable) -> Option<(String, String)> {
-    let any_divergence = table.outcome.contains(&Outcome::Diverged);
-    let response = if any_divergence {
-        Response::Diverged
-    } else {
-        Response::Metric(Metric::FinalWindowErrorMax)
+    let attributable: Vec<&str> = (0..table.controllers.len())
+        .filter(|&c| {
+            let diverged = table.rows(c).filter(|&i| table.outcome[i] == Outcome::Diverged).count();
+            divergence_attributable(diverged, table.flown_rows(c).count())
+        })
+        .map(|c| table.controllers[c].as_str())
+        .collect();
+    let by_divergence = !attributable.is_empty();
+    let counts = |s: &Sensitivity| {
+        if by_divergence {
+            s.response == Response::Diverged && attributable.contains(&s.controller.as_str())
+        } else {
+            s.response == Response::Metric(Metric::FinalWindowErrorMax)
+        }
     };
     let mut best: Vec<(String, f64)> = Vec::new();
     for (p, _) in &table.parameters {
         let m = sens
             .iter()
-            .filter(|s| &s.parameter == p && s.response == response && s.prcc.is_finite())
+            .filter(|s| &s.parameter == p && counts(s) && s.prcc.is_finite())
             .map(|s| s.prcc.abs())
             .fold(0.0, f64::max);
         best.push((p.clone(), m));
@@ -236,9 +291,9 @@ pub fn divergence_by_bin(table: &SampleTable, c: usize, param: &[f64], bins: usi
         .collect()
 }
 
-/// Running estimates over the first n samples (checkpoints spread over 1..N): divergence rate with
-/// its Clopper-Pearson interval, and the p95 of a metric over completed runs with its
-/// order-statistic interval.
+/// Running estimates over the first n samples (checkpoints spread over 1..N): the divergence
+/// rate with its Clopper-Pearson interval, and the p95 of a metric over every flown run (a
+/// diverged run counting as worst, +inf) with its order-statistic interval.
 pub struct Convergence {
     pub divergence: Vec<(f64, f64, f64, f64)>,
     pub p95: Vec<(f64, f64, f64, f64)>,
@@ -246,7 +301,6 @@ pub struct Convergence {
 
 pub fn convergence(table: &SampleTable, c: usize, metric: Metric, checkpoints: usize) -> Convergence {
     let rows = table.row_by_sample(c);
-    let values = table.metric(metric);
     let n = table.n_samples;
     let mut marks: Vec<usize> = (1..=checkpoints)
         .map(|i| ((i as f64 / checkpoints as f64) * n as f64).round() as usize)
@@ -272,12 +326,7 @@ pub fn convergence(table: &SampleTable, c: usize, metric: Metric, checkpoints: u
             let (lo, hi) = stats::clopper_pearson(k, flown, conf);
             divergence.push((m as f64, k as f64 / flown as f64, lo, hi));
         }
-        let mut v: Vec<f64> = prefix
-            .iter()
-            .filter(|&&i| table.outcome[i] == Outcome::Completed)
-            .map(|&i| values[i])
-            .filter(|x| x.is_finite())
-            .collect();
+        let mut v: Vec<f64> = prefix.iter().filter_map(|&i| table.value_or_worst(metric, i)).collect();
         v.sort_by(f64::total_cmp);
         if !v.is_empty() {
             let (lo, hi) = stats::quantile_interval(&v, 0.95, conf);

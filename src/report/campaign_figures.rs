@@ -13,6 +13,7 @@ use super::plot::{self, Band, BarPanel, BoxPanel, ErrorBars, LinePanel, LineStyl
 use crate::model::parameters;
 use crate::results::files::OutputError;
 use crate::results::format::sig3;
+use crate::results::summary::Scope;
 use crate::results::table::Outcome;
 use crate::simulation::metrics::Metric;
 
@@ -93,31 +94,30 @@ pub fn campaign_figures(dir: &Path, data: &ReportData) -> Result<Vec<Figure>, Ou
     Ok(figs)
 }
 
-/// ECDFs of the RMSE channels over completed runs.
+/// ECDFs of the RMSE channels over every flown run: a diverged run counts as worse than any
+/// completed one, so a curve stops at the share that completed.
 fn rmse_ecdf(plots: &Path, data: &ReportData) -> Result<Figure, OutputError> {
     let t = &data.table;
     let mut panels = Vec::new();
     for (metric, label, unit) in Metric::RMSE {
-        let values = t.metric(metric);
         let mut series = Vec::new();
+        let mut all = Vec::new();
         for (c, cname) in t.controllers.iter().enumerate() {
-            let mut v: Vec<f64> = t
-                .rows(c)
-                .filter(|&i| t.outcome[i] == Outcome::Completed)
-                .map(|i| values[i])
-                .filter(|x| x.is_finite())
-                .collect();
-            v.sort_by(f64::total_cmp);
+            let v: Vec<f64> = t.rows(c).filter_map(|i| t.value_or_worst(metric, i)).collect();
+            all.extend(v.iter().copied());
+            let diverged = v.iter().filter(|x| x.is_infinite()).count();
             // The legend quotes the summary (all samples); the curve may be capped.
             let (p50, p95) = match data.quantiles(cname, metric) {
                 Some(q) => (q[2], q[4]),
-                None => (
-                    crate::stats::quantile_sorted(&v, 0.5),
-                    crate::stats::quantile_sorted(&v, 0.95),
-                ),
+                None => (f64::NAN, f64::NAN),
             };
             series.push(Series {
-                label: format!("{cname}: p50 {}, p95 {}", sig3(p50), sig3(p95)),
+                label: format!(
+                    "{cname}: p50 {}, p95 {}; {diverged} of {} diverged",
+                    quantile_label(p50),
+                    quantile_label(p95),
+                    v.len()
+                ),
                 color: plot::color(c),
                 style: LineStyle::Solid,
                 width: 2,
@@ -125,10 +125,11 @@ fn rmse_ecdf(plots: &Path, data: &ReportData) -> Result<Figure, OutputError> {
             });
         }
         panels.push(LinePanel {
-            title: format!("RMSE of {label} (completed runs)"),
+            title: format!("RMSE of {label}, every flown run"),
             x_label: format!("RMSE {label} ({unit})"),
-            y_label: "fraction of samples ≤ x".into(),
+            y_label: "share of runs ≤ x".into(),
             series,
+            x_range: analysis::robust_range(all.into_iter()).map(|(lo, hi)| plot::padded(lo, hi)),
             y_range: Some((0.0, 1.02)),
             legend_lower_right: true,
             ..Default::default()
@@ -144,8 +145,27 @@ fn rmse_ecdf(plots: &Path, data: &ReportData) -> Result<Figure, OutputError> {
     Ok(Figure::new(
         &path,
         "Distribution of the RMSE",
-        "Empirical CDFs over completed runs; the legend gives the median and 95th percentile.",
+        "Empirical CDFs over every flown run; a diverged run counts as worse than any completed one, so a curve levels off at the share of runs that completed. The legend gives the median and 95th percentile on the same terms (∞ where they fall on diverged runs). The axis ends at the 99th percentile when a few outliers would squash the rest.",
     ))
+}
+
+/// A quantile for a legend: `∞` where diverged runs put it.
+fn quantile_label(v: f64) -> String {
+    if v == f64::INFINITY { "∞".into() } else { sig3(v) }
+}
+
+/// Points of a scatter.
+type Points = Vec<(f64, f64)>;
+
+/// Points inside a range, and those beyond it moved onto its edge.
+fn split_at_edges(points: Points, x: (f64, f64), y: (f64, f64)) -> (Points, Points) {
+    let inside = |p: &(f64, f64)| p.0 >= x.0 && p.0 <= x.1 && p.1 >= y.0 && p.1 <= y.1;
+    let (inside_pts, beyond): (Vec<_>, Vec<_>) = points.into_iter().partition(inside);
+    let moved = beyond
+        .into_iter()
+        .map(|p| (p.0.clamp(x.0, x.1), p.1.clamp(y.0, y.1)))
+        .collect();
+    (inside_pts, moved)
 }
 
 /// Controller `c` against the baseline, sample by sample, per RMSE channel.
@@ -169,29 +189,35 @@ fn paired_scatter(plots: &Path, data: &ReportData, c: usize) -> Result<Figure, O
                 _ => {}
             }
         }
-        // One range for both axes, covering every value drawn (diverged ones sit on an edge).
-        let all = || {
-            both.iter()
-                .flat_map(|p| [p.0, p.1])
-                .chain(ctrl_div.iter().copied())
-                .chain(base_div.iter().copied())
-                .filter(|v| v.is_finite())
-        };
-        let lo = all().fold(f64::INFINITY, f64::min);
-        let hi = all().fold(f64::NEG_INFINITY, f64::max);
-        let (lo, hi) = if lo.is_finite() {
-            plot::padded(lo, hi)
+        // One range for both axes, from the samples both completed and robust to their outliers
+        // (drawn on an edge); a run that diverged sits on the top or right edge.
+        let range = if both.is_empty() {
+            analysis::robust_range(ctrl_div.iter().chain(&base_div).copied())
         } else {
-            (0.0, 1.0)
+            analysis::robust_range(both.iter().flat_map(|p| [p.0, p.1]))
         };
+        let (lo, hi) = range.map(|(lo, hi)| plot::padded(lo, hi)).unwrap_or((0.0, 1.0));
+        let ctrl_div: Vec<f64> = ctrl_div.into_iter().map(|b| b.clamp(lo, hi)).collect();
+        let base_div: Vec<f64> = base_div.into_iter().map(|x| x.clamp(lo, hi)).collect();
         let better = both.iter().filter(|p| p.1 < p.0).count();
+        let n_both = both.len();
+        let (both, beyond) = split_at_edges(both, (lo, hi), (lo, hi));
         let mut points = vec![PointSet {
-            label: format!("both completed: {cname} lower in {better} of {}", both.len()),
+            label: format!("both completed: {cname} lower in {better} of {n_both}"),
             color: plot::color(c),
             marker: Marker::Dot,
             size: 3,
             points: both,
         }];
+        if !beyond.is_empty() {
+            points.push(PointSet {
+                label: format!("both completed, beyond the axis ({}), on the edge", beyond.len()),
+                color: plot::color(c),
+                marker: Marker::Triangle,
+                size: 4,
+                points: beyond,
+            });
+        }
         if !ctrl_div.is_empty() {
             points.push(PointSet {
                 label: format!("{cname} diverged ({}), at the top", ctrl_div.len()),
@@ -245,8 +271,14 @@ fn metrics_boxplot(plots: &Path, data: &ReportData) -> Result<Figure, OutputErro
             .iter()
             .enumerate()
             .map(|(c, cname)| {
+                let diverged = data
+                    .summary
+                    .distribution(cname, m, Scope::DivergedAsWorst)
+                    .filter(|d| d.diverged > 0 && d.n > 0)
+                    .map(|d| format!(" ({:.0}% div.)", 100.0 * d.diverged_share()))
+                    .unwrap_or_default();
                 (
-                    cname.clone(),
+                    format!("{cname}{diverged}"),
                     plot::color(c),
                     data.quantiles(cname, m).unwrap_or([f64::NAN; 5]),
                 )
@@ -274,7 +306,7 @@ fn metrics_boxplot(plots: &Path, data: &ReportData) -> Result<Figure, OutputErro
     Ok(Figure::new(
         &path,
         "Metrics by controller",
-        "Boxes span p25-p75 with the median; whiskers p5 and p95; over completed runs.",
+        "Boxes span p25-p75 with the median; whiskers p5 and p95; over every flown run, a diverged run counting as worse than any completed one: a box or whisker that reaches the diverged runs goes to the top edge (red triangle), and the label gives the share that diverged.",
     ))
 }
 
@@ -288,31 +320,50 @@ fn parameters_vs_rmse(
 ) -> Result<Figure, OutputError> {
     let t = &data.table;
     let v = t.metric(metric);
+    let completed = |c: usize| t.rows(c).filter(|&i| t.outcome[i] == Outcome::Completed).take(3000);
+    let y_range = analysis::robust_range((0..t.controllers.len()).flat_map(|c| completed(c).map(|i| v[i])))
+        .map(|(lo, hi)| plot::padded(lo, hi));
     let panels: Vec<LinePanel> = t
         .parameters
         .iter()
-        .map(|(pname, pv)| LinePanel {
-            title: format!("RMSE {label} vs {}", parameter_label(pname)),
-            x_label: parameter_label(pname),
-            y_label: format!("RMSE {label} ({unit})"),
-            points: t
-                .controllers
-                .iter()
-                .enumerate()
-                .map(|(c, cname)| PointSet {
-                    label: cname.clone(),
+        .map(|(pname, pv)| {
+            let mut points = Vec::new();
+            for (c, cname) in t.controllers.iter().enumerate() {
+                let pts: Vec<(f64, f64)> = completed(c).map(|i| (pv[i], v[i])).collect();
+                let diverged = t.rows(c).filter(|&i| t.outcome[i] == Outcome::Diverged).count();
+                let (inside, beyond) = match y_range {
+                    Some(y) => split_at_edges(pts, (f64::NEG_INFINITY, f64::INFINITY), y),
+                    None => (pts, Vec::new()),
+                };
+                points.push(PointSet {
+                    label: if diverged > 0 {
+                        format!("{cname} (completed; {diverged} diverged not shown)")
+                    } else {
+                        cname.clone()
+                    },
                     color: plot::color(c),
                     marker: Marker::Dot,
                     size: 2,
-                    points: t
-                        .rows(c)
-                        .filter(|&i| t.outcome[i] == Outcome::Completed)
-                        .take(3000)
-                        .map(|i| (pv[i], v[i]))
-                        .collect(),
-                })
-                .collect(),
-            ..Default::default()
+                    points: inside,
+                });
+                if !beyond.is_empty() {
+                    points.push(PointSet {
+                        label: format!("{cname}: beyond the axis ({}), on the edge", beyond.len()),
+                        color: plot::color(c),
+                        marker: Marker::Triangle,
+                        size: 3,
+                        points: beyond,
+                    });
+                }
+            }
+            LinePanel {
+                title: format!("RMSE {label} vs {}", parameter_label(pname)),
+                x_label: parameter_label(pname),
+                y_label: format!("RMSE {label} ({unit})"),
+                points,
+                y_range,
+                ..Default::default()
+            }
         })
         .collect();
     let path = plots.join(format!("parameters_vs_{}.png", metric.column()));
@@ -328,7 +379,7 @@ fn parameters_vs_rmse(
     Ok(Figure::new(
         &path,
         &format!("Parameters against RMSE {label}"),
-        "Each point is a completed run (at most 3000 per controller).",
+        "Each point is a completed run (at most 3000 per controller); where runs diverged, the divergence figure below shows them. Values beyond the 99th percentile are drawn on the edge.",
     ))
 }
 
@@ -373,53 +424,90 @@ fn parameters_vs_divergence(plots: &Path, data: &ReportData) -> Result<Figure, O
     ))
 }
 
-/// Controller `c`'s partial rank correlations of every parameter on every response.
+/// Controller `c`'s partial rank correlations of every parameter on every response, as signed
+/// horizontal bars; a response with too few runs for the degrees of freedom says so in its place.
 fn sensitivity(plots: &Path, data: &ReportData, c: usize) -> Result<Figure, OutputError> {
     let t = &data.table;
     let cname = &t.controllers[c];
+    let k = t.parameters.len();
+    let flown = t.flown_rows(c).count();
+    let diverged = t.rows(c).filter(|&i| t.outcome[i] == Outcome::Diverged).count();
     let panels: Vec<BarPanel> = SENSITIVITY_RESPONSES
         .iter()
-        .filter(|r| {
-            data.sensitivity
+        .map(|r| {
+            let rows: Vec<&analysis::Sensitivity> = data
+                .sensitivity
                 .iter()
-                .any(|s| s.controller == *cname && s.response == **r && s.prcc.is_finite())
-        })
-        .map(|r| BarPanel {
-            title: format!("PRCC on {}", r.name()),
-            y_label: "|PRCC|".into(),
-            bars: t
-                .parameters
-                .iter()
-                .map(|(p, _)| {
-                    let s = data
-                        .sensitivity
-                        .iter()
-                        .find(|s| s.controller == *cname && s.response == *r && &s.parameter == p);
-                    let prcc = s.map(|s| s.prcc).unwrap_or(f64::NAN);
-                    let color = if prcc < 0.0 {
-                        RGBColor(31, 119, 180)
-                    } else {
-                        RGBColor(214, 39, 40)
-                    };
-                    (short_parameter(p), prcc.abs(), color)
-                })
-                .collect(),
+                .filter(|s| s.controller == *cname && s.response == *r)
+                .collect();
+            let n = rows.first().map(|s| s.n).unwrap_or(0);
+            let over = match r {
+                analysis::Response::Diverged => "flown runs",
+                analysis::Response::Metric(_) => "completed runs",
+            };
+            let title = format!("PRCC on {} ({n} {over})", r.name());
+            if *r == analysis::Response::Diverged && !analysis::divergence_attributable(diverged, flown) {
+                return BarPanel {
+                    title,
+                    note: Some(format!(
+                        "{diverged} of {flown} diverged: too few divergences or completions to attribute (at least {} of each)",
+                        analysis::MIN_ATTRIBUTED_EVENTS
+                    )),
+                    ..Default::default()
+                };
+            }
+            if rows.iter().all(|s| s.prcc.is_nan()) {
+                let needed = analysis::prcc_min_runs(k);
+                let note = if n < needed {
+                    format!("{n} {over}: too few for {k} parameters (at least {needed})")
+                } else {
+                    format!("no variation in {}", r.name())
+                };
+                return BarPanel {
+                    title,
+                    note: Some(note),
+                    ..Default::default()
+                };
+            }
+            BarPanel {
+                title,
+                y_label: "partial rank correlation".into(),
+                bars: rows
+                    .iter()
+                    .map(|s| {
+                        let color = if s.prcc < 0.0 {
+                            RGBColor(31, 119, 180)
+                        } else {
+                            RGBColor(214, 39, 40)
+                        };
+                        (short_parameter(&s.parameter), s.prcc, color)
+                    })
+                    .collect(),
+                note: None,
+            }
         })
         .collect();
     let path = plots.join(format!("sensitivity_{}.png", file_safe(cname)));
-    plot::bar_grid(
+    plot::hbar_grid(
         &path,
         &format!(
-            "{}: {cname}, partial rank correlation (red positive, blue negative)",
+            "{}: {cname}, partial rank correlation (red increases, blue decreases)",
             data.campaign.name()
         ),
         &panels,
         2,
+        // Room beyond +-1 for the value labels.
+        (-1.25, 1.25),
     )?;
     Ok(Figure::new(
         &path,
         &format!("Sensitivity: {cname}"),
-        "Absolute partial rank correlation coefficient of each sampled parameter on each metric; red bars increase the metric, blue decrease it.",
+        &format!(
+            "Partial rank correlation coefficient of each sampled parameter on divergence (over flown runs) and on each metric (over completed runs); red bars increase it, blue decrease it. Computed only with at least {} degrees of freedom left, and for divergence only with at least {} divergences and {} completions.",
+            analysis::MIN_PRCC_DF,
+            analysis::MIN_ATTRIBUTED_EVENTS,
+            analysis::MIN_ATTRIBUTED_EVENTS
+        ),
     ))
 }
 
@@ -484,9 +572,11 @@ fn failure_map(plots: &Path, data: &ReportData) -> Result<Option<Figure>, Output
         &path,
         "Failure map",
         &format!(
-            "Outcome of each sample over {} and {}, the parameters with the largest rank correlation with divergence.",
+            "Outcome of each sample over {} and {}, the parameters with the largest rank correlation with divergence (with the final-window error when no controller has {} divergences and {} completions to rank by).",
             parameter_label(&px),
-            parameter_label(&py)
+            parameter_label(&py),
+            analysis::MIN_ATTRIBUTED_EVENTS,
+            analysis::MIN_ATTRIBUTED_EVENTS
         ),
     )))
 }
@@ -503,34 +593,58 @@ fn envelope(plots: &Path, data: &ReportData, c: usize) -> Result<Figure, OutputE
         ("Yaw angle ψ", "ψ (deg)"),
     ];
     let bands = analysis::envelope_bands(&env.envelopes[c], &env.times, &env.commands);
+    let flying: Vec<(f64, f64)> = (0..env.times.len())
+        .filter(|&t| env.times[t].is_finite())
+        .map(|t| (env.times[t], env.envelopes[c].total(t) as f64))
+        .collect();
+    let (first, last) = (
+        flying.first().map(|p| p.1).unwrap_or(0.0),
+        flying.last().map(|p| p.1).unwrap_or(0.0),
+    );
+    let over = format!("of the runs still flying ({first:.0} at the start, {last:.0} at the end)");
+    // Bands describe the runs still flying: once fewer than half are, they would show the few
+    // survivors as if they were the campaign, so only a dashed median continues.
+    let majority = |t: f64| {
+        flying
+            .iter()
+            .find(|p| p.0 >= t - 1e-9)
+            .is_some_and(|p| p.1 >= 0.5 * first)
+    };
     let worst = data.worst_trace(cname);
-    let panels: Vec<LinePanel> = channels
+    let mut panels: Vec<LinePanel> = channels
         .iter()
         .enumerate()
         .map(|(k, (title, unit))| {
-            let b = &bands[k];
-            let mut series = vec![
-                Series {
-                    label: "median".into(),
+            let (b, few): (Vec<_>, Vec<_>) = bands[k].iter().partition(|(t, _)| majority(*t));
+            let mut series = vec![Series {
+                label: "median".into(),
+                color: plot::color(c),
+                style: LineStyle::Solid,
+                width: 2,
+                points: b.iter().map(|(t, q)| (*t, q[2])).collect(),
+            }];
+            if !few.is_empty() {
+                series.push(Series {
+                    label: "median of fewer than half, still flying".into(),
                     color: plot::color(c),
-                    style: LineStyle::Solid,
-                    width: 2,
-                    points: b.iter().map(|(t, q)| (*t, q[2])).collect(),
-                },
-                Series {
-                    label: "command".into(),
-                    color: plotters::style::BLACK,
                     style: LineStyle::Dashed,
-                    width: 2,
-                    points: env
-                        .times
-                        .iter()
-                        .zip(&env.commands)
-                        .filter(|(t, _)| t.is_finite())
-                        .map(|(t, y)| (*t, y[k]))
-                        .collect(),
-                },
-            ];
+                    width: 1,
+                    points: few.iter().map(|(t, q)| (*t, q[2])).collect(),
+                });
+            }
+            series.extend([Series {
+                label: "command".into(),
+                color: plotters::style::BLACK,
+                style: LineStyle::Dashed,
+                width: 2,
+                points: env
+                    .times
+                    .iter()
+                    .zip(&env.commands)
+                    .filter(|(t, _)| t.is_finite())
+                    .map(|(t, y)| (*t, y[k]))
+                    .collect(),
+            }]);
             if let Some((sample, rows)) = &worst {
                 series.push(Series {
                     label: format!("worst sample ({sample})"),
@@ -547,7 +661,7 @@ fn envelope(plots: &Path, data: &ReportData, c: usize) -> Result<Figure, OutputE
                 series,
                 bands: vec![
                     Band {
-                        label: "p5-p95".into(),
+                        label: format!("p5-p95 {over}"),
                         color: plot::color(c),
                         opacity: 0.18,
                         points: b.iter().map(|(t, q)| (*t, q[0], q[4])).collect(),
@@ -563,6 +677,20 @@ fn envelope(plots: &Path, data: &ReportData, c: usize) -> Result<Figure, OutputE
             }
         })
         .collect();
+    panels.push(LinePanel {
+        title: "Runs still flying".into(),
+        x_label: "time (s)".into(),
+        y_label: "runs".into(),
+        series: vec![Series {
+            label: format!("{cname}: {first:.0} → {last:.0}"),
+            color: plot::color(c),
+            style: LineStyle::Solid,
+            width: 2,
+            points: flying,
+        }],
+        y_range: Some((0.0, first.max(1.0) * 1.05)),
+        ..Default::default()
+    });
     let path = plots.join(format!("envelope_{}.png", file_safe(cname)));
     plot::line_grid(
         &path,
@@ -573,14 +701,16 @@ fn envelope(plots: &Path, data: &ReportData, c: usize) -> Result<Figure, OutputE
     Ok(Figure::new(
         &path,
         &format!("Envelopes: {cname}"),
-        "Percentile bands of altitude and Euler angles across samples (computed on a 0.1 s grid while the campaign ran), the command, and the worst sample's trajectory. A diverged run leaves the bands at its divergence time: later bands describe the runs still flying.",
+        "Percentile bands of altitude and Euler angles across samples (computed on a 0.1 s grid while the campaign ran), the command, and the worst sample's trajectory. A diverged run leaves the bands at its divergence time, so the bands describe only the runs still flying: the last panel counts them, and once fewer than half still fly the bands stop and a dashed median of the survivors continues.",
     ))
 }
 
 /// Running estimates of the divergence rate and the p95 of the RMSE of z, with 95% bands.
 fn convergence(plots: &Path, data: &ReportData) -> Result<Figure, OutputError> {
-    let (s_div, b_div) = running(data, &|c| data.convergence[c].divergence.clone());
-    let (s_p95, b_p95) = running(data, &|c| data.convergence[c].p95.clone());
+    let (s_div, b_div) = running(data, &|c| data.convergence[c].divergence.clone(), 0.0);
+    // An RMSE is never negative; the running p95 is +inf while diverged runs reach it (drawn at
+    // the top of the axis).
+    let (s_p95, b_p95) = running(data, &|c| data.convergence[c].p95.clone(), 0.0);
     let panels = vec![
         LinePanel {
             title: "Divergence rate".into(),
@@ -609,36 +739,49 @@ fn convergence(plots: &Path, data: &ReportData) -> Result<Figure, OutputError> {
     Ok(Figure::new(
         &path,
         "Convergence",
-        "Estimates over the first n samples with 95% intervals (Clopper-Pearson for the rate, order statistics for the percentile): when the bands have settled the campaign was big enough.",
+        "Estimates over the first n samples with 95% intervals (Clopper-Pearson for the rate; order statistics for the percentile, over every flown run with a diverged run counting as worst, drawn at the top where that makes it infinite): when the bands have settled the campaign was big enough.",
     ))
 }
 
-/// Per controller, a running estimate (n, estimate, low, high) as a line and its band.
-fn running(data: &ReportData, pick: &dyn Fn(usize) -> Vec<(f64, f64, f64, f64)>) -> (Vec<Series>, Vec<Band>) {
+/// Per controller, a running estimate (n, estimate, low, high) as a line and its band, inside the
+/// statistic's domain: a bound the sample cannot give (±inf) is drawn at the domain's edge
+/// (`floor`) or at the top of the finite values.
+fn running(
+    data: &ReportData,
+    pick: &dyn Fn(usize) -> Vec<(f64, f64, f64, f64)>,
+    floor: f64,
+) -> (Vec<Series>, Vec<Band>) {
+    let all: Vec<Vec<(f64, f64, f64, f64)>> = (0..data.table.controllers.len()).map(pick).collect();
+    // A bound too high to exist, or an estimate on diverged runs (+inf), is drawn at the top of
+    // the finite values of every controller.
+    let top = all
+        .iter()
+        .flatten()
+        .flat_map(|p| [p.1, p.2, p.3])
+        .filter(|v| v.is_finite())
+        .fold(floor, f64::max);
     let mut series = Vec::new();
     let mut bands = Vec::new();
-    for (c, cname) in data.table.controllers.iter().enumerate() {
-        let pts = pick(c);
+    for (c, (cname, pts)) in data.table.controllers.iter().zip(&all).enumerate() {
+        let at_top = pts.last().is_some_and(|p| p.1 == f64::INFINITY);
         series.push(Series {
-            label: cname.clone(),
+            label: if at_top {
+                format!("{cname} (∞ at the top: on diverged runs)")
+            } else {
+                cname.clone()
+            },
             color: plot::color(c),
             style: LineStyle::Solid,
             width: 2,
-            points: pts.iter().map(|p| (p.0, p.1)).collect(),
+            points: pts.iter().map(|p| (p.0, p.1.min(top))).collect(),
         });
-        // An order statistic too high to exist is drawn at the top of the axis.
-        let top = pts
-            .iter()
-            .flat_map(|p| [p.1, p.2, p.3])
-            .filter(|v| v.is_finite())
-            .fold(f64::NEG_INFINITY, f64::max);
         bands.push(Band {
             label: format!("{cname} 95%"),
             color: plot::color(c),
             opacity: 0.22,
             points: pts
                 .iter()
-                .map(|p| (p.0, p.2.max(-top.abs() * 10.0), if p.3.is_finite() { p.3 } else { top }))
+                .map(|p| (p.0, p.2.max(floor).min(top), p.3.min(top)))
                 .collect(),
         });
     }

@@ -183,6 +183,7 @@ fn rmse_bars(dir: &Path, title: &str, run: &Run) -> Result<PathBuf, OutputError>
             title: format!("RMSE of {channel}"),
             y_label: format!("RMSE ({unit})"),
             bars,
+            note: None,
         });
     }
     let path = dir.join("fig_rmse.png");

@@ -13,6 +13,8 @@ use super::data::ReportData;
 use crate::results::files::{OutputError, write_bytes_atomic};
 use crate::results::format;
 use crate::results::summary::{RateEvent, RateRow, Scope};
+use crate::results::table::Outcome;
+use crate::results::verdict::{ControllerVerdict, format_p, verdicts};
 use crate::simulation::metrics::Metric;
 
 const TEMPLATE: &str = include_str!("templates/report.html");
@@ -23,15 +25,23 @@ struct SummaryRow {
     runs: String,
     divergence: String,
     bounded: String,
+    /// RMSE p50 / p95 per channel, diverged runs as worst.
     rmse: Vec<String>,
     saturation: String,
+    /// Completed runs, and the RMSE p50 / p95 over them only.
+    completed: String,
+    /// Diverged runs the completed-only quantiles leave out.
+    left_out: String,
+    rmse_completed: Vec<String>,
 }
 
 #[derive(Serialize)]
 struct PairedRow {
     controller: String,
     metric: String,
+    completed_only: bool,
     n: String,
+    diverged: String,
     better: String,
     median: String,
 }
@@ -82,6 +92,15 @@ fn num(v: f64) -> String {
     format::finite(v)
 }
 
+/// A quantile: `∞` where diverged runs put it.
+fn quantile(v: Option<f64>) -> String {
+    match v {
+        Some(f64::INFINITY) => "∞".into(),
+        Some(v) => num(v),
+        None => "–".into(),
+    }
+}
+
 fn pct(est: f64, lo: f64, hi: f64) -> String {
     if est.is_finite() {
         format!("{:.1}% [{:.1}, {:.1}]", 100.0 * est, 100.0 * lo, 100.0 * hi)
@@ -91,7 +110,8 @@ fn pct(est: f64, lo: f64, hi: f64) -> String {
 }
 
 fn rate_pct(r: Option<&RateRow>) -> String {
-    r.map(|r| pct(r.estimate, r.ci_low, r.ci_high)).unwrap_or_default()
+    r.map(|r| format!("{} ({})", r.successes, pct(r.estimate, r.ci_low, r.ci_high)))
+        .unwrap_or_default()
 }
 
 /// Renders and writes `index.html`.
@@ -102,10 +122,19 @@ pub fn write_report(dir: &Path, data: &ReportData, figures: &[Figure]) -> Result
     Ok(path)
 }
 
-/// Per controller: runs, rates and the RMSE quantiles.
+/// Per controller: runs, rates and the RMSE quantiles in both scopes.
 fn summary_rows(data: &ReportData) -> Vec<SummaryRow> {
     let s = &data.summary;
-    let nan = |v: Option<f64>| v.unwrap_or(f64::NAN);
+    let quantiles = |c: &str, scope: Scope| -> Vec<String> {
+        Metric::RMSE
+            .iter()
+            .map(|(m, _, _)| {
+                s.distribution(c, *m, scope)
+                    .map(|d| format!("{} / {}", quantile(d.stats.p50), quantile(d.stats.p95)))
+                    .unwrap_or_default()
+            })
+            .collect()
+    };
     data.campaign
         .controller_names()
         .iter()
@@ -116,24 +145,34 @@ fn summary_rows(data: &ReportData) -> Vec<SummaryRow> {
                 runs: d.map(|r| r.n.to_string()).unwrap_or_default(),
                 divergence: rate_pct(d),
                 bounded: rate_pct(s.rate(c, RateEvent::Bounded)),
-                rmse: Metric::RMSE
-                    .iter()
-                    .map(|(m, _, _)| {
-                        s.distribution(c, *m, Scope::DivergedAsWorst)
-                            .map(|d| format!("{} / {}", num(nan(d.stats.p50)), num(nan(d.stats.p95))))
-                            .unwrap_or_default()
-                    })
-                    .collect(),
+                rmse: quantiles(c, Scope::DivergedAsWorst),
                 saturation: s
                     .distribution(c, Metric::SaturationFraction, Scope::DivergedAsWorst)
-                    .map(|d| format!("{:.1}%", 100.0 * nan(d.stats.p50)))
+                    .and_then(|d| d.stats.p50)
+                    .map(|v| {
+                        if v.is_finite() {
+                            format!("{:.1}%", 100.0 * v)
+                        } else {
+                            "∞".into()
+                        }
+                    })
                     .unwrap_or_default(),
+                completed: s
+                    .distribution(c, Metric::RmseZ, Scope::CompletedOnly)
+                    .map(|d| d.n.to_string())
+                    .unwrap_or_default(),
+                left_out: s
+                    .distribution(c, Metric::RmseZ, Scope::CompletedOnly)
+                    .map(|d| d.diverged.to_string())
+                    .unwrap_or_default(),
+                rmse_completed: quantiles(c, Scope::CompletedOnly),
             }
         })
         .collect()
 }
 
-/// Per controller but the baseline: paired comparisons of every metric, and McNemar on divergence.
+/// Per controller but the baseline: paired comparisons of every metric in both scopes, and
+/// McNemar on divergence.
 fn paired_rows(data: &ReportData) -> (Vec<PairedRow>, Vec<McNemarRow>) {
     let s = &data.summary;
     let nan = |v: Option<f64>| v.unwrap_or(f64::NAN);
@@ -145,50 +184,59 @@ fn paired_rows(data: &ReportData) -> (Vec<PairedRow>, Vec<McNemarRow>) {
         .iter()
         .filter(|c| c.as_str() != data.campaign.baseline())
     {
-        for m in Metric::ALL.into_iter().filter(|m| *m != Metric::FlownS) {
-            if let Some(p) = s.paired(c, m, Scope::DivergedAsWorst).filter(|p| p.n > 0) {
-                paired.push(PairedRow {
-                    controller: c.clone(),
-                    metric: m.column().into(),
-                    n: p.n.to_string(),
-                    better: pct(nan(p.fraction_better), p.ci_low, p.ci_high),
-                    median: format!(
-                        "{} [{}, {}]",
-                        num(nan(p.median)),
-                        num(nan(p.median_ci[0])),
-                        num(nan(p.median_ci[1]))
-                    ),
-                });
+        for scope in Scope::ALL {
+            for m in Metric::ALL.into_iter().filter(|m| *m != Metric::FlownS) {
+                if let Some(p) = s.paired(c, m, scope).filter(|p| p.n > 0) {
+                    paired.push(PairedRow {
+                        controller: c.clone(),
+                        metric: m.column().into(),
+                        completed_only: scope == Scope::CompletedOnly,
+                        n: p.n.to_string(),
+                        diverged: p.diverged.to_string(),
+                        better: pct(nan(p.fraction_better), p.ci_low, p.ci_high),
+                        median: format!(
+                            "{} [{}, {}]",
+                            format::bound(nan(p.median)),
+                            format::bound(nan(p.median_ci[0])),
+                            format::bound(nan(p.median_ci[1]))
+                        ),
+                    });
+                }
             }
         }
         if let Some(m) = s.mcnemar(c) {
             mcnemar.push(McNemarRow {
                 controller: c.clone(),
                 only_base: m.only_baseline.to_string(),
-                only_ctrl: (m.discordant - m.only_baseline).to_string(),
-                p: format!("{:.3}", m.p_value),
+                only_ctrl: m.only_controller().to_string(),
+                p: format_p(m.p_value),
             });
         }
     }
     (paired, mcnemar)
 }
 
-/// The sensitivity results worth reading (|PRCC| >= 0.1), by controller and response.
+/// The sensitivity results worth reading (|PRCC| >= 0.1; on divergence only where there are
+/// enough divergences to attribute), by controller and response.
 fn sensitivity_rows(data: &ReportData) -> Vec<SensitivityRow> {
+    let t = &data.table;
+    let attributable = |controller: &str| {
+        t.controllers.iter().position(|c| c == controller).is_some_and(|c| {
+            let diverged = t.rows(c).filter(|&i| t.outcome[i] == Outcome::Diverged).count();
+            analysis::divergence_attributable(diverged, t.flown_rows(c).count())
+        })
+    };
     let mut rows: Vec<SensitivityRow> = data
         .sensitivity
         .iter()
         .filter(|x| x.prcc.is_finite() && x.prcc.abs() >= 0.1)
+        .filter(|x| x.response != Response::Diverged || attributable(&x.controller))
         .map(|x| SensitivityRow {
             controller: x.controller.clone(),
             metric: x.response.name().into(),
             parameter: parameter_label(&x.parameter),
             prcc: format!("{:+.3}", x.prcc),
-            p: if x.p_value < 1e-4 {
-                "< 1e-4".into()
-            } else {
-                format!("{:.4}", x.p_value)
-            },
+            p: format_p(x.p_value),
             n: x.n,
         })
         .collect();
@@ -196,25 +244,41 @@ fn sensitivity_rows(data: &ReportData) -> Vec<SensitivityRow> {
     rows
 }
 
-/// Per controller, the parameters that drive divergence, in a sentence.
+/// Per controller, in a sentence, what drives its divergence: nothing when it never diverged,
+/// no attribution from a handful of events.
 fn drivers(data: &ReportData) -> Vec<Driver> {
+    let t = &data.table;
     data.campaign
         .controller_names()
         .iter()
-        .filter_map(|c| {
-            let d = analysis::drivers(&data.sensitivity, c, Response::Diverged);
-            if d.is_empty() {
-                return None;
+        .enumerate()
+        .map(|(c, name)| {
+            let flown = t.flown_rows(c).count();
+            let diverged = t.rows(c).filter(|&i| t.outcome[i] == Outcome::Diverged).count();
+            let d = analysis::drivers(&data.sensitivity, name, Response::Diverged);
+            let text = if diverged == 0 {
+                format!("never diverged in {flown} runs.")
+            } else if !analysis::divergence_attributable(diverged, flown) {
+                format!(
+                    "diverged in {diverged} of {flown} runs: too few divergences or completions to attribute to a parameter (at least {} of each).",
+                    analysis::MIN_ATTRIBUTED_EVENTS
+                )
+            } else if d.is_empty() {
+                format!(
+                    "diverged in {diverged} of {flown} runs; no sampled parameter has a significant rank correlation with it (|PRCC| ≥ 0.1, p < 0.01)."
+                )
+            } else {
+                let list: Vec<String> = d
+                    .iter()
+                    .take(3)
+                    .map(|s| format!("{} (PRCC {:+.2})", parameter_label(&s.parameter), s.prcc))
+                    .collect();
+                format!("diverged in {diverged} of {flown} runs, driven by {}.", list.join(", "))
+            };
+            Driver {
+                controller: name.clone(),
+                text,
             }
-            let list: Vec<String> = d
-                .iter()
-                .take(3)
-                .map(|s| format!("{} (PRCC {:+.2})", parameter_label(&s.parameter), s.prcc))
-                .collect();
-            Some(Driver {
-                controller: c.clone(),
-                text: format!("divergence is driven by {}", list.join(", ")),
-            })
         })
         .collect()
 }
@@ -283,6 +347,7 @@ pub fn render(data: &ReportData, figures: &[Figure]) -> Result<String, String> {
         paired_rows: Vec<PairedRow>,
         mcnemar_rows: Vec<McNemarRow>,
         checks: Option<&'a crate::checks::CheckReport>,
+        verdicts: Vec<ControllerVerdict>,
         drivers: Vec<Driver>,
         analysis_cap: usize,
         sensitivity_rows: Vec<SensitivityRow>,
@@ -307,6 +372,7 @@ pub fn render(data: &ReportData, figures: &[Figure]) -> Result<String, String> {
         paired_rows,
         mcnemar_rows,
         checks: data.checks.as_ref(),
+        verdicts: verdicts(&data.summary, names, data.campaign.baseline()),
         drivers: drivers(data),
         analysis_cap: analysis::ANALYSIS_SAMPLE_CAP,
         sensitivity_rows: sensitivity_rows(data),

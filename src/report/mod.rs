@@ -23,10 +23,12 @@ use data::ReportData;
 /// checks when they were judged; returns the files written.
 pub fn build_campaign_report(dir: &Path, checks: Option<&CheckReport>) -> Result<Vec<PathBuf>, OutputError> {
     let data = ReportData::load(dir, checks)?;
+    let sensitivity = write_sensitivity(dir, &data)?;
     let figures = campaign_figures::campaign_figures(dir, &data)?;
     let list = serde_json::to_string_pretty(&figures).map_err(|e| OutputError::format(dir, e.to_string()))?;
     crate::results::files::write_bytes_atomic(&dir.join("plots").join("figures.json"), list.as_bytes())?;
     let mut files: Vec<PathBuf> = figures.iter().map(|f| dir.join(&f.file)).collect();
+    files.push(sensitivity);
     files.push(html::write_report(dir, &data, &figures)?);
     Ok(files)
 }
@@ -39,4 +41,31 @@ pub fn rebuild_html(dir: &Path, checks: Option<&CheckReport>) -> Result<PathBuf,
         serde_json::from_str(&list).map_err(|e| OutputError::format(&list_path, e.to_string()))?;
     let data = ReportData::load(dir, checks)?;
     html::write_report(dir, &data, &figures)
+}
+
+/// `sensitivity.parquet`: the numbers behind the sensitivity figures, one row per controller,
+/// response and parameter (PRCC and p null where too few runs allow none).
+fn write_sensitivity(dir: &Path, data: &ReportData) -> Result<PathBuf, OutputError> {
+    use polars::prelude::*;
+    let s = &data.sensitivity;
+    let cell = |v: f64| Some(v).filter(|v| !v.is_nan());
+    let path = dir.join("sensitivity.parquet");
+    let mut df = DataFrame::new_infer_height(vec![
+        Column::new(
+            "controller".into(),
+            s.iter().map(|x| x.controller.as_str()).collect::<Vec<_>>(),
+        ),
+        Column::new("metric".into(), s.iter().map(|x| x.response.name()).collect::<Vec<_>>()),
+        Column::new(
+            "parameter".into(),
+            s.iter().map(|x| x.parameter.as_str()).collect::<Vec<_>>(),
+        ),
+        Column::new("prcc".into(), s.iter().map(|x| cell(x.prcc)).collect::<Vec<_>>()),
+        Column::new("p_value".into(), s.iter().map(|x| cell(x.p_value)).collect::<Vec<_>>()),
+        Column::new("n".into(), s.iter().map(|x| x.n as u64).collect::<Vec<_>>()),
+    ])
+    .map_err(|e| OutputError::polars(&path, e))?;
+    let metadata = data.manifest.provenance.key_values();
+    crate::results::parquet::write(&path, &mut df, &metadata)?;
+    Ok(path)
 }

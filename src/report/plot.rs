@@ -72,6 +72,8 @@ pub struct Band {
 pub enum Marker {
     Dot,
     Cross,
+    /// A point beyond the axis, drawn on its edge.
+    Triangle,
 }
 
 /// Scattered points.
@@ -117,17 +119,20 @@ pub struct LinePanel {
 pub struct BoxPanel {
     pub title: String,
     pub y_label: String,
-    /// (label, colour, [whisker low, q1, median, q3, whisker high]); NaN stats are skipped.
+    /// (label, colour, [whisker low, q1, median, q3, whisker high]); a box with a NaN is skipped,
+    /// +inf (diverged runs counted as worst) reaches the top edge with an arrow.
     pub boxes: Vec<(String, RGBColor, [f64; 5])>,
 }
 
 /// One panel of labelled bars.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, Default)]
 pub struct BarPanel {
     pub title: String,
     pub y_label: String,
     /// (category label, value, colour); NaN values are drawn as "n/a".
     pub bars: Vec<(String, f64, RGBColor)>,
+    /// Said in the panel instead of bars when there are none (why there is nothing to show).
+    pub note: Option<String>,
 }
 
 /// Figure size in pixels for a grid of `rows` x `cols` panels.
@@ -135,36 +140,55 @@ fn figure_size(rows: usize, cols: usize) -> (u32, u32) {
     (cols as u32 * 800, rows as u32 * 460 + 70)
 }
 
-fn tmp_path(path: &Path) -> std::path::PathBuf {
-    let name = path.file_name().and_then(|n| n.to_str()).unwrap_or("plot.png");
-    path.with_file_name(format!(".{name}.{}.tmp.png", std::process::id()))
-}
-
-/// Draws into a temporary PNG next to `path` and renames it into place (atomic like every output).
+/// Draws into memory and writes an 8-bit palette PNG atomically (like every output).
 fn draw_png(
     path: &Path,
     size: (u32, u32),
     draw: impl FnOnce(&DrawingArea<BitMapBackend<'_>, plotters::coord::Shift>) -> Result<(), String>,
 ) -> Result<(), OutputError> {
     register_fonts();
-    if let Some(dir) = path.parent() {
-        std::fs::create_dir_all(dir).map_err(|e| OutputError::io(dir, e))?;
-    }
-    let tmp = tmp_path(path);
-    let result = {
-        let root = BitMapBackend::new(&tmp, size).into_drawing_area();
+    let mut rgb = vec![0u8; size.0 as usize * size.1 as usize * 3];
+    {
+        let root = BitMapBackend::with_buffer(&mut rgb, size).into_drawing_area();
         root.fill(&WHITE)
             .map_err(|e| e.to_string())
             .and_then(|_| draw(&root))
             .and_then(|_| root.present().map_err(|e| e.to_string()))
-    };
-    match result {
-        Ok(()) => std::fs::rename(&tmp, path).map_err(|e| OutputError::io(path, e)),
-        Err(message) => {
-            let _ = std::fs::remove_file(&tmp);
-            Err(OutputError::format(path, message))
-        }
+            .map_err(|message| OutputError::format(path, message))?;
     }
+    let bytes = palette_png(&rgb, size).map_err(|e| OutputError::format(path, e.to_string()))?;
+    crate::results::files::write_bytes_atomic(path, &bytes)
+}
+
+/// An RGB image as an 8-bit palette PNG: colours reduced to 256 by NeuQuant (a plot has a few
+/// colours and their anti-aliased blends, which a palette keeps legible at a quarter the size).
+fn palette_png(rgb: &[u8], (w, h): (u32, u32)) -> Result<Vec<u8>, png::EncodingError> {
+    let rgba: Vec<u8> = rgb.chunks_exact(3).flat_map(|p| [p[0], p[1], p[2], 255]).collect();
+    let quant = color_quant::NeuQuant::new(10, 256, &rgba);
+    let palette: Vec<u8> = quant.color_map_rgb();
+    // Most pixels share a few colours (background, grid, lines): look each colour up once.
+    let mut cache: std::collections::HashMap<[u8; 3], u8> = std::collections::HashMap::new();
+    let indices: Vec<u8> = rgb
+        .chunks_exact(3)
+        .map(|p| {
+            let key = [p[0], p[1], p[2]];
+            *cache
+                .entry(key)
+                .or_insert_with(|| quant.index_of(&[p[0], p[1], p[2], 255]) as u8)
+        })
+        .collect();
+    let mut out = Vec::new();
+    {
+        let mut encoder = png::Encoder::new(&mut out, w, h);
+        encoder.set_color(png::ColorType::Indexed);
+        encoder.set_depth(png::BitDepth::Eight);
+        encoder.set_palette(palette);
+        encoder.set_compression(png::Compression::Best);
+        encoder.set_filter(png::FilterType::NoFilter);
+        let mut writer = encoder.write_header()?;
+        writer.write_image_data(&indices)?;
+    }
+    Ok(out)
 }
 
 fn finite_range(values: impl Iterator<Item = f64>) -> Option<(f64, f64)> {
@@ -383,12 +407,19 @@ fn draw_point_sets(chart: &mut Chart<'_, '_>, sets: &[PointSet]) -> Result<(), S
                     .label(&p.label)
                     .legend(move |(x, y)| Cross::new((x + 12, y), 6, cross));
             }
+            Marker::Triangle => {
+                chart
+                    .draw_series(pts.map(|q| TriangleMarker::new(q, size + 2, color.filled())))
+                    .map_err(|e| e.to_string())?
+                    .label(&p.label)
+                    .legend(move |(x, y)| TriangleMarker::new((x + 12, y), 6, color.filled()));
+            }
         }
     }
     Ok(())
 }
 
-fn draw_series(chart: &mut Chart<'_, '_>, series: &[Series]) -> Result<(), String> {
+fn draw_series<'a>(chart: &mut Chart<'a, 'a>, series: &[Series]) -> Result<(), String> {
     for s in series {
         let style = ShapeStyle {
             color: s.color.to_rgba(),
@@ -414,15 +445,20 @@ fn draw_series(chart: &mut Chart<'_, '_>, series: &[Series]) -> Result<(), Strin
                 .draw_series(DashedLineSeries::new(pts, 8, 5, style))
                 .map_err(|e| e.to_string())?,
         };
+        // The legend sample shows the dash, so a dashed series is not mistaken for its solid twin.
+        let (gap_start, gap_end) = match s.style {
+            LineStyle::Solid => (12, 12),
+            LineStyle::Dashed => (9, 15),
+        };
         anno.label(&s.label).legend(move |(x, y)| {
-            PathElement::new(
-                vec![(x, y), (x + 24, y)],
-                ShapeStyle {
-                    color: legend_color.to_rgba(),
-                    filled: false,
-                    stroke_width: legend_width.max(2),
-                },
-            )
+            let legend_style = ShapeStyle {
+                color: legend_color.to_rgba(),
+                filled: false,
+                stroke_width: legend_width.max(2),
+            };
+            EmptyElement::at((x, y))
+                + PathElement::new(vec![(0, 0), (gap_start, 0)], legend_style)
+                + PathElement::new(vec![(gap_end, 0), (24, 0)], legend_style)
         });
     }
     Ok(())
@@ -487,7 +523,12 @@ fn draw_box_panel(
 ) -> Result<(), String> {
     let n = panel.boxes.len().max(1);
     let (lo, hi) = finite_range(panel.boxes.iter().flat_map(|b| b.2)).unwrap_or((0.0, 1.0));
-    let (y0, y1) = padded(lo, hi);
+    let (y0, mut y1) = padded(lo, hi);
+    let reaches_infinity = panel.boxes.iter().any(|b| b.2.contains(&f64::INFINITY));
+    if reaches_infinity {
+        // Room above the finite values for what diverged runs put at +inf.
+        y1 += 0.12 * (y1 - y0);
+    }
     let mut chart = ChartBuilder::on(area)
         .margin(14)
         .caption(&panel.title, ("sans-serif", 22))
@@ -517,9 +558,10 @@ fn draw_box_panel(
         .draw()
         .map_err(|e| e.to_string())?;
     for (i, (_, color, q)) in panel.boxes.iter().enumerate() {
-        if q.iter().any(|v| !v.is_finite()) {
+        if q.iter().any(|v| v.is_nan()) {
             continue;
         }
+        let q = q.map(|v| v.min(y1));
         let (x0, x1, xm) = (i as f64 + 0.25, i as f64 + 0.75, i as f64 + 0.5);
         let line = ShapeStyle {
             color: color.to_rgba(),
@@ -546,9 +588,18 @@ fn draw_box_panel(
                 .draw_series(std::iter::once(PathElement::new(seg, line)))
                 .map_err(|e| e.to_string())?;
         }
+        if q[4] >= y1 {
+            // Beyond the axis: diverged runs counted as +inf.
+            chart
+                .draw_series(std::iter::once(TriangleMarker::new((xm, y1), 8, DIVERGED_RED.filled())))
+                .map_err(|e| e.to_string())?;
+        }
     }
     Ok(())
 }
+
+/// The colour of what diverged.
+pub const DIVERGED_RED: RGBColor = RGBColor(214, 39, 40);
 
 /// A figure of bar panels (one bar per category, value printed above it).
 pub fn bar_grid(path: &Path, title: &str, panels: &[BarPanel], cols: usize) -> Result<(), OutputError> {
@@ -631,6 +682,146 @@ fn draw_bar_panel(
                     )),
             )))
             .map_err(|e| e.to_string())?;
+    }
+    Ok(())
+}
+
+/// A figure of horizontal bar panels: one bar per category from 0 to its signed value on a fixed
+/// x range, the categories down the y axis so long labels never overlap.
+pub fn hbar_grid(
+    path: &Path,
+    title: &str,
+    panels: &[BarPanel],
+    cols: usize,
+    x_range: (f64, f64),
+) -> Result<(), OutputError> {
+    let cols = cols.max(1);
+    let rows = panels.len().div_ceil(cols);
+    draw_png(path, figure_size(rows, cols), |root| {
+        let (top, body) = root.split_vertically(60);
+        top.titled(title, ("sans-serif", 30).into_font().style(FontStyle::Bold))
+            .map_err(|e| e.to_string())?;
+        for (panel, area) in panels.iter().zip(body.split_evenly((rows, cols)).iter()) {
+            draw_hbar_panel(area, panel, x_range)?;
+        }
+        Ok(())
+    })
+}
+
+/// A panel that says why it has nothing to draw.
+fn draw_note(
+    area: &DrawingArea<BitMapBackend<'_>, plotters::coord::Shift>,
+    title: &str,
+    note: &str,
+) -> Result<(), String> {
+    let (w, h) = area.dim_in_pixel();
+    area.draw(&Text::new(
+        title.to_string(),
+        (w as i32 / 2, 24),
+        ("sans-serif", 24)
+            .into_font()
+            .color(&BLACK)
+            .pos(plotters::style::text_anchor::Pos::new(
+                plotters::style::text_anchor::HPos::Center,
+                plotters::style::text_anchor::VPos::Center,
+            )),
+    ))
+    .map_err(|e| e.to_string())?;
+    area.draw(&Text::new(
+        note.to_string(),
+        (w as i32 / 2, h as i32 / 2),
+        ("sans-serif", 19)
+            .into_font()
+            .color(&RGBColor(90, 90, 90))
+            .pos(plotters::style::text_anchor::Pos::new(
+                plotters::style::text_anchor::HPos::Center,
+                plotters::style::text_anchor::VPos::Center,
+            )),
+    ))
+    .map_err(|e| e.to_string())
+}
+
+fn draw_hbar_panel(
+    area: &DrawingArea<BitMapBackend<'_>, plotters::coord::Shift>,
+    panel: &BarPanel,
+    (x0, x1): (f64, f64),
+) -> Result<(), String> {
+    if panel.bars.is_empty() {
+        return draw_note(area, &panel.title, panel.note.as_deref().unwrap_or("nothing to show"));
+    }
+    let n = panel.bars.len();
+    let longest = panel.bars.iter().map(|b| b.0.chars().count()).max().unwrap_or(4);
+    let mut chart = ChartBuilder::on(area)
+        .margin(14)
+        .caption(&panel.title, ("sans-serif", 24))
+        .x_label_area_size(44)
+        .y_label_area_size((longest as u32 * 10 + 20).clamp(60, 260))
+        .build_cartesian_2d(x0..x1, 0f64..n as f64)
+        .map_err(|e| e.to_string())?;
+    // Categories from the top down.
+    let labels: Vec<String> = panel.bars.iter().rev().map(|b| b.0.clone()).collect();
+    chart
+        .configure_mesh()
+        .disable_y_mesh()
+        .y_labels(n * 2 + 1)
+        .y_label_formatter(&|v| {
+            let i = v.floor() as usize;
+            if (v - v.floor() - 0.5).abs() < 0.26 && i < labels.len() {
+                labels[i].clone()
+            } else {
+                String::new()
+            }
+        })
+        .x_desc(&panel.y_label)
+        .x_label_formatter(&|v| tick_label(*v, x1 - x0))
+        .axis_desc_style(("sans-serif", 20))
+        .label_style(("sans-serif", 16))
+        .light_line_style(RGBColor(235, 235, 235))
+        .draw()
+        .map_err(|e| e.to_string())?;
+    chart
+        .draw_series(std::iter::once(PathElement::new(
+            vec![(0.0, 0.0), (0.0, n as f64)],
+            BLACK.stroke_width(1),
+        )))
+        .map_err(|e| e.to_string())?;
+    for (i, (_, v, c)) in panel.bars.iter().rev().enumerate() {
+        let (y0, y1) = (i as f64 + 0.2, i as f64 + 0.8);
+        let text_anchor = |h| {
+            ("sans-serif", 16)
+                .into_font()
+                .color(&BLACK)
+                .pos(plotters::style::text_anchor::Pos::new(
+                    h,
+                    plotters::style::text_anchor::VPos::Center,
+                ))
+        };
+        if v.is_finite() {
+            let v = v.clamp(x0, x1);
+            chart
+                .draw_series(std::iter::once(Rectangle::new([(0.0, y0), (v, y1)], c.filled())))
+                .map_err(|e| e.to_string())?;
+            let (x, h) = if v < 0.0 {
+                (v - 0.02 * (x1 - x0), plotters::style::text_anchor::HPos::Right)
+            } else {
+                (v + 0.02 * (x1 - x0), plotters::style::text_anchor::HPos::Left)
+            };
+            chart
+                .draw_series(std::iter::once(Text::new(
+                    format!("{v:+.2}"),
+                    (x, i as f64 + 0.5),
+                    text_anchor(h),
+                )))
+                .map_err(|e| e.to_string())?;
+        } else {
+            chart
+                .draw_series(std::iter::once(Text::new(
+                    "n/a".to_string(),
+                    (0.02 * (x1 - x0), i as f64 + 0.5),
+                    text_anchor(plotters::style::text_anchor::HPos::Left),
+                )))
+                .map_err(|e| e.to_string())?;
+        }
     }
     Ok(())
 }

@@ -4,6 +4,7 @@
 use comfy_table::{Table, presets};
 
 use crate::results::summary::{RateEvent, RateRow, Scope, Summary};
+use crate::results::verdict::verdicts;
 use crate::runner::traced::Flight;
 use crate::simulation::metrics::{Metric, Outcome};
 
@@ -24,8 +25,9 @@ fn table(style: TableStyle) -> Table {
 }
 
 /// The campaign summary: per controller, divergence and bounded rates with intervals and the
-/// median and p95 of the RMSEs.
-pub fn summary_table(summary: &Summary, controllers: &[String]) -> String {
+/// median and p95 of the RMSEs, a diverged run counting as worse than any completed one, and the
+/// verdict of each controller against the baseline below.
+pub fn summary_table(summary: &Summary, controllers: &[String], baseline: &str) -> String {
     let mut t = table(TableStyle::Terminal);
     t.set_header(vec![
         "controller",
@@ -40,7 +42,8 @@ pub fn summary_table(summary: &Summary, controllers: &[String]) -> String {
     let pct = |r: Option<&RateRow>| {
         r.map(|r| {
             format!(
-                "{:.1}% [{:.1}, {:.1}]",
+                "{} ({:.1}% [{:.1}, {:.1}])",
+                r.successes,
                 100.0 * r.estimate,
                 100.0 * r.ci_low,
                 100.0 * r.ci_high
@@ -48,13 +51,13 @@ pub fn summary_table(summary: &Summary, controllers: &[String]) -> String {
         })
         .unwrap_or_default()
     };
-    let nan = |v: Option<f64>| v.unwrap_or(f64::NAN);
+    let value = |v: Option<f64>| v.map(quantile_text).unwrap_or_else(|| "–".into());
     for c in controllers {
         let d = summary.rate(c, RateEvent::Divergence);
         let q = |m: Metric| {
             summary
                 .distribution(c, m, Scope::DivergedAsWorst)
-                .map(|d| format!("{:.3} / {:.3}", nan(d.stats.p50), nan(d.stats.p95)))
+                .map(|d| format!("{} / {}", value(d.stats.p50), value(d.stats.p95)))
                 .unwrap_or_default()
         };
         let mut row = vec![
@@ -66,7 +69,25 @@ pub fn summary_table(summary: &Summary, controllers: &[String]) -> String {
         row.extend(Metric::RMSE.iter().map(|(m, _, _)| q(*m)));
         t.add_row(row);
     }
-    t.to_string()
+    let mut out = t.to_string();
+    out.push_str("\nRMSE quantiles over every flown run: a diverged run counts as worse than any completed one (∞).");
+    for v in verdicts(summary, controllers, baseline) {
+        out.push_str(&format!("\n\n{}", v.headline));
+        for c in &v.channels {
+            out.push_str(&format!("\n  {}.", c.sentence));
+        }
+        out.push_str(&format!("\n  {}.", v.divergence.sentence));
+    }
+    out
+}
+
+/// A quantile for a table: three decimals, `∞` where diverged runs put it.
+fn quantile_text(v: f64) -> String {
+    if v == f64::INFINITY {
+        "∞".into()
+    } else {
+        format!("{v:.3}")
+    }
 }
 
 /// Renders the per-controller metrics as a table (terminal or Markdown).

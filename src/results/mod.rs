@@ -15,3 +15,4 @@ pub mod provenance;
 pub mod samples;
 pub mod summary;
 pub mod table;
+pub mod verdict;

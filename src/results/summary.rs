@@ -3,7 +3,8 @@
 //! [`Scope`]s: `diverged_as_worst` (the default everywhere: a run that diverged counts as worse
 //! than any completed run, +inf for an error, so a controller cannot look better by diverging) and
 //! `completed_only` (conditional on completion, labelled as such wherever it is shown). Every row
-//! says what it is over: `n`, and `diverged`, how many of those runs diverged.
+//! says what it is over: `n`, and `diverged`, how many of the controller's flown runs diverged,
+//! the same number in both scopes (counted in `n` as worst, or left out of it).
 //!
 //! - `distribution`: per controller, metric and scope: n, diverged, mean, std, min, p5, p25, p50,
 //!   p75, p90, p95, p99, max (type-7 quantiles; mean +inf and std null once a run counts as +inf);
@@ -227,7 +228,8 @@ pub struct DistributionRow {
     pub scope: Scope,
     /// Runs the statistics are over.
     pub n: u64,
-    /// Of those, runs that diverged (0 for `completed_only`).
+    /// Flown runs (where the metric applies) that diverged: counted in `n` for
+    /// `diverged_as_worst`, left out of it for `completed_only`.
     pub diverged: u64,
     pub stats: Stats,
 }
@@ -264,7 +266,8 @@ pub struct PairedRow {
     pub scope: Scope,
     /// Samples both flew (`diverged_as_worst`) or both completed (`completed_only`).
     pub n: u64,
-    /// Of those, samples where the controller diverged.
+    /// Samples both flew where the controller diverged: in `n` for `diverged_as_worst`, left
+    /// out of it for `completed_only`.
     pub diverged: u64,
     /// Samples where the controller's value is lower.
     pub better: u64,
@@ -611,7 +614,7 @@ impl Frame {
 
 /// Computes the summary of a samples file; `controllers` in campaign order, `baseline` among them.
 pub fn summarize(path: &Path, controllers: &[String], baseline: &str) -> Result<Summary, OutputError> {
-    let idx = SampleTable::read(path, controllers, usize::MAX / 8, &[], &[])?;
+    let mut idx = SampleTable::read(path, controllers, usize::MAX / 8, &[], &[])?;
     let base = controllers
         .iter()
         .position(|c| c == baseline)
@@ -622,9 +625,10 @@ pub fn summarize(path: &Path, controllers: &[String], baseline: &str) -> Result<
     for metric in Metric::ALL {
         let perr = |e: PolarsError| OutputError::polars(path, e);
         let values = columns::f64s(&columns::read(path, &[metric.column()], None)?, metric.column()).map_err(perr)?;
+        idx.metrics = vec![(metric, values)];
         for scope in Scope::ALL {
-            distributions(&idx, metric, scope, &values, &mut summary);
-            paired(&idx, base, metric, scope, &values, &mut summary);
+            distributions(&idx, metric, scope, &mut summary);
+            paired(&idx, base, metric, scope, &mut summary);
         }
     }
     Ok(summary)
@@ -685,27 +689,25 @@ fn rates(idx: &SampleTable, base: usize, summary: &mut Summary) {
     }
 }
 
-/// The value of a row for a statistic in `scope`: a completed run's value, a diverged run's
-/// worst value ([`Metric::worst_if_diverged`]) when diverged runs count; None where the metric
-/// does not apply (NaN) or the run does not count.
-fn scoped_value(idx: &SampleTable, metric: Metric, scope: Scope, values: &[f64], i: usize) -> Option<f64> {
-    match (idx.outcome[i], scope) {
-        (Outcome::Completed, _) => Some(values[i]).filter(|v| !v.is_nan()),
-        (Outcome::Diverged, Scope::DivergedAsWorst) => Some(metric.worst_if_diverged(values[i])),
-        _ => None,
+/// The value of a row for a statistic in `scope`: with diverged runs as worst
+/// ([`SampleTable::value_or_worst`]), or completed runs only.
+fn scoped_value(idx: &SampleTable, metric: Metric, scope: Scope, i: usize) -> Option<f64> {
+    match scope {
+        Scope::DivergedAsWorst => idx.value_or_worst(metric, i),
+        Scope::CompletedOnly => idx.completed_value(metric, i),
     }
 }
 
 /// Per controller: the distribution of a metric in a scope.
-fn distributions(idx: &SampleTable, metric: Metric, scope: Scope, values: &[f64], summary: &mut Summary) {
+fn distributions(idx: &SampleTable, metric: Metric, scope: Scope, summary: &mut Summary) {
     for (c, name) in idx.controllers.iter().enumerate() {
         let rows: Vec<usize> = idx
             .rows(c)
-            .filter(|&i| scoped_value(idx, metric, scope, values, i).is_some())
+            .filter(|&i| scoped_value(idx, metric, scope, i).is_some())
             .collect();
         let mut v: Vec<f64> = rows
             .iter()
-            .filter_map(|&i| scoped_value(idx, metric, scope, values, i))
+            .filter_map(|&i| scoped_value(idx, metric, scope, i))
             .collect();
         v.sort_by(f64::total_cmp);
         summary.rows.push(SummaryRow::Distribution(DistributionRow {
@@ -713,34 +715,43 @@ fn distributions(idx: &SampleTable, metric: Metric, scope: Scope, values: &[f64]
             metric,
             scope,
             n: v.len() as u64,
-            diverged: rows.iter().filter(|&&i| idx.outcome[i] == Outcome::Diverged).count() as u64,
+            // The same in both scopes: in completed_only, the runs left out.
+            diverged: idx
+                .rows(c)
+                .filter(|&i| idx.outcome[i] == Outcome::Diverged && idx.value_or_worst(metric, i).is_some())
+                .count() as u64,
             stats: Stats::of_sorted(&v),
         }));
     }
 }
 
 /// Per controller but the baseline: paired differences of a metric in a scope. With diverged runs
-/// as worst, a sample both diverged on is a tie (difference 0).
-fn paired(idx: &SampleTable, base: usize, metric: Metric, scope: Scope, values: &[f64], summary: &mut Summary) {
-    // Values of controller c by sample, and whether it diverged there.
-    let by_sample = |c: usize| {
+/// as worst, a sample both diverged on is a tie (difference 0). `diverged` counts the samples
+/// both flew where the controller diverged, in either scope (left out of `completed_only`).
+fn paired(idx: &SampleTable, base: usize, metric: Metric, scope: Scope, summary: &mut Summary) {
+    // Values of controller c by sample in a scope, and whether it diverged there.
+    let by_sample = |c: usize, scope: Scope| {
         let mut v = vec![None; idx.n_samples];
         for i in idx.rows(c) {
-            if let Some(x) = scoped_value(idx, metric, scope, values, i) {
+            if let Some(x) = scoped_value(idx, metric, scope, i) {
                 v[idx.sample[i] as usize] = Some((x, idx.outcome[i] == Outcome::Diverged));
             }
         }
         v
     };
-    let b = by_sample(base);
+    let b = by_sample(base, scope);
+    let b_flown = by_sample(base, Scope::DivergedAsWorst);
     for (c, name) in idx.controllers.iter().enumerate().filter(|(c, _)| *c != base) {
-        let mut diverged = 0u64;
-        let mut diffs: Vec<f64> = by_sample(c)
+        let diverged = by_sample(c, Scope::DivergedAsWorst)
+            .iter()
+            .zip(&b_flown)
+            .filter(|(x, b)| b.is_some() && x.is_some_and(|(_, x_div)| x_div))
+            .count() as u64;
+        let mut diffs: Vec<f64> = by_sample(c, scope)
             .iter()
             .zip(&b)
             .filter_map(|(x, b)| {
                 let ((x, x_div), (b, b_div)) = ((*x)?, (*b)?);
-                diverged += x_div as u64;
                 Some(if x_div && b_div { 0.0 } else { x - b }).filter(|d| !d.is_nan())
             })
             .collect();

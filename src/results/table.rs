@@ -56,6 +56,8 @@ pub struct SampleTable {
     pub outcome: Vec<Outcome>,
     pub divergence_time: Vec<f64>,
     pub bounded: Vec<bool>,
+    /// Whether the row's sample has a motor fault (post-fault metrics exist only then).
+    pub fault: Vec<bool>,
     /// Metric columns read.
     pub metrics: Vec<(Metric, Vec<f64>)>,
     /// Parameter columns that vary across samples, by column name.
@@ -72,9 +74,24 @@ impl SampleTable {
         parameter_columns: &[&str],
     ) -> Result<Self, OutputError> {
         let perr = |e: PolarsError| OutputError::polars(path, e);
-        let mut cols = vec!["sample", "controller", "outcome", "divergence_time_s", "bounded"];
-        cols.extend(metrics.iter().map(|m| m.column()));
-        cols.extend(parameter_columns);
+        let mut cols = vec![
+            "sample",
+            "controller",
+            "outcome",
+            "divergence_time_s",
+            "bounded",
+            "fault_time_s",
+        ];
+        for c in metrics
+            .iter()
+            .map(|m| m.column())
+            .chain(parameter_columns.iter().copied())
+        {
+            // A column can be both (fault_time_s is a sampled parameter); ask for it once.
+            if !cols.contains(&c) {
+                cols.push(c);
+            }
+        }
         let df = columns::read(path, &cols, Some(cap.saturating_mul(controllers.len())))?;
         let sample: Vec<u32> = columns::u64s(&df, "sample", 0)
             .map_err(perr)?
@@ -89,6 +106,11 @@ impl SampleTable {
             .collect();
         let bounded = columns::bools(&df, "bounded").map_err(perr)?;
         let divergence_time = columns::f64s(&df, "divergence_time_s").map_err(perr)?;
+        let fault = columns::opt_f64s(&df, "fault_time_s")
+            .map_err(perr)?
+            .into_iter()
+            .map(|t| t.is_some())
+            .collect();
         let metrics = metrics
             .iter()
             .map(|m| Ok((*m, columns::f64s(&df, m.column())?)))
@@ -111,6 +133,7 @@ impl SampleTable {
             outcome,
             divergence_time,
             bounded,
+            fault,
             metrics,
             parameters,
         })
@@ -124,6 +147,25 @@ impl SampleTable {
             .find(|(n, _)| *n == m)
             .unwrap_or_else(|| panic!("metric {m} was not read"))
             .1
+    }
+
+    /// Row `i`'s value of `metric` when a diverged run counts as worse than any completed one: a
+    /// completed run's value, a diverged run's [`Metric::worst_if_diverged`] where the metric
+    /// applies to its sample; None where it does not apply or nothing was flown.
+    pub fn value_or_worst(&self, metric: Metric, i: usize) -> Option<f64> {
+        let v = self.metric(metric)[i];
+        match self.outcome[i] {
+            Outcome::Completed => Some(v).filter(|v| !v.is_nan()),
+            Outcome::Diverged if metric.needs_fault() && !self.fault[i] => None,
+            Outcome::Diverged => Some(metric.worst_if_diverged(v)),
+            Outcome::Invalid => None,
+        }
+    }
+
+    /// Row `i`'s value of `metric` when the run completed (and the metric applies).
+    pub fn completed_value(&self, metric: Metric, i: usize) -> Option<f64> {
+        let v = self.metric(metric)[i];
+        (self.outcome[i] == Outcome::Completed && !v.is_nan()).then_some(v)
     }
 
     /// Index of a controller by name.

@@ -192,6 +192,14 @@ impl Metric {
         m.values()[self as usize]
     }
 
+    /// Whether the metric exists only after a fault (so a sample without one has no value).
+    pub fn needs_fault(self) -> bool {
+        matches!(
+            self,
+            Metric::RmsePostFaultZ | Metric::RmsePostFaultPhi | Metric::RmsePostFaultTheta | Metric::RmsePostFaultPsi
+        )
+    }
+
     /// The value a diverged run counts with when diverged runs count as worse than any completed
     /// run: +inf for every error, effort and adaptation metric (more is worse); for `flown_s`,
     /// where less is worse, the time it flew (0 when a panic left none).

@@ -1,8 +1,10 @@
 //! JUnit XML: one test case per check. Failures, and inconclusive checks when they fail the job,
 //! are failures; other inconclusive checks are skipped; the message carries estimate, interval and
-//! bound.
+//! bound. The document is valid against the Jenkins xUnit JUnit schema (junit-10.xsd), which
+//! the strictest CI consumers validate with.
 
 use quick_junit::{NonSuccessKind, Report, TestCase, TestCaseStatus, TestSuite};
+use quick_xml::events::{BytesStart, Event};
 
 use crate::checks::CheckReport;
 use crate::checks::result::Verdict;
@@ -37,5 +39,31 @@ pub fn to_bytes(campaign: &str, report: &CheckReport) -> Result<Vec<u8>, quick_j
     }
     let mut junit = Report::new("quadmc");
     junit.add_test_suite(suite);
-    Ok(junit.to_string()?.into_bytes())
+    Ok(without_testsuites_skipped(&junit.to_string()?))
+}
+
+/// quick-junit writes a `skipped` count on `<testsuites>`, an attribute junit-10.xsd does not
+/// allow there (it stays on `<testsuite>`); the document is re-emitted event by event without it.
+fn without_testsuites_skipped(xml: &str) -> Vec<u8> {
+    let mut reader = quick_xml::Reader::from_str(xml);
+    let mut writer = quick_xml::Writer::new(Vec::new());
+    loop {
+        let event = reader.read_event().expect("quick-junit writes well-formed XML");
+        let event = match event {
+            Event::Eof => break,
+            Event::Start(start) if start.name().as_ref() == b"testsuites" => {
+                let mut kept = BytesStart::new("testsuites");
+                kept.extend_attributes(
+                    start
+                        .attributes()
+                        .map(|a| a.expect("well-formed attributes"))
+                        .filter(|a| a.key.as_ref() != b"skipped"),
+                );
+                Event::Start(kept)
+            }
+            other => other,
+        };
+        writer.write_event(event).expect("writing to a Vec cannot fail");
+    }
+    writer.into_inner()
 }

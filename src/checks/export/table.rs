@@ -32,8 +32,12 @@ pub fn render(results: &[CheckResult], style: Style) -> String {
             (Style::Markdown, Verdict::Inconclusive) => "⚠️ inconclusive",
             (Style::Terminal, v) => v.as_str(),
         };
+        let name = match style {
+            Style::Markdown => markdown_code(&r.name),
+            Style::Terminal => r.name.clone(),
+        };
         t.add_row(vec![
-            r.name.clone(),
+            name,
             verdict.to_string(),
             r.estimate_text.clone(),
             r.interval_text.clone(),
@@ -42,4 +46,31 @@ pub fn render(results: &[CheckResult], style: Style) -> String {
         ]);
     }
     t.to_string()
+}
+
+/// `text` as a Markdown code span inside a table cell: shown literally (no `<b>`, `*` or `&`
+/// markup), with `|` escaped so it cannot end the cell. The fence is one backtick longer than
+/// any run of backticks in the text.
+fn markdown_code(text: &str) -> String {
+    let longest_run = text.split(|ch| ch != '`').map(str::len).max().unwrap_or(0);
+    let fence = "`".repeat(longest_run + 1);
+    let pad = if text.starts_with('`') || text.ends_with('`') {
+        " "
+    } else {
+        ""
+    };
+    format!("{fence}{pad}{}{pad}{fence}", text.replace('|', "\\|"))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::markdown_code;
+
+    #[test]
+    fn names_become_code_spans_that_cannot_break_the_table() {
+        assert_eq!(markdown_code("mrac: p95 <= 0.3"), "`mrac: p95 <= 0.3`");
+        assert_eq!(markdown_code("a | b"), "`a \\| b`");
+        assert_eq!(markdown_code("x `y` z"), "``x `y` z``");
+        assert_eq!(markdown_code("`edge"), "`` `edge ``");
+    }
 }
