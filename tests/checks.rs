@@ -645,6 +645,11 @@ fn junit_is_schema_valid_and_hostile_check_names_stay_text() {
         }
         // The counts say what the test cases say, on the suite and on the document.
         assert_eq!(count_elements(&junit, "testcase"), 3, "{junit}");
+        let timed = junit
+            .lines()
+            .filter(|l| l.trim_start().starts_with("<testcase ") && l.contains(" time=\""))
+            .count();
+        assert_eq!(timed, 3, "every test case says how long judging took: {junit}");
         assert_eq!(count_elements(&junit, "failure"), failures, "{junit}");
         assert_eq!(count_elements(&junit, "skipped"), skipped, "{junit}");
         for tag in ["testsuites", "testsuite"] {

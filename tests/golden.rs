@@ -88,7 +88,8 @@ fn fingerprints(dir: &Path) -> BTreeMap<String, String> {
     }
     for f in ["checks.json", "checks.junit.xml", "checks.md", "campaign.toml"] {
         if dir.join(f).exists() {
-            out.insert(f.to_string(), hex(&std::fs::read(dir.join(f)).unwrap()));
+            let text = std::fs::read_to_string(dir.join(f)).unwrap();
+            out.insert(f.to_string(), hex(without_times(&text).as_bytes()));
         }
     }
     out
@@ -175,4 +176,19 @@ fn bundled_campaigns_reproduce_their_golden_outputs() {
         }
     }
     assert!(diffs.is_empty(), "golden outputs changed:\n{}", diffs.join("\n"));
+}
+
+/// `text` with the values of JUnit's `time="..."` attributes blanked: how long judging took is
+/// not an output the golden files pin.
+fn without_times(text: &str) -> String {
+    let mut out = String::with_capacity(text.len());
+    let mut rest = text;
+    while let Some(at) = rest.find(" time=\"") {
+        let value_start = at + " time=\"".len();
+        out.push_str(&rest[..value_start]);
+        let value_end = rest[value_start..].find('"').map_or(rest.len(), |e| value_start + e);
+        rest = &rest[value_end..];
+    }
+    out.push_str(rest);
+    out
 }

@@ -48,14 +48,18 @@ pub enum Check {
 }
 
 impl Check {
-    /// Judges the check on a samples table holding its controllers and metrics.
+    /// Judges the check on a samples table holding its controllers and metrics; the result
+    /// carries how long judging took (the JUnit test case's time).
     pub fn judge(&self, t: &SampleTable) -> CheckResult {
-        match self {
+        let start = std::time::Instant::now();
+        let mut result = match self {
             Check::Quantile(c) => c.judge(t),
             Check::Rate(c) => c.judge(t),
             Check::Paired(c) => c.judge(t),
             Check::Regression(c) => c.judge(t),
-        }
+        };
+        result.seconds = start.elapsed().as_secs_f64();
+        result
     }
 }
 

@@ -52,6 +52,10 @@ pub struct CheckResult {
     pub estimate_text: String,
     pub interval_text: String,
     pub bound_text: String,
+    /// Wall time of judging, for JUnit; not a result, so not in checks.json (which stays the
+    /// same for the same samples).
+    #[serde(skip)]
+    pub seconds: f64,
 }
 
 fn nan_if_null<'de, D: serde::Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
@@ -87,6 +91,7 @@ impl Common {
             estimate_text: String::new(),
             interval_text: String::new(),
             bound_text: String::new(),
+            seconds: 0.0,
         }
     }
 

@@ -40,6 +40,7 @@ mod tests {
             estimate_text: "0.300".into(),
             interval_text: "[-inf, +inf]".into(),
             bound_text: "<= 0.5".into(),
+            seconds: 0.25,
         };
         let report = CheckReport::new(vec![result], false);
         let bytes = to_bytes(&report);

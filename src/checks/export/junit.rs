@@ -1,7 +1,9 @@
 //! JUnit XML: one test case per check. Failures, and inconclusive checks when they fail the job,
 //! are failures; other inconclusive checks are skipped; the message carries estimate, interval and
-//! bound. The document is valid against the Jenkins xUnit JUnit schema (junit-10.xsd), which
+//! bound; each test case's time is how long judging it took. The document is valid against the Jenkins xUnit JUnit schema (junit-10.xsd), which
 //! the strictest CI consumers validate with.
+
+use std::time::Duration;
 
 use quick_junit::{NonSuccessKind, Report, TestCase, TestCaseStatus, TestSuite};
 use quick_xml::events::{BytesStart, Event};
@@ -34,10 +36,14 @@ pub fn to_bytes(campaign: &str, report: &CheckReport) -> Result<Vec<u8>, quick_j
         }
         let mut case = TestCase::new(r.name.clone(), status);
         case.set_classname(format!("quadmc.{campaign}.{}", r.controller));
+        case.set_time(Duration::from_secs_f64(r.seconds));
         case.set_system_out(message);
         suite.add_test_case(case);
     }
+    let total = Duration::from_secs_f64(report.checks.iter().map(|r| r.seconds).sum());
+    suite.set_time(total);
     let mut junit = Report::new("quadmc");
+    junit.set_time(total);
     junit.add_test_suite(suite);
     Ok(without_testsuites_skipped(&junit.to_string()?))
 }
