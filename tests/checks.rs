@@ -499,7 +499,8 @@ fn exit_codes_and_outputs_through_the_binary() {
 #[test]
 fn until_decided_adds_chunks_of_a_bigger_campaign_until_every_check_is_decided() {
     let dir = tempfile::tempdir().unwrap();
-    // Zero divergences bound the rate below 10% after 29 runs: with chunks of 16, two chunks decide.
+    // Zero divergences bound the rate below 10% after 29 runs for one look, after 48 for bounds
+    // that hold at every look (the confidence sequence): with chunks of 16, three chunks decide.
     let thresholds = dir.path().join("t.toml");
     std::fs::write(
         &thresholds,
@@ -507,10 +508,11 @@ fn until_decided_adds_chunks_of_a_bigger_campaign_until_every_check_is_decided()
     )
     .unwrap();
     let out = dir.path().join("u");
-    quadmc()
-        .args([
+    let campaign = smoke();
+    let run = |extra: &[&str]| {
+        let mut args = vec![
             "run",
-            smoke().to_str().unwrap(),
+            campaign.to_str().unwrap(),
             "--out",
             out.to_str().unwrap(),
             "--check",
@@ -521,15 +523,46 @@ fn until_decided_adds_chunks_of_a_bigger_campaign_until_every_check_is_decided()
             thresholds.to_str().unwrap(),
             "--set",
             "campaign.samples=16",
-        ])
-        .assert()
+        ];
+        args.extend_from_slice(extra);
+        quadmc().args(args).assert()
+    };
+    // The smoke campaign is a Latin hypercube: its first samples are not independent draws.
+    run(&[])
+        .code(2)
+        .stderr(predicate::str::contains("campaign.sampling = \"latin_hypercube\""))
+        .stderr(predicate::str::contains("--set campaign.sampling=random"));
+    assert!(!out.exists(), "nothing is flown before the input is rejected");
+    run(&["--set", "campaign.sampling=random"])
         .code(0)
         .stdout(predicate::str::contains(
-            "every check decided after 32 of at most 64 samples",
+            "every check decided after 48 of at most 64 samples",
         ));
     let c = quadmc::campaign::Campaign::load(&out.join("campaign.toml")).unwrap();
-    assert_eq!((c.samples(), c.design_samples()), (32, 64));
-    // The 32 samples are the first 32 of the 64-sample campaign, bit for bit.
+    assert_eq!((c.samples(), c.design_samples()), (48, 64));
+    let judged: serde_json::Value = serde_json::from_slice(&std::fs::read(out.join("checks.json")).unwrap()).unwrap();
+    let check = &judged["checks"][0];
+    assert_eq!(check["bounds"], "confidence_sequence", "{check}");
+    assert_eq!(
+        (check["verdict"].as_str(), check["n"].as_u64()),
+        (Some("pass"), Some(48))
+    );
+    assert!(check["message"].as_str().unwrap().contains("anytime-valid"), "{check}");
+    // Judged again later, the folder's checks keep the bounds of the looks it took.
+    quadmc()
+        .args([
+            "check",
+            out.to_str().unwrap(),
+            "--thresholds",
+            thresholds.to_str().unwrap(),
+            "--quiet",
+        ])
+        .assert()
+        .code(0);
+    let again: serde_json::Value = serde_json::from_slice(&std::fs::read(out.join("checks.json")).unwrap()).unwrap();
+    assert_eq!(again["checks"][0]["bounds"], "confidence_sequence");
+    assert_eq!(again["checks"][0]["high"], check["high"]);
+    // The 48 samples are the first 48 of the 64-sample campaign, bit for bit.
     let full = dir.path().join("full");
     quadmc()
         .args([
@@ -538,14 +571,31 @@ fn until_decided_adds_chunks_of_a_bigger_campaign_until_every_check_is_decided()
             "--out",
             full.to_str().unwrap(),
             "--quiet",
+            "--set",
+            "campaign.sampling=random",
         ])
         .assert()
         .success();
     let a = quadmc::results::parquet::read(&out.join("samples.parquet")).unwrap();
     let b = quadmc::results::parquet::read(&full.join("samples.parquet"))
         .unwrap()
-        .head(Some(64));
+        .head(Some(96));
     assert!(a.equals_missing(&b));
+    // One look at a fixed size judges with the exact bounds.
+    let fixed: serde_json::Value = {
+        quadmc()
+            .args([
+                "check",
+                full.to_str().unwrap(),
+                "--thresholds",
+                thresholds.to_str().unwrap(),
+                "--quiet",
+            ])
+            .assert()
+            .code(0);
+        serde_json::from_slice(&std::fs::read(full.join("checks.json")).unwrap()).unwrap()
+    };
+    assert_eq!(fixed["checks"][0]["bounds"], "clopper_pearson");
 }
 
 /// `xmllint`, or None when it is not installed (CI installs it and sets QUADMC_REQUIRE_XMLLINT).
@@ -664,7 +714,7 @@ fn junit_is_schema_valid_and_hostile_check_names_stay_text() {
             "{junit}"
         );
 
-        // Markdown: every row keeps its six cells, and the names are literal code spans.
+        // Markdown: every row keeps its seven cells, and the names are literal code spans.
         let md = std::fs::read_to_string(out.join("checks.md")).unwrap();
         let rows: Vec<&str> = md.lines().filter(|l| l.starts_with('|')).collect();
         assert_eq!(rows.len(), 5, "header, rule and three checks: {md}");
@@ -673,7 +723,7 @@ fn junit_is_schema_valid_and_hostile_check_names_stay_text() {
                 .match_indices('|')
                 .filter(|(i, _)| !row[..*i].ends_with('\\'))
                 .count();
-            assert_eq!(unescaped_pipes, 7, "six cells in {row:?}");
+            assert_eq!(unescaped_pipes, 8, "seven cells in {row:?}");
         }
         assert!(md.contains(r#"| `<b>bold</b> & "quoted" 'single' \| pipe`"#), "{md}");
         assert!(

@@ -11,3 +11,4 @@ mod failure_aware;
 mod golden;
 mod physics;
 mod report;
+mod sequential;

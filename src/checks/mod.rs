@@ -16,9 +16,12 @@
 //!   reference summary (a previous run's `summary.parquet`).
 //!
 //! Bounds are one-sided at `confidence` (default 0.95): Pass needs the whole one-sided interval on
-//! the right side of the bound, Fail needs it on the wrong side. The statistics are
-//! [`crate::stats`]'; [`export`] turns results into the JSON, JUnit and Markdown files.
+//! the right side of the bound, Fail needs it on the wrong side. A run that looks once uses the
+//! exact fixed-sample bounds above; a run that looks after every chunk (`--until-decided`) uses
+//! confidence sequences, valid at every look ([`bounds`]). The statistics are [`crate::stats`]';
+//! [`export`] turns results into the JSON, JUnit and Markdown files.
 
+pub mod bounds;
 pub mod build;
 pub mod export;
 pub mod paired;
@@ -35,6 +38,7 @@ use crate::campaign::spec::check::{CheckKind, CheckSpec};
 use crate::results::parquet;
 use crate::results::summary::Summary;
 use crate::results::table::SampleTable;
+pub use bounds::Looks;
 use build::{CheckError, Reference};
 use result::{CheckResult, Verdict};
 
@@ -48,15 +52,16 @@ pub enum Check {
 }
 
 impl Check {
-    /// Judges the check on a samples table holding its controllers and metrics; the result
-    /// carries how long judging took (the JUnit test case's time).
-    pub fn judge(&self, t: &SampleTable) -> CheckResult {
+    /// Judges the check on a samples table holding its controllers and metrics, with the bounds
+    /// right for how often the run looks; the result carries how long judging took (the JUnit
+    /// test case's time).
+    pub fn judge(&self, t: &SampleTable, looks: Looks) -> CheckResult {
         let start = std::time::Instant::now();
         let mut result = match self {
-            Check::Quantile(c) => c.judge(t),
-            Check::Rate(c) => c.judge(t),
-            Check::Paired(c) => c.judge(t),
-            Check::Regression(c) => c.judge(t),
+            Check::Quantile(c) => c.judge(t, looks),
+            Check::Rate(c) => c.judge(t, looks),
+            Check::Paired(c) => c.judge(t, looks),
+            Check::Regression(c) => c.judge(t, looks),
         };
         result.seconds = start.elapsed().as_secs_f64();
         result
@@ -101,8 +106,8 @@ fn read_reference(spec: &CheckSpec, path: &Path) -> Result<Reference, CheckError
     })
 }
 
-/// Validates, builds and judges specs on a table, with one reference summary for regression
-/// checks (for library use and tests; campaigns go through [`build_all`]).
+/// Validates, builds and judges specs on a table of one look, with one reference summary for
+/// regression checks (for library use and tests; campaigns go through [`build_all`]).
 pub fn judge_specs(
     specs: &[CheckSpec],
     table: &SampleTable,
@@ -116,7 +121,7 @@ pub fn judge_specs(
     });
     specs
         .iter()
-        .map(|s| Ok(build::build(s, baseline, reference.as_ref())?.judge(table)))
+        .map(|s| Ok(build::build(s, baseline, reference.as_ref())?.judge(table, Looks::Single)))
         .collect()
 }
 

@@ -1,8 +1,10 @@
 //! `kind = "paired"`: a controller against a baseline on the same samples. The fraction of samples
 //! where it is lower is at least `min` (Clopper-Pearson), or the median paired difference is at
 //! most `max` (order statistics), or (McNemar) its rate of an event minus the baseline's is at most
-//! `max` (exact conditional bounds on the discordant pairs).
+//! `max` (exact conditional bounds on the discordant pairs); for many looks, confidence sequences
+//! on the same proportions ([`super::bounds`]).
 
+use super::bounds::{self, Looks, Side};
 use super::result::{CheckResult, Common, Verdict, at_least, at_most};
 use crate::campaign::spec::check::{CheckKind, DivergedRuns};
 use crate::results::format;
@@ -54,7 +56,7 @@ pub struct PairedCheck {
 }
 
 impl PairedCheck {
-    pub fn judge(&self, t: &SampleTable) -> CheckResult {
+    pub fn judge(&self, t: &SampleTable, looks: Looks) -> CheckResult {
         let ci = t
             .controller_index(&self.common.controller)
             .expect("validated controller");
@@ -67,12 +69,12 @@ impl PairedCheck {
             .collect();
         let r = self.common.result(CheckKind::Paired);
         match self.test {
-            PairedTest::McNemar { event, max } => self.mcnemar(r, t, &pairs, event, max),
+            PairedTest::McNemar { event, max } => self.mcnemar(r, t, &pairs, event, max, looks),
             PairedTest::FractionBetter { metric, min } => {
-                self.fraction_better(r, &differences(t, &pairs, metric, self.diverged), min)
+                self.fraction_better(r, &differences(t, &pairs, metric, self.diverged), min, looks)
             }
             PairedTest::MedianDifference { metric, max } => {
-                self.median_difference(r, &differences(t, &pairs, metric, self.diverged), max)
+                self.median_difference(r, &differences(t, &pairs, metric, self.diverged), max, looks)
             }
         }
         .finish()
@@ -85,6 +87,7 @@ impl PairedCheck {
         pairs: &[(usize, usize)],
         event: PairedEvent,
         bound: f64,
+        looks: Looks,
     ) -> CheckResult {
         let (c, base) = (&self.common.controller, &self.baseline);
         let (mut only_base, mut only_ctrl, mut n) = (0u64, 0u64, 0u64);
@@ -99,7 +102,8 @@ impl PairedCheck {
                 _ => {}
             }
         }
-        let (lo, hi) = stats::paired_rate_difference_bounds(only_ctrl, only_base, n, self.common.confidence);
+        let (lo, hi, kind) = bounds::rate_difference(only_ctrl, only_base, n, self.common.confidence, looks);
+        r.bounds = Some(kind);
         r.n = n;
         r.estimate = if n > 0 {
             (only_ctrl as f64 - only_base as f64) / n as f64
@@ -117,44 +121,44 @@ impl PairedCheck {
         r.bound_text = format!("<= {}", format::bound(bound));
         let e = event.name();
         r.message = format!(
-            "{e}-rate difference {c} − {base} over {n} paired runs: only {base} {e} {only_base}, only {c} {e} {only_ctrl} (two-sided exact McNemar p = {}); one-sided {} bounds, conditional Clopper-Pearson on the discordant pairs with the discordant count bounded too",
+            "{e}-rate difference {c} − {base} over {n} paired runs: only {base} {e} {only_base}, only {c} {e} {only_ctrl} (two-sided exact McNemar p = {}); {}",
             format::bound(stats::mcnemar_exact(only_base, only_ctrl)),
-            self.common.percent()
+            kind.phrase(&self.common.percent())
         );
         r
     }
 
-    fn fraction_better(&self, mut r: CheckResult, diffs: &[f64], bound: f64) -> CheckResult {
+    fn fraction_better(&self, mut r: CheckResult, diffs: &[f64], bound: f64, looks: Looks) -> CheckResult {
         let conf = self.common.confidence;
         let n = diffs.len() as u64;
         let k = diffs.iter().filter(|d| **d < 0.0).count() as u64;
         r.n = n;
         r.estimate = if n > 0 { k as f64 / n as f64 } else { f64::NAN };
-        r.low = stats::clopper_pearson_lower(k, n, conf);
-        r.high = stats::clopper_pearson_upper(k, n, conf);
+        let (low, high, kind) = bounds::proportion(k, n, conf, looks, bound);
+        (r.low, r.high, r.bounds) = (low, high, Some(kind));
         r.bound = bound;
         r.verdict = at_least(r.low, r.high, bound);
         r.bound_text = format!(">= {}", format::bound(bound));
         r.message = format!(
-            "{} lower than {} in {k} of {n} samples {}; one-sided {} Clopper-Pearson bounds",
+            "{} lower than {} in {k} of {n} samples {}; {}",
             self.common.controller,
             self.baseline,
             over(self.diverged),
-            self.common.percent()
+            kind.phrase(&self.common.percent())
         );
         if r.verdict == Verdict::Inconclusive {
-            r.samples_needed = stats::samples_to_decide(k, n, bound, conf, false);
+            r.samples_needed = bounds::samples_needed(k, n, bound, Side::AtLeast, conf, looks);
         }
         r
     }
 
-    fn median_difference(&self, mut r: CheckResult, diffs: &[f64], bound: f64) -> CheckResult {
+    fn median_difference(&self, mut r: CheckResult, diffs: &[f64], bound: f64, looks: Looks) -> CheckResult {
         let conf = self.common.confidence;
         let n = diffs.len() as u64;
         r.n = n;
         r.estimate = stats::quantile_sorted(diffs, 0.5);
-        r.low = stats::quantile_lower_bound(diffs, 0.5, conf);
-        r.high = stats::quantile_upper_bound(diffs, 0.5, conf);
+        let (low, high, kind) = bounds::quantile(diffs, 0.5, conf, looks);
+        (r.low, r.high, r.bounds) = (low, high, Some(kind));
         r.bound = bound;
         r.verdict = if n == 0 {
             Verdict::Inconclusive
@@ -163,11 +167,11 @@ impl PairedCheck {
         };
         r.bound_text = format!("<= {}", format::bound(bound));
         r.message = format!(
-            "median of {} − {} over {n} samples {}; one-sided {} order-statistic bounds",
+            "median of {} − {} over {n} samples {}; {}",
             self.common.controller,
             self.baseline,
             over(self.diverged),
-            self.common.percent()
+            kind.phrase(&self.common.percent())
         );
         r
     }

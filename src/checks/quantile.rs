@@ -1,6 +1,8 @@
 //! `kind = "quantile"`: the q-quantile of a metric is at most `max`, judged on distribution-free
-//! order-statistic bounds; diverged runs count as +inf unless the check excludes them.
+//! order-statistic bounds (for many looks, the orders a confidence sequence on the count of runs
+//! below gives); diverged runs count as +inf unless the check excludes them.
 
+use super::bounds::{self, Looks};
 use super::result::{CheckResult, Common, Verdict, at_most};
 use crate::campaign::spec::check::{CheckKind, DivergedRuns};
 use crate::results::format;
@@ -19,7 +21,7 @@ pub struct QuantileCheck {
 }
 
 impl QuantileCheck {
-    pub fn judge(&self, t: &SampleTable) -> CheckResult {
+    pub fn judge(&self, t: &SampleTable, looks: Looks) -> CheckResult {
         let (q, conf, bound) = (self.q, self.common.confidence, self.max);
         let mut r = self.common.result(CheckKind::Quantile);
         let c = t
@@ -28,8 +30,8 @@ impl QuantileCheck {
         let v = quantile_values(t, c, self.metric, self.diverged);
         r.n = v.len() as u64;
         r.estimate = stats::quantile_sorted(&v, q);
-        r.low = stats::quantile_lower_bound(&v, q, conf);
-        r.high = stats::quantile_upper_bound(&v, q, conf);
+        let (low, high, kind) = bounds::quantile(&v, q, conf, looks);
+        (r.low, r.high, r.bounds) = (low, high, Some(kind));
         r.bound = bound;
         r.verdict = if v.is_empty() {
             Verdict::Inconclusive
@@ -39,17 +41,18 @@ impl QuantileCheck {
         r.bound_text = format!("<= {}", format::bound(bound));
         let diverged = t.flown_rows(c).filter(|&i| t.outcome[i] == Outcome::Diverged).count();
         r.message = format!(
-            "p{} of {} over {} runs ({} diverged, counted as {}); one-sided {} order-statistic bounds",
+            "p{} of {} over {} runs ({} diverged, counted as {}); {}",
             q * 100.0,
             self.common.metric,
             r.n,
             diverged,
             diverged_text(self.diverged),
-            self.common.percent()
+            kind.phrase(&self.common.percent())
         );
         if r.verdict == Verdict::Inconclusive && r.high.is_infinite() {
-            let needed = stats::samples_to_bound_quantile(q, conf);
-            if r.n < needed {
+            let needed = bounds::runs_to_bound_quantile(q, conf, looks);
+            if needed.is_none_or(|m| r.n < m) {
+                let needed = needed.map_or(format!("more than {}", bounds::PROJECTION_CAP), |m| m.to_string());
                 r.message.push_str(&format!(
                     "; at least {needed} runs are needed to bound p{} from above",
                     q * 100.0

@@ -1,12 +1,13 @@
 //! `kind = "rate"`: the divergence rate is at most `max`, or the bounded rate at least `min`, judged
-//! on one-sided Clopper-Pearson bounds, with the sample count that would decide an inconclusive one.
+//! on one-sided bounds of a proportion (Clopper-Pearson for one look, a confidence sequence for
+//! many), with the sample count that would decide an inconclusive one.
 
+use super::bounds::{self, Looks, Side};
 use super::result::{CheckResult, Common, Verdict, at_least, at_most};
 use crate::campaign::spec::check::CheckKind;
 use crate::results::format;
 use crate::results::summary::RateEvent;
 use crate::results::table::{Outcome, SampleTable};
-use crate::stats;
 
 #[derive(Debug, Clone, PartialEq)]
 pub struct RateCheck {
@@ -26,60 +27,53 @@ pub fn count_events(t: &SampleTable, c: usize, event: RateEvent) -> (u64, u64) {
     (k as u64, flown.len() as u64)
 }
 
-/// Sets estimate and one-sided Clopper-Pearson bounds of k in n.
-pub fn rate_bounds(r: &mut CheckResult, k: u64, n: u64, conf: f64) {
+/// Sets estimate and one-sided bounds of k in n (a confidence sequence centred on `bound`).
+pub fn rate_bounds(r: &mut CheckResult, k: u64, n: u64, conf: f64, looks: Looks, bound: f64) {
     r.n = n;
     r.estimate = if n > 0 { k as f64 / n as f64 } else { f64::NAN };
-    r.low = stats::clopper_pearson_lower(k, n, conf);
-    r.high = stats::clopper_pearson_upper(k, n, conf);
+    let (low, high, kind) = bounds::proportion(k, n, conf, looks, bound);
+    (r.low, r.high, r.bounds) = (low, high, Some(kind));
 }
 
 impl RateCheck {
-    pub fn judge(&self, t: &SampleTable) -> CheckResult {
+    pub fn judge(&self, t: &SampleTable, looks: Looks) -> CheckResult {
         let conf = self.common.confidence;
         let c = t
             .controller_index(&self.common.controller)
             .expect("validated controller");
         let (k, n) = count_events(t, c, self.event);
         let mut r = self.common.result(CheckKind::Rate);
-        rate_bounds(&mut r, k, n, conf);
         let bound = self.bound;
+        rate_bounds(&mut r, k, n, conf, looks, bound);
         r.bound = bound;
-        match self.event {
+        let phrase = r.bounds.expect("set").phrase(&self.common.percent());
+        let side = match self.event {
             RateEvent::Divergence => {
                 r.verdict = at_most(r.low, r.high, bound);
                 r.bound_text = format!("<= {}", format::bound(bound));
-                r.message = format!(
-                    "{k} of {n} runs diverged; one-sided {} Clopper-Pearson bounds",
-                    self.common.percent()
-                );
-                if r.verdict == Verdict::Inconclusive {
-                    r.samples_needed = stats::samples_to_decide(k, n, bound, conf, true);
+                r.message = format!("{k} of {n} runs diverged; {phrase}");
+                if r.verdict == Verdict::Inconclusive
+                    && let Some(m) = bounds::event_free_runs(bound, conf, looks)
+                {
                     r.message.push_str(&format!(
-                        "; zero divergences in {} runs would bound the rate below {}",
-                        stats::samples_for_zero_failures(bound, conf),
+                        "; zero divergences in {m} runs would bound the rate below {}",
                         format::bound(bound)
                     ));
-                    if let Some(m) = r.samples_needed {
-                        r.message
-                            .push_str(&format!("; at the observed rate about {m} runs would decide"));
-                    }
                 }
+                Side::AtMost
             }
             RateEvent::Bounded => {
                 r.verdict = at_least(r.low, r.high, bound);
                 r.bound_text = format!(">= {}", format::bound(bound));
-                r.message = format!(
-                    "{k} of {n} runs bounded; one-sided {} Clopper-Pearson bounds",
-                    self.common.percent()
-                );
-                if r.verdict == Verdict::Inconclusive {
-                    r.samples_needed = stats::samples_to_decide(k, n, bound, conf, false);
-                    if let Some(m) = r.samples_needed {
-                        r.message
-                            .push_str(&format!("; at the observed rate about {m} runs would decide"));
-                    }
-                }
+                r.message = format!("{k} of {n} runs bounded; {phrase}");
+                Side::AtLeast
+            }
+        };
+        if r.verdict == Verdict::Inconclusive {
+            r.samples_needed = bounds::samples_needed(k, n, bound, side, conf, looks);
+            if let Some(m) = r.samples_needed {
+                r.message
+                    .push_str(&format!("; at the observed rate {m} runs would decide"));
             }
         }
         r.finish()

@@ -2,6 +2,7 @@
 //! quantile, absolute for a rate) beyond its value in a reference summary (a previous run's
 //! `summary.parquet`), judged on the same one-sided bounds as the quantile and rate checks.
 
+use super::bounds::{self, Looks};
 use super::quantile::{diverged_text, quantile_values};
 use super::rate::{count_events, rate_bounds};
 use super::result::{CheckResult, Common, Verdict, at_least, at_most};
@@ -50,7 +51,7 @@ pub struct RegressionCheck {
 }
 
 impl RegressionCheck {
-    pub fn judge(&self, t: &SampleTable) -> CheckResult {
+    pub fn judge(&self, t: &SampleTable, looks: Looks) -> CheckResult {
         let conf = self.common.confidence;
         let (old, inc) = (self.reference, self.max_increase);
         let c = t
@@ -60,7 +61,11 @@ impl RegressionCheck {
         match self.target {
             RegressionTarget::Rate(event) => {
                 let (k, n) = count_events(t, c, event);
-                rate_bounds(&mut r, k, n, conf);
+                let bound = match event {
+                    RateEvent::Divergence => old + inc,
+                    RateEvent::Bounded => old - inc,
+                };
+                rate_bounds(&mut r, k, n, conf, looks, bound);
                 match event {
                     RateEvent::Divergence => {
                         r.bound = old + inc;
@@ -84,9 +89,9 @@ impl RegressionCheck {
                     }
                 }
                 r.message = format!(
-                    "{} rate now {k} of {n}; one-sided {} Clopper-Pearson bounds",
+                    "{} rate now {k} of {n}; {}",
                     self.common.metric,
-                    self.common.percent()
+                    r.bounds.expect("set").phrase(&self.common.percent())
                 );
             }
             RegressionTarget::Quantile {
@@ -98,8 +103,8 @@ impl RegressionCheck {
                 let v = quantile_values(t, c, metric, diverged);
                 r.n = v.len() as u64;
                 r.estimate = stats::quantile_sorted(&v, q);
-                r.low = stats::quantile_lower_bound(&v, q, conf);
-                r.high = stats::quantile_upper_bound(&v, q, conf);
+                let (low, high, kind) = bounds::quantile(&v, q, conf, looks);
+                (r.low, r.high, r.bounds) = (low, high, Some(kind));
                 r.bound = old * (1.0 + inc);
                 r.verdict = if v.is_empty() {
                     Verdict::Inconclusive
@@ -113,12 +118,12 @@ impl RegressionCheck {
                     inc * 100.0
                 );
                 r.message = format!(
-                    "{} of {} over {} runs (diverged {}) against the reference; one-sided {} order-statistic bounds",
+                    "{} of {} over {} runs (diverged {}) against the reference; {}",
                     quantile.name(),
                     self.common.metric,
                     r.n,
                     diverged_text(diverged),
-                    self.common.percent()
+                    kind.phrase(&self.common.percent())
                 );
             }
         }

@@ -3,6 +3,7 @@
 
 use serde::{Deserialize, Serialize};
 
+use super::bounds::Bounds;
 use crate::campaign::spec::check::CheckKind;
 use crate::results::format;
 
@@ -49,6 +50,9 @@ pub struct CheckResult {
     pub message: String,
     /// Samples that would decide an inconclusive rate check (when it can be projected).
     pub samples_needed: Option<u64>,
+    /// The bounds that judged it (absent in files of earlier versions).
+    #[serde(default)]
+    pub bounds: Option<Bounds>,
     pub estimate_text: String,
     pub interval_text: String,
     pub bound_text: String,
@@ -88,6 +92,7 @@ impl Common {
             n: 0,
             message: String::new(),
             samples_needed: None,
+            bounds: None,
             estimate_text: String::new(),
             interval_text: String::new(),
             bound_text: String::new(),

@@ -20,7 +20,8 @@ pub fn run(args: &CheckArgs) -> Result<ExitCode, CliError> {
             args.dir.display()
         )));
     }
-    let plan = super::check_plan(&campaign, &args.options)?;
+    let mut plan = super::check_plan(&campaign, &args.options)?;
+    plan.looks = checks::folder_looks(&args.dir);
     let report = checks::judge(&args.dir, &campaign, &plan)?;
     checks::write_outputs(&args.dir, campaign.name(), &report, &plan)?;
     if args.dir.join("index.html").exists() {

@@ -154,6 +154,7 @@ pub fn check_plan(campaign: &Campaign, options: &CheckOptions) -> Result<CheckPl
         fail_on_inconclusive: options.fail_on_inconclusive,
         junit: options.junit.clone(),
         markdown: options.markdown.clone(),
+        looks: crate::checks::Looks::Single,
     })
 }
 

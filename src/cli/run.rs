@@ -6,6 +6,7 @@ use anyhow::anyhow;
 
 use super::args::RunArgs;
 use super::{CliError, input};
+use crate::campaign::spec::SamplingMethod;
 use crate::pipeline::chunks::Shard;
 use crate::pipeline::run::{RunReport, RunSettings};
 use crate::report::terminal::summary_table;
@@ -21,7 +22,7 @@ pub fn run(args: &RunArgs) -> Result<ExitCode, CliError> {
         .out
         .clone()
         .unwrap_or_else(|| args.output.reports.join(campaign.name()));
-    let checks = match args.check {
+    let mut checks = match args.check {
         true => Some(super::check_plan(&campaign, &args.check_options)?),
         false => None,
     };
@@ -30,6 +31,21 @@ pub fn run(args: &RunArgs) -> Result<ExitCode, CliError> {
             return Err(input(anyhow!(
                 "--until-decided runs the whole campaign: it cannot be combined with --shard"
             )));
+        }
+        // The confidence sequences hold for independent draws; the first n points of a Latin
+        // hypercube or Sobol' design are neither independent nor a design of their own.
+        let design = match campaign.sampling() {
+            SamplingMethod::Random => None,
+            SamplingMethod::LatinHypercube => Some(("latin_hypercube", "Latin hypercube")),
+            SamplingMethod::Sobol => Some(("sobol", "Sobol'")),
+        };
+        if let Some((key, name)) = design {
+            return Err(input(anyhow!(
+                "campaign.sampling = \"{key}\": --until-decided needs independent samples, allowed: \"random\" (the first samples of a {name} design are not independent draws, so bounds that hold at every look would not hold); add --set campaign.sampling=random"
+            )));
+        }
+        if let Some(plan) = checks.as_mut() {
+            plan.looks = crate::checks::Looks::Sequential;
         }
         // The samples are the first ones of a design of --max-samples: the same samples a
         // campaign of that size would draw.

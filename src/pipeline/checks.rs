@@ -7,7 +7,7 @@ use std::path::{Path, PathBuf};
 use super::PipelineError;
 use crate::campaign::Campaign;
 use crate::checks::export::{json, junit, markdown};
-use crate::checks::{self, Check, CheckReport};
+use crate::checks::{self, Check, CheckReport, Looks};
 use crate::results::files::{OutputError, write_bytes_atomic};
 use crate::results::table::SampleTable;
 
@@ -20,6 +20,8 @@ pub struct CheckPlan {
     pub junit: Option<PathBuf>,
     /// Markdown output (default `<dir>/checks.md`).
     pub markdown: Option<PathBuf>,
+    /// How often the run looks: a sequential run's checks are judged with confidence sequences.
+    pub looks: Looks,
 }
 
 /// Judges the checks on the campaign's `samples.parquet` in `dir`.
@@ -32,7 +34,7 @@ pub fn judge(dir: &Path, campaign: &Campaign, plan: &CheckPlan) -> Result<CheckR
         &[],
     )
     .map_err(|e| PipelineError::Input(e.to_string()))?;
-    let results = plan.checks.iter().map(|c| c.judge(&table)).collect();
+    let results = plan.checks.iter().map(|c| c.judge(&table, plan.looks)).collect();
     Ok(CheckReport::new(results, plan.fail_on_inconclusive))
 }
 
@@ -61,6 +63,14 @@ pub fn write_outputs(
             .map_err(|e| OutputError::io(&step, e))?;
     }
     Ok(vec![json_path, junit_path, md_path])
+}
+
+/// How the run that wrote `dir` looked at its samples: sequentially when any of its runs did
+/// (`--until-decided`), per its manifest.
+pub fn folder_looks(dir: &Path) -> Looks {
+    let sequential =
+        crate::results::manifest::Manifest::read(dir).is_ok_and(|m| m.runs.iter().any(|r| r.until_decided));
+    if sequential { Looks::Sequential } else { Looks::Single }
 }
 
 /// The judged checks of a finished folder (`checks.json`), when there are any.

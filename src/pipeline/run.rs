@@ -269,6 +269,7 @@ impl Job<'_> {
             started: timestamp(started),
             finished: timestamp(SystemTime::now()),
             wall_s: t_wall.elapsed().as_secs_f64(),
+            until_decided: s.until_decided,
         }
     }
 }

@@ -25,6 +25,10 @@ pub struct RunStats {
     pub started: String,
     pub finished: String,
     pub wall_s: f64,
+    /// Whether the run looked after every chunk (`--until-decided`): its checks are judged with
+    /// confidence sequences, also when judged again later.
+    #[serde(default)]
+    pub until_decided: bool,
 }
 
 /// `manifest.json`.

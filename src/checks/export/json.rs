@@ -37,6 +37,7 @@ mod tests {
             n: 20,
             message: "too few runs".into(),
             samples_needed: None,
+            bounds: None,
             estimate_text: "0.300".into(),
             interval_text: "[-inf, +inf]".into(),
             bound_text: "<= 0.5".into(),

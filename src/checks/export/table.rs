@@ -24,6 +24,7 @@ pub fn render(results: &[CheckResult], style: Style) -> String {
         "one-sided bounds",
         "bound",
         "runs",
+        "judged by",
     ]);
     for r in results {
         let verdict = match (style, r.verdict) {
@@ -43,6 +44,7 @@ pub fn render(results: &[CheckResult], style: Style) -> String {
             r.interval_text.clone(),
             r.bound_text.clone(),
             r.n.to_string(),
+            r.bounds.map_or("", |b| b.short()).to_string(),
         ]);
     }
     t.to_string()

@@ -2,7 +2,10 @@
 //! distribution-free quantile intervals from order statistics, the exact McNemar test and bounds
 //! on a paired rate difference, the sample counts that would decide a bound, and the
 //! linear-interpolation sample quantile (Hyndman-Fan type 7, the default of NumPy and polars).
-//! Distribution functions come from statrs.
+//! Distribution functions come from statrs. [`confseq`] holds the anytime-valid bounds of the
+//! sequential mode.
+
+pub mod confseq;
 
 use statrs::distribution::{Beta, Binomial, ContinuousCDF, DiscreteCDF};
 
@@ -139,40 +142,110 @@ pub fn samples_for_zero_failures(rate: f64, conf: f64) -> u64 {
     ((1.0 - conf).ln() / (1.0 - rate).ln()).ceil() as u64
 }
 
-/// A sample count at which a rate with the observed frequency would be decided against `bound`
-/// (doubling then bisection, up to 10^7); None if the observed rate sits on the bound. Not always
-/// the smallest: with the projected count rounded, "decided" is not monotone in the sample count.
-pub fn samples_to_decide(k: u64, n: u64, bound: f64, conf: f64, upper: bool) -> Option<u64> {
-    let rate = if n > 0 { k as f64 / n as f64 } else { 0.0 };
-    if (rate - bound).abs() < 1e-12 && k > 0 {
+/// The smallest sample count n in [n0, cap] at which a projected count decides a check: the
+/// count of the projected outcome is round(rate n), and the check is decided when `pass(k, n)` or
+/// `fail(k, n)` holds. None when no n up to `cap` decides (or the search gives up after a few
+/// thousand steps, which happens only when the rate sits within a hair of the bound).
+///
+/// Exact for decisions shaped like a one-sided bound on a proportion of the projected outcome:
+/// `pass` holds for fewer outcomes (monotone down in k) and, at a fixed count, more draws (up in
+/// n); `fail` the other way round (up in k, down in n). Clopper-Pearson bounds and the
+/// beta-mixture confidence sequences both are. Each search keeps an n at or below the answer:
+/// for a pass, from n to the fewest draws at which the count at n passes (the count only grows,
+/// so no smaller n passes); for a fail, to the first n whose projected count reaches the
+/// smallest failing count at n.
+pub fn smallest_deciding_n(
+    rate: f64,
+    n0: u64,
+    cap: u64,
+    pass: impl Fn(u64, u64) -> bool,
+    fail: impl Fn(u64, u64) -> bool,
+) -> Option<u64> {
+    const STEPS: usize = 5_000;
+    let count = |n: u64| (rate * n as f64).round() as u64;
+    let n0 = n0.max(1);
+    if n0 > cap {
         return None;
     }
-    let mut m = n.max(1);
-    while m <= 10_000_000 {
-        let kk = (rate * m as f64).round() as u64;
-        let decided = if upper {
-            clopper_pearson_upper(kk, m, conf) <= bound || clopper_pearson_lower(kk, m, conf) > bound
-        } else {
-            clopper_pearson_lower(kk, m, conf) >= bound || clopper_pearson_upper(kk, m, conf) < bound
-        };
-        if decided {
-            // refine between m/2 and m
-            let (mut lo, mut hi) = (m / 2, m);
-            while lo + 1 < hi {
-                let mid = (lo + hi) / 2;
-                let kk = (rate * mid as f64).round() as u64;
-                let ok = if upper {
-                    clopper_pearson_upper(kk, mid, conf) <= bound || clopper_pearson_lower(kk, mid, conf) > bound
-                } else {
-                    clopper_pearson_lower(kk, mid, conf) >= bound || clopper_pearson_upper(kk, mid, conf) < bound
-                };
-                if ok { hi = mid } else { lo = mid }
-            }
-            return Some(hi);
+    // Fewest draws in [lo, cap] at which k outcomes pass (pass is a suffix in n).
+    let fewest_passing = |k: u64, lo: u64| {
+        if !pass(k, cap) {
+            return None;
         }
-        m *= 2;
+        let (mut a, mut b) = (lo, cap);
+        while a < b {
+            let mid = a + (b - a) / 2;
+            if pass(k, mid) { b = mid } else { a = mid + 1 }
+        }
+        Some(a)
+    };
+    // Fewest outcomes in [lo, n] that fail at n (fail is a suffix in k).
+    let fewest_failing = |n: u64, lo: u64| {
+        if !fail(n, n) {
+            return None;
+        }
+        let (mut a, mut b) = (lo, n);
+        while a < b {
+            let mid = a + (b - a) / 2;
+            if fail(mid, n) { b = mid } else { a = mid + 1 }
+        }
+        Some(a)
+    };
+    // The first n whose projected count reaches k (None when the rate never gets there).
+    let first_reaching = |k: u64, after: u64| {
+        if rate <= 0.0 {
+            return None;
+        }
+        let mut n = (((k as f64 - 0.5) / rate).ceil().max(1.0) as u64).max(after + 1);
+        while n > after + 1 && count(n - 1) >= k {
+            n -= 1;
+        }
+        while count(n) < k {
+            n += 1;
+        }
+        Some(n)
+    };
+    let passing = {
+        let mut n = n0;
+        let mut found = None;
+        for _ in 0..STEPS {
+            let k = count(n);
+            if pass(k, n) {
+                found = Some(n);
+                break;
+            }
+            match fewest_passing(k, n + 1) {
+                Some(next) if next <= cap => n = next,
+                _ => break,
+            }
+        }
+        found
+    };
+    let failing = {
+        let mut n = n0;
+        let mut found = None;
+        for _ in 0..STEPS {
+            let k = count(n);
+            if fail(k, n) {
+                found = Some(n);
+                break;
+            }
+            // No count fails at n: with every draw an outcome, the next n may.
+            let next = match fewest_failing(n, k + 1) {
+                Some(kf) => first_reaching(kf, n),
+                None => (rate > 0.0).then_some(n + 1),
+            };
+            match next {
+                Some(next) if next <= cap => n = next,
+                _ => break,
+            }
+        }
+        found
+    };
+    match (passing, failing) {
+        (Some(a), Some(b)) => Some(a.min(b)),
+        (a, b) => a.or(b),
     }
-    None
 }
 
 /// One-sided bounds at `conf` of the paired difference of divergence rates (controller −
@@ -193,6 +266,13 @@ pub fn paired_rate_difference_bounds(c: u64, b: u64, n: u64, conf: f64) -> (f64,
     };
     let m_lo = clopper_pearson_lower(m, n, half) * n as f64;
     let m_hi = clopper_pearson_upper(m, n, half) * n as f64;
+    combine_rate_difference(pi_lo, pi_hi, m_lo, m_hi, n)
+}
+
+/// Bounds of (c − b) / n = (2 pi − 1) m / n from bounds [pi_lo, pi_hi] of the discordant share
+/// pi = c / m and [m_lo, m_hi] of the discordant count m: each side takes the count that makes it
+/// widest.
+pub fn combine_rate_difference(pi_lo: f64, pi_hi: f64, m_lo: f64, m_hi: f64, n: u64) -> (f64, f64) {
     let scale = |a: f64, large: f64, small: f64| if a > 0.0 { a * large } else { a * small };
     let hi = scale(2.0 * pi_hi - 1.0, m_hi, m_lo) / n as f64;
     let lo = scale(2.0 * pi_lo - 1.0, m_lo, m_hi) / n as f64;
@@ -267,7 +347,48 @@ mod tests {
     #[test]
     fn samples_needed_for_a_rate() {
         // zero failures: 299 runs bound the rate below 1% at 95%
-        assert_eq!(samples_to_decide(0, 10, 0.01, 0.95, true), Some(299));
+        let pass = |k: u64, n: u64| clopper_pearson_upper(k, n, 0.95) <= 0.01;
+        let fail = |k: u64, n: u64| clopper_pearson_lower(k, n, 0.95) > 0.01;
+        assert_eq!(smallest_deciding_n(0.0, 10, 100_000, pass, fail), Some(299));
+    }
+
+    #[test]
+    fn the_smallest_deciding_n_is_the_first_of_a_brute_force_scan() {
+        // Every n from n0 on, by brute force, for rates either side of the bound; both bounds.
+        let conf = 0.95;
+        let mixture = confseq::BetaMixture::centred(0.1);
+        type Decide = Box<dyn Fn(u64, u64) -> bool>;
+        let bounds: [(Decide, Decide); 2] = [
+            (
+                Box::new(move |k, n| clopper_pearson_upper(k, n, conf) <= 0.1),
+                Box::new(move |k, n| clopper_pearson_lower(k, n, conf) > 0.1),
+            ),
+            (
+                Box::new(move |k, n| mixture.upper(k, n, conf) <= 0.1),
+                Box::new(move |k, n| mixture.lower(k, n, conf) > 0.1),
+            ),
+        ];
+        for (pass, fail) in &bounds {
+            for (rate, n0) in [
+                (0.0, 1),
+                (0.02, 16),
+                (0.05, 30),
+                (0.0713, 64),
+                (0.14, 16),
+                (0.2, 40),
+                (0.31, 5),
+                (1.0, 1),
+            ] {
+                let cap = 4_000;
+                let count = |n: u64| (rate * n as f64).round() as u64;
+                let brute = (n0..=cap).find(|&n| pass(count(n), n) || fail(count(n), n));
+                let fast = smallest_deciding_n(rate, n0, cap, pass, fail);
+                assert_eq!(fast, brute, "rate {rate} from {n0}");
+                assert!(brute.is_some(), "rate {rate}");
+            }
+            // On the bound nothing decides.
+            assert_eq!(smallest_deciding_n(0.1, 10, 4_000, pass, fail), None);
+        }
     }
 
     #[test]
