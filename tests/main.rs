@@ -9,6 +9,7 @@ mod closed_loop;
 mod design;
 mod failure_aware;
 mod golden;
+mod hardening;
 mod physics;
 mod report;
 mod sequential;

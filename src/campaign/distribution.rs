@@ -4,6 +4,11 @@
 
 use statrs::distribution::{Beta, ContinuousCDF, Normal};
 
+/// The beta shapes accepted (alpha and beta each): wide enough for any payload or efficiency
+/// prior (a shape of 10 000 is a spike of relative width 1%), narrow enough for the quantile
+/// function to be evaluated quickly and accurately.
+pub const BETA_SHAPES: (f64, f64) = (0.01, 10_000.0);
+
 use super::error::Invalid;
 use super::spec::uncertainty::DistributionSpec;
 use crate::model::parameters::Parameter;
@@ -178,8 +183,17 @@ impl Distribution {
                 Distribution::Lognormal { mu: *mu, sigma: *sigma }
             }
             DistributionSpec::Beta { alpha, beta, low, high } => {
-                positive("alpha", *alpha, "shape")?;
-                positive("beta", *beta, "shape")?;
+                // statrs' inverse regularised beta does not return for extreme shapes (1e7,
+                // 1e-308): shapes are kept to where it is fast and accurate.
+                for (field, shape) in [("alpha", *alpha), ("beta", *beta)] {
+                    if !(BETA_SHAPES.0..=BETA_SHAPES.1).contains(&shape) {
+                        return Err(Invalid::new(
+                            format!("{path}.{field}"),
+                            shape,
+                            format!("a beta shape from {} to {}", BETA_SHAPES.0, BETA_SHAPES.1),
+                        ));
+                    }
+                }
                 finite("low", *low)?;
                 finite("high", *high)?;
                 ordered(*low, *high)?;

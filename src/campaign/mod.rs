@@ -48,10 +48,33 @@ pub struct Campaign {
     mixer: Mixer,
 }
 
+/// Largest input text file (a campaign, a thresholds file) read: campaign files are a few KB, and
+/// a bound keeps a device or a huge file from being read into memory.
+pub const MAX_INPUT_BYTES: u64 = 4 << 20;
+
+/// Reads an input text file of at most [`MAX_INPUT_BYTES`].
+pub fn read_text(path: &Path) -> std::io::Result<String> {
+    use std::io::Read;
+    let mut text = String::new();
+    std::fs::File::open(path)?
+        .take(MAX_INPUT_BYTES + 1)
+        .read_to_string(&mut text)?;
+    if text.len() as u64 > MAX_INPUT_BYTES {
+        return Err(std::io::Error::new(
+            std::io::ErrorKind::InvalidData,
+            format!(
+                "larger than {} MiB: not a campaign or thresholds file",
+                MAX_INPUT_BYTES >> 20
+            ),
+        ));
+    }
+    Ok(text)
+}
+
 impl Campaign {
     /// Reads, parses and validates a campaign file.
     pub fn load(path: &Path) -> Result<Self, CampaignError> {
-        let text = std::fs::read_to_string(path).map_err(|source| CampaignError::Io {
+        let text = read_text(path).map_err(|source| CampaignError::Io {
             path: path.display().to_string(),
             source,
         })?;
@@ -191,6 +214,13 @@ impl Campaign {
     }
 }
 
+/// Most samples a campaign may have, checked before anything is allocated: a run's samples table
+/// (one row per sample and controller) is read whole when the run is finalized.
+pub const MAX_SAMPLES: u64 = 10_000_000;
+
+/// Largest chunk: its rows are held in memory while it flies.
+pub const MAX_CHUNK_SIZE: u64 = 100_000;
+
 /// Validates a parsed spec, designing every controller once.
 impl TryFrom<CampaignSpec> for Campaign {
     type Error = Invalid;
@@ -198,8 +228,12 @@ impl TryFrom<CampaignSpec> for Campaign {
     fn try_from(spec: CampaignSpec) -> Result<Self, Invalid> {
         let c = &spec.campaign;
         check_name(&c.name)?;
-        if c.samples == 0 {
-            return Err(Invalid::new("campaign.samples", 0, "must be at least 1"));
+        if c.samples == 0 || c.samples > MAX_SAMPLES {
+            return Err(Invalid::new(
+                "campaign.samples",
+                c.samples,
+                format!("1 to {MAX_SAMPLES} (the samples table is read whole when a run is finalized)"),
+            ));
         }
         validate_vehicle("design", &spec.design)?;
         validate_vehicle("plant", &spec.plant)?;
@@ -245,7 +279,8 @@ fn parse_spec(text: &str, file: &str, overrides: &[(String, toml::Value)]) -> Re
     if overrides.is_empty() {
         return toml::from_str(text).map_err(parse_error);
     }
-    let mut doc = toml::Value::Table(text.parse::<toml::Table>().map_err(parse_error)?);
+    let original = toml::Value::Table(text.parse::<toml::Table>().map_err(parse_error)?);
+    let mut doc = original.clone();
     for (path, value) in overrides {
         paths::set_path(&mut doc, path, value.clone()).map_err(|e| CampaignError::Invalid {
             file: file.into(),
@@ -255,18 +290,43 @@ fn parse_spec(text: &str, file: &str, overrides: &[(String, toml::Value)]) -> Re
             allowed: format!("cannot override: {e}"),
         })?;
     }
-    doc.try_into().map_err(|e: toml::de::Error| CampaignError::Parse {
-        file: format!("{file} (with --set overrides)"),
-        message: e.message().to_string(),
+    doc.try_into().map_err(|e: toml::de::Error| {
+        // A value error carries no location: name the override that causes it, if one alone does.
+        let culprit = overrides.iter().find(|(path, value)| {
+            let mut one = original.clone();
+            paths::set_path(&mut one, path, value.clone()).is_ok() && one.try_into::<CampaignSpec>().is_err()
+        });
+        match culprit {
+            Some((path, value)) => CampaignError::Invalid {
+                file: file.into(),
+                location: String::new(),
+                path: path.clone(),
+                value: value.to_string(),
+                allowed: format!("--set {path}: {}", e.message()),
+            },
+            None => CampaignError::Parse {
+                file: format!("{file} (with --set overrides)"),
+                message: e.message().to_string(),
+            },
+        }
     })
 }
 
+/// Longest campaign name: it becomes a folder name.
+pub const MAX_NAME_CHARS: usize = 100;
+
+/// The name becomes the output folder under `--reports`: one safe path component, never `.`,
+/// `..` or a hidden name, so a run cannot write beside or above its folder.
 fn check_name(name: &str) -> Result<(), Invalid> {
-    if name.is_empty() || !name.chars().all(|ch| ch.is_ascii_alphanumeric() || "-_.".contains(ch)) {
+    let safe = name.chars().all(|ch| ch.is_ascii_alphanumeric() || "-_.".contains(ch));
+    let starts_safe = name.chars().next().is_some_and(|ch| ch.is_ascii_alphanumeric());
+    if !safe || !starts_safe || name.len() > MAX_NAME_CHARS {
         return Err(Invalid::new(
             "campaign.name",
             format!("{name:?}"),
-            "must be non-empty and use only letters, digits, '-', '_', '.'",
+            format!(
+                "1 to {MAX_NAME_CHARS} letters, digits, '-', '_' or '.', starting with a letter or digit (it names the output folder)"
+            ),
         ));
     }
     Ok(())
@@ -298,8 +358,12 @@ fn check_sample_counts(c: &CampaignSection) -> Result<(u64, Vec<String>), Invali
             ));
         }
     }
-    if c.chunk_size == 0 {
-        return Err(Invalid::new("campaign.chunk_size", 0, "must be at least 1"));
+    if c.chunk_size == 0 || c.chunk_size > MAX_CHUNK_SIZE {
+        return Err(Invalid::new(
+            "campaign.chunk_size",
+            c.chunk_size,
+            format!("1 to {MAX_CHUNK_SIZE} (a chunk is held in memory while it flies)"),
+        ));
     }
     if let Some(&s) = c.trace_samples.iter().find(|s| **s >= c.samples) {
         return Err(Invalid::new(
@@ -309,11 +373,11 @@ fn check_sample_counts(c: &CampaignSection) -> Result<(u64, Vec<String>), Invali
         ));
     }
     let design_samples = c.design_samples.unwrap_or(c.samples);
-    if design_samples < c.samples {
+    if design_samples < c.samples || design_samples > MAX_SAMPLES {
         return Err(Invalid::new(
             "campaign.design_samples",
             design_samples,
-            format!("must be at least campaign.samples = {}", c.samples),
+            format!("campaign.samples = {} to {MAX_SAMPLES}", c.samples),
         ));
     }
     if c.sampling == SamplingMethod::Sobol && design_samples > SOBOL_MAX_SAMPLES {

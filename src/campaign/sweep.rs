@@ -6,11 +6,35 @@ use super::paths::set_path;
 use super::spec::ControllerSpec;
 use crate::control::ControllerSettings;
 
+/// Most combinations one sweep may expand into.
+pub const MAX_COMBINATIONS: u64 = 1_000;
+
 /// Expands a controller's `sweep` table into the cartesian product of its values, in key order of
 /// the file, the last key varying fastest.
 pub fn expand(p: &str, c: &ControllerSpec) -> Result<Vec<(String, ControllerSettings)>, Invalid> {
     if c.sweep.is_empty() {
         return Ok(vec![(c.name.clone(), c.settings.clone())]);
+    }
+    // Count the combinations before building any: every one is a controller designed and flown.
+    let combinations = c
+        .sweep
+        .values()
+        .map(|v| v.as_array().map_or(1, |a| a.len().max(1) as u64))
+        .try_fold(1u64, |n, len| n.checked_mul(len))
+        .filter(|&n| n <= MAX_COMBINATIONS);
+    if combinations.is_none() {
+        let sizes: Vec<String> = c
+            .sweep
+            .values()
+            .map(|v| v.as_array().map_or(1, |a| a.len()).to_string())
+            .collect();
+        return Err(Invalid::new(
+            format!("{p}.sweep"),
+            format!("{} combinations", sizes.join(" x ")),
+            format!(
+                "at most {MAX_COMBINATIONS} combinations (each is a controller designed and flown on every sample)"
+            ),
+        ));
     }
     let base = toml::Value::try_from(&c.settings).expect("controller settings serialise");
     let mut combos: Vec<(Vec<String>, toml::Value)> = vec![(Vec::new(), base)];

@@ -82,7 +82,8 @@ pub fn run(cli: Cli) -> Result<ExitCode, CliError> {
 /// overrides).
 pub fn load_campaign(args: &CampaignArgs) -> Result<(Campaign, String), CliError> {
     let path = &args.campaign;
-    let mut text = std::fs::read_to_string(path).map_err(|e| input(anyhow!("cannot read {}: {e}", path.display())))?;
+    let mut text =
+        crate::campaign::read_text(path).map_err(|e| input(anyhow!("cannot read {}: {e}", path.display())))?;
     let overrides = args
         .overrides
         .iter()
@@ -114,7 +115,7 @@ fn own_checks(campaign: &Campaign, file: &str, text: &str) -> Result<(), CliErro
 /// The campaign a finished folder holds (its resolved `campaign.toml`), its checks validated.
 pub fn folder_campaign(dir: &Path) -> Result<Campaign, CliError> {
     let path = dir.join("campaign.toml");
-    let text = std::fs::read_to_string(&path).map_err(|e| input(anyhow!("cannot read {}: {e}", path.display())))?;
+    let text = crate::campaign::read_text(&path).map_err(|e| input(anyhow!("cannot read {}: {e}", path.display())))?;
     let file = path.display().to_string();
     let campaign = Campaign::parse(&text, &file).map_err(input)?;
     own_checks(&campaign, &file, &text)?;
@@ -127,7 +128,7 @@ pub fn check_plan(campaign: &Campaign, options: &CheckOptions) -> Result<CheckPl
     let specs = match &options.thresholds {
         Some(path) => {
             let text =
-                std::fs::read_to_string(path).map_err(|e| input(anyhow!("cannot read {}: {e}", path.display())))?;
+                crate::campaign::read_text(path).map_err(|e| input(anyhow!("cannot read {}: {e}", path.display())))?;
             let file: ThresholdsFile = toml::from_str(&text)
                 .map_err(|e| input(anyhow!("{}: {}", path.display(), e.to_string().trim_end())))?;
             file.checks

@@ -49,7 +49,13 @@ pub fn run(args: &RunArgs) -> Result<ExitCode, CliError> {
         }
         // The samples are the first ones of a design of --max-samples: the same samples a
         // campaign of that size would draw.
-        let cap = args.max_samples.unwrap_or(campaign.samples().saturating_mul(16));
+        let max = crate::campaign::MAX_SAMPLES;
+        let cap = args
+            .max_samples
+            .unwrap_or(campaign.samples().saturating_mul(16).min(max));
+        if cap > max {
+            return Err(input(anyhow!("--max-samples {cap}: at most {max}")));
+        }
         if cap < campaign.samples() {
             return Err(input(anyhow!(
                 "--max-samples {cap} is below campaign.samples = {}",
@@ -60,11 +66,14 @@ pub fn run(args: &RunArgs) -> Result<ExitCode, CliError> {
             .with_samples(cap, cap)
             .map_err(|e| input(anyhow!("{} = {}: {}", e.path, e.value, e.allowed)))?;
     }
-    let threads = args
-        .threads
-        .unwrap_or_else(|| std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1));
-    if threads == 0 {
-        return Err(input(anyhow!("--threads must be at least 1")));
+    let cores = std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1);
+    let threads = args.threads.unwrap_or(cores);
+    // More threads than a few per core only adds memory and switching.
+    let max_threads = 8 * cores;
+    if threads == 0 || threads > max_threads {
+        return Err(input(anyhow!(
+            "--threads {threads}: 1 to {max_threads} (8 per core on this machine's {cores})"
+        )));
     }
     let settings = RunSettings {
         threads,
