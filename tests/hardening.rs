@@ -131,3 +131,102 @@ fn a_device_or_huge_file_as_the_campaign_is_refused_after_a_bounded_read() {
     }
     assert!(!dir.path().join("reports").exists());
 }
+
+#[test]
+fn two_concurrent_runs_into_one_folder_cannot_mix_and_a_killed_runs_lock_is_taken_over() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("shared");
+    let bin = assert_cmd::cargo::cargo_bin("quadmc");
+    let long_run = |resume: bool| {
+        let mut c = std::process::Command::new(&bin);
+        c.args([
+            "run",
+            smoke().to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+            "--quiet",
+        ])
+        .args(["--threads", "1", "--set", "campaign.samples=480"]);
+        if resume {
+            c.arg("--resume");
+        }
+        c
+    };
+    let mut first = long_run(false)
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    // Wait until the first run holds the folder and has written a chunk.
+    let lock = out.join(".quadmc.lock");
+    let deadline = Instant::now() + Duration::from_secs(60);
+    while !(std::fs::read_to_string(&lock).is_ok_and(|h| h.contains(&format!("pid {}", first.id())))
+        && out.join("chunks/chunk-000000.parquet").exists())
+    {
+        assert!(Instant::now() < deadline, "the first run never started");
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    // A second run (another campaign) into the same folder is refused, naming the holder.
+    let motor = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("campaigns/motor_faults.toml");
+    quadmc()
+        .args([
+            "run",
+            motor.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+            "--quiet",
+        ])
+        .timeout(Duration::from_secs(60))
+        .assert()
+        .code(2)
+        .stderr(predicate::str::contains("is in use by another quadmc"))
+        .stderr(predicate::str::contains(format!("pid {}", first.id())));
+    // So is `report` while it writes.
+    quadmc()
+        .args(["report", out.to_str().unwrap()])
+        .assert()
+        .code(2)
+        .stderr(predicate::str::contains("is in use by another quadmc"));
+    // kill -9: the kernel releases the lock; --resume takes the stale lock file over and finishes.
+    first.kill().unwrap();
+    first.wait().unwrap();
+    assert!(lock.exists());
+    let status = long_run(true).stdout(std::process::Stdio::null()).status().unwrap();
+    assert_eq!(status.code(), Some(0));
+    let samples = quadmc::results::parquet::read(&out.join("samples.parquet")).unwrap();
+    assert_eq!(samples.height(), 480 * 2, "only the smoke campaign's rows");
+}
+
+#[test]
+fn resume_removes_the_temporary_files_of_an_interrupted_run() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("r");
+    let run = |extra: &[&str]| {
+        quadmc()
+            .args([
+                "run",
+                smoke().to_str().unwrap(),
+                "--out",
+                out.to_str().unwrap(),
+                "--quiet",
+            ])
+            .args(extra)
+            .assert()
+            .success();
+    };
+    run(&[]);
+    // What a kill -9 during atomic writes leaves: hidden temporary files beside the outputs.
+    let leftovers = [
+        out.join(".samples.parquet.Ab12Cd.tmp"),
+        out.join("chunks/.chunk-000002.parquet.Xy34Zw.tmp"),
+        out.join("plots/.rmse.png.Qr56St.tmp"),
+    ];
+    for f in &leftovers {
+        std::fs::write(f, b"partial").unwrap();
+    }
+    run(&["--resume"]);
+    for f in &leftovers {
+        assert!(!f.exists(), "{} is left", f.display());
+    }
+    assert!(out.join("samples.parquet").exists());
+}

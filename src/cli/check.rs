@@ -21,6 +21,7 @@ pub fn run(args: &CheckArgs) -> Result<ExitCode, CliError> {
         )));
     }
     let mut plan = super::check_plan(&campaign, &args.options)?;
+    let _lock = crate::results::lock::FolderLock::acquire(&args.dir).map_err(crate::pipeline::PipelineError::from)?;
     plan.looks = checks::folder_looks(&args.dir);
     let report = checks::judge(&args.dir, &campaign, &plan)?;
     checks::write_outputs(&args.dir, campaign.name(), &report, &plan)?;

@@ -9,6 +9,11 @@ use super::args::ReportArgs;
 use super::{CliError, input, runtime};
 
 pub fn run(args: &ReportArgs) -> Result<ExitCode, CliError> {
+    if !args.dir.is_dir() {
+        return Err(input(anyhow!("{} is not a folder", args.dir.display())));
+    }
+    // First, so a folder a run is still writing says so.
+    let _lock = crate::results::lock::FolderLock::acquire(&args.dir).map_err(crate::pipeline::PipelineError::from)?;
     for f in ["campaign.toml", "manifest.json", "samples.parquet", "summary.parquet"] {
         if !args.dir.join(f).is_file() {
             return Err(input(anyhow!(

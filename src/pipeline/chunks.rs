@@ -153,6 +153,26 @@ impl ChunkStore {
     /// before it finishes leaves no old results beside its new campaign.toml for `check` or
     /// `report` to judge, and again before the outputs are rebuilt (a stale checks.json would put
     /// old verdicts in the new report).
+    /// Removes the temporary files (`.<name>.<random>.tmp`) an interrupted run's atomic writes
+    /// left in the folder, its chunks and its plots. Only called with the folder locked, so none
+    /// of them is being written.
+    pub fn remove_temporary_files(&self) -> Result<(), PipelineError> {
+        for sub in ["", "chunks", "plots"] {
+            let dir = self.dir.join(sub);
+            let Ok(entries) = std::fs::read_dir(&dir) else {
+                continue;
+            };
+            for entry in entries {
+                let path = entry.map_err(|e| OutputError::io(&dir, e))?.path();
+                let name = path.file_name().and_then(|n| n.to_str()).unwrap_or("");
+                if name.starts_with('.') && name.ends_with(".tmp") && path.is_file() {
+                    remove_if_exists(&path)?;
+                }
+            }
+        }
+        Ok(())
+    }
+
     pub fn remove_derived_outputs(&self) -> Result<(), PipelineError> {
         DERIVED_OUTPUTS
             .iter()

@@ -10,6 +10,7 @@ use super::chunks::{ChunkStore, chunk_count};
 use super::finalize::{Finalized, finalize};
 use crate::campaign::Campaign;
 use crate::results::files::write_bytes_atomic;
+use crate::results::lock::FolderLock;
 use crate::results::manifest::Manifest;
 
 /// The shards' campaign, read from the first shard's resolved `campaign.toml` (its text too).
@@ -25,6 +26,7 @@ pub fn shard_campaign(first: &Path) -> Result<(Campaign, String), PipelineError>
 /// Merges the shards in `dirs` into `out`; returns the outputs and the number of chunks.
 pub fn merge(dirs: &[PathBuf], out: &Path, checks: Option<&CheckPlan>) -> Result<(Finalized, u64), PipelineError> {
     let (campaign, text) = shard_campaign(&dirs[0])?;
+    let _lock = FolderLock::acquire(out)?;
     let manifests = read_manifests(dirs)?;
     let provenance = manifests[0].provenance.clone();
     // Every chunk exactly once, each belonging to this campaign.

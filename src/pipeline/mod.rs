@@ -13,6 +13,7 @@ pub mod run;
 pub mod single;
 
 use crate::results::files::OutputError;
+use crate::results::lock::LockError;
 
 /// Why a pipeline step stopped.
 #[derive(Debug, thiserror::Error)]
@@ -27,4 +28,13 @@ pub enum PipelineError {
     /// The run itself failed (exit code 3).
     #[error("{0}")]
     Runtime(String),
+}
+
+impl From<LockError> for PipelineError {
+    fn from(e: LockError) -> Self {
+        match e {
+            LockError::Held { .. } => PipelineError::Input(e.to_string()),
+            LockError::Io(e) => PipelineError::Output(e),
+        }
+    }
 }

@@ -12,6 +12,7 @@ use super::finalize::{Finalized, finalize};
 use super::progress::Progress;
 use crate::campaign::Campaign;
 use crate::results::files::{OutputError, write_bytes_atomic};
+use crate::results::lock::FolderLock;
 use crate::results::manifest::{Manifest, RunStats};
 use crate::results::provenance::Provenance;
 use crate::results::{envelopes, parquet, samples};
@@ -67,8 +68,11 @@ pub fn run(
             settings.shard.index, settings.shard.count
         )));
     }
+    // Held until the run returns: no other run can write into this folder meanwhile.
+    let _lock = FolderLock::acquire(out)?;
     let (started, t_wall) = (SystemTime::now(), Instant::now());
     job.store.create()?;
+    job.store.remove_temporary_files()?;
     let reuse = job.reusable_chunks(chunks.clone())?;
     job.store.remove_derived_outputs()?;
     write_campaign(out, campaign)?;

@@ -9,6 +9,7 @@ pub mod envelopes;
 pub mod files;
 pub mod format;
 pub mod frames;
+pub mod lock;
 pub mod manifest;
 pub mod parquet;
 pub mod provenance;
