@@ -230,3 +230,74 @@ fn resume_removes_the_temporary_files_of_an_interrupted_run() {
     }
     assert!(out.join("samples.parquet").exists());
 }
+
+#[test]
+fn corrupt_or_truncated_folder_inputs_to_report_and_check_are_input_errors_naming_the_file() {
+    let dir = tempfile::tempdir().unwrap();
+    let good = dir.path().join("good");
+    quadmc()
+        .args([
+            "run",
+            smoke().to_str().unwrap(),
+            "--out",
+            good.to_str().unwrap(),
+            "--quiet",
+        ])
+        .assert()
+        .success();
+    for file in ["manifest.json", "summary.parquet", "samples.parquet", "campaign.toml"] {
+        let bad = dir.path().join(format!("bad-{file}"));
+        std::fs::create_dir_all(bad.join("plots")).unwrap();
+        for entry in std::fs::read_dir(&good).unwrap() {
+            let p = entry.unwrap().path();
+            if p.is_file() {
+                std::fs::copy(&p, bad.join(p.file_name().unwrap())).unwrap();
+            }
+        }
+        // Truncated, as a full disk or an interrupted copy leaves it.
+        let text = std::fs::read(good.join(file)).unwrap();
+        std::fs::write(bad.join(file), &text[..text.len() / 3]).unwrap();
+        for command in ["report", "check"] {
+            let out = quadmc()
+                .args([command, bad.to_str().unwrap(), "--quiet"])
+                .output()
+                .unwrap();
+            let stderr = String::from_utf8_lossy(&out.stderr);
+            assert_eq!(
+                out.status.code(),
+                Some(2),
+                "{command} with a truncated {file}: {stderr}"
+            );
+            assert!(stderr.contains(file), "{command} with a truncated {file}: {stderr}");
+            // Each reason once.
+            let first_line = stderr.lines().next().unwrap_or("");
+            let halves = first_line.split(": ").collect::<Vec<_>>();
+            let mut seen = std::collections::HashSet::new();
+            assert!(
+                halves.iter().filter(|h| h.len() > 10).all(|h| seen.insert(*h)),
+                "repeated: {first_line}"
+            );
+        }
+    }
+}
+
+#[test]
+fn a_junit_path_in_a_missing_folder_is_an_input_error_before_any_simulation() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("r");
+    let junit = dir.path().join("missing/dir/x.xml");
+    quadmc()
+        .args([
+            "run",
+            smoke().to_str().unwrap(),
+            "--check",
+            "--out",
+            out.to_str().unwrap(),
+            "--junit",
+        ])
+        .arg(&junit)
+        .assert()
+        .code(2)
+        .stderr(predicate::str::contains("does not exist"));
+    assert!(!out.exists() && !dir.path().join("missing").exists());
+}

@@ -13,13 +13,13 @@ use super::{CliError, input, runtime};
 use crate::pipeline::checks;
 
 pub fn run(args: &CheckArgs) -> Result<ExitCode, CliError> {
-    let campaign = super::folder_campaign(&args.dir)?;
     if !args.dir.join("samples.parquet").is_file() {
         return Err(input(anyhow!(
             "{} has no samples.parquet: run or merge the campaign first",
             args.dir.display()
         )));
     }
+    let campaign = super::finished_folder_inputs(&args.dir)?;
     let mut plan = super::check_plan(&campaign, &args.options)?;
     let _lock = crate::results::lock::FolderLock::acquire(&args.dir).map_err(crate::pipeline::PipelineError::from)?;
     plan.looks = checks::folder_looks(&args.dir);

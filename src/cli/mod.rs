@@ -32,11 +32,25 @@ use args::{CampaignArgs, CheckOptions, Cli, Command};
 #[derive(Debug, thiserror::Error)]
 pub enum CliError {
     /// Bad arguments or input files: exit code 2.
-    #[error("{0:#}")]
+    #[error("{}", chain(.0))]
     Input(anyhow::Error),
     /// Outputs could not be produced: exit code 3.
-    #[error("{0:#}")]
+    #[error("{}", chain(.0))]
     Runtime(anyhow::Error),
+}
+
+/// The error and its causes, each said once: most messages already quote their cause ("file:
+/// reason"), and repeating it made errors read twice.
+fn chain(e: &anyhow::Error) -> String {
+    let mut out = e.to_string();
+    for cause in e.chain().skip(1) {
+        let text = cause.to_string();
+        if !out.contains(&text) {
+            out.push_str(": ");
+            out.push_str(&text);
+        }
+    }
+    out
 }
 
 impl CliError {
@@ -112,6 +126,18 @@ fn own_checks(campaign: &Campaign, file: &str, text: &str) -> Result<(), CliErro
     )
 }
 
+/// Reads what `report` and `check` read from a finished folder far enough to know it is intact
+/// (the campaign, the manifest, the Parquet footers), so a corrupt or truncated file is an input
+/// error naming it (exit 2), not a failure halfway through writing outputs.
+pub fn finished_folder_inputs(dir: &Path) -> Result<Campaign, CliError> {
+    let campaign = folder_campaign(dir)?;
+    crate::results::manifest::Manifest::read(dir).map_err(input)?;
+    for f in ["samples.parquet", "summary.parquet"] {
+        crate::results::parquet::read_metadata(&dir.join(f)).map_err(input)?;
+    }
+    Ok(campaign)
+}
+
 /// The campaign a finished folder holds (its resolved `campaign.toml`), its checks validated.
 pub fn folder_campaign(dir: &Path) -> Result<Campaign, CliError> {
     let path = dir.join("campaign.toml");
@@ -150,6 +176,22 @@ pub fn check_plan(campaign: &Campaign, options: &CheckOptions) -> Result<CheckPl
         (CheckError::Invalid { .. }, Some(path)) => input(anyhow!("{}: {e}", path.display())),
         _ => input(e),
     })?;
+    // Report files go where they are asked to, into a folder that exists: a typo in a CI path
+    // should fail now, not create directories somewhere or fail after the simulations.
+    for (flag, path) in [("--junit", &options.junit), ("--markdown", &options.markdown)] {
+        if let Some(parent) = path
+            .as_deref()
+            .and_then(Path::parent)
+            .filter(|p| !p.as_os_str().is_empty())
+            && !parent.is_dir()
+        {
+            return Err(input(anyhow!(
+                "{flag} {}: the folder {} does not exist",
+                path.as_deref().unwrap_or(Path::new("")).display(),
+                parent.display()
+            )));
+        }
+    }
     Ok(CheckPlan {
         checks,
         fail_on_inconclusive: options.fail_on_inconclusive,
