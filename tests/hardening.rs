@@ -301,3 +301,25 @@ fn a_junit_path_in_a_missing_folder_is_an_input_error_before_any_simulation() {
         .stderr(predicate::str::contains("does not exist"));
     assert!(!out.exists() && !dir.path().join("missing").exists());
 }
+
+#[test]
+fn tables_off_a_terminal_are_plain_ascii() {
+    // Captured output is not a terminal: CI logs get ASCII borders, not box drawing.
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("r");
+    let stdout = quadmc()
+        .args([
+            "run",
+            smoke().to_str().unwrap(),
+            "--check",
+            "--out",
+            out.to_str().unwrap(),
+        ])
+        .output()
+        .unwrap()
+        .stdout;
+    let stdout = String::from_utf8(stdout).unwrap();
+    assert!(stdout.contains("+----") && stdout.contains("| check"), "{stdout}");
+    let box_drawing = ['│', '┆', '─', '┌', '╞'];
+    assert!(!stdout.chars().any(|c| box_drawing.contains(&c)), "{stdout}");
+}

@@ -19,7 +19,7 @@ fn table(style: TableStyle) -> Table {
     let mut t = Table::new();
     t.load_style(match style {
         TableStyle::Markdown => presets::ASCII_MARKDOWN,
-        TableStyle::Terminal => presets::UTF8_FULL_CONDENSED,
+        TableStyle::Terminal => crate::results::format::terminal_table_preset(),
     });
     t
 }

@@ -29,6 +29,17 @@ pub fn finite(v: f64) -> String {
     if v.is_finite() { sig3(v) } else { "–".into() }
 }
 
+/// The table border for standard output: box drawing on a terminal, plain ASCII when it goes to
+/// a file, a pipe or a CI log (which may not be UTF-8 or may not use a monospaced font).
+pub fn terminal_table_preset() -> comfy_table::TableStyle {
+    use std::io::IsTerminal;
+    if std::io::stdout().is_terminal() {
+        comfy_table::presets::UTF8_FULL_CONDENSED
+    } else {
+        comfy_table::presets::ASCII_FULL_CONDENSED
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -15,7 +15,7 @@ pub fn render(results: &[CheckResult], style: Style) -> String {
     let mut t = Table::new();
     t.load_style(match style {
         Style::Markdown => presets::ASCII_MARKDOWN,
-        Style::Terminal => presets::UTF8_FULL_CONDENSED,
+        Style::Terminal => crate::results::format::terminal_table_preset(),
     });
     t.set_header(vec![
         "check",
