@@ -224,22 +224,9 @@ pub fn event_free_runs(bound: f64, conf: f64, looks: Looks) -> Option<u64> {
 /// however they fall).
 pub fn runs_to_bound_quantile(q: f64, conf: f64, looks: Looks) -> Option<u64> {
     // Every run at or below the largest: the bound exists once n of n exclude q from below,
-    // which gets easier with every run (doubling, then bisection).
+    // which gets easier with every run.
     let sides = BoundSides { bound: q, conf, looks };
-    let bounds_it = |n: u64| sides.lower_above(n, n);
-    let mut hi = 1;
-    while !bounds_it(hi) {
-        hi *= 2;
-        if hi > PROJECTION_CAP {
-            return None;
-        }
-    }
-    let mut lo = hi / 2 + 1;
-    while lo < hi {
-        let mid = lo + (hi - lo) / 2;
-        if bounds_it(mid) { hi = mid } else { lo = mid + 1 }
-    }
-    Some(hi)
+    stats::first_true(1, PROJECTION_CAP, |n| sides.lower_above(n, n))
 }
 
 #[cfg(test)]

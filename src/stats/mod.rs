@@ -142,6 +142,20 @@ pub fn samples_for_zero_failures(rate: f64, conf: f64) -> u64 {
     ((1.0 - conf).ln() / (1.0 - rate).ln()).ceil() as u64
 }
 
+/// The smallest x in [lo, hi] where `pred` holds, for a predicate that is false and then true
+/// (bisection); None when it does not hold at `hi`.
+pub fn first_true(lo: u64, hi: u64, pred: impl Fn(u64) -> bool) -> Option<u64> {
+    if lo > hi || !pred(hi) {
+        return None;
+    }
+    let (mut a, mut b) = (lo, hi);
+    while a < b {
+        let mid = a + (b - a) / 2;
+        if pred(mid) { b = mid } else { a = mid + 1 }
+    }
+    Some(a)
+}
+
 /// The smallest sample count n in [n0, cap] at which a projected count decides a check: the
 /// count of the projected outcome is round(rate n), and the check is decided when `pass(k, n)` or
 /// `fail(k, n)` holds. None when no n up to `cap` decides (or the search gives up after a few
@@ -168,29 +182,9 @@ pub fn smallest_deciding_n(
         return None;
     }
     // Fewest draws in [lo, cap] at which k outcomes pass (pass is a suffix in n).
-    let fewest_passing = |k: u64, lo: u64| {
-        if !pass(k, cap) {
-            return None;
-        }
-        let (mut a, mut b) = (lo, cap);
-        while a < b {
-            let mid = a + (b - a) / 2;
-            if pass(k, mid) { b = mid } else { a = mid + 1 }
-        }
-        Some(a)
-    };
+    let fewest_passing = |k: u64, lo: u64| first_true(lo, cap, |n| pass(k, n));
     // Fewest outcomes in [lo, n] that fail at n (fail is a suffix in k).
-    let fewest_failing = |n: u64, lo: u64| {
-        if !fail(n, n) {
-            return None;
-        }
-        let (mut a, mut b) = (lo, n);
-        while a < b {
-            let mid = a + (b - a) / 2;
-            if fail(mid, n) { b = mid } else { a = mid + 1 }
-        }
-        Some(a)
-    };
+    let fewest_failing = |n: u64, lo: u64| first_true(lo, n, |k| fail(k, n));
     // The first n whose projected count reaches k (None when the rate never gets there).
     let first_reaching = |k: u64, after: u64| {
         if rate <= 0.0 {
