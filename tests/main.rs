@@ -8,6 +8,7 @@ mod cli;
 mod closed_loop;
 mod design;
 mod failure_aware;
+mod fuzz;
 mod golden;
 mod hardening;
 mod physics;

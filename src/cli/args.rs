@@ -35,6 +35,15 @@ pub enum Command {
     /// Judge threshold checks on a campaign's results with confidence bounds (exit 1 on a failed
     /// check); writes checks.json, a JUnit XML file and a Markdown summary.
     Check(CheckArgs),
+    /// Validate a campaign file (with its overrides and checks) and say what it would run,
+    /// without running it: exit 0 when valid, 2 with the field and the allowed range when not.
+    Validate(ValidateArgs),
+}
+
+#[derive(Debug, Args)]
+pub struct ValidateArgs {
+    #[command(flatten)]
+    pub campaign: CampaignArgs,
 }
 
 /// How checks are judged and reported.

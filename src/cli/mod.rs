@@ -10,6 +10,7 @@ pub mod report;
 pub mod rerun;
 pub mod run;
 pub mod simulate;
+pub mod validate;
 
 use std::path::Path;
 use std::process::ExitCode;
@@ -88,6 +89,7 @@ pub fn run(cli: Cli) -> Result<ExitCode, CliError> {
         Command::Simulate(args) => simulate::run(&args),
         Command::Report(args) => report::run(&args),
         Command::Check(args) => check::run(&args),
+        Command::Validate(args) => validate::run(&args),
     }
 }
 
