@@ -323,3 +323,22 @@ fn tables_off_a_terminal_are_plain_ascii() {
     let box_drawing = ['│', '┆', '─', '┌', '╞'];
     assert!(!stdout.chars().any(|c| box_drawing.contains(&c)), "{stdout}");
 }
+
+#[test]
+fn shell_completions_cover_every_command() {
+    for (shell, marker) in [
+        ("bash", "complete -F _quadmc"),
+        ("zsh", "#compdef quadmc"),
+        ("fish", "complete -c quadmc"),
+    ] {
+        let out = quadmc().args(["completions", shell]).output().unwrap();
+        assert_eq!(out.status.code(), Some(0), "{shell}");
+        let script = String::from_utf8(out.stdout).unwrap();
+        assert!(script.contains(marker), "{shell}: {script}");
+        for command in ["run", "rerun", "merge", "simulate", "report", "check", "validate"] {
+            assert!(script.contains(command), "{shell} lacks {command}");
+        }
+        assert!(script.contains("until-decided"), "{shell} lacks the run options");
+    }
+    quadmc().args(["completions", "nushell"]).assert().code(2);
+}

@@ -38,6 +38,15 @@ pub enum Command {
     /// Validate a campaign file (with its overrides and checks) and say what it would run,
     /// without running it: exit 0 when valid, 2 with the field and the allowed range when not.
     Validate(ValidateArgs),
+    /// Print a shell completion script: `quadmc completions bash > ~/.local/share/bash-completion/completions/quadmc`
+    /// (also zsh, fish, elvish, powershell).
+    Completions(CompletionsArgs),
+}
+
+#[derive(Debug, Args)]
+pub struct CompletionsArgs {
+    /// The shell to complete in.
+    pub shell: clap_complete::Shell,
 }
 
 #[derive(Debug, Args)]
