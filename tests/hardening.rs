@@ -16,6 +16,21 @@ fn smoke() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("campaigns/smoke.toml")
 }
 
+/// Runs the smoke campaign into `out` with extra arguments; it must succeed.
+fn run_smoke(out: &std::path::Path, extra: &[&str]) {
+    quadmc()
+        .args([
+            "run",
+            smoke().to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+            "--quiet",
+        ])
+        .args(extra)
+        .assert()
+        .success();
+}
+
 /// Runs the smoke campaign with overrides into `reports` under a fresh folder; the folder.
 fn rejected_run(sets: &[&str], field: &str) -> tempfile::TempDir {
     let dir = tempfile::tempdir().unwrap();
@@ -201,19 +216,7 @@ fn two_concurrent_runs_into_one_folder_cannot_mix_and_a_killed_runs_lock_is_take
 fn resume_removes_the_temporary_files_of_an_interrupted_run() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("r");
-    let run = |extra: &[&str]| {
-        quadmc()
-            .args([
-                "run",
-                smoke().to_str().unwrap(),
-                "--out",
-                out.to_str().unwrap(),
-                "--quiet",
-            ])
-            .args(extra)
-            .assert()
-            .success();
-    };
+    let run = |extra: &[&str]| run_smoke(&out, extra);
     run(&[]);
     // What a kill -9 during atomic writes leaves: hidden temporary files beside the outputs.
     let leftovers = [
@@ -235,16 +238,7 @@ fn resume_removes_the_temporary_files_of_an_interrupted_run() {
 fn corrupt_or_truncated_folder_inputs_to_report_and_check_are_input_errors_naming_the_file() {
     let dir = tempfile::tempdir().unwrap();
     let good = dir.path().join("good");
-    quadmc()
-        .args([
-            "run",
-            smoke().to_str().unwrap(),
-            "--out",
-            good.to_str().unwrap(),
-            "--quiet",
-        ])
-        .assert()
-        .success();
+    run_smoke(&good, &[]);
     for file in ["manifest.json", "summary.parquet", "samples.parquet", "campaign.toml"] {
         let bad = dir.path().join(format!("bad-{file}"));
         std::fs::create_dir_all(bad.join("plots")).unwrap();
