@@ -336,3 +336,147 @@ fn shell_completions_cover_every_command() {
     }
     quadmc().args(["completions", "nushell"]).assert().code(2);
 }
+
+#[test]
+fn parse_errors_inside_controller_and_uncertainty_tables_name_the_field_path_and_line() {
+    let dir = tempfile::tempdir().unwrap();
+    let text = std::fs::read_to_string(smoke()).unwrap();
+    // (edit of the smoke campaign, the path and line:column the error must give)
+    let cases = [
+        (
+            "gamma = 0.1",
+            "gamma = [0.1]",
+            "c.toml:29:9: controller[1].gamma: invalid type: sequence",
+        ),
+        (
+            "type = \"mrac\"",
+            "type = \"pid\"",
+            "c.toml:28:8: controller[1].type: unknown variant `pid`",
+        ),
+        (
+            "low = -0.03, high = 0.03 }",
+            "low = -0.03 }",
+            "c.toml:16:7: uncertainty.x_g.high: missing field `high`",
+        ),
+        (
+            "alpha = 8.0",
+            "alpha = \"8\"",
+            "c.toml:19:36: uncertainty.gamma_1.alpha: invalid type: string",
+        ),
+        (
+            "samples = 64",
+            "samples = -5",
+            "c.toml:9:11: campaign.samples: invalid value: integer `-5`",
+        ),
+    ];
+    for (from, to, want) in cases {
+        assert!(text.contains(from));
+        let file = dir.path().join("c.toml");
+        std::fs::write(&file, text.replacen(from, to, 1)).unwrap();
+        quadmc()
+            .current_dir(dir.path())
+            .args(["validate", "c.toml"])
+            .assert()
+            .code(2)
+            .stderr(predicate::str::contains(want));
+    }
+    // The same through --set: the override is named.
+    quadmc()
+        .args([
+            "validate",
+            smoke().to_str().unwrap(),
+            "--set",
+            "controller[1].gamma=[1]",
+        ])
+        .assert()
+        .code(2)
+        .stderr(predicate::str::contains(
+            "controller[1].gamma: --set controller[1].gamma=[1]: invalid type: sequence",
+        ));
+}
+
+#[test]
+fn corrupt_shard_inputs_to_merge_are_input_errors_naming_the_file() {
+    let dir = tempfile::tempdir().unwrap();
+    let shard = |k: u32| {
+        let out = dir.path().join(format!("s{k}"));
+        run_smoke(&out, &["--shard", &format!("{k}/2")]);
+        out
+    };
+    let (s0, s1) = (shard(0), shard(1));
+    let copy = |name: &str| {
+        let to = dir.path().join(name);
+        std::fs::create_dir_all(to.join("chunks")).unwrap();
+        for sub in ["", "chunks"] {
+            for entry in std::fs::read_dir(s0.join(sub)).unwrap() {
+                let p = entry.unwrap().path();
+                if p.is_file() {
+                    std::fs::copy(&p, to.join(sub).join(p.file_name().unwrap())).unwrap();
+                }
+            }
+        }
+        to
+    };
+    let truncate = |p: &std::path::Path| {
+        let bytes = std::fs::read(p).unwrap();
+        std::fs::write(p, &bytes[..bytes.len() / 3]).unwrap();
+    };
+    let chunk = copy("bad-chunk");
+    truncate(&chunk.join("chunks/chunk-000000.parquet"));
+    let manifest = copy("bad-manifest");
+    truncate(&manifest.join("manifest.json"));
+    let campaign = copy("bad-campaign");
+    truncate(&campaign.join("campaign.toml"));
+    for (bad, file) in [
+        (&chunk, "chunk-000000.parquet"),
+        (&manifest, "manifest.json"),
+        (&campaign, "campaign.toml"),
+    ] {
+        let out = dir.path().join("merged");
+        quadmc()
+            .args(["merge", bad.to_str().unwrap(), s1.to_str().unwrap(), "--out"])
+            .arg(&out)
+            .arg("--quiet")
+            .assert()
+            .code(2)
+            .stderr(predicate::str::contains(file));
+        assert!(!out.join("samples.parquet").exists());
+    }
+}
+
+/// A tmpfs of `kib` KiB mounted for the test's lifetime (needs root on Linux).
+struct SmallDisk(PathBuf);
+
+impl SmallDisk {
+    fn mount(dir: &std::path::Path, kib: u32) -> Option<Self> {
+        let ok = std::process::Command::new("mount")
+            .args(["-t", "tmpfs", "-o", &format!("size={kib}k"), "tmpfs"])
+            .arg(dir)
+            .stderr(std::process::Stdio::null())
+            .status()
+            .is_ok_and(|s| s.success());
+        ok.then(|| SmallDisk(dir.to_path_buf()))
+    }
+}
+
+impl Drop for SmallDisk {
+    fn drop(&mut self) {
+        let _ = std::process::Command::new("umount").arg(&self.0).status();
+    }
+}
+
+#[test]
+fn a_full_disk_is_exit_3_naming_the_file_and_the_os_reason() {
+    let dir = tempfile::tempdir().unwrap();
+    let Some(disk) = SmallDisk::mount(dir.path(), 200) else {
+        eprintln!("skipped: cannot mount a small tmpfs here (needs root on Linux)");
+        return;
+    };
+    let out = disk.0.join("r");
+    quadmc()
+        .args(["run", smoke().to_str().unwrap(), "--quiet", "--out"])
+        .arg(&out)
+        .assert()
+        .code(3)
+        .stderr(predicate::str::is_match(r"r/[a-z_/\-0-9]+\.parquet: No space left on device").unwrap());
+}

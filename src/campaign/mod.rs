@@ -276,10 +276,10 @@ fn parse_spec(text: &str, file: &str, overrides: &[(String, toml::Value)]) -> Re
         file: file.into(),
         message: e.to_string().trim_end().to_string(),
     };
-    if overrides.is_empty() {
-        return toml::from_str(text).map_err(parse_error);
-    }
     let original = toml::Value::Table(text.parse::<toml::Table>().map_err(parse_error)?);
+    if overrides.is_empty() {
+        return toml::from_str(text).map_err(|e| field_error(file, text, &original, &[]).unwrap_or(parse_error(e)));
+    }
     let mut doc = original.clone();
     for (path, value) in overrides {
         paths::set_path(&mut doc, path, value.clone()).map_err(|e| CampaignError::Invalid {
@@ -290,25 +290,54 @@ fn parse_spec(text: &str, file: &str, overrides: &[(String, toml::Value)]) -> Re
             allowed: format!("cannot override: {e}"),
         })?;
     }
-    doc.try_into().map_err(|e: toml::de::Error| {
-        // A value error carries no location: name the override that causes it, if one alone does.
-        let culprit = overrides.iter().find(|(path, value)| {
-            let mut one = original.clone();
-            paths::set_path(&mut one, path, value.clone()).is_ok() && one.try_into::<CampaignSpec>().is_err()
-        });
-        match culprit {
-            Some((path, value)) => CampaignError::Invalid {
-                file: file.into(),
-                location: String::new(),
-                path: path.clone(),
-                value: value.to_string(),
-                allowed: format!("--set {path}: {}", e.message()),
-            },
-            None => CampaignError::Parse {
-                file: format!("{file} (with --set overrides)"),
-                message: e.message().to_string(),
-            },
-        }
+    doc.clone().try_into().map_err(|e: toml::de::Error| {
+        field_error(file, text, &doc, overrides).unwrap_or_else(|| CampaignError::Parse {
+            file: format!("{file} (with --set overrides)"),
+            message: e.message().to_string(),
+        })
+    })
+}
+
+/// A type, unknown-key or missing-key error of `doc` (the file with `overrides` applied) as the
+/// field path it is about, located in the file or attributed to the `--set` that wrote it.
+fn field_error(
+    file: &str,
+    text: &str,
+    doc: &toml::Value,
+    overrides: &[(String, toml::Value)],
+) -> Option<CampaignError> {
+    let error_of = |v: &toml::Value| {
+        v.clone()
+            .try_into::<CampaignSpec>()
+            .err()
+            .map(|e| e.message().to_string())
+    };
+    let message = error_of(doc)?;
+    let path = paths::culprit(doc, error_of)?;
+    let within = |outer: &str, inner: &str| {
+        inner == outer || inner.starts_with(&format!("{outer}.")) || inner.starts_with(&format!("{outer}["))
+    };
+    let set = overrides
+        .iter()
+        .rev()
+        .find(|(p, _)| within(p, &path) || within(&path, p));
+    Some(match set {
+        Some((p, value)) => CampaignError::Invalid {
+            file: file.into(),
+            location: String::new(),
+            path,
+            value: String::new(),
+            allowed: format!("--set {p}={value}: {message}"),
+        },
+        None => CampaignError::Invalid {
+            file: file.into(),
+            location: paths::locate(text, &path)
+                .map(|(l, c)| format!(":{l}:{c}"))
+                .unwrap_or_default(),
+            path,
+            value: String::new(),
+            allowed: message,
+        },
     })
 }
 

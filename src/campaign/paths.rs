@@ -95,3 +95,194 @@ pub fn locate(text: &str, path: &str) -> Option<(usize, usize)> {
     let col = before.len() - before.rfind('\n').map(|i| i + 1).unwrap_or(0) + 1;
     Some((line, col))
 }
+
+/// One step of a field path: a table key or a list index.
+#[derive(Debug, Clone, PartialEq)]
+enum Step {
+    Key(String),
+    Index(usize),
+}
+
+fn render(steps: &[Step]) -> String {
+    let mut s = String::new();
+    for step in steps {
+        match step {
+            Step::Key(k) if s.is_empty() => s.push_str(k),
+            Step::Key(k) => {
+                s.push('.');
+                s.push_str(k);
+            }
+            Step::Index(i) => s.push_str(&format!("[{i}]")),
+        }
+    }
+    s
+}
+
+fn child<'a>(v: &'a toml::Value, step: &Step) -> Option<&'a toml::Value> {
+    match (v, step) {
+        (toml::Value::Table(t), Step::Key(k)) => t.get(k),
+        (toml::Value::Array(a), Step::Index(i)) => a.get(*i),
+        _ => None,
+    }
+}
+
+fn children(v: &toml::Value) -> Vec<Step> {
+    match v {
+        toml::Value::Table(t) => t.keys().map(|k| Step::Key(k.clone())).collect(),
+        toml::Value::Array(a) => (0..a.len()).map(Step::Index).collect(),
+        _ => Vec::new(),
+    }
+}
+
+/// `root` without the item at `path` followed by `last`.
+fn without(root: &toml::Value, path: &[Step], last: &Step) -> toml::Value {
+    let mut out = root.clone();
+    let mut cur = &mut out;
+    for step in path {
+        cur = match (cur, step) {
+            (toml::Value::Table(t), Step::Key(k)) => t.get_mut(k).expect("path exists"),
+            (toml::Value::Array(a), Step::Index(i)) => &mut a[*i],
+            _ => unreachable!("path exists"),
+        };
+    }
+    match (cur, last) {
+        (toml::Value::Table(t), Step::Key(k)) => {
+            t.remove(k);
+        }
+        (toml::Value::Array(a), Step::Index(i)) => {
+            a.remove(*i);
+        }
+        _ => unreachable!("child exists"),
+    }
+    out
+}
+
+/// Whether serde's description of an unexpected value (`string "8"`, `integer `-5``, `sequence`)
+/// is this value.
+fn describes(message: &str, v: &toml::Value) -> bool {
+    match v {
+        toml::Value::String(s) => {
+            message.contains(&format!("string {s:?}")) || message.starts_with(&format!("unknown variant `{s}`"))
+        }
+        toml::Value::Integer(i) => message.contains(&format!("integer `{i}`")),
+        toml::Value::Float(_) => message.contains("floating point `"),
+        toml::Value::Boolean(b) => message.contains(&format!("boolean `{b}`")),
+        toml::Value::Datetime(_) => message.contains("datetime"),
+        toml::Value::Array(_) => message.contains("sequence"),
+        toml::Value::Table(_) => message.contains("map"),
+    }
+}
+
+/// The field path a deserialisation error is about, for errors whose own location cannot say:
+/// serde's `flatten` and internally tagged enums (`type = "mrac"`, `dist = "uniform"`) buffer
+/// their input, so toml can only point at the enclosing table header. `error_of` deserialises a
+/// document and returns its error message.
+///
+/// Found by removal: a table or list holds the fault if removing it changes the error (removing
+/// a valid sibling does not, since serde reports a bad entry as it meets it, before any missing
+/// field). Inside the innermost such item, the field is the one the message names (a missing or
+/// unknown key) or whose value the message describes (an unknown variant, an invalid type or value).
+pub fn culprit(root: &toml::Value, error_of: impl Fn(&toml::Value) -> Option<String>) -> Option<String> {
+    let e0 = error_of(root)?;
+    let named = |prefix: &str| {
+        e0.strip_prefix(prefix)
+            .and_then(|rest| rest.split('`').next())
+            .map(str::to_string)
+    };
+    let missing = named("missing field `");
+    let unknown = named("unknown field `");
+    let changes = |path: &[Step], step: &Step| error_of(&without(root, path, step)).as_deref() != Some(e0.as_str());
+    let mut path: Vec<Step> = Vec::new();
+    let mut node = root;
+    loop {
+        let container = children(node).into_iter().find(|step| {
+            let v = child(node, step).expect("listed child");
+            matches!(v, toml::Value::Table(_) | toml::Value::Array(_)) && changes(&path, step)
+        });
+        match container {
+            Some(step) => {
+                node = child(node, &step).expect("listed child");
+                path.push(step);
+            }
+            None => break,
+        }
+    }
+    if let Some(field) = missing {
+        path.push(Step::Key(field));
+    } else if let Some(field) = unknown.filter(|f| node.as_table().is_some_and(|t| t.contains_key(f))) {
+        path.push(Step::Key(field));
+    } else if let Some(step) = children(node).into_iter().find(|step| {
+        let v = child(node, step).expect("listed child");
+        !matches!(v, toml::Value::Table(_) | toml::Value::Array(_)) && describes(&e0, v) && changes(&path, step)
+    }) {
+        path.push(step);
+    }
+    (!path.is_empty()).then(|| render(&path))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::campaign::spec::CampaignSpec;
+
+    const BASE: &str = r#"
+[campaign]
+name = "t"
+samples = 4
+
+[uncertainty]
+mass = { dist = "uniform", low = 1.8, high = 2.0 }
+
+[uncertainty.payload]
+mass = { dist = "uniform", low = 0.1, high = 0.2 }
+
+[[controller]]
+name = "lqr"
+type = "lqr"
+
+[[controller]]
+name = "mrac"
+type = "mrac"
+gamma = 0.1
+"#;
+
+    fn path_of(text: &str) -> Option<String> {
+        let doc = toml::Value::Table(text.parse::<toml::Table>().unwrap());
+        culprit(&doc, |v| {
+            v.clone()
+                .try_into::<CampaignSpec>()
+                .err()
+                .map(|e| e.message().to_string())
+        })
+    }
+
+    #[test]
+    fn names_the_field_inside_flattened_and_tagged_tables() {
+        assert_eq!(path_of(BASE), None);
+        let cases = [
+            ("gamma = 0.1", "gamma = [0.1]", "controller[1].gamma"),
+            ("gamma = 0.1", "gama = 0.1", "controller[1].gama"),
+            ("type = \"mrac\"", "type = \"pid\"", "controller[1].type"),
+            ("name = \"mrac\"\n", "", "controller[1].name"),
+            ("type = \"mrac\"\n", "", "controller[1].type"),
+            ("low = 1.8, high = 2.0", "low = 1.8", "uncertainty.mass.high"),
+            (
+                "low = 1.8, high = 2.0",
+                "low = \"1.8\", high = 2.0",
+                "uncertainty.mass.low",
+            ),
+            (
+                "dist = \"uniform\", low = 1.8",
+                "dist = \"unifrm\", low = 1.8",
+                "uncertainty.mass.dist",
+            ),
+            ("low = 0.1, high = 0.2", "low = 0.1", "uncertainty.payload.mass.high"),
+            ("samples = 4", "samples = -5", "campaign.samples"),
+            ("samples = 4", "samples = 4\nsamplez = 4", "campaign.samplez"),
+        ];
+        for (from, to, want) in cases {
+            let text = BASE.replacen(from, to, 1);
+            assert_eq!(path_of(&text).as_deref(), Some(want), "{to}");
+        }
+    }
+}

@@ -169,15 +169,19 @@ pub fn concat_files(
         .tempfile_in(dir)
         .map_err(|e| OutputError::io(out, e))?;
     let mut rows = 0u64;
-    {
+    let mut sink = Recording {
+        file: tmp.as_file_mut(),
+        error: None,
+    };
+    let written = (|| {
         let perr = |e: PolarsError| OutputError::polars(out, e);
-        let mut writer: Option<Writer<&mut std::fs::File>> = None;
+        let mut writer: Option<Writer<&mut Recording>> = None;
         let mut pending: Option<DataFrame> = None;
         for input in inputs {
             let df = read(input)?;
             rows += df.height() as u64;
             if writer.is_none() {
-                writer = Some(Writer::new(tmp.as_file_mut(), df.schema()).map_err(perr)?);
+                writer = Some(Writer::new(&mut sink, df.schema()).map_err(perr)?);
             }
             match pending.as_mut() {
                 Some(p) => {
@@ -197,12 +201,40 @@ pub fn concat_files(
         if let Some(df) = pending.take() {
             w.write(&df).map_err(perr)?;
         }
-        w.finish(metadata).map_err(perr)?;
+        w.finish(metadata).map_err(perr)
+    })();
+    // The Parquet writer wraps an I/O error in its own words ("Invalid thrift: transport error");
+    // the OS reason ("No space left on device") is what the user can act on.
+    if let Err(e) = written {
+        return Err(sink.error.take().map(|io| OutputError::io(out, io)).unwrap_or(e));
     }
     tmp.as_file().sync_all().map_err(|e| OutputError::io(out, e))?;
     tmp.persist(out).map_err(|e| OutputError::io(out, e.error))?;
     super::files::make_readable(out)?;
     Ok(rows)
+}
+
+/// A file that keeps the first I/O error it returned.
+struct Recording<'a> {
+    file: &'a mut std::fs::File,
+    error: Option<std::io::Error>,
+}
+
+impl Write for Recording<'_> {
+    fn write(&mut self, buf: &[u8]) -> std::io::Result<usize> {
+        self.file.write(buf).inspect_err(|e| self.remember(e))
+    }
+    fn flush(&mut self) -> std::io::Result<()> {
+        self.file.flush().inspect_err(|e| self.remember(e))
+    }
+}
+
+impl Recording<'_> {
+    fn remember(&mut self, e: &std::io::Error) {
+        if self.error.is_none() {
+            self.error = Some(std::io::Error::new(e.kind(), e.to_string()));
+        }
+    }
 }
 
 /// Reads a whole Parquet file.
