@@ -70,15 +70,15 @@ fn unknown_keys_are_rejected_with_their_location() {
         .unwrap_err()
         .to_string();
     assert!(e.contains("unknown field `mas`"), "{e}");
-    assert!(e.contains("line 11"), "{e}");
+    assert!(e.contains(":11:7: plant.mas: unknown field `mas`"), "{e}");
     let e = parse(&MINIMAL.replace("type = \"lqr\"", "type = \"lqr\"\ngama = 1"))
         .unwrap_err()
         .to_string();
-    assert!(e.contains("gama"), "{e}");
+    assert!(e.contains("controller[0].gama: unknown field `gama`"), "{e}");
     let e = parse(&MINIMAL.replace("type = \"lqr\"", "type = \"pid\""))
         .unwrap_err()
         .to_string();
-    assert!(e.contains("pid"), "{e}");
+    assert!(e.contains("controller[0].type: unknown variant `pid`"), "{e}");
 }
 
 #[test]

@@ -480,3 +480,49 @@ fn a_full_disk_is_exit_3_naming_the_file_and_the_os_reason() {
         .code(3)
         .stderr(predicate::str::is_match(r"r/[a-z_/\-0-9]+\.parquet: No space left on device").unwrap());
 }
+
+#[test]
+fn quiet_and_verbose_set_the_log_level_and_a_closed_stdout_is_not_a_panic() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("r");
+    let run = |flags: &[&str]| {
+        let o = quadmc()
+            .args(["run", smoke().to_str().unwrap(), "--out"])
+            .arg(&out)
+            .args(flags)
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{flags:?}");
+        (
+            String::from_utf8(o.stdout).unwrap(),
+            String::from_utf8(o.stderr).unwrap(),
+        )
+    };
+    let (stdout, stderr) = run(&["-q"]);
+    assert!(stdout.is_empty() && stderr.is_empty(), "-q: {stdout}{stderr}");
+    let (stdout, stderr) = run(&[]);
+    assert!(stdout.contains("wrote ") && !stderr.contains("debug:"), "{stderr}");
+    let (stdout, stderr) = run(&["-v"]);
+    assert!(stdout.contains("wrote "));
+    assert!(stderr.contains("debug: chunk 0: samples 0..16 flown in"), "{stderr}");
+    assert!(stderr.contains("samples.parquet (128 rows from 4 files)"), "{stderr}");
+    let (_, stderr) = run(&["-vv", "--set", "controller[1].gamma=500"]);
+    assert!(stderr.contains("trace: sample 0 mrac: diverged at"), "{stderr}");
+    // `quadmc check ... | head -0`: the reader went away; the command still finishes its work.
+    for args in [
+        vec!["check", out.to_str().unwrap()],
+        vec!["validate", smoke().to_str().unwrap()],
+    ] {
+        let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_quadmc"))
+            .args(&args)
+            .stdout(std::process::Stdio::piped())
+            .stderr(std::process::Stdio::piped())
+            .spawn()
+            .unwrap();
+        drop(child.stdout.take());
+        let o = child.wait_with_output().unwrap();
+        let stderr = String::from_utf8_lossy(&o.stderr);
+        assert!(!stderr.contains("panicked"), "{args:?}: {stderr}");
+        assert!(matches!(o.status.code(), Some(0 | 1)), "{args:?}: {stderr}");
+    }
+}

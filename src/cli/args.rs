@@ -13,8 +13,33 @@ use crate::pipeline::chunks::Shard;
 #[derive(Debug, Parser)]
 #[command(name = "quadmc", version, about = "Monte Carlo robustness analysis of quadrotor flight controllers: LQR with integral action vs closed-loop-reference MRAC", long_about = None)]
 pub struct Cli {
+    #[command(flatten)]
+    pub verbosity: Verbosity,
     #[command(subcommand)]
     pub command: Command,
+}
+
+/// How much is printed: results and progress by default; `-q` only errors and warnings; `-v` adds what each
+/// stage did (chunks, files), `-vv` more. Allowed before or after the subcommand.
+#[derive(Debug, Clone, Copy, Default, Args)]
+pub struct Verbosity {
+    /// More detail on standard error (-v: each chunk and file; -vv: more).
+    #[arg(short, long, action = clap::ArgAction::Count, global = true)]
+    pub verbose: u8,
+    /// Print nothing but errors and warnings (no tables, no progress).
+    #[arg(short, long, global = true, conflicts_with = "verbose")]
+    pub quiet: bool,
+}
+
+impl Verbosity {
+    pub fn level(&self) -> log::LevelFilter {
+        match (self.quiet, self.verbose) {
+            (true, _) => log::LevelFilter::Warn,
+            (false, 0) => log::LevelFilter::Info,
+            (false, 1) => log::LevelFilter::Debug,
+            _ => log::LevelFilter::Trace,
+        }
+    }
 }
 
 #[derive(Debug, Subcommand)]
@@ -82,18 +107,12 @@ pub struct CheckArgs {
     pub dir: PathBuf,
     #[command(flatten)]
     pub options: CheckOptions,
-    /// Print nothing but errors.
-    #[arg(long, short)]
-    pub quiet: bool,
 }
 
 #[derive(Debug, Args)]
 pub struct ReportArgs {
     /// A campaign folder written by `quadmc run` or `quadmc merge`.
     pub dir: PathBuf,
-    /// Print nothing but errors.
-    #[arg(long, short)]
-    pub quiet: bool,
 }
 
 #[derive(Debug, Args)]
@@ -151,9 +170,6 @@ pub struct MergeArgs {
     /// Root folder of reports.
     #[arg(long, default_value = "reports", value_name = "DIR")]
     pub reports: PathBuf,
-    /// Print nothing but errors.
-    #[arg(long, short)]
-    pub quiet: bool,
 }
 
 /// Where outputs go.
@@ -165,9 +181,6 @@ pub struct OutputArgs {
     /// Write exactly into this folder instead of <reports>/<campaign name>/...
     #[arg(long, value_name = "DIR")]
     pub out: Option<PathBuf>,
-    /// Print nothing but errors.
-    #[arg(long, short)]
-    pub quiet: bool,
 }
 
 /// A campaign file and overrides of its values.

@@ -28,8 +28,6 @@ pub fn run(args: &CheckArgs) -> Result<ExitCode, CliError> {
     if args.dir.join("index.html").exists() {
         crate::report::rebuild_html(&args.dir, Some(&report)).map_err(runtime)?;
     }
-    if !args.quiet {
-        super::print_checks(&report);
-    }
+    super::print_checks(&report);
     Ok(super::checks_exit(Some(&report)))
 }

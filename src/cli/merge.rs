@@ -13,18 +13,17 @@ pub fn run(args: &MergeArgs) -> Result<ExitCode, CliError> {
     let campaign = super::folder_campaign(&args.dirs[0])?;
     let out = args.out.clone().unwrap_or_else(|| args.reports.join(campaign.name()));
     let (finalized, n_chunks) = merge::merge(&args.dirs, &out, None)?;
-    if !args.quiet {
-        println!(
-            "{}",
-            summary_table(&finalized.summary, campaign.controller_names(), campaign.baseline())
-        );
-        println!(
-            "merged {} shards ({} chunks) into {} ({} files)",
-            args.dirs.len(),
-            n_chunks,
-            out.display(),
-            finalized.files.len()
-        );
-    }
+    super::say(summary_table(
+        &finalized.summary,
+        campaign.controller_names(),
+        campaign.baseline(),
+    ));
+    super::say(format_args!(
+        "merged {} shards ({} chunks) into {} ({} files)",
+        args.dirs.len(),
+        n_chunks,
+        out.display(),
+        finalized.files.len()
+    ));
     Ok(ExitCode::SUCCESS)
 }

@@ -80,6 +80,48 @@ impl From<PipelineError> for CliError {
     }
 }
 
+/// Sends log messages to standard error at the level of `-v`/`-q`: warnings as `warning: ...`,
+/// information as is, detail as `debug: ...`.
+pub fn init_logging(verbosity: args::Verbosity) {
+    use std::io::Write;
+    let _ = env_logger::Builder::new()
+        .filter_level(verbosity.level())
+        .format(|buf, record| match record.level() {
+            log::Level::Info => writeln!(buf, "{}", record.args()),
+            level => writeln!(
+                buf,
+                "{}: {}",
+                level.as_str().to_lowercase().replace("warn", "warning"),
+                record.args()
+            ),
+        })
+        .target(env_logger::Target::Stderr)
+        .try_init();
+}
+
+/// Whether `-q` asked for nothing but errors and warnings.
+pub fn quiet() -> bool {
+    log::max_level() < log::LevelFilter::Info
+}
+
+/// Prints a command's result on standard output, unless quiet. A closed pipe (`| head`) is the
+/// reader's choice, not an error: the rest is dropped.
+pub fn say(text: impl std::fmt::Display) {
+    use std::io::Write;
+    use std::sync::atomic::{AtomicBool, Ordering};
+    static CLOSED: AtomicBool = AtomicBool::new(false);
+    if quiet() || CLOSED.load(Ordering::Relaxed) {
+        return;
+    }
+    if let Err(e) = writeln!(std::io::stdout().lock(), "{text}") {
+        if e.kind() == std::io::ErrorKind::BrokenPipe {
+            CLOSED.store(true, Ordering::Relaxed);
+        } else {
+            log::warn!("cannot write to standard output: {e}");
+        }
+    }
+}
+
 /// Runs a parsed command line.
 pub fn run(cli: Cli) -> Result<ExitCode, CliError> {
     match cli.command {
@@ -216,10 +258,10 @@ pub fn check_plan(campaign: &Campaign, options: &CheckOptions) -> Result<CheckPl
 
 /// Prints judged checks: the table, the summary line and why each undecided or failed one is.
 pub fn print_checks(report: &CheckReport) {
-    println!("{}", render(&report.checks, Style::Terminal));
-    println!("{}", report.summary);
+    say(render(&report.checks, Style::Terminal));
+    say(&report.summary);
     for r in report.checks.iter().filter(|r| r.verdict != Verdict::Pass) {
-        println!("  {} [{}]: {}", r.name, r.verdict.as_str(), r.message);
+        say(format_args!("  {} [{}]: {}", r.name, r.verdict.as_str(), r.message));
     }
 }
 

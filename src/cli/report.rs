@@ -25,12 +25,10 @@ pub fn run(args: &ReportArgs) -> Result<ExitCode, CliError> {
     super::finished_folder_inputs(&args.dir)?;
     let checks = crate::pipeline::checks::read_report(&args.dir);
     let files = crate::report::build_campaign_report(&args.dir, checks.as_ref()).map_err(runtime)?;
-    if !args.quiet {
-        println!(
-            "wrote {} files; open {}",
-            files.len(),
-            args.dir.join("index.html").display()
-        );
-    }
+    super::say(format_args!(
+        "wrote {} files; open {}",
+        files.len(),
+        args.dir.join("index.html").display()
+    ));
     Ok(ExitCode::SUCCESS)
 }

@@ -39,19 +39,17 @@ pub fn run(args: &RerunArgs) -> Result<ExitCode, CliError> {
     let provenance = Provenance::new(campaign.name(), &text, campaign.seed());
     let title = format!("{} sample {}", campaign.name(), args.sample);
     let files = crate::pipeline::single::write_outputs(&dir, &title, &flights, &provenance, !args.no_plots)?;
-    if !args.output.quiet {
-        println!(
-            "sample {} (seed {}): mass {:.4} kg, CoG ({:.4}, {:.4}, {:.4}) m",
-            case.index, case.seed, case.plant.mass, case.plant.x_g, case.plant.y_g, case.plant.z_g
-        );
-        if let Some(f) = &case.fault {
-            println!(
-                "fault at {:.3} s: motors {:?}, effectiveness {:?}",
-                f.t_s, f.motors, f.gamma
-            );
-        }
-        println!("{}", metrics_table(&flights, TableStyle::Terminal));
-        println!("wrote {} files to {}", files.len(), dir.display());
+    super::say(format_args!(
+        "sample {} (seed {}): mass {:.4} kg, CoG ({:.4}, {:.4}, {:.4}) m",
+        case.index, case.seed, case.plant.mass, case.plant.x_g, case.plant.y_g, case.plant.z_g
+    ));
+    if let Some(f) = &case.fault {
+        super::say(format_args!(
+            "fault at {:.3} s: motors {:?}, effectiveness {:?}",
+            f.t_s, f.motors, f.gamma
+        ));
     }
+    super::say(metrics_table(&flights, TableStyle::Terminal));
+    super::say(format_args!("wrote {} files to {}", files.len(), dir.display()));
     Ok(ExitCode::SUCCESS)
 }

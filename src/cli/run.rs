@@ -15,7 +15,7 @@ use crate::results::provenance::Provenance;
 pub fn run(args: &RunArgs) -> Result<ExitCode, CliError> {
     let (mut campaign, text) = super::load_campaign(&args.campaign)?;
     for w in campaign.warnings() {
-        eprintln!("warning: {w}");
+        log::warn!("{w}");
     }
     let out = args
         .output
@@ -80,13 +80,20 @@ pub fn run(args: &RunArgs) -> Result<ExitCode, CliError> {
         shard: args.shard.unwrap_or(Shard::WHOLE),
         resume: args.resume,
         until_decided: args.until_decided,
-        quiet: args.output.quiet,
+        quiet: super::quiet(),
     };
     let provenance = Provenance::new(campaign.name(), &text, campaign.seed());
+    log::debug!(
+        "campaign {}: {} samples x {} controllers, seed {}, {} threads, into {}",
+        campaign.name(),
+        campaign.samples(),
+        campaign.controllers().len(),
+        campaign.seed(),
+        threads,
+        out.display()
+    );
     let report = crate::pipeline::run::run(&campaign, &provenance, &out, &settings, checks.as_ref())?;
-    if !args.output.quiet {
-        print(&report, &out);
-    }
+    print(&report, &out);
     Ok(super::checks_exit(
         report.finalized.as_ref().and_then(|f| f.checks.as_ref()),
     ))
@@ -100,14 +107,14 @@ fn print(report: &RunReport, out: &std::path::Path) {
         } else {
             "the sample cap reached"
         };
-        println!(
+        super::say(format_args!(
             "--until-decided: {verdict} after {} of at most {} samples",
             c.samples(),
             c.design_samples()
-        );
+        ));
     }
     let Some(finalized) = &report.finalized else {
-        println!(
+        super::say(format_args!(
             "shard {}: chunks {}..{} of {} ({} simulations, {:.0} simulations/s) in {}; combine the shards with `quadmc merge`",
             s.shard,
             report.chunks.start,
@@ -116,14 +123,11 @@ fn print(report: &RunReport, out: &std::path::Path) {
             s.simulations,
             s.simulations_per_s,
             out.display()
-        );
+        ));
         return;
     };
-    println!(
-        "{}",
-        summary_table(&finalized.summary, c.controller_names(), c.baseline())
-    );
-    println!(
+    super::say(summary_table(&finalized.summary, c.controller_names(), c.baseline()));
+    super::say(format_args!(
         "{} samples x {} controllers: {} simulations in {:.1} s, {:.0} simulations/s ({:.0} per thread, {} threads)",
         c.samples(),
         c.controllers().len(),
@@ -132,8 +136,12 @@ fn print(report: &RunReport, out: &std::path::Path) {
         s.simulations_per_s,
         s.simulations_per_s_per_thread,
         s.threads
-    );
-    println!("wrote {} files to {}", finalized.files.len(), out.display());
+    ));
+    super::say(format_args!(
+        "wrote {} files to {}",
+        finalized.files.len(),
+        out.display()
+    ));
     if let Some(checks) = &finalized.checks {
         super::print_checks(checks);
     }

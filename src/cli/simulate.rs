@@ -19,17 +19,15 @@ pub fn run(args: &SimulateArgs) -> Result<ExitCode, CliError> {
     let flights = crate::runner::traced::fly_all(&campaign, campaign.plant(), campaign.scenario())
         .map_err(|e| input(anyhow!("plant.{e}")))?;
     for f in flights.iter().filter(|f| f.panic.is_some()) {
-        eprintln!(
-            "warning: controller {} panicked: {}",
+        log::warn!(
+            "controller {} panicked: {}",
             f.controller,
             f.panic.as_deref().unwrap_or("")
         );
     }
     let provenance = Provenance::new(campaign.name(), &text, campaign.seed());
     let files = crate::pipeline::single::write_outputs(&dir, campaign.name(), &flights, &provenance, !args.no_plots)?;
-    if !args.output.quiet {
-        println!("{}", metrics_table(&flights, TableStyle::Terminal));
-        println!("wrote {} files to {}", files.len(), dir.display());
-    }
+    super::say(metrics_table(&flights, TableStyle::Terminal));
+    super::say(format_args!("wrote {} files to {}", files.len(), dir.display()));
     Ok(ExitCode::SUCCESS)
 }

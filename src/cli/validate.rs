@@ -10,7 +10,7 @@ use crate::campaign::spec::SamplingMethod;
 pub fn run(args: &ValidateArgs) -> Result<ExitCode, CliError> {
     let (campaign, _) = super::load_campaign(&args.campaign)?;
     for w in campaign.warnings() {
-        eprintln!("warning: {w}");
+        log::warn!("{w}");
     }
     let names = campaign.controller_names();
     let mut shown = names.iter().take(6).cloned().collect::<Vec<_>>().join(", ");
@@ -22,12 +22,12 @@ pub fn run(args: &ValidateArgs) -> Result<ExitCode, CliError> {
         SamplingMethod::LatinHypercube => "latin_hypercube",
         SamplingMethod::Sobol => "sobol",
     };
-    println!(
+    super::say(format_args!(
         "{}: valid; {} samples ({sampling}), {} controllers ({shown}), {} checks",
         args.campaign.campaign.display(),
         campaign.samples(),
         names.len(),
         campaign.check_specs().len()
-    );
+    ));
     Ok(ExitCode::SUCCESS)
 }

@@ -131,7 +131,7 @@ fn write_traces(
         let flights = match crate::runner::traced::fly_all(campaign, &case.plant, &case.scenario) {
             Ok(f) => f,
             Err(e) => {
-                eprintln!("note: sample {i} has no time series in {file}: its sampled plant is invalid ({e})");
+                log::warn!("sample {i} has no time series in {file}: its sampled plant is invalid ({e})");
                 continue;
             }
         };

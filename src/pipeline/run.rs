@@ -140,16 +140,15 @@ impl Job<'_> {
             if self.settings.resume {
                 match self.store.state(c, self.provenance, self.campaign) {
                     ChunkState::Done => {
+                        log::debug!("chunk {c}: kept from the interrupted run");
                         reuse[c as usize] = true;
                         continue;
                     }
                     ChunkState::Damaged => {
-                        if !self.settings.quiet {
-                            eprintln!(
-                                "warning: {} is unreadable or lacks its envelope file: flying chunk {c} again",
-                                path.display()
-                            );
-                        }
+                        log::warn!(
+                            "{} is unreadable or lacks its envelope file: flying chunk {c} again",
+                            path.display()
+                        );
                     }
                     ChunkState::Foreign(why) => {
                         return Err(PipelineError::Input(format!(
@@ -191,6 +190,15 @@ impl Job<'_> {
                 let t = Instant::now();
                 let results = pool.install(|| fly_samples(campaign, range.clone(), &|| progress.inc()));
                 flown.sim_time += t.elapsed();
+                log::debug!(
+                    "chunk {c}: samples {}..{} flown in {:.2} s",
+                    range.start,
+                    range.end,
+                    t.elapsed().as_secs_f64()
+                );
+                if log::log_enabled!(log::Level::Trace) {
+                    trace_unfinished(campaign, &results);
+                }
                 self.write_chunk(c, &results, &kv)?;
                 flown.chunks_run += 1;
                 flown.samples_run += range.end - range.start;
@@ -285,4 +293,23 @@ fn write_campaign(out: &Path, campaign: &Campaign) -> Result<(), PipelineError> 
 
 fn timestamp(t: SystemTime) -> String {
     humantime::format_rfc3339_seconds(t).to_string()
+}
+
+/// `-vv`: every flight that did not complete, as it happened.
+fn trace_unfinished(campaign: &Campaign, results: &[runner::SampleResult]) {
+    for r in results {
+        for (name, flight) in campaign.controller_names().iter().zip(&r.flights) {
+            match flight {
+                runner::FlightOutcome::Flown { panic: Some(p), .. } => {
+                    log::trace!("sample {} {name}: panicked: {p}", r.case.index)
+                }
+                runner::FlightOutcome::Flown { result, .. } => {
+                    if let crate::simulation::metrics::Outcome::Diverged { reason, t_s } = &result.outcome {
+                        log::trace!("sample {} {name}: diverged at {t_s:.3} s ({reason:?})", r.case.index);
+                    }
+                }
+                runner::FlightOutcome::Invalid(why) => log::trace!("sample {} {name}: invalid: {why}", r.case.index),
+            }
+        }
+    }
 }

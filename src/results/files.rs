@@ -64,6 +64,7 @@ pub fn write_atomic(
     tmp.as_file_mut().flush().map_err(|e| OutputError::io(path, e))?;
     tmp.as_file().sync_all().map_err(|e| OutputError::io(path, e))?;
     tmp.persist(path).map_err(|e| OutputError::io(path, e.error))?;
+    log::debug!("wrote {}", path.display());
     make_readable(path)
 }
 

@@ -71,6 +71,7 @@ impl FolderLock {
             .and_then(|_| file.write_all(holder.as_bytes()))
             .and_then(|_| file.flush())
             .map_err(|e| OutputError::io(&path, e))?;
+        log::debug!("locked {}", dir.display());
         Ok(Self { _file: file })
     }
 }

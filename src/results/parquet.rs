@@ -210,6 +210,7 @@ pub fn concat_files(
     }
     tmp.as_file().sync_all().map_err(|e| OutputError::io(out, e))?;
     tmp.persist(out).map_err(|e| OutputError::io(out, e.error))?;
+    log::debug!("wrote {} ({rows} rows from {} files)", out.display(), inputs.len());
     super::files::make_readable(out)?;
     Ok(rows)
 }
