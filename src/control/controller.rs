@@ -41,6 +41,11 @@ pub trait Controller {
     /// discrete time.
     fn after_step(&self, _state: &mut Self::State) {}
 
+    /// Told, when the motors saturate, the part of the virtual input they could not deliver
+    /// (delivered minus commanded); a controller that hedges its reference model adds its effect
+    /// to `d_state` (default: nothing).
+    fn hedge(&self, _deficit: &Vector4<f64>, _d_state: &mut Self::State) {}
+
     /// Frobenius norm of the adaptive parameters (0 for a non-adaptive controller).
     fn theta_hat_norm(&self, _state: &Self::State) -> f64 {
         0.0
@@ -66,16 +71,19 @@ pub fn design_state(e_i: &Vector4<f64>, meas: &Measurement) -> SVector<f64, N_X>
 /// design-parameter) allocation: [F; M] = A_alloc T with F = m_hat g + dF.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Mixer {
+    alloc: Matrix4<f64>,
     alloc_inv: Matrix4<f64>,
     hover_thrust_total: f64,
 }
 
 impl Mixer {
     pub fn new(nominal: &VehicleParams) -> Self {
-        let alloc_inv = allocation_matrix(nominal)
+        let alloc = allocation_matrix(nominal);
+        let alloc_inv = alloc
             .try_inverse()
             .expect("the X-frame allocation is invertible for l, k_q > 0");
         Self {
+            alloc,
             alloc_inv,
             hover_thrust_total: nominal.mass * nominal.gravity,
         }
@@ -85,6 +93,13 @@ impl Mixer {
     #[inline]
     pub fn thrusts(&self, u: &Vector4<f64>) -> Vector4<f64> {
         self.alloc_inv * Vector4::new(self.hover_thrust_total + u[0], u[1], u[2], u[3])
+    }
+
+    /// The virtual input the clipped thrusts deliver minus the commanded one, through the same
+    /// nominal allocation: A_alloc (T_clipped - T_commanded).
+    #[inline]
+    pub fn deficit(&self, commanded: &Vector4<f64>, clipped: &Vector4<f64>) -> Vector4<f64> {
+        self.alloc * (clipped - commanded)
     }
 
     /// Per-motor thrust for u = 0 (the nominal trim), m_hat g / 4 (N).

@@ -89,8 +89,32 @@ pub struct MracSettings {
     pub l_v: LvSource,
     pub regressor: RegressorStructure,
     pub projection: Option<ProjectionSettings>,
+    /// sigma-modification (Ioannou and Kokotovic): the law gains the leakage -Gamma sigma
+    /// Theta_hat, a pull towards 0 at the rate Gamma sigma (1/s). 0: off.
+    #[serde(skip_serializing_if = "is_zero")]
+    pub sigma: f64,
+    /// e-modification (Narendra and Annaswamy): the leakage -Gamma mu |B^T P e| Theta_hat, which
+    /// vanishes with the tracking error. 0: off.
+    #[serde(skip_serializing_if = "is_zero")]
+    pub e_modification: f64,
+    /// Dead-zone: no adaptation while the tracking error's Lyapunov level sqrt(e^T P e) is at
+    /// most this. 0: off.
+    #[serde(skip_serializing_if = "is_zero")]
+    pub dead_zone: f64,
+    /// Normalised adaptation: the gradient term is divided by 1 + n Phi_bar^T Phi_bar, which
+    /// bounds the adaptation rate however large the regressor. 0: off.
+    #[serde(skip_serializing_if = "is_zero")]
+    pub normalization: f64,
+    /// Hedge the reference model with the input the motors could not deliver (pseudo-control
+    /// hedging): x_ref_dot gains B (u_delivered - u), so saturation does not feed the adaptive law.
+    #[serde(skip_serializing_if = "std::ops::Not::not")]
+    pub hedging: bool,
     /// The LQR baseline the MRAC augments.
     pub baseline: LqrSettings,
+}
+
+fn is_zero(v: &f64) -> bool {
+    *v == 0.0
 }
 
 impl Default for MracSettings {
@@ -103,6 +127,11 @@ impl Default for MracSettings {
             l_v: LvSource::Computed,
             regressor: RegressorStructure::Block,
             projection: None,
+            sigma: 0.0,
+            e_modification: 0.0,
+            dead_zone: 0.0,
+            normalization: 0.0,
+            hedging: false,
             baseline: LqrSettings::default(),
         }
     }
@@ -269,6 +298,12 @@ pub struct Mrac<const P: usize> {
     rows: [usize; P],
     col_start: [usize; 5],
     pub projection: Option<ProjectionSettings>,
+    /// The robust modifications of the law (all off by default; see [`MracSettings`]).
+    pub sigma: f64,
+    pub e_modification: f64,
+    pub dead_zone: f64,
+    pub normalization: f64,
+    pub hedging: bool,
     gravity: f64,
 }
 
@@ -336,6 +371,11 @@ impl<const P: usize> Mrac<P> {
             gamma: settings.gamma,
             slots,
             projection: settings.projection,
+            sigma: settings.sigma,
+            e_modification: settings.e_modification,
+            dead_zone: settings.dead_zone,
+            normalization: settings.normalization,
+            hedging: settings.hedging,
             gravity: nominal.gravity,
         })
     }
@@ -407,13 +447,28 @@ impl<const P: usize> Controller for Mrac<P> {
         put(ds.core.as_mut_slice(), 4, &x_ref_dot);
 
         // Theta_hat_dot = Gamma Phi_bar (e^T P B): entry (row, col) is Gamma Phi_bar[row] (B^T P e)[col].
-        let e_pb: [f64; 4] = (self.p_b_t_blocks.mul(&e) * self.gamma).into();
+        let b_pe = self.p_b_t_blocks.mul(&e);
+        let gain = if self.normalization > 0.0 {
+            self.gamma / (1.0 + self.normalization * phi_bar.norm_squared())
+        } else {
+            self.gamma
+        };
+        let e_pb: [f64; 4] = (b_pe * gain).into();
         let d_theta: &mut [f64] = ds.theta.as_mut_slice();
         for (col, g) in e_pb.iter().enumerate() {
             let range = self.col_start[col]..self.col_start[col + 1];
             for (d, &row) in d_theta[range.clone()].iter_mut().zip(&self.rows[range]) {
                 *d = phi[row] * g;
             }
+        }
+        if self.sigma > 0.0 || self.e_modification > 0.0 {
+            let leak = self.gamma * (self.sigma + self.e_modification * b_pe.norm());
+            for (d, t) in d_theta.iter_mut().zip(theta) {
+                *d -= leak * t;
+            }
+        }
+        if self.dead_zone > 0.0 && e.dot(&(self.p * e)) <= self.dead_zone * self.dead_zone {
+            d_theta.fill(0.0);
         }
         if let Some(proj) = &self.projection {
             project_columns(theta, d_theta, &self.slots, proj);
@@ -437,6 +492,16 @@ impl<const P: usize> Controller for Mrac<P> {
             });
             for (t, &(_, col)) in s.theta.as_mut_slice().iter_mut().zip(&self.slots) {
                 *t *= shrink[col];
+            }
+        }
+    }
+
+    #[inline]
+    fn hedge(&self, deficit: &Vector4<f64>, ds: &mut Self::State) {
+        if self.hedging {
+            let dx_ref = self.baseline.design.b_times(deficit);
+            for (d, h) in ds.core.as_mut_slice()[4..].iter_mut().zip(dx_ref.iter()) {
+                *d += h;
             }
         }
     }

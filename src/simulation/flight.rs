@@ -121,6 +121,9 @@ fn evaluate<C: Controller>(
     let control = ctrl.evaluate(&meas, y_c, &x.ctrl, &mut dx.ctrl);
     let thrust_cmd_raw = mixer.thrusts(&control.u);
     let (thrust_cmd, saturated) = plant.saturate(&thrust_cmd_raw);
+    if saturated {
+        ctrl.hedge(&mixer.deficit(&thrust_cmd_raw, &thrust_cmd), &mut dx.ctrl);
+    }
     plant::assemble_derivative(&rb, &plant.motor_rates(&x.plant, &thrust_cmd), &mut dx.plant);
     Evaluation {
         meas,
