@@ -13,4 +13,5 @@ mod golden;
 mod hardening;
 mod physics;
 mod report;
+mod robust_laws;
 mod sequential;
