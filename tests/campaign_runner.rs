@@ -34,7 +34,8 @@ fn run(out: &Path, extra: &[&str]) {
     quadmc().args(&args).assert().success();
 }
 
-fn frame(path: &Path) -> DataFrame {
+/// A Parquet file as a frame: merged and single runs are compared with `equals_missing`.
+pub(crate) fn frame(path: &Path) -> DataFrame {
     parquet::read(path).unwrap()
 }
 

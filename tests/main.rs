@@ -14,3 +14,4 @@ mod hardening;
 mod physics;
 mod report;
 mod sequential;
+mod slurm;

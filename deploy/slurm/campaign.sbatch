@@ -1,29 +1,47 @@
 #!/bin/bash
-# A quadmc campaign as a Slurm job array: one shard per array task, then one merge job.
+# One shard of a quadmc campaign per Slurm array task. deploy/slurm/submit.sh submits the array and
+# the merge job after it; by hand, with the shard count N as the second argument:
 #
-#   sbatch --array=0-7 deploy/slurm/campaign.sbatch campaigns/payload_robustness.toml
-#   # when the array has finished (or chain it with --dependency=afterok:<array job id>):
-#   quadmc merge reports/shards/payload_robustness/shard-* --out reports/payload_robustness
+#   sbatch --array=0-7 deploy/slurm/campaign.sbatch campaigns/payload_robustness.toml 8
+#   sbatch --array=2   deploy/slurm/campaign.sbatch campaigns/payload_robustness.toml 8   # shard 2 again
 #
-# Use at most as many tasks as the campaign has chunks (samples / chunk_size, rounded up: 2000 / 250
-# = 8 here); a shard without chunks is refused with exit code 2 rather than run empty.
-# Every shard runs a disjoint, contiguous range of chunks; the per-sample random streams depend only
-# on (master seed, sample index), so the merged samples.parquet is the same, row for row, as a
-# single-machine run. A task that is preempted or fails can be resubmitted with the same index and
-# --resume: it keeps the chunks it had already finished.
+# The array task id is the shard index K and N is the argument, never the size of the submitted
+# array, so any subset of 0..N-1 can be (re)submitted and an array need not start at 0. Keep N the
+# same for every submission of a campaign: it decides which chunks each shard owns. `quadmc plan
+# <campaign.toml>` prints the chunk count, the largest N (one chunk per shard).
+#
+# Shard K goes to $QUADMC_REPORTS/shards/<name>/shard-K, <name> being the campaign's
+# [campaign].name, with --resume: a task that failed, was preempted or is resubmitted keeps the
+# chunks it had finished and runs the rest. Every shard runs a disjoint range of chunks and each
+# sample's random stream depends only on (master seed, sample index), so the merge is row for row
+# a single-machine run.
+#
+# Environment (sbatch passes the submitting shell's environment to the job):
+#   QUADMC          the quadmc binary, on a path every node sees (default: quadmc on PATH)
+#   QUADMC_REPORTS  root of the outputs, relative to the submit directory (default: reports)
+#
+# Threads follow --cpus-per-task (SLURM_CPUS_PER_TASK). The default of 2 fits the smallest nodes;
+# ask for more on the command line, which overrides the line below: sbatch --cpus-per-task=16 ...
 #
 #SBATCH --job-name=quadmc
-#SBATCH --cpus-per-task=8
+#SBATCH --cpus-per-task=2
 #SBATCH --mem=2G
 #SBATCH --time=02:00:00
 #SBATCH --output=quadmc-%A_%a.log
 set -euo pipefail
 
-CAMPAIGN=${1:?usage: sbatch --array=0-(N-1) campaign.sbatch <campaign.toml>}
-NAME=$(basename "$CAMPAIGN" .toml)
-K=${SLURM_ARRAY_TASK_ID:?run as a job array}
-N=${SLURM_ARRAY_TASK_COUNT:?run as a job array}
-OUT=reports/shards/$NAME/shard-$K
-QUADMC=${QUADMC:-quadmc}   # a release build: cargo build --release, then target/release/quadmc
+usage="usage: sbatch --array=<indices> campaign.sbatch <campaign.toml> <shards>"
+CAMPAIGN=${1:?$usage}
+N=${2:?$usage}
+K=${SLURM_ARRAY_TASK_ID:?run as a job array: $usage}
+QUADMC=${QUADMC:-quadmc}
+REPORTS=${QUADMC_REPORTS:-reports}
 
-"$QUADMC" run "$CAMPAIGN" --shard "$K/$N" --threads "${SLURM_CPUS_PER_TASK:-1}" --out "$OUT" --resume
+# The folder is named by the campaign, as `quadmc run` and `quadmc merge` name theirs; plan also
+# refuses a shard count beyond the chunk count (exit 2) before anything runs.
+plan=$("$QUADMC" plan "$CAMPAIGN" --shards "$N")
+NAME=$(sed -n 's/^name=//p' <<<"$plan")
+OUT=$REPORTS/shards/$NAME/shard-$K
+
+echo "quadmc shard $K/$N of campaign $NAME on $(hostname) with ${SLURM_CPUS_PER_TASK:-1} threads -> $OUT"
+exec "$QUADMC" run "$CAMPAIGN" --shard "$K/$N" --threads "${SLURM_CPUS_PER_TASK:-1}" --out "$OUT" --resume

@@ -38,6 +38,9 @@ pub enum Command {
     /// Validate a campaign file (with its overrides and checks) and say what it would run,
     /// without running it: exit 0 when valid, 2 with the field and the allowed range when not.
     Validate(ValidateArgs),
+    /// Say how a campaign splits into shards for a cluster job array: its name, chunk count,
+    /// shard count and the array indices, as shell-readable lines.
+    Plan(super::plan::PlanArgs),
     /// Print a shell completion script: `quadmc completions bash > ~/.local/share/bash-completion/completions/quadmc`
     /// (also zsh, fish, elvish, powershell).
     Completions(CompletionsArgs),

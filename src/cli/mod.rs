@@ -6,6 +6,7 @@
 pub mod args;
 pub mod check;
 pub mod merge;
+pub mod plan;
 pub mod report;
 pub mod rerun;
 pub mod run;
@@ -90,6 +91,7 @@ pub fn run(cli: Cli) -> Result<ExitCode, CliError> {
         Command::Report(args) => report::run(&args),
         Command::Check(args) => check::run(&args),
         Command::Validate(args) => validate::run(&args),
+        Command::Plan(args) => plan::run(&args),
         Command::Completions(args) => {
             use clap::CommandFactory;
             use std::io::Write;
