@@ -114,7 +114,10 @@ impl Cluster {
             .replace("@SLURMD_PORT@", &free_port().to_string())
             .replace("@NODE@", &node_line)
             .replace("@NODENAME@", &node);
-        assert!(!conf_text.contains('@'), "unfilled field in slurm.conf:\n{conf_text}");
+        assert!(
+            !conf_text.lines().any(|l| !l.starts_with('#') && l.contains('@')),
+            "unfilled field in slurm.conf:\n{conf_text}"
+        );
         let conf = root.join("slurm.conf");
         std::fs::write(&conf, conf_text).unwrap();
         std::fs::copy(
@@ -140,17 +143,17 @@ impl Cluster {
                 format!("--seed-file={}", root.join("munge/munged.seed").display()),
             ],
         );
-        cluster.wait_for("munged's socket", || socket.exists());
+        cluster.wait_for("munged's socket", |_| socket.exists());
         let conf_arg = cluster.conf.display().to_string();
         // -D: in the foreground, so this process owns the daemon and can stop it; -i: no state.
         cluster.spawn("slurmctld", &["-D".into(), "-i".into(), "-f".into(), conf_arg.clone()]);
-        cluster.wait_for("slurmctld", || cluster.slurm("scontrol", &["ping"]).status.success());
+        cluster.wait_for("slurmctld", |c| c.slurm("scontrol", &["ping"]).status.success());
         cluster.spawn(
             "slurmd",
             &["-D".into(), "-f".into(), conf_arg, "-N".into(), node.clone()],
         );
-        cluster.wait_for("the node to be idle", || {
-            String::from_utf8_lossy(&cluster.slurm("sinfo", &["-h", "-o", "%T"]).stdout).trim() == "idle"
+        cluster.wait_for("the node to be idle", |c| {
+            String::from_utf8_lossy(&c.slurm("sinfo", &["-h", "-o", "%T"]).stdout).trim() == "idle"
         });
         cluster
     }
@@ -196,13 +199,18 @@ impl Cluster {
         self.command(program).args(args).output().unwrap()
     }
 
-    fn wait_for(&mut self, what: &str, mut ready: impl FnMut() -> bool) {
+    fn wait_for(&mut self, what: &str, ready: impl Fn(&Cluster) -> bool) {
         let start = Instant::now();
-        while !ready() {
-            for (name, child) in &mut self.daemons {
-                if let Ok(Some(status)) = child.try_wait() {
-                    panic!("{name} exited ({status}) waiting for {what}:\n{}", self.logs());
-                }
+        while !ready(self) {
+            let exited = self
+                .daemons
+                .iter_mut()
+                .find_map(|(name, child)| match child.try_wait() {
+                    Ok(Some(status)) => Some(format!("{name} exited ({status})")),
+                    _ => None,
+                });
+            if let Some(exited) = exited {
+                panic!("{exited} waiting for {what}:\n{}", self.logs());
             }
             assert!(
                 start.elapsed() < Duration::from_secs(60),
