@@ -329,7 +329,9 @@ fn shell_completions_cover_every_command() {
         assert_eq!(out.status.code(), Some(0), "{shell}");
         let script = String::from_utf8(out.stdout).unwrap();
         assert!(script.contains(marker), "{shell}: {script}");
-        for command in ["run", "rerun", "merge", "simulate", "report", "check", "validate"] {
+        for command in [
+            "run", "rerun", "merge", "simulate", "report", "check", "validate", "plan",
+        ] {
             assert!(script.contains(command), "{shell} lacks {command}");
         }
         assert!(script.contains("until-decided"), "{shell} lacks the run options");

@@ -6,6 +6,7 @@ mod campaign_runner;
 mod checks;
 mod cli;
 mod closed_loop;
+mod deploy;
 mod design;
 mod failure_aware;
 mod fuzz;
