@@ -1,9 +1,10 @@
 //! The Slurm path on a real scheduler: a one-node cluster on localhost (munged, slurmctld and
 //! slurmd started here, configured from `deploy/slurm/ci/`, everything in a temporary folder)
 //! runs a campaign through `deploy/slurm/submit.sh` (a shard array and the merge job chained
-//! after it); the merge must equal a single-machine run. Then one shard's output and one chunk of
-//! another are deleted, only those two indices are resubmitted, and the merge must equal it again
-//! while the other shards stay untouched.
+//! after it). One shard is made to fail: the merge must be cancelled, and resubmitting that index
+//! alone must complete the campaign, the merge equal to a single-machine run. Then one shard's
+//! output and one chunk of another are deleted, only those two indices are resubmitted, and the
+//! merge must equal it again while the other shards stay untouched.
 //!
 //! Skipped with a message when Slurm and munge are not installed or the test is not root (the
 //! daemons run as root); CI sets QUADMC_REQUIRE_SLURM=1, which turns a skip into a failure.
@@ -281,17 +282,14 @@ impl Cluster {
             .collect()
     }
 
-    /// Waits until the job has completed; any other end fails the test with the logs.
-    fn wait_completed(&mut self, job: &str) {
+    /// Waits until every task of the job has ended: the states it ended in.
+    fn wait_ended(&self, job: &str) -> Vec<(String, String)> {
         let start = Instant::now();
         loop {
             let states = self.states(job);
-            if !states.is_empty() && states.iter().all(|(_, s)| s == "COMPLETED") {
-                return;
-            }
-            let ended = |s: &str| !["PENDING", "RUNNING", "CONFIGURING", "COMPLETING"].contains(&s);
-            if let Some((_, s)) = states.iter().find(|(_, s)| ended(s) && s != "COMPLETED") {
-                panic!("job {job} ended {s}: {states:?}\n{}", self.logs());
+            let active = |s: &str| ["PENDING", "RUNNING", "CONFIGURING", "COMPLETING"].contains(&s);
+            if !states.is_empty() && !states.iter().any(|(_, s)| active(s)) {
+                return states;
             }
             assert!(
                 start.elapsed() < JOB_TIMEOUT,
@@ -300,6 +298,14 @@ impl Cluster {
                 self.logs()
             );
             std::thread::sleep(Duration::from_millis(250));
+        }
+    }
+
+    /// Waits until the job has completed; any other end fails the test with the logs.
+    fn wait_completed(&self, job: &str) {
+        let states = self.wait_ended(job);
+        if states.iter().any(|(_, s)| s != "COMPLETED") {
+            panic!("job {job} ended {states:?}\n{}", self.logs());
         }
     }
 }
@@ -383,7 +389,7 @@ fn a_campaign_sharded_on_slurm_merges_into_the_single_run_and_a_resubmitted_shar
         return;
     }
     let start = Instant::now();
-    let mut cluster = Cluster::start();
+    let cluster = Cluster::start();
     println!("one-node Slurm cluster up in {:.1} s", start.elapsed().as_secs_f64());
 
     // The smoke campaign in chunks of 8 (8 chunks, 4 shards of 2), under a name that is not its
@@ -398,12 +404,51 @@ fn a_campaign_sharded_on_slurm_merges_into_the_single_run_and_a_resubmitted_shar
     std::fs::write(&campaign, text).unwrap();
     let campaign = campaign.to_str().unwrap();
 
+    let shards = work.join("reports/shards/slurm-smoke");
+    let merged = work.join("reports/slurm-smoke");
+
+    // Shard 3 fails (a file where its folder goes): the other shards complete, the merge is
+    // cancelled instead of waiting forever.
+    std::fs::create_dir_all(&shards).unwrap();
+    std::fs::write(shards.join("shard-3"), "in the way").unwrap();
     let (array, merge) = cluster.submit(&[campaign, "4"]);
-    cluster.wait_completed(&merge);
-    let tasks = cluster.states(&array);
-    assert_eq!(tasks.len(), 4, "{tasks:?}");
+    let mut tasks = cluster.wait_ended(&array);
+    tasks.sort();
+    let expected = [
+        ("0", "COMPLETED"),
+        ("1", "COMPLETED"),
+        ("2", "COMPLETED"),
+        ("3", "FAILED"),
+    ];
+    assert_eq!(
+        tasks,
+        expected.map(|(k, s)| (k.to_string(), s.to_string())),
+        "{}",
+        cluster.logs()
+    );
+    assert_eq!(cluster.wait_ended(&merge), [("-".to_string(), "CANCELLED".to_string())]);
+    assert!(!merged.exists());
     println!(
-        "array {array} (4 shards) and merge {merge} done at {:.1} s",
+        "array {array}: shard 3 failed, merge {merge} cancelled at {:.1} s",
+        start.elapsed().as_secs_f64()
+    );
+
+    // Resubmitting the failed index alone runs shard 3 of the same 4 and the merge.
+    std::fs::remove_file(shards.join("shard-3")).unwrap();
+    let before: Vec<_> = [0, 1, 2]
+        .iter()
+        .flat_map(|k| chunk_times(&shards.join(format!("shard-{k}"))))
+        .collect();
+    let (array, merge) = cluster.submit(&[campaign, "4", "3"]);
+    cluster.wait_completed(&merge);
+    assert_eq!(cluster.states(&array), [("3".to_string(), "COMPLETED".to_string())]);
+    let after: Vec<_> = [0, 1, 2]
+        .iter()
+        .flat_map(|k| chunk_times(&shards.join(format!("shard-{k}"))))
+        .collect();
+    assert_eq!(before, after, "the shards that had completed were not run again");
+    println!(
+        "array {array} (shard 3 again) and merge {merge} done at {:.1} s",
         start.elapsed().as_secs_f64()
     );
 
@@ -413,9 +458,10 @@ fn a_campaign_sharded_on_slurm_merges_into_the_single_run_and_a_resubmitted_shar
         .status()
         .unwrap();
     assert!(run.success());
-    let shards = work.join("reports/shards/slurm-smoke");
-    let merged = work.join("reports/slurm-smoke");
-    assert!(!work.join("reports/campaign-file").exists());
+    assert!(
+        !work.join("reports/campaign-file").exists(),
+        "folders are named by [campaign].name"
+    );
     assert_merge_equals(&merged, &single);
 
     // Shard 2 lost, shard 1 lost one of its two chunks: resubmit exactly those indices.

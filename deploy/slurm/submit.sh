@@ -44,5 +44,5 @@ merge_job=$(sbatch --parsable --dependency="afterok:$array_job" --kill-on-invali
   "$here/merge.sbatch" "$CAMPAIGN" "$shards")
 merge_job=${merge_job%%;*}
 
-echo "array job $array_job: shards $INDICES of $shards of campaign $name -> $REPORTS/shards/$name/shard-K"
+echo "array job $array_job: shards $INDICES (of $shards) of campaign $name -> $REPORTS/shards/$name/shard-K"
 echo "merge job $merge_job: after every task of $array_job succeeds -> $REPORTS/$name"
