@@ -92,11 +92,10 @@ fn render(dir: &Path) -> BTreeMap<String, Value> {
             data.insert(k.into(), v.into());
         }
         let name = str_of(generator, "name");
-        let cm: Value = serde_yaml_ng::from_str(&format!(
+        let mut cm: Value = serde_yaml_ng::from_str(&format!(
             "{{apiVersion: v1, kind: ConfigMap, metadata: {{name: {name}}}}}"
         ))
         .unwrap();
-        let mut cm = cm;
         cm.as_mapping_mut().unwrap().insert("data".into(), Value::Mapping(data));
         resources.insert(format!("ConfigMap/{name}"), cm);
     }
