@@ -279,3 +279,34 @@ fn the_kubernetes_manifests_write_the_shard_count_once_and_every_pod_agrees_with
         _ => eprintln!("kubectl not installed: the kustomization is checked by the emulation alone"),
     }
 }
+
+/// The Slurm scripts outside Slurm (they run on a real scheduler in `slurm.rs`, where one is
+/// installed): they parse, and a task refuses a missing shard count, an index outside 0..N-1 and
+/// more shards than chunks before running anything.
+#[test]
+fn the_slurm_scripts_parse_and_refuse_a_shard_they_cannot_run() {
+    let slurm = PathBuf::from(REPO).join("deploy/slurm");
+    for script in ["submit.sh", "campaign.sbatch", "merge.sbatch"] {
+        let status = Command::new("bash").arg("-n").arg(slurm.join(script)).status().unwrap();
+        assert!(status.success(), "{script} does not parse");
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let task = |index: &str, args: &[&str]| {
+        Command::new("bash")
+            .arg(slurm.join("campaign.sbatch"))
+            .args(args)
+            .current_dir(dir.path())
+            .env("QUADMC", QUADMC)
+            .env("SLURM_ARRAY_TASK_ID", index)
+            .env("SLURM_CPUS_PER_TASK", "1")
+            .output()
+            .unwrap()
+    };
+    let smoke = smoke();
+    assert!(!task("0", &[&smoke]).status.success(), "the shard count is required");
+    assert_eq!(task("4", &[&smoke, "4"]).status.code(), Some(2), "index 4 of 4");
+    let out = task("0", &[&smoke, "5"]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("--shards 5: 1 to 4"));
+    assert!(!dir.path().join("reports").exists(), "nothing ran");
+}
