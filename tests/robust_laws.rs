@@ -127,7 +127,11 @@ fn sample(m: &MracBlock, plant: &LinearPlant, p: &Pair) -> Sample {
     let star = plant.theta_star();
     let hat = m.theta_hat(&p.1);
     let tilde = hat - star;
-    let inner = |a: &Theta, b: &Theta| (0..4).map(|j| plant.lambda[j] * a.column(j).dot(&b.column(j))).sum::<f64>();
+    let inner = |a: &Theta, b: &Theta| {
+        (0..4)
+            .map(|j| plant.lambda[j] * a.column(j).dot(&b.column(j)))
+            .sum::<f64>()
+    };
     Sample {
         v: e.dot(&(m.p * e)) + inner(&tilde, &tilde) / m.gamma,
         e_q_e: e.dot(&(q * e)),
@@ -251,14 +255,23 @@ fn sigma_modification_v_decreases_outside_its_residual_set_at_the_rate_its_algeb
     let run = fly_linear(&m, &plant, &far_start(&plant), 20.0);
     // dV/dt = -e^T Q e - 2 sigma <T~, T>; <T~, T> >= |T~|^2 - |T~||T*| gives dV/dt < 0 when
     // |T~| > |T*| or e^T Q e > sigma |T*|^2 / 2.
-    assert_v_decreases("sigma", &run, |s| s.tilde > s.star || s.e_q_e > 0.5 * sigma * s.star * s.star);
+    assert_v_decreases("sigma", &run, |s| {
+        s.tilde > s.star || s.e_q_e > 0.5 * sigma * s.star * s.star
+    });
     let total = assert_v_identity("sigma", &run, |s| s.e_q_e + 2.0 * sigma * s.cross);
     let leakage = integral(&run, |s| 2.0 * sigma * s.cross);
-    assert!(leakage.abs() > 0.05 * total, "the leakage must matter: {leakage} of {total}");
+    assert!(
+        leakage.abs() > 0.05 * total,
+        "the leakage must matter: {leakage} of {total}"
+    );
     // Its cost: Theta_hat settles short of Theta* (the leakage's bias), where the unmodified law
     // converges.
     let last = run.last().unwrap();
-    assert!(last.tilde > 0.05 * last.star, "sigma-mod must leave a bias: {}", last.tilde);
+    assert!(
+        last.tilde > 0.05 * last.star,
+        "sigma-mod must leave a bias: {}",
+        last.tilde
+    );
 }
 
 #[test]
@@ -278,7 +291,10 @@ fn e_modification_v_decreases_outside_its_residual_set_at_the_rate_its_algebra_g
     });
     let total = assert_v_identity("e-mod", &run, |s| s.e_q_e + 2.0 * mu * s.b_pe * s.cross);
     let leakage = integral(&run, |s| 2.0 * mu * s.b_pe * s.cross);
-    assert!(leakage.abs() > 0.05 * total, "the leakage must matter: {leakage} of {total}");
+    assert!(
+        leakage.abs() > 0.05 * total,
+        "the leakage must matter: {leakage} of {total}"
+    );
 }
 
 #[test]
@@ -380,7 +396,10 @@ fn hedging_keeps_v_falling_through_actuator_saturation_where_the_unhedged_law_le
     let unhedged = fly_linear(&mrac(settings), &plant, &start, 10.0);
     let grew = unhedged.windows(2).filter(|w| w[1].v > w[0].v * (1.0 + 1e-5)).count();
     let worst = unhedged.windows(2).map(|w| w[1].v / w[0].v - 1.0).fold(0.0, f64::max);
-    assert!(grew > 10, "the limit must be active and hurt the unhedged law ({grew} steps, worst {worst:e})");
+    assert!(
+        grew > 10,
+        "the limit must be active and hurt the unhedged law ({grew} steps, worst {worst:e})"
+    );
 }
 
 fn campaign(file: &str) -> Campaign {
@@ -422,7 +441,11 @@ fn every_modification_at_zero_flies_bit_for_bit_like_the_unmodified_law() {
             ))
             .unwrap();
             assert_eq!(zero, base);
-            assert_eq!(format!("{:?}", fly(&c, zero)), format!("{reference:?}"), "{file}, gamma {gamma}");
+            assert_eq!(
+                format!("{:?}", fly(&c, zero)),
+                format!("{reference:?}"),
+                "{file}, gamma {gamma}"
+            );
         }
     }
     // Hedging on a run that never saturates (the nominal vehicle) changes nothing either.
@@ -453,7 +476,13 @@ fn at_the_papers_gamma_500_the_unmodified_law_drifts_to_the_parameter_limit_and_
     let variants = [
         ("sigma = 5", MracSettings { sigma: 5.0, ..base }),
         ("dead_zone = 0.2", MracSettings { dead_zone: 0.2, ..base }),
-        ("normalization = 1", MracSettings { normalization: 1.0, ..base }),
+        (
+            "normalization = 1",
+            MracSettings {
+                normalization: 1.0,
+                ..base
+            },
+        ),
         (
             "normalization = 1 with hedging",
             MracSettings {
@@ -467,6 +496,10 @@ fn at_the_papers_gamma_500_the_unmodified_law_drifts_to_the_parameter_limit_and_
         let r = fly(&c, s);
         assert_eq!(r.outcome, Outcome::Completed, "{name}");
         assert!(r.metrics.bounded, "{name}");
-        assert!(r.metrics.theta_hat_norm_max < 1e4, "{name}: {}", r.metrics.theta_hat_norm_max);
+        assert!(
+            r.metrics.theta_hat_norm_max < 1e4,
+            "{name}: {}",
+            r.metrics.theta_hat_norm_max
+        );
     }
 }

@@ -115,13 +115,29 @@ fn validate_mrac(p: &str, m: &MracSettings) -> Result<(), Invalid> {
         }
     }
     for (name, v, what) in [
-        ("sigma", m.sigma, "sigma-modification leakage (Gamma sigma is its rate, 1/s)"),
-        ("e_modification", m.e_modification, "e-modification leakage per unit of |B^T P e|"),
+        (
+            "sigma",
+            m.sigma,
+            "sigma-modification leakage (Gamma sigma is its rate, 1/s)",
+        ),
+        (
+            "e_modification",
+            m.e_modification,
+            "e-modification leakage per unit of |B^T P e|",
+        ),
         ("dead_zone", m.dead_zone, "dead-zone radius in sqrt(e^T P e)"),
-        ("normalization", m.normalization, "weight n of Phi_bar^T Phi_bar in 1 + n Phi_bar^T Phi_bar"),
+        (
+            "normalization",
+            m.normalization,
+            "weight n of Phi_bar^T Phi_bar in 1 + n Phi_bar^T Phi_bar",
+        ),
     ] {
         if !(v.is_finite() && v >= 0.0) {
-            return Err(Invalid::new(format!("{p}.{name}"), v, format!("{what}: finite and >= 0 (0: off)")));
+            return Err(Invalid::new(
+                format!("{p}.{name}"),
+                v,
+                format!("{what}: finite and >= 0 (0: off)"),
+            ));
         }
     }
     if let Some(proj) = &m.projection {

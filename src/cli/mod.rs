@@ -123,6 +123,16 @@ pub fn say(text: impl std::fmt::Display) {
     }
 }
 
+/// Writes a command's machine-read output (a completion script, a plan) to standard output,
+/// whatever the verbosity; a closed pipe (`| head`) is the reader's choice, not an error.
+pub fn emit(bytes: &[u8]) -> Result<(), CliError> {
+    use std::io::Write;
+    match std::io::stdout().write_all(bytes) {
+        Err(e) if e.kind() != std::io::ErrorKind::BrokenPipe => Err(runtime(e)),
+        _ => Ok(()),
+    }
+}
+
 /// Runs a parsed command line.
 pub fn run(cli: Cli) -> Result<ExitCode, CliError> {
     match cli.command {
@@ -136,14 +146,10 @@ pub fn run(cli: Cli) -> Result<ExitCode, CliError> {
         Command::Plan(args) => plan::run(&args),
         Command::Completions(args) => {
             use clap::CommandFactory;
-            use std::io::Write;
             let mut script = Vec::new();
             clap_complete::generate(args.shell, &mut args::Cli::command(), "quadmc", &mut script);
-            // A closed pipe (`| head`) is the reader's choice, not an error.
-            match std::io::stdout().write_all(&script) {
-                Err(e) if e.kind() != std::io::ErrorKind::BrokenPipe => Err(runtime(e)),
-                _ => Ok(ExitCode::SUCCESS),
-            }
+            emit(&script)?;
+            Ok(ExitCode::SUCCESS)
         }
     }
 }

@@ -53,11 +53,13 @@ pub fn run(args: &PlanArgs) -> Result<ExitCode, CliError> {
         .chunks(chunks)
         .is_empty()
     }));
-    println!("name={}", campaign.name());
-    println!("samples={}", campaign.samples());
-    println!("chunk_size={}", campaign.chunk_size());
-    println!("chunks={chunks}");
-    println!("shards={shards}");
-    println!("array=0-{}", shards - 1);
+    let text = format!(
+        "name={}\nsamples={}\nchunk_size={}\nchunks={chunks}\nshards={shards}\narray=0-{}\n",
+        campaign.name(),
+        campaign.samples(),
+        campaign.chunk_size(),
+        shards - 1
+    );
+    super::emit(text.as_bytes())?;
     Ok(ExitCode::SUCCESS)
 }
