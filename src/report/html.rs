@@ -28,6 +28,8 @@ struct SummaryRow {
     /// RMSE p50 / p95 per channel, diverged runs as worst.
     rmse: Vec<String>,
     saturation: String,
+    /// Median motor-command variation (N/s): an MRAC that tracks by chattering shows here.
+    variation: String,
     /// Completed runs, and the RMSE p50 / p95 over them only.
     completed: String,
     /// Diverged runs the completed-only quantiles leave out.
@@ -135,6 +137,13 @@ fn summary_rows(data: &ReportData) -> Vec<SummaryRow> {
             })
             .collect()
     };
+    // Medians over every flown run, a diverged one as worst (∞ once most diverged).
+    let median = |c: &str, m: Metric, show: fn(f64) -> String| {
+        s.distribution(c, m, Scope::DivergedAsWorst)
+            .and_then(|d| d.stats.p50)
+            .map(|v| if v.is_finite() { show(v) } else { "∞".into() })
+            .unwrap_or_default()
+    };
     data.campaign
         .controller_names()
         .iter()
@@ -146,17 +155,8 @@ fn summary_rows(data: &ReportData) -> Vec<SummaryRow> {
                 divergence: rate_pct(d),
                 bounded: rate_pct(s.rate(c, RateEvent::Bounded)),
                 rmse: quantiles(c, Scope::DivergedAsWorst),
-                saturation: s
-                    .distribution(c, Metric::SaturationFraction, Scope::DivergedAsWorst)
-                    .and_then(|d| d.stats.p50)
-                    .map(|v| {
-                        if v.is_finite() {
-                            format!("{:.1}%", 100.0 * v)
-                        } else {
-                            "∞".into()
-                        }
-                    })
-                    .unwrap_or_default(),
+                saturation: median(c, Metric::SaturationFraction, |v| format!("{:.1}%", 100.0 * v)),
+                variation: median(c, Metric::ThrustCmdVariation, |v| format!("{v:.0}")),
                 completed: s
                     .distribution(c, Metric::RmseZ, Scope::CompletedOnly)
                     .map(|d| d.n.to_string())
