@@ -503,3 +503,22 @@ fn at_the_papers_gamma_500_the_unmodified_law_drifts_to_the_parameter_limit_and_
         );
     }
 }
+
+#[test]
+fn a_negative_or_non_finite_modification_is_an_input_error_naming_the_field() {
+    let smoke = format!("{}/campaigns/smoke.toml", env!("CARGO_MANIFEST_DIR"));
+    for (set, field) in [
+        ("controller[1].sigma=-0.1", "controller[1].sigma"),
+        ("controller[1].e_modification=nan", "controller[1].e_modification"),
+        ("controller[1].dead_zone=-1", "controller[1].dead_zone"),
+        ("controller[1].normalization=inf", "controller[1].normalization"),
+        ("controller[1].hedging=1", "controller[1].hedging"),
+    ] {
+        assert_cmd::Command::cargo_bin("quadmc")
+            .unwrap()
+            .args(["validate", &smoke, "--set", set])
+            .assert()
+            .code(2)
+            .stderr(predicates::str::contains(field));
+    }
+}
