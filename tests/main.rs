@@ -13,6 +13,7 @@ mod fuzz;
 mod golden;
 mod hardening;
 mod physics;
+mod rare_events;
 mod report;
 mod robust_laws;
 mod sequential;

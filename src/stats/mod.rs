@@ -6,8 +6,21 @@
 //! sequential mode.
 
 pub mod confseq;
+pub mod subset;
 
 use statrs::distribution::{Beta, Binomial, ContinuousCDF, DiscreteCDF};
+
+/// The standard normal quantile function Phi^-1(p).
+pub fn normal_quantile(p: f64) -> f64 {
+    use statrs::distribution::Normal;
+    Normal::standard().inverse_cdf(p)
+}
+
+/// The standard normal distribution function Phi(x).
+pub fn normal_cdf(x: f64) -> f64 {
+    use statrs::distribution::Normal;
+    Normal::standard().cdf(x)
+}
 
 /// Two-sided Clopper-Pearson interval for a binomial proportion with `k` successes in `n` trials at
 /// confidence `conf` (e.g. 0.95). `n = 0` gives (0, 1).

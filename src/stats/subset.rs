@@ -1,0 +1,291 @@
+//! Subset simulation (Au and Beck 2001, "Estimation of small failure probabilities in high
+//! dimensions by subset simulation", Probabilistic Engineering Mechanics 16(4)): the probability
+//! P(g(U) <= 0) for U standard normal in d dimensions, written as a product of conditional
+//! probabilities of nested events F_j = {g <= b_j} with b_1 > b_2 > ... > 0, each about p0 and
+//! estimated from samples of the previous level drawn by Markov chains.
+//!
+//! - Level 0: `n` independent draws of U.
+//! - Each level keeps the `n p0` samples with the smallest g as seeds; b_j is the midpoint between
+//!   the last kept and the first dropped value. Each seed starts a chain of `1 / p0` states by the
+//!   modified (component-wise) Metropolis algorithm: for each coordinate a candidate
+//!   xi_k = u_k + s Z is accepted with probability min(1, phi(xi_k) / phi(u_k)); the whole
+//!   candidate replaces the state only if g(candidate) <= b_j, otherwise the chain repeats it.
+//!   The chain's stationary law is the standard normal restricted to F_j.
+//! - Stop at the first level whose fraction of g <= 0 is at least p0, or at `max_levels`:
+//!   P = p0^m * (fraction at the last level).
+//!
+//! Its coefficient of variation comes from Au and Beck's eq. 29 per level:
+//! delta_j^2 = (1 - P_j) / (P_j N) (1 + gamma_j), with gamma_j from the autocorrelation of the
+//! indicator along the chains of level j (0 at level 0). Summed as sum delta_j^2 (levels
+//! uncorrelated, Au and Beck's estimate) it understates the spread measured over independent runs
+//! (the levels share seeds); summed as (sum delta_j)^2 (fully correlated) it overstates it. Both are
+//! reported; the interval, log-normal P exp(-+z sigma) with sigma^2 = ln(1 + delta^2), uses the
+//! upper one, and its coverage is measured by simulation in the tests, not assumed.
+//!
+//! Every chain draws from its own ChaCha8 stream seeded from (seed, level, chain), so a run is
+//! bit-identical whatever the number of threads.
+
+use rand::{RngExt, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use rand_distr::StandardNormal;
+use rayon::prelude::*;
+
+use crate::sampling::splitmix64;
+
+/// How a subset simulation runs.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SubsetSettings {
+    /// Samples per level (N); `n p0` and `1 / p0` must be whole numbers.
+    pub n: usize,
+    /// Conditional probability of each intermediate level (p0, typically 0.1).
+    pub p0: f64,
+    /// Levels after the first at most (the smallest probability reachable is p0^max_levels / n).
+    pub max_levels: usize,
+    /// Standard deviation of the component-wise proposal (Au and Beck use 1).
+    pub proposal_sd: f64,
+    /// Two-sided confidence of the interval.
+    pub confidence: f64,
+}
+
+impl Default for SubsetSettings {
+    fn default() -> Self {
+        Self {
+            n: 1000,
+            p0: 0.1,
+            max_levels: 20,
+            proposal_sd: 1.0,
+            confidence: 0.95,
+        }
+    }
+}
+
+/// One level: its threshold, its samples and what it contributes.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Level {
+    /// b_j: the level's event is g <= threshold (0 at the last level).
+    pub threshold: f64,
+    /// The level's conditional probability estimate P_j.
+    pub probability: f64,
+    /// delta_j, its coefficient of variation.
+    pub cov: f64,
+    /// gamma_j, the chain-correlation factor (0 for independent samples).
+    pub gamma: f64,
+    /// The level's samples (each of `dim` coordinates) and their g, in chain order.
+    pub samples: Vec<(Vec<f64>, f64)>,
+}
+
+/// The estimate of P(g <= 0).
+#[derive(Debug, Clone, PartialEq)]
+pub struct SubsetResult {
+    pub probability: f64,
+    /// Coefficient of variation of `probability` as Au and Beck state it: sqrt(sum delta_j^2),
+    /// the levels taken as uncorrelated. A lower estimate: seeds of each level come from the
+    /// chains of the one before, and the spread measured over independent runs is larger.
+    pub cov: f64,
+    /// The same with the levels fully correlated: sum delta_j, an upper estimate.
+    pub cov_upper: f64,
+    /// Two-sided log-normal interval at `confidence` from `cov_upper`, so that it holds (measured:
+    /// see the tests and docs/analysis.md).
+    pub interval: (f64, f64),
+    /// Evaluations of g.
+    pub evaluations: u64,
+    /// Whether the last level reached g <= 0 (false: stopped at `max_levels`, `probability` is
+    /// then an upper estimate).
+    pub converged: bool,
+    pub levels: Vec<Level>,
+}
+
+/// Why settings cannot run.
+pub fn check(settings: &SubsetSettings) -> Result<(), String> {
+    let s = settings;
+    let chains = s.n as f64 * s.p0;
+    if !(s.p0 > 0.0 && s.p0 < 1.0) {
+        return Err(format!("p0 = {}: must lie in (0, 1)", s.p0));
+    }
+    if s.n < 10 || (chains - chains.round()).abs() > 1e-9 || (1.0 / s.p0 - (1.0 / s.p0).round()).abs() > 1e-9 {
+        return Err(format!(
+            "n = {}, p0 = {}: n >= 10, and n p0 and 1 / p0 must be whole numbers",
+            s.n, s.p0
+        ));
+    }
+    if !(s.proposal_sd.is_finite() && s.proposal_sd > 0.0) {
+        return Err(format!("proposal_sd = {}: must be > 0", s.proposal_sd));
+    }
+    if !(s.confidence > 0.0 && s.confidence < 1.0) {
+        return Err(format!("confidence = {}: must lie in (0, 1)", s.confidence));
+    }
+    Ok(())
+}
+
+fn stream(seed: u64, level: u64, chain: u64) -> ChaCha8Rng {
+    ChaCha8Rng::seed_from_u64(splitmix64(splitmix64(seed ^ splitmix64(level)) ^ chain))
+}
+
+/// Estimates P(g(U) <= 0), U standard normal in `dim` dimensions. `g` may be expensive: it is
+/// evaluated in parallel across samples and chains.
+pub fn subset_simulation<G>(g: G, dim: usize, settings: &SubsetSettings, seed: u64) -> Result<SubsetResult, String>
+where
+    G: Fn(&[f64]) -> f64 + Sync,
+{
+    check(settings)?;
+    let n = settings.n;
+    let chains = (n as f64 * settings.p0).round() as usize;
+    let steps = n / chains;
+    // Level 0: independent draws, one stream per sample.
+    let mut samples: Vec<(Vec<f64>, f64)> = (0..n as u64)
+        .into_par_iter()
+        .map(|i| {
+            let mut rng = stream(seed, 0, i);
+            let u: Vec<f64> = (0..dim).map(|_| rng.sample(StandardNormal)).collect();
+            let gu = g(&u);
+            (u, gu)
+        })
+        .collect();
+    let mut evaluations = n as u64;
+    let mut levels: Vec<Level> = Vec::new();
+    let mut product = 1.0;
+    let mut cov2 = 0.0;
+    loop {
+        // Samples after level 0 come from chains: their estimates are correlated.
+        let gamma_at = |b: f64| {
+            if levels.is_empty() {
+                0.0
+            } else {
+                level_gamma(&samples, steps, b)
+            }
+        };
+        let failing = samples.iter().filter(|(_, gu)| *gu <= 0.0).count();
+        let enough = failing as f64 >= settings.p0 * n as f64;
+        if enough || levels.len() == settings.max_levels {
+            let p = failing as f64 / n as f64;
+            let gamma = gamma_at(0.0);
+            let d2 = if p > 0.0 {
+                (1.0 - p) / (p * n as f64) * (1.0 + gamma)
+            } else {
+                f64::INFINITY
+            };
+            cov2 += d2;
+            product *= p;
+            levels.push(Level {
+                threshold: 0.0,
+                probability: p,
+                cov: d2.sqrt(),
+                gamma,
+                samples,
+            });
+            let cov = cov2.sqrt();
+            let cov_upper = levels.iter().map(|l| l.cov).sum::<f64>();
+            return Ok(SubsetResult {
+                probability: product,
+                cov,
+                cov_upper,
+                interval: log_normal_interval(product, cov_upper, settings.confidence),
+                evaluations,
+                converged: enough,
+                levels,
+            });
+        }
+        // The n p0 smallest g are the seeds; the threshold lies between them and the rest.
+        let mut order: Vec<usize> = (0..n).collect();
+        order.sort_by(|&a, &b| samples[a].1.total_cmp(&samples[b].1).then(a.cmp(&b)));
+        let threshold = 0.5 * (samples[order[chains - 1]].1 + samples[order[chains]].1);
+        let gamma = gamma_at(threshold);
+        let d2 = (1.0 - settings.p0) / (settings.p0 * n as f64) * (1.0 + gamma);
+        cov2 += d2;
+        product *= settings.p0;
+        let level = levels.len() as u64 + 1;
+        let seeds: Vec<(Vec<f64>, f64)> = order[..chains].iter().map(|&i| samples[i].clone()).collect();
+        levels.push(Level {
+            threshold,
+            probability: settings.p0,
+            cov: d2.sqrt(),
+            gamma,
+            samples,
+        });
+        // One chain per seed, each on its own stream, in parallel; stored one after another.
+        let grown: Vec<(Vec<(Vec<f64>, f64)>, u64)> = seeds
+            .par_iter()
+            .enumerate()
+            .map(|(c, start)| {
+                let mut rng = stream(seed, level, c as u64);
+                grow_chain(&g, start, steps, threshold, settings.proposal_sd, &mut rng)
+            })
+            .collect();
+        evaluations += grown.iter().map(|(_, e)| e).sum::<u64>();
+        samples = grown.into_iter().flat_map(|(c, _)| c).collect();
+    }
+}
+
+/// A chain of `steps` states from `start` by the modified Metropolis algorithm, restricted to
+/// g <= threshold, and the evaluations of g it took (a candidate equal to the state needs none).
+fn grow_chain<G: Fn(&[f64]) -> f64>(
+    g: &G,
+    start: &(Vec<f64>, f64),
+    steps: usize,
+    threshold: f64,
+    sd: f64,
+    rng: &mut ChaCha8Rng,
+) -> (Vec<(Vec<f64>, f64)>, u64) {
+    let mut evaluations = 0;
+    let mut chain = Vec::with_capacity(steps);
+    let mut state = start.clone();
+    chain.push(state.clone());
+    for _ in 1..steps {
+        let candidate: Vec<f64> = state
+            .0
+            .iter()
+            .map(|&u| {
+                let xi = u + sd * rng.sample::<f64, _>(StandardNormal);
+                // phi(xi) / phi(u) = exp((u^2 - xi^2) / 2)
+                let accept = ((u * u - xi * xi) / 2.0).exp().min(1.0);
+                if rng.random::<f64>() < accept { xi } else { u }
+            })
+            .collect();
+        if candidate != state.0 {
+            evaluations += 1;
+            let gc = g(&candidate);
+            if gc <= threshold {
+                state = (candidate, gc);
+            }
+        }
+        chain.push(state.clone());
+    }
+    (chain, evaluations)
+}
+
+/// gamma_j of Au and Beck's eq. 27: 2 sum_k (1 - k / Ns) rho(k), rho the autocorrelation of the
+/// indicator g <= b along the chains (each `steps` long, stored one after another).
+fn level_gamma(samples: &[(Vec<f64>, f64)], steps: usize, b: f64) -> f64 {
+    let ind: Vec<f64> = samples.iter().map(|(_, gu)| if *gu <= b { 1.0 } else { 0.0 }).collect();
+    let n = ind.len();
+    let p = ind.iter().sum::<f64>() / n as f64;
+    let r0 = p * (1.0 - p);
+    if r0 <= 0.0 {
+        return 0.0;
+    }
+    let chains = n / steps;
+    let mut gamma = 0.0;
+    for k in 1..steps {
+        let mut acc = 0.0;
+        for c in 0..chains {
+            let base = c * steps;
+            for i in 0..steps - k {
+                acc += ind[base + i] * ind[base + i + k];
+            }
+        }
+        let rk = acc / (n - k * chains) as f64 - p * p;
+        gamma += 2.0 * (1.0 - k as f64 / steps as f64) * rk / r0;
+    }
+    gamma.max(0.0)
+}
+
+/// P exp(-+ z sigma), sigma^2 = ln(1 + cov^2): the interval of a log-normal estimate with that
+/// coefficient of variation.
+pub fn log_normal_interval(p: f64, cov: f64, confidence: f64) -> (f64, f64) {
+    if !(p > 0.0) || !cov.is_finite() {
+        return (0.0, 1.0);
+    }
+    let z = crate::stats::normal_quantile(0.5 + confidence / 2.0);
+    let sigma = (1.0 + cov * cov).ln().sqrt();
+    ((p * (-z * sigma).exp()).max(0.0), (p * (z * sigma).exp()).min(1.0))
+}
