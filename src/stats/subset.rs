@@ -32,6 +32,9 @@ use rayon::prelude::*;
 
 use crate::sampling::splitmix64;
 
+/// A point of the standard normal space and its g.
+pub type Point = (Vec<f64>, f64);
+
 /// How a subset simulation runs.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SubsetSettings {
@@ -71,7 +74,7 @@ pub struct Level {
     /// gamma_j, the chain-correlation factor (0 for independent samples).
     pub gamma: f64,
     /// The level's samples (each of `dim` coordinates) and their g, in chain order.
-    pub samples: Vec<(Vec<f64>, f64)>,
+    pub samples: Vec<Point>,
 }
 
 /// The estimate of P(g <= 0).
@@ -132,7 +135,7 @@ where
     let chains = (n as f64 * settings.p0).round() as usize;
     let steps = n / chains;
     // Level 0: independent draws, one stream per sample.
-    let mut samples: Vec<(Vec<f64>, f64)> = (0..n as u64)
+    let mut samples: Vec<Point> = (0..n as u64)
         .into_par_iter()
         .map(|i| {
             let mut rng = stream(seed, 0, i);
@@ -194,7 +197,7 @@ where
         cov2 += d2;
         product *= settings.p0;
         let level = levels.len() as u64 + 1;
-        let seeds: Vec<(Vec<f64>, f64)> = order[..chains].iter().map(|&i| samples[i].clone()).collect();
+        let seeds: Vec<Point> = order[..chains].iter().map(|&i| samples[i].clone()).collect();
         levels.push(Level {
             threshold,
             probability: settings.p0,
@@ -203,7 +206,7 @@ where
             samples,
         });
         // One chain per seed, each on its own stream, in parallel; stored one after another.
-        let grown: Vec<(Vec<(Vec<f64>, f64)>, u64)> = seeds
+        let grown: Vec<(Vec<Point>, u64)> = seeds
             .par_iter()
             .enumerate()
             .map(|(c, start)| {
@@ -220,12 +223,12 @@ where
 /// g <= threshold, and the evaluations of g it took (a candidate equal to the state needs none).
 fn grow_chain<G: Fn(&[f64]) -> f64>(
     g: &G,
-    start: &(Vec<f64>, f64),
+    start: &Point,
     steps: usize,
     threshold: f64,
     sd: f64,
     rng: &mut ChaCha8Rng,
-) -> (Vec<(Vec<f64>, f64)>, u64) {
+) -> (Vec<Point>, u64) {
     let mut evaluations = 0;
     let mut chain = Vec::with_capacity(steps);
     let mut state = start.clone();
@@ -255,7 +258,7 @@ fn grow_chain<G: Fn(&[f64]) -> f64>(
 
 /// gamma_j of Au and Beck's eq. 27: 2 sum_k (1 - k / Ns) rho(k), rho the autocorrelation of the
 /// indicator g <= b along the chains (each `steps` long, stored one after another).
-fn level_gamma(samples: &[(Vec<f64>, f64)], steps: usize, b: f64) -> f64 {
+fn level_gamma(samples: &[Point], steps: usize, b: f64) -> f64 {
     let ind: Vec<f64> = samples.iter().map(|(_, gu)| if *gu <= b { 1.0 } else { 0.0 }).collect();
     let n = ind.len();
     let p = ind.iter().sum::<f64>() / n as f64;
@@ -282,7 +285,7 @@ fn level_gamma(samples: &[(Vec<f64>, f64)], steps: usize, b: f64) -> f64 {
 /// P exp(-+ z sigma), sigma^2 = ln(1 + cov^2): the interval of a log-normal estimate with that
 /// coefficient of variation.
 pub fn log_normal_interval(p: f64, cov: f64, confidence: f64) -> (f64, f64) {
-    if !(p > 0.0) || !cov.is_finite() {
+    if p.is_nan() || p <= 0.0 || !cov.is_finite() {
         return (0.0, 1.0);
     }
     let z = crate::stats::normal_quantile(0.5 + confidence / 2.0);
