@@ -9,6 +9,15 @@
 //! Skipped with a message when Slurm and munge are not installed or the test is not root (the
 //! daemons run as root); CI sets QUADMC_REQUIRE_SLURM=1, which turns a skip into a failure.
 
+/// Prints past the test harness's capture (straight to the process's stderr), so the CI log shows
+/// what the cluster did even when the test passes.
+macro_rules! say {
+    ($($arg:tt)*) => {{
+        use std::io::Write as _;
+        let _ = writeln!(std::io::stderr().lock(), $($arg)*);
+    }};
+}
+
 use std::io::Read;
 use std::net::TcpListener;
 use std::os::unix::fs::{MetadataExt, PermissionsExt};
@@ -253,7 +262,7 @@ impl Cluster {
             out.status,
             String::from_utf8_lossy(&out.stderr)
         );
-        println!("{}", stdout.trim_end());
+        say!("{}", stdout.trim_end());
         let id = |prefix: &str| {
             stdout
                 .lines()
@@ -376,6 +385,10 @@ fn assert_merge_equals(merged: &Path, single: &Path) {
         std::fs::read(single.join("samples.parquet")).unwrap(),
         "samples.parquet: the Slurm merge's bytes differ from the single run"
     );
+    let rows = crate::campaign_runner::frame(&single.join("samples.parquet")).height();
+    say!(
+        "merged samples.parquet and summary.parquet equal the single run's ({rows} rows; samples.parquet byte for byte)"
+    );
 }
 
 #[test]
@@ -390,7 +403,7 @@ fn a_campaign_sharded_on_slurm_merges_into_the_single_run_and_a_resubmitted_shar
     }
     let start = Instant::now();
     let cluster = Cluster::start();
-    println!("one-node Slurm cluster up in {:.1} s", start.elapsed().as_secs_f64());
+    say!("one-node Slurm cluster up in {:.1} s", start.elapsed().as_secs_f64());
 
     // The smoke campaign in chunks of 8 (8 chunks, 4 shards of 2), under a name that is not its
     // file's: every folder must be named by [campaign].name.
@@ -428,7 +441,7 @@ fn a_campaign_sharded_on_slurm_merges_into_the_single_run_and_a_resubmitted_shar
     );
     assert_eq!(cluster.wait_ended(&merge), [("-".to_string(), "CANCELLED".to_string())]);
     assert!(!merged.exists());
-    println!(
+    say!(
         "array {array}: shard 3 failed, merge {merge} cancelled at {:.1} s",
         start.elapsed().as_secs_f64()
     );
@@ -447,7 +460,7 @@ fn a_campaign_sharded_on_slurm_merges_into_the_single_run_and_a_resubmitted_shar
         .flat_map(|k| chunk_times(&shards.join(format!("shard-{k}"))))
         .collect();
     assert_eq!(before, after, "the shards that had completed were not run again");
-    println!(
+    say!(
         "array {array} (shard 3 again) and merge {merge} done at {:.1} s",
         start.elapsed().as_secs_f64()
     );
@@ -497,7 +510,7 @@ fn a_campaign_sharded_on_slurm_merges_into_the_single_run_and_a_resubmitted_shar
     assert_eq!(untouched, after);
 
     for log in job_logs(&work) {
-        println!("--- {}\n{}", log.file_name().unwrap().to_string_lossy(), tail(&log, 6));
+        say!("--- {}\n{}", log.file_name().unwrap().to_string_lossy(), tail(&log, 6));
     }
-    println!("Slurm test done in {:.1} s", start.elapsed().as_secs_f64());
+    say!("Slurm test done in {:.1} s", start.elapsed().as_secs_f64());
 }
