@@ -415,7 +415,7 @@ fn unphysical_samples_and_panics_are_rows_not_aborts() {
         .filter(|r| matches!(r.flights[0], quadmc::runner::FlightOutcome::Invalid(_)))
         .count();
     assert!(invalid > 0 && invalid < 16, "{invalid} invalid samples");
-    let df = quadmc::results::samples::samples_frame(c.controllers(), &results).unwrap();
+    let df = quadmc::results::samples::samples_frame(c.controllers(), &results, c.requirement()).unwrap();
     let outcomes = df.column("outcome").unwrap().str().unwrap();
     assert!(outcomes.iter().any(|o| o == Some("invalid")));
     // A panic inside a simulation becomes a row with reason `panic`.

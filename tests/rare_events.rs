@@ -94,3 +94,112 @@ fn settings_that_cannot_split_into_whole_chains_are_refused() {
     };
     assert!(subset_simulation(linear(3.0, 2), 2, &bad, 1).is_err());
 }
+
+/// The margin column of samples.parquet follows its definition (docs/analysis.md) row by row:
+/// -(T - t_d)/T for a diverged run, the smallest of 1 - limit use, 1 - final-window error / bound
+/// and 1 - metric / threshold for a completed one; positive exactly when the run met the
+/// requirement.
+#[test]
+fn the_margin_is_positive_exactly_for_runs_that_meet_the_requirement_and_graded_on_both_sides() {
+    use quadmc::campaign::Campaign;
+    let text = std::fs::read_to_string(format!("{}/campaigns/smoke.toml", env!("CARGO_MANIFEST_DIR"))).unwrap();
+    let set = |s: &[(&str, &str)]| -> Vec<(String, toml::Value)> {
+        s.iter()
+            .map(|(k, v)| quadmc::campaign::paths::parse_override(&format!("{k}={v}")).unwrap())
+            .collect()
+    };
+    // Gamma = 20 diverges at different times; a tight bound leaves some completed runs unbounded;
+    // the RMSE threshold sits inside the spread of the LQR's RMSE.
+    let overrides = set(&[
+        ("campaign.samples", "24"),
+        ("controller[1].gamma", "20.0"),
+        ("scenario.boundedness.bound", "0.01"),
+        ("scenario.requirement.max", "{ rmse_z_m = 0.3 }"),
+    ]);
+    let c = Campaign::parse_with_overrides(&text, "smoke.toml", &overrides).unwrap();
+    let results = quadmc::runner::fly_samples(&c, 0..24, &|| ());
+    let df = quadmc::results::samples::samples_frame(c.controllers(), &results, c.requirement()).unwrap();
+    let col = |name: &str| -> Vec<Option<f64>> {
+        df.column(name)
+            .unwrap()
+            .cast(&polars::prelude::DataType::Float64)
+            .unwrap()
+            .f64()
+            .unwrap()
+            .iter()
+            .collect()
+    };
+    let outcome: Vec<String> = df
+        .column("outcome")
+        .unwrap()
+        .cast(&polars::prelude::DataType::String)
+        .unwrap()
+        .str()
+        .unwrap()
+        .iter()
+        .map(|s| s.unwrap().to_string())
+        .collect();
+    let (margin, t_div, fwe, rmse, used, bounded) = (
+        col("margin"),
+        col("divergence_time_s"),
+        col("final_window_error_max"),
+        col("rmse_z_m"),
+        col("limit_use_max"),
+        col("bounded"),
+    );
+    let t = c.scenario().duration_s;
+    let (mut diverged, mut unbounded, mut over_threshold, mut passed) = (0, 0, 0, 0);
+    for i in 0..df.height() {
+        let m = margin[i].unwrap();
+        if outcome[i] == "diverged" {
+            diverged += 1;
+            assert_eq!(m, -(t - t_div[i].unwrap()) / t);
+            assert!((-1.0..0.0).contains(&m));
+            continue;
+        }
+        let terms = [
+            1.0 - used[i].unwrap(),
+            1.0 - fwe[i].unwrap() / 0.01,
+            1.0 - rmse[i].unwrap() / 0.3,
+        ];
+        assert_eq!(m, terms.into_iter().fold(1.0, f64::min), "row {i}");
+        let met = bounded[i] == Some(1.0) && rmse[i].unwrap() <= 0.3;
+        assert_eq!(m > 0.0, met, "row {i}: margin {m}");
+        unbounded += (bounded[i] == Some(0.0)) as usize;
+        over_threshold += (rmse[i].unwrap() > 0.3) as usize;
+        passed += met as usize;
+    }
+    assert!(
+        diverged > 0 && unbounded > 0 && over_threshold > 0 && passed > 0,
+        "{diverged} {unbounded} {over_threshold} {passed}"
+    );
+    // An earlier divergence is a more negative margin.
+    let mut div: Vec<(f64, f64)> = (0..df.height())
+        .filter(|&i| outcome[i] == "diverged")
+        .map(|i| (t_div[i].unwrap(), margin[i].unwrap()))
+        .collect();
+    div.sort_by(|a, b| a.0.total_cmp(&b.0));
+    assert!(div.windows(2).all(|w| w[0].1 <= w[1].1));
+}
+
+#[test]
+fn an_unknown_metric_in_the_requirement_is_an_input_error_naming_it() {
+    let smoke = format!("{}/campaigns/smoke.toml", env!("CARGO_MANIFEST_DIR"));
+    for (set, want) in [
+        (
+            "scenario.requirement.max={ rmse_zz = 0.3 }",
+            "scenario.requirement.max.rmse_zz",
+        ),
+        (
+            "scenario.requirement.max={ rmse_z_m = -1 }",
+            "scenario.requirement.max.rmse_z_m",
+        ),
+    ] {
+        assert_cmd::Command::cargo_bin("quadmc")
+            .unwrap()
+            .args(["validate", &smoke, "--set", set])
+            .assert()
+            .code(2)
+            .stderr(predicates::str::contains(want));
+    }
+}

@@ -22,6 +22,8 @@ use crate::control::ControllerSettings;
 use crate::control::controller::Mixer;
 use crate::model::scenario::Scenario;
 use crate::model::vehicle::{MOTORS, VehicleParams};
+use crate::simulation::margin::Requirement;
+use crate::simulation::metrics::Metric;
 use controllers::NamedController;
 use error::{CampaignError, Invalid};
 use spec::check::CheckSpec;
@@ -43,6 +45,7 @@ pub struct Campaign {
     uncertainty: Uncertainty,
     warnings: Vec<String>,
     scenario: Scenario,
+    requirement: Requirement,
     controllers: Vec<NamedController>,
     names: Vec<String>,
     mixer: Mixer,
@@ -174,6 +177,11 @@ impl Campaign {
         &self.scenario
     }
 
+    /// What a run must do for a positive robustness margin.
+    pub fn requirement(&self) -> &Requirement {
+        &self.requirement
+    }
+
     /// Keep every n-th grid point in recorded time series.
     pub fn record_every(&self) -> usize {
         self.spec.scenario.record_every
@@ -249,6 +257,7 @@ impl TryFrom<CampaignSpec> for Campaign {
             &spec.plant,
             spec.uncertainty.parameters.contains_key("tau_motor"),
         )?;
+        let requirement = requirement(&spec.scenario.requirement)?;
         let controllers = controllers::from_spec(&spec)?;
         let uncertainty = Uncertainty::from_spec(&spec.uncertainty, &scenario, &spec.plant)?;
         let (design_samples, warnings) = check_sample_counts(c)?;
@@ -262,6 +271,7 @@ impl TryFrom<CampaignSpec> for Campaign {
             uncertainty,
             warnings,
             scenario,
+            requirement,
             controllers,
             names,
             mixer: Mixer::new(&spec.design),
@@ -338,6 +348,25 @@ fn field_error(
             value: String::new(),
             allowed: message,
         },
+    })
+}
+
+/// `[scenario.requirement]` validated: known metrics, thresholds finite and > 0.
+fn requirement(spec: &spec::RequirementSpec) -> Result<Requirement, Invalid> {
+    let mut max = Vec::new();
+    for (column, &value) in &spec.max {
+        let path = format!("scenario.requirement.max.{column}");
+        let metric = Metric::from_column(column).ok_or_else(|| {
+            let known: Vec<&str> = Metric::ALL.iter().map(|m| m.column()).collect();
+            Invalid::new(&path, value, format!("not a metric; one of {}", known.join(", ")))
+        })?;
+        error::finite_positive(&path, value, "the metric's unit")?;
+        max.push((metric, value));
+    }
+    Ok(Requirement {
+        limits: spec.limits,
+        bounded: spec.bounded,
+        max,
     })
 }
 

@@ -224,8 +224,8 @@ impl Job<'_> {
     ) -> Result<(), PipelineError> {
         let campaign = self.campaign;
         let path = self.store.chunk_file(c);
-        let mut df =
-            samples::samples_frame(campaign.controllers(), results).map_err(|e| OutputError::polars(&path, e))?;
+        let mut df = samples::samples_frame(campaign.controllers(), results, campaign.requirement())
+            .map_err(|e| OutputError::polars(&path, e))?;
         let mut md = kv.to_vec();
         md.push(("quadmc_chunk_index".into(), c.to_string()));
         md.push((

@@ -10,9 +10,11 @@ use crate::control::ControllerSettings;
 use crate::control::lqr::GainSource;
 use crate::control::mrac::{LvSource, RegressorStructure};
 use crate::model::parameters::{PARAMETERS, Parameter, Target};
+use crate::model::scenario::Scenario;
 use crate::runner::{FlightOutcome, SampleResult};
 use crate::sampling::SampledCase;
 use crate::simulation::flight::RunResult;
+use crate::simulation::margin::{Requirement, margin};
 use crate::simulation::metrics::METRIC_COLUMNS;
 
 /// The settings of a controller as output columns (None where they do not apply).
@@ -58,7 +60,11 @@ fn settings_columns(s: &ControllerSettings) -> SettingsColumns {
 }
 
 /// Builds the rows of `results` (in order: sample, then controller).
-pub fn samples_frame(controllers: &[NamedController], results: &[SampleResult]) -> PolarsResult<DataFrame> {
+pub fn samples_frame(
+    controllers: &[NamedController],
+    results: &[SampleResult],
+    requirement: &Requirement,
+) -> PolarsResult<DataFrame> {
     let n = results.len() * controllers.len();
     let mut ids = Identity::with_capacity(n);
     let mut params = Parameters::with_capacity(n);
@@ -69,7 +75,7 @@ pub fn samples_frame(controllers: &[NamedController], results: &[SampleResult]) 
         for (c, flight) in controllers.iter().zip(&r.flights) {
             ids.push(&r.case, c);
             params.push(&values, &motors);
-            outcomes.push(flight);
+            outcomes.push(flight, requirement, &r.case.scenario);
         }
     }
     let mut columns = ids.into_columns();
@@ -229,6 +235,8 @@ struct Outcomes {
     /// nothing flown).
     metrics: Vec<Vec<Option<f64>>>,
     bounded: Vec<bool>,
+    limit_use_max: Vec<Option<f64>>,
+    margin: Vec<Option<f64>>,
 }
 
 impl Outcomes {
@@ -240,10 +248,12 @@ impl Outcomes {
             message: Vec::with_capacity(n),
             metrics: (0..METRIC_COLUMNS.len()).map(|_| Vec::with_capacity(n)).collect(),
             bounded: Vec::with_capacity(n),
+            limit_use_max: Vec::with_capacity(n),
+            margin: Vec::with_capacity(n),
         }
     }
 
-    fn push(&mut self, flight: &FlightOutcome) {
+    fn push(&mut self, flight: &FlightOutcome, requirement: &Requirement, scenario: &Scenario) {
         let (result, msg, invalid) = match flight {
             FlightOutcome::Flown { result, panic } => (*result, panic.clone(), false),
             FlightOutcome::Invalid(m) => (RunResult::panicked(), Some(m.clone()), true),
@@ -265,6 +275,10 @@ impl Outcomes {
             col.push(Some(v).filter(|v| !v.is_nan()));
         }
         self.bounded.push(result.metrics.bounded);
+        self.limit_use_max
+            .push(Some(result.metrics.limit_use_max).filter(|v| !v.is_nan()));
+        let margin = margin(&result, requirement, scenario.duration_s, scenario.boundedness.bound);
+        self.margin.push(Some(margin).filter(|v| !invalid && !v.is_nan()));
     }
 
     fn into_columns(self) -> Vec<Column> {
@@ -280,6 +294,8 @@ impl Outcomes {
             }
         }
         columns.push(Column::new("bounded".into(), self.bounded));
+        columns.push(Column::new("limit_use_max".into(), self.limit_use_max));
+        columns.push(Column::new("margin".into(), self.margin));
         columns
     }
 }

@@ -134,6 +134,19 @@ fn evaluate<C: Controller>(
     }
 }
 
+/// How much of its divergence limits a point uses: the largest of |phi|, |theta| over the tilt
+/// limit, |z - z_c| over the altitude-error limit, |omega| over the rate limit and |Theta_hat| over
+/// its limit (1 on a limit). The margin's `limits` term is 1 minus its maximum over the run.
+#[inline]
+fn limit_use(scenario: &Scenario, eval: &Evaluation, y_c: &Vector4<f64>, theta_norm: f64) -> f64 {
+    let lim = &scenario.limits;
+    let m = &eval.meas;
+    (m.euler.x.abs().max(m.euler.y.abs()) / lim.max_tilt_rad)
+        .max((m.z - y_c[0]).abs() / lim.max_altitude_error_m)
+        .max(m.rates.norm() / lim.max_rate_rad_s)
+        .max(theta_norm / lim.max_theta_hat_norm)
+}
+
 #[inline]
 fn check_limits(
     scenario: &Scenario,
@@ -215,6 +228,7 @@ pub fn simulate<C: Controller, R: Recorder>(
                 thrust_cmd: eval.thrust_cmd,
                 saturated: eval.saturated,
                 theta_hat_norm,
+                limit_use: limit_use(scenario, &eval, &y_c, theta_hat_norm),
             });
             recorder.record(&GridPoint {
                 k,
@@ -386,6 +400,7 @@ impl RunResult {
                 final_window_error_max: f64::NAN,
                 bounded: false,
                 flown_s: f64::NAN,
+                limit_use_max: f64::NAN,
             },
         }
     }

@@ -94,6 +94,9 @@ pub struct RunMetrics {
     pub bounded: bool,
     /// Simulated time (s): the duration, or the divergence time.
     pub flown_s: f64,
+    /// The largest share of a divergence limit any point of the run used (1 on a limit; see
+    /// `simulation::margin`). Recorded as a column beside the margin, not a summarised metric.
+    pub limit_use_max: f64,
 }
 
 /// Column names of [`RunMetrics::values`], snake_case with unit suffixes; the one list every table,
@@ -258,6 +261,8 @@ pub struct GridObservation {
     pub thrust_cmd: Vector4<f64>,
     pub saturated: bool,
     pub theta_hat_norm: f64,
+    /// Share of the divergence limits used at this point (1 on a limit).
+    pub limit_use: f64,
 }
 
 /// Streaming accumulator of [`RunMetrics`].
@@ -278,6 +283,7 @@ pub struct MetricsAccumulator {
     last_cmd: Option<Vector4<f64>>,
     saturated: usize,
     theta_max: f64,
+    limit_use_max: f64,
     window_max: f64,
     window_seen: bool,
     last_k: usize,
@@ -302,6 +308,7 @@ impl MetricsAccumulator {
             last_cmd: None,
             saturated: 0,
             theta_max: 0.0,
+            limit_use_max: 0.0,
             window_max: 0.0,
             window_seen: false,
             last_k: 0,
@@ -326,6 +333,7 @@ impl MetricsAccumulator {
         self.last_cmd = Some(o.thrust_cmd);
         self.saturated += o.saturated as usize;
         self.theta_max = self.theta_max.max(o.theta_hat_norm);
+        self.limit_use_max = self.limit_use_max.max(o.limit_use);
         if o.k >= self.window_k {
             self.window_seen = true;
             self.window_max = self.window_max.max(o.error.norm());
@@ -355,6 +363,7 @@ impl MetricsAccumulator {
             final_window_error_max,
             bounded: outcome.is_completed() && final_window_error_max <= self.bound,
             flown_s,
+            limit_use_max: self.limit_use_max,
         }
     }
 }
@@ -386,6 +395,7 @@ mod tests {
                 thrust_cmd: trim + Vector4::new(e, 0.0, 0.0, 0.0),
                 saturated: k == 1,
                 theta_hat_norm: k as f64,
+                limit_use: 0.1 * k as f64,
             });
         }
         let m = acc.finish(&Outcome::Completed);

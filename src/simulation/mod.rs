@@ -4,4 +4,5 @@
 
 pub mod envelope;
 pub mod flight;
+pub mod margin;
 pub mod metrics;

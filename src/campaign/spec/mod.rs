@@ -117,6 +117,38 @@ pub struct ScenarioSpec {
     pub initial: InitialSpec,
     pub limits: LimitsSpec,
     pub boundedness: BoundednessSpec,
+    /// What a run must do for a positive robustness margin (docs/analysis.md).
+    #[serde(skip_serializing_if = "RequirementSpec::is_default")]
+    pub requirement: RequirementSpec,
+}
+
+/// `[scenario.requirement]`: the terms of the robustness margin of a completed run.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct RequirementSpec {
+    /// Stay inside every `[scenario.limits]`, graded by the closest approach.
+    pub limits: bool,
+    /// End bounded (`[scenario.boundedness]`).
+    pub bounded: bool,
+    /// Metric thresholds, metric column to its largest allowed value (e.g. `rmse_z_m = 0.35`).
+    #[serde(skip_serializing_if = "std::collections::BTreeMap::is_empty")]
+    pub max: std::collections::BTreeMap<String, f64>,
+}
+
+impl Default for RequirementSpec {
+    fn default() -> Self {
+        Self {
+            limits: true,
+            bounded: true,
+            max: Default::default(),
+        }
+    }
+}
+
+impl RequirementSpec {
+    fn is_default(&self) -> bool {
+        *self == Self::default()
+    }
 }
 
 impl Default for ScenarioSpec {
@@ -139,6 +171,7 @@ impl Default for ScenarioSpec {
             initial: InitialSpec::default(),
             limits: LimitsSpec::default(),
             boundedness: BoundednessSpec::default(),
+            requirement: RequirementSpec::default(),
         }
     }
 }
