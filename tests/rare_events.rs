@@ -203,3 +203,98 @@ fn an_unknown_metric_in_the_requirement_is_an_input_error_naming_it() {
             .stderr(predicates::str::contains(want));
     }
 }
+
+fn quadmc() -> assert_cmd::Command {
+    assert_cmd::Command::cargo_bin("quadmc").unwrap()
+}
+
+fn bundled(file: &str) -> String {
+    format!("{}/campaigns/{file}", env!("CARGO_MANIFEST_DIR"))
+}
+
+#[test]
+fn estimate_inputs_are_checked_before_anything_flies() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("e");
+    for (args, want) in [
+        (
+            vec!["--controller", "pid"],
+            "not a controller of the campaign; one of lqr, mrac",
+        ),
+        (vec!["--controller", "mrac", "--p0", "0.3"], "1 / p0 must be whole"),
+        (vec!["--controller", "mrac", "--samples-per-level", "0"], "n >= 10"),
+    ] {
+        quadmc()
+            .args(["estimate", &bundled("smoke.toml"), "--out", out.to_str().unwrap()])
+            .args(&args)
+            .assert()
+            .code(2)
+            .stderr(predicates::str::contains(want));
+    }
+    quadmc()
+        .args([
+            "estimate",
+            &bundled("paper_scenario1.toml"),
+            "--controller",
+            "mrac",
+            "--out",
+        ])
+        .arg(&out)
+        .assert()
+        .code(2)
+        .stderr(predicates::str::contains("no random uncertainty"));
+    assert!(!out.join("estimate.parquet").exists());
+}
+
+/// The margin a search or an estimate evaluates at a point of the unit cube is the margin the
+/// campaign records for the sample drawn there, bit for bit.
+#[test]
+fn the_margin_at_a_samples_point_is_the_margin_of_its_row() {
+    use quadmc::campaign::Campaign;
+    let c = Campaign::load(std::path::Path::new(&bundled("smoke.toml"))).unwrap();
+    let results = quadmc::runner::fly_samples(&c, 0..8, &|| ());
+    let df = quadmc::results::samples::samples_frame(c.controllers(), &results, c.requirement()).unwrap();
+    let margins: Vec<f64> = df
+        .column("margin")
+        .unwrap()
+        .f64()
+        .unwrap()
+        .iter()
+        .map(|m| m.unwrap())
+        .collect();
+    for i in 0..8u64 {
+        let seed = quadmc::sampling::sample_seed(c.seed(), i);
+        let u = quadmc::sampling::uniforms(&c, seed, i);
+        for k in 0..c.controllers().len() {
+            let m = quadmc::runner::margin_at(&c, k, &u);
+            assert_eq!(m.to_bits(), margins[i as usize * c.controllers().len() + k].to_bits());
+        }
+    }
+}
+
+/// A small estimate on the smoke campaign: estimate.parquet holds every sample of every level, and
+/// is byte for byte the same on 1 and 2 threads.
+#[test]
+fn estimate_writes_every_level_and_is_identical_for_any_thread_count() {
+    let dir = tempfile::tempdir().unwrap();
+    let run = |threads: &str| {
+        let out = dir.path().join(format!("t{threads}"));
+        quadmc()
+            .env("RAYON_NUM_THREADS", threads)
+            .args(["estimate", &bundled("smoke.toml"), "--controller", "mrac", "-q"])
+            .args(["--samples-per-level", "20", "--p0", "0.5", "--max-levels", "2", "--set"])
+            .arg("campaign.sampling=random")
+            .arg("--out")
+            .arg(&out)
+            .assert()
+            .success();
+        out.join("estimate.parquet")
+    };
+    let one = run("1");
+    assert_eq!(std::fs::read(&one).unwrap(), std::fs::read(run("2")).unwrap());
+    let df = quadmc::results::parquet::read(&one).unwrap();
+    // Smoke's MRAC never fails: the estimate climbs to --max-levels, 3 levels of 20.
+    assert_eq!(df.height(), 60);
+    let names: Vec<String> = df.get_column_names().iter().map(|n| n.to_string()).collect();
+    assert_eq!(&names[..4], ["level", "threshold", "margin", "z_0"]);
+}

@@ -62,6 +62,9 @@ pub enum Command {
     Check(CheckArgs),
     /// Validate a campaign file (with its overrides and checks) and say what it would run,
     /// without running it: exit 0 when valid, 2 with the field and the allowed range when not.
+    /// Estimate the probability that a controller fails (robustness margin <= 0) over the
+    /// campaign's uncertainty by subset simulation; writes estimate.parquet.
+    Estimate(super::estimate::EstimateArgs),
     Validate(ValidateArgs),
     /// Say how a campaign splits into shards for a cluster job array: its name, chunk count,
     /// shard count and the array indices, as shell-readable lines.

@@ -5,6 +5,7 @@
 
 pub mod args;
 pub mod check;
+pub mod estimate;
 pub mod merge;
 pub mod plan;
 pub mod report;
@@ -143,6 +144,7 @@ pub fn run(cli: Cli) -> Result<ExitCode, CliError> {
         Command::Report(args) => report::run(&args),
         Command::Check(args) => check::run(&args),
         Command::Validate(args) => validate::run(&args),
+        Command::Estimate(args) => estimate::run(&args),
         Command::Plan(args) => plan::run(&args),
         Command::Completions(args) => {
             use clap::CommandFactory;

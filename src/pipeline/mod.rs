@@ -6,6 +6,7 @@
 
 pub mod checks;
 pub mod chunks;
+pub mod estimate;
 pub mod finalize;
 pub mod merge;
 pub mod progress;

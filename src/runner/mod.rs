@@ -32,6 +32,30 @@ pub struct SampleResult {
     pub bins: Vec<Option<Box<FlightBins>>>,
 }
 
+/// The robustness margin (`simulation::margin`) of controller `controller` on the case at point
+/// `u` of the campaign's unit cube: what a search or a rare-event estimate evaluates. NaN when the
+/// point is not a physical vehicle or the flight panicked (neither counts as the controller
+/// failing).
+pub fn margin_at(campaign: &Campaign, controller: usize, u: &[f64]) -> f64 {
+    let case = crate::sampling::case_at(campaign, u);
+    let Ok(plant) = Plant::new(case.plant) else {
+        return f64::NAN;
+    };
+    let ctrl = &campaign.controllers()[controller];
+    let (result, panic) = simulate_catching(
+        &plant,
+        campaign.mixer(),
+        &ctrl.built,
+        &case.scenario,
+        &mut crate::simulation::flight::NoRecorder,
+    );
+    if panic.is_some() {
+        return f64::NAN;
+    }
+    let s = &case.scenario;
+    crate::simulation::margin::margin(&result, campaign.requirement(), s.duration_s, s.boundedness.bound)
+}
+
 /// Draws sample `index` and flies it under every controller.
 pub fn fly_sample(campaign: &Campaign, index: u64) -> SampleResult {
     let case = draw_case(campaign, index);

@@ -197,6 +197,10 @@ where
         cov2 += d2;
         product *= settings.p0;
         let level = levels.len() as u64 + 1;
+        log::info!(
+            "subset simulation: level {level}, threshold {threshold:.4}, P(g <= threshold) = {:.3e}, {evaluations} evaluations",
+            product
+        );
         let seeds: Vec<Point> = order[..chains].iter().map(|&i| samples[i].clone()).collect();
         levels.push(Level {
             threshold,

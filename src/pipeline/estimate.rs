@@ -1,0 +1,102 @@
+//! The probability that a controller fails (margin <= 0) over a campaign's uncertainty, by subset
+//! simulation in standard-normal space (docs/analysis.md): a point z maps to the unit cube by
+//! u = Phi(z), coordinate by coordinate, and u to a vehicle and scenario through each
+//! distribution's quantile function (`sampling::case_at`), so bounded distributions stay inside
+//! their support and the choice of failing motors is a coordinate like the others (piecewise
+//! constant in it). Writes `estimate.parquet`: every sample of every level.
+
+use std::path::{Path, PathBuf};
+
+use polars::prelude::*;
+
+use super::PipelineError;
+use crate::campaign::Campaign;
+use crate::results::files::OutputError;
+use crate::results::parquet;
+use crate::stats::normal_cdf;
+use crate::stats::subset::{SubsetResult, SubsetSettings, subset_simulation};
+
+/// Coordinates kept strictly inside (0, 1), where validation evaluated every quantile function.
+const U_MIN: f64 = 1e-30;
+const U_MAX: f64 = 1.0 - f64::EPSILON / 2.0;
+
+/// The unit-cube point of a standard-normal one.
+pub fn to_unit_cube(z: &[f64]) -> Vec<f64> {
+    z.iter().map(|&z| normal_cdf(z).clamp(U_MIN, U_MAX)).collect()
+}
+
+/// Why a campaign cannot be estimated, before anything flies.
+pub fn check(campaign: &Campaign, controller: &str, settings: &SubsetSettings) -> Result<usize, String> {
+    let index = campaign
+        .controller_names()
+        .iter()
+        .position(|n| n == controller)
+        .ok_or_else(|| {
+            format!(
+                "--controller {controller}: not a controller of the campaign; one of {}",
+                campaign.controller_names().join(", ")
+            )
+        })?;
+    if campaign.uncertainty().dimensions() == 0 {
+        return Err("the campaign has no random uncertainty: [uncertainty] must sample at least one parameter".into());
+    }
+    crate::stats::subset::check(settings)?;
+    Ok(index)
+}
+
+/// Runs the estimate for controller `index` and writes `<out>/estimate.parquet`.
+pub fn estimate(
+    campaign: &Campaign,
+    index: usize,
+    settings: &SubsetSettings,
+    seed: u64,
+    out: &Path,
+) -> Result<(SubsetResult, PathBuf), PipelineError> {
+    let dims = campaign.uncertainty().dimensions();
+    let g = |z: &[f64]| crate::runner::margin_at(campaign, index, &to_unit_cube(z));
+    let result = subset_simulation(g, dims, settings, seed).map_err(PipelineError::Input)?;
+    let path = out.join("estimate.parquet");
+    let mut df = levels_frame(campaign, &result).map_err(|e| OutputError::polars(&path, e))?;
+    let kv = vec![
+        ("quadmc_campaign".to_string(), campaign.name().to_string()),
+        (
+            "quadmc_controller".to_string(),
+            campaign.controller_names()[index].clone(),
+        ),
+        ("quadmc_estimate".to_string(), format!("{:e}", result.probability)),
+        ("quadmc_seed".to_string(), seed.to_string()),
+    ];
+    parquet::write(&path, &mut df, &kv)?;
+    Ok((result, path))
+}
+
+/// One row per sample of every level: level, its threshold, the sample's margin, and its point
+/// (standard-normal `z_k` and unit-cube `u_k`, one pair per dimension of the campaign).
+fn levels_frame(campaign: &Campaign, r: &SubsetResult) -> PolarsResult<DataFrame> {
+    let dims = campaign.uncertainty().dimensions();
+    let mut level = Vec::new();
+    let mut threshold = Vec::new();
+    let mut margin = Vec::new();
+    let mut z: Vec<Vec<f64>> = vec![Vec::new(); dims];
+    for (j, l) in r.levels.iter().enumerate() {
+        for (point, g) in &l.samples {
+            level.push(j as u32);
+            threshold.push(l.threshold);
+            margin.push(Some(*g).filter(|g| !g.is_nan()));
+            for (k, v) in point.iter().enumerate() {
+                z[k].push(*v);
+            }
+        }
+    }
+    let mut columns = vec![
+        Column::new("level".into(), level),
+        Column::new("threshold".into(), threshold),
+        Column::new("margin".into(), margin),
+    ];
+    for (k, zk) in z.into_iter().enumerate() {
+        let u: Vec<f64> = zk.iter().map(|&v| normal_cdf(v).clamp(U_MIN, U_MAX)).collect();
+        columns.push(Column::new(format!("z_{k}").into(), zk));
+        columns.push(Column::new(format!("u_{k}").into(), u));
+    }
+    DataFrame::new_infer_height(columns)
+}
