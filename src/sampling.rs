@@ -18,13 +18,7 @@ use crate::model::parameters::Target;
 use crate::model::scenario::{FaultEvent, Scenario};
 use crate::model::vehicle::{MOTORS, VehicleParams};
 
-/// SplitMix64 finaliser: a bijective 64-bit mix (Steele, Lea and Flood 2014).
-pub fn splitmix64(x: u64) -> u64 {
-    let mut z = x.wrapping_add(0x9e37_79b9_7f4a_7c15);
-    z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-    z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-    z ^ (z >> 31)
-}
+pub use crate::numerics::splitmix64;
 
 /// The seed of sample `index`'s stream: a mix of the master seed and the index. The stream is
 /// ChaCha8 seeded with it (`rand_chacha`, portable and stable across platforms).

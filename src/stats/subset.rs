@@ -30,7 +30,7 @@ use rand_chacha::ChaCha8Rng;
 use rand_distr::StandardNormal;
 use rayon::prelude::*;
 
-use crate::sampling::splitmix64;
+use crate::numerics::splitmix64;
 
 /// A point of the standard normal space and its g.
 pub type Point = (Vec<f64>, f64);
