@@ -106,9 +106,10 @@ fn simulation_is_deterministic_to_the_bit() {
     assert_eq!(format!("{a:?}"), format!("{b:?}"));
 }
 
-/// Plant and controller state of the linear test plant, integrated as one.
+/// Plant and controller state of the linear test plant, integrated as one (also used by
+/// `robust_laws`).
 #[derive(Clone, Copy)]
-struct Pair<S>(SVector<f64, 8>, S);
+pub(crate) struct Pair<S>(pub SVector<f64, 8>, pub S);
 
 impl<S: OdeState> OdeState for Pair<S> {
     fn set_axpy(&mut self, x: &Self, h: f64, k: &Self) {

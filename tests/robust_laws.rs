@@ -13,30 +13,17 @@ use quadmc::control::design::DesignModel;
 use quadmc::control::mrac::{MracBlock, MracSettings, MracState, N_BLOCK_PARAMS, N_PHI_BAR};
 use quadmc::model::plant::{Measurement, Plant};
 use quadmc::model::vehicle::VehicleParams;
-use quadmc::numerics::integrator::{OdeState, rk4_step};
+use quadmc::numerics::integrator::rk4_step;
+
+use crate::closed_loop::Pair;
 use quadmc::simulation::flight::{NoRecorder, RunResult, simulate_built};
 use quadmc::simulation::metrics::Outcome;
 
 type Theta = SMatrix<f64, N_PHI_BAR, 4>;
 const G: f64 = 9.81;
 
-/// Plant and controller state of the linear test plant, integrated as one.
-#[derive(Clone, Copy)]
-struct Pair(SVector<f64, 8>, MracState<N_BLOCK_PARAMS>);
-
-impl OdeState for Pair {
-    fn set_axpy(&mut self, x: &Self, h: f64, k: &Self) {
-        self.0.set_axpy(&x.0, h, &k.0);
-        self.1.set_axpy(&x.1, h, &k.1);
-    }
-    fn add_rk4(&mut self, h: f64, k1: &Self, k2: &Self, k3: &Self, k4: &Self) {
-        self.0.add_rk4(h, &k1.0, &k2.0, &k3.0, &k4.0);
-        self.1.add_rk4(h, &k1.1, &k2.1, &k3.1, &k4.1);
-    }
-    fn is_finite(&self) -> bool {
-        self.0.is_finite() && self.1.is_finite()
-    }
-}
+/// The linear plant's and the MRAC's state, integrated as one.
+type State = Pair<MracState<N_BLOCK_PARAMS>>;
 
 /// The linear design plant x = [z, phi, theta, psi, z_dot, p, q, r] with input effectiveness
 /// Lambda, a bias matched by the regressor (through g and the constant f_z), and optionally a
@@ -81,7 +68,7 @@ impl LinearPlant {
     }
 
     /// Closed-loop derivative; the hedge, when the controller has one, sees the deficit.
-    fn derivative(&self, m: &MracBlock, p: &Pair, y_c: &Vector4<f64>) -> Pair {
+    fn derivative(&self, m: &MracBlock, p: &State, y_c: &Vector4<f64>) -> State {
         let mut ds = p.1;
         let out = m.evaluate(&Self::meas(&p.0), y_c, &p.1, &mut ds);
         let applied = match self.u_max {
@@ -119,7 +106,7 @@ struct Sample {
     theta: SVector<f64, N_BLOCK_PARAMS>,
 }
 
-fn sample(m: &MracBlock, plant: &LinearPlant, p: &Pair) -> Sample {
+fn sample(m: &MracBlock, plant: &LinearPlant, p: &State) -> Sample {
     let x = quadmc::control::controller::design_state(&p.1.e_i(), &LinearPlant::meas(&p.0));
     let e = x - p.1.x_ref();
     let a_v = m.a_ref - m.l_v;
