@@ -63,7 +63,8 @@ impl LinearPlant {
         t[(4, 0)] = self.bias[0] / G; // Phi_bar[4] = g, z channel
         t[(7, 1)] = self.bias[1] / -G; // Phi_bar[7] = f_z, roll channel
         t[(12, 2)] = self.bias[2] / -G; // Phi_bar[12] = f_z, pitch channel
-        assert_eq!(self.bias[3], 0.0, "no constant regressor in the yaw channel");
+        // A yaw bias has no constant regressor entry to match it: Theta* does not exist then
+        // (the drift test uses it exactly for that).
         t
     }
 
@@ -508,4 +509,66 @@ fn a_negative_or_non_finite_modification_is_an_input_error_naming_the_field() {
             .code(2)
             .stderr(predicates::str::contains(field));
     }
+}
+
+/// Parameter drift, the failure the leakage and dead-zone laws exist for: a constant yaw
+/// disturbance that no regressor entry matches, under regulation (no command, so nothing
+/// excites the adaptation). The LQR's integrator holds the plant, but the closed-loop reference
+/// model is left a small persistent error, and the unmodified law integrates it for ever:
+/// |Theta_hat| grows linearly. sigma-mod, e-mod and a dead zone wider than that error stop it.
+#[test]
+fn an_unmatched_constant_disturbance_makes_the_unmodified_law_drift_and_the_modified_ones_settle() {
+    let mut plant = LinearPlant::new([1.0; 4], [0.0; 4], None);
+    plant.bias = [0.0, 0.0, 0.0, 0.01];
+    let norms = |s: MracSettings| {
+        let run = fly_regulation(&mrac(s), &plant, 300.0);
+        let at = |t: f64| run[(t / DT) as usize].theta.norm();
+        (at(150.0), at(300.0), run.last().unwrap().e_p)
+    };
+    let base = MracSettings {
+        gamma: GAMMA,
+        ..Default::default()
+    };
+    let (mid, end, e_p) = norms(base);
+    assert!(
+        end > 0.2 && end > 1.4 * mid,
+        "the unmodified law must drift: {mid} -> {end}"
+    );
+    assert!(e_p > 1e-3, "the persistent error that feeds it: {e_p}");
+    for (name, s) in [
+        ("sigma = 0.1", MracSettings { sigma: 0.1, ..base }),
+        (
+            "e_modification = 0.5",
+            MracSettings {
+                e_modification: 0.5,
+                ..base
+            },
+        ),
+        (
+            "dead_zone = 0.002",
+            MracSettings {
+                dead_zone: 0.002,
+                ..base
+            },
+        ),
+    ] {
+        let (m, e, _) = norms(s);
+        assert!((e - m).abs() <= 1e-3 * m, "{name}: still moving, {m} -> {e}");
+        assert!(
+            e < end / 5.0,
+            "{name}: settled at {e}, the unmodified law reached {end}"
+        );
+    }
+}
+
+/// Flies the linear plant with no command for `seconds`, from Theta_hat = 0.
+fn fly_regulation(m: &MracBlock, plant: &LinearPlant, seconds: f64) -> Vec<Sample> {
+    let mut x = Pair(SVector::zeros(), m.initial_state(&LinearPlant::meas(&SVector::zeros())));
+    let mut out = vec![sample(m, plant, &x)];
+    for _ in 0..(seconds / DT).round() as usize {
+        x = rk4_step(&x, DT, |p| plant.derivative(m, p, &Vector4::zeros()));
+        m.after_step(&mut x.1);
+        out.push(sample(m, plant, &x));
+    }
+    out
 }
