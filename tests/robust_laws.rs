@@ -449,7 +449,7 @@ fn every_modification_at_zero_flies_bit_for_bit_like_the_unmodified_law() {
 }
 
 #[test]
-fn at_the_papers_gamma_500_the_unmodified_law_drifts_to_the_parameter_limit_and_the_modified_ones_stay_bounded() {
+fn at_high_gain_the_unmodified_law_drifts_to_the_parameter_limit_and_the_modified_ones_stay_bounded() {
     let c = campaign("paper_scenario1.toml");
     let base = MracSettings {
         gamma: 500.0,
@@ -490,6 +490,31 @@ fn at_the_papers_gamma_500_the_unmodified_law_drifts_to_the_parameter_limit_and_
             r.metrics.theta_hat_norm_max
         );
     }
+    // Hedging alone does not hold Gamma = 500, but it does hold Gamma = 10, where the unmodified law
+    // drifts to the parameter limit at 12 s with the motors saturated almost all the time.
+    let base = MracSettings {
+        gamma: 10.0,
+        ..Default::default()
+    };
+    let r = fly(&c, base);
+    assert!(
+        matches!(
+            r.outcome,
+            Outcome::Diverged {
+                reason: quadmc::simulation::metrics::DivergenceReason::ParameterLimit,
+                ..
+            }
+        ),
+        "{:?}",
+        r.outcome
+    );
+    let r = fly(&c, MracSettings { hedging: true, ..base });
+    assert_eq!(r.outcome, Outcome::Completed);
+    assert!(
+        r.metrics.bounded && r.metrics.theta_hat_norm_max < 100.0,
+        "{}",
+        r.metrics.theta_hat_norm_max
+    );
 }
 
 #[test]
