@@ -1,9 +1,9 @@
 //! The robust modifications of the adaptive law (docs/model.md §4.4). On the linear design plant
 //! with a known matched uncertainty (the assumptions of eq. 11-13), the Lyapunov function
 //! V = e^T P e + tr(Theta_tilde^T Gamma^-1 Theta_tilde Lambda) decreases wherever the modification's
-//! argument says it must; each modification at 0 flies bit for bit like the unmodified law; and in
-//! the full model at the paper's Gamma = 500, where the unmodified law drifts to the parameter limit,
-//! the modified ones stay bounded.
+//! argument says it must; each modification at 0 flies bit for bit like the unmodified law; and
+//! where the unmodified law drifts (an unmatched disturbance on the linear plant; Gamma = 500 and
+//! Gamma = 10 in the full model) the modified ones stay bounded.
 
 use nalgebra::{SMatrix, SVector, Vector3, Vector4};
 use quadmc::campaign::Campaign;
