@@ -298,3 +298,21 @@ fn estimate_writes_every_level_and_is_identical_for_any_thread_count() {
     let names: Vec<String> = df.get_column_names().iter().map(|n| n.to_string()).collect();
     assert_eq!(&names[..4], ["level", "threshold", "margin", "z_0"]);
 }
+
+/// Points with no flight (NaN margin, whichever sign bit) never fail and are never chosen as seeds:
+/// with half the space NaN the estimate is of the other half's failures.
+#[test]
+fn nan_points_count_as_no_failure_and_never_seed_a_level() {
+    let g = |u: &[f64]| if u[1] < 0.0 { -f64::NAN } else { 3.0 - u[0] };
+    let r = subset_simulation(g, 2, &SubsetSettings::default(), 11).unwrap();
+    let exact = 0.5 * normal_cdf(-3.0);
+    assert!(
+        r.interval.0 <= exact && exact <= r.interval.1,
+        "{} {:?}",
+        r.probability,
+        r.interval
+    );
+    for level in &r.levels[1..] {
+        assert!(level.samples.iter().all(|(_, g)| !g.is_nan()));
+    }
+}

@@ -189,9 +189,17 @@ where
             });
         }
         // The n p0 smallest g are the seeds; the threshold lies between them and the rest.
+        // A NaN g (a point with no flight) ranks after every number, whatever its sign bit.
+        let key = |i: usize| {
+            if samples[i].1.is_nan() {
+                f64::INFINITY
+            } else {
+                samples[i].1
+            }
+        };
         let mut order: Vec<usize> = (0..n).collect();
-        order.sort_by(|&a, &b| samples[a].1.total_cmp(&samples[b].1).then(a.cmp(&b)));
-        let threshold = 0.5 * (samples[order[chains - 1]].1 + samples[order[chains]].1);
+        order.sort_by(|&a, &b| key(a).total_cmp(&key(b)).then(a.cmp(&b)));
+        let threshold = 0.5 * (key(order[chains - 1]) + key(order[chains]));
         let gamma = gamma_at(threshold);
         let d2 = (1.0 - settings.p0) / (settings.p0 * n as f64) * (1.0 + gamma);
         cov2 += d2;
