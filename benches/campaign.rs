@@ -6,6 +6,7 @@
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use quadmc::campaign::Campaign;
 use quadmc::runner::fly_samples;
+use quadmc::simulation::kernel::Kernel;
 
 fn campaign_throughput(c: &mut Criterion) {
     let campaign = Campaign::load(std::path::Path::new(concat!(
@@ -20,7 +21,7 @@ fn campaign_throughput(c: &mut Criterion) {
     for threads in [1usize, 2] {
         let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
         group.bench_function(format!("{threads}_threads"), |b| {
-            b.iter(|| pool.install(|| fly_samples(&campaign, 0..samples, &|| {})))
+            b.iter(|| pool.install(|| fly_samples(&campaign, 0..samples, Kernel::Scalar, &|| {})))
         });
     }
     group.finish();

@@ -49,9 +49,10 @@ fn bench_controller<C: Controller>(c: &mut Criterion, name: &str, plant: &Plant,
             let mut state = *black_box(&x);
             let mut k1 = state;
             closed_loop_derivative(plant, mixer, ctrl, &state, &y_c, &gamma, &mut k1);
-            rk4.step(&mut state, &k1, 0.001, |s, d| {
+            let f = |s: &ClosedLoopState<C::State<f64>>, d: &mut ClosedLoopState<C::State<f64>>| {
                 closed_loop_derivative(plant, mixer, ctrl, s, &y_c, &gamma, d)
-            });
+            };
+            rk4.step(&mut state, &k1, 0.001, f);
             state.plant[0]
         })
     });

@@ -40,17 +40,28 @@ pub(crate) fn frame(path: &Path) -> DataFrame {
 }
 
 #[test]
-fn results_are_bit_identical_for_any_thread_count() {
+fn results_are_bit_identical_for_any_thread_count_and_kernel() {
     let dir = tempfile::tempdir().unwrap();
     let mut files = Vec::new();
-    for threads in ["1", "2", "4"] {
+    // One thread with the scalar kernel, two and four with the batched one (the default).
+    for (threads, kernel) in [("1", "scalar"), ("2", "batched"), ("4", "batched")] {
         let out = dir.path().join(format!("t{threads}"));
-        run(&out, &["--threads", threads]);
+        run(&out, &["--threads", threads, "--kernel", kernel]);
         files.push(std::fs::read(out.join("samples.parquet")).unwrap());
+        let manifest = std::fs::read_to_string(out.join("manifest.json")).unwrap();
+        let expected = match kernel {
+            "scalar" => quadmc::simulation::kernel::Kernel::Scalar,
+            _ => quadmc::simulation::kernel::Kernel::best(),
+        };
+        assert!(
+            manifest.contains(&format!("\"kernel\": \"{}\"", expected.name()))
+                && manifest.contains(&format!("\"lanes\": {}", expected.lanes())),
+            "{manifest}"
+        );
     }
     assert!(
         files[0] == files[1] && files[1] == files[2],
-        "samples.parquet differs between thread counts"
+        "samples.parquet differs between thread counts or kernels"
     );
     let df = frame(&dir.path().join("t1/samples.parquet"));
     assert_eq!(df.height(), 64 * 2);
@@ -409,7 +420,7 @@ fn unphysical_samples_and_panics_are_rows_not_aborts() {
         .replace("x_g = { dist = \"uniform\", low = -0.03, high = 0.03 }", "x_g = { dist = \"uniform\", low = -0.2, high = 0.2 }\nz_g = { dist = \"uniform\", low = 0.0, high = 0.14 }")
         .replace("samples = 64", "samples = 16");
     let c = Campaign::parse(&text, "wide").unwrap();
-    let results = quadmc::runner::fly_samples(&c, 0..16, &|| {});
+    let results = quadmc::runner::fly_samples(&c, 0..16, quadmc::simulation::kernel::Kernel::best(), &|| {});
     let invalid = results
         .iter()
         .filter(|r| matches!(r.flights[0], quadmc::runner::FlightOutcome::Invalid(_)))

@@ -111,7 +111,8 @@ fn simulation_is_deterministic_to_the_bit() {
 #[derive(Clone, Copy)]
 pub(crate) struct Pair<S>(pub SVector<f64, 8>, pub S);
 
-impl<S: OdeState> OdeState for Pair<S> {
+impl<S: OdeState<Real = f64>> OdeState for Pair<S> {
+    type Real = f64;
     fn set_axpy(&mut self, x: &Self, h: f64, k: &Self) {
         self.0.set_axpy(&x.0, h, &k.0);
         self.1.set_axpy(&x.1, h, &k.1);
@@ -163,7 +164,7 @@ fn adaptive_law_makes_a_matched_linear_plant_follow_the_reference_model() {
                 Vector4::zeros()
             };
             // Plant and controller integrated together with the crate's RK4.
-            let f = |z: &(SVector<f64, 8>, <MracBlock as Controller>::State)| {
+            let f = |z: &(SVector<f64, 8>, <MracBlock as Controller>::State<f64>)| {
                 let (x, s) = (&z.0, &z.1);
                 let mut ds = *s;
                 let out = m.evaluate(&meas(x), &y_c, s, &mut ds);

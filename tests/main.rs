@@ -12,6 +12,7 @@ mod failure_aware;
 mod fuzz;
 mod golden;
 mod hardening;
+mod kernels;
 mod physics;
 mod rare_events;
 mod report;

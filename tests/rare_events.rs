@@ -117,7 +117,7 @@ fn the_margin_is_positive_exactly_for_runs_that_meet_the_requirement_and_graded_
         ("scenario.requirement.max", "{ rmse_z_m = 0.3 }"),
     ]);
     let c = Campaign::parse_with_overrides(&text, "smoke.toml", &overrides).unwrap();
-    let results = quadmc::runner::fly_samples(&c, 0..24, &|| ());
+    let results = quadmc::runner::fly_samples(&c, 0..24, quadmc::simulation::kernel::Kernel::Scalar, &|| ());
     let df = quadmc::results::samples::samples_frame(c.controllers(), &results, c.requirement()).unwrap();
     let col = |name: &str| -> Vec<Option<f64>> {
         df.column(name)
@@ -252,7 +252,7 @@ fn estimate_inputs_are_checked_before_anything_flies() {
 fn the_margin_at_a_samples_point_is_the_margin_of_its_row() {
     use quadmc::campaign::Campaign;
     let c = Campaign::load(std::path::Path::new(&bundled("smoke.toml"))).unwrap();
-    let results = quadmc::runner::fly_samples(&c, 0..8, &|| ());
+    let results = quadmc::runner::fly_samples(&c, 0..8, quadmc::simulation::kernel::Kernel::Scalar, &|| ());
     let df = quadmc::results::samples::samples_frame(c.controllers(), &results, c.requirement()).unwrap();
     let margins: Vec<f64> = df
         .column("margin")

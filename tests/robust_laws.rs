@@ -78,7 +78,7 @@ impl LinearPlant {
             None => out.u,
         };
         if applied != out.u {
-            m.hedge(&(applied - out.u), &mut ds);
+            m.hedge(&(applied - out.u), true, &mut ds);
         }
         let mut dx = SVector::<f64, 8>::zeros();
         for i in 0..4 {

@@ -158,7 +158,7 @@ fn the_random_baseline_is_the_campaigns_own_samples() {
     let p = plan(&c, "mrac", &settings).unwrap();
     let dir = tempfile::tempdir().unwrap();
     let r = search(&c, &p, &settings, options(c.seed(), true), dir.path()).unwrap();
-    let results = quadmc::runner::fly_samples(&c, 0..12, &|| ());
+    let results = quadmc::runner::fly_samples(&c, 0..12, quadmc::simulation::kernel::Kernel::Scalar, &|| ());
     let rows = quadmc::results::samples::samples_frame(c.controllers(), &results, c.requirement()).unwrap();
     let ctrl = strs(&rows, "controller");
     let margins = f64s(&rows, "margin");
@@ -285,7 +285,7 @@ fn the_graded_limits_are_the_ones_the_requirement_lists() {
         ],
     )
     .unwrap();
-    let results = quadmc::runner::fly_samples(&c, 0..6, &|| ());
+    let results = quadmc::runner::fly_samples(&c, 0..6, quadmc::simulation::kernel::Kernel::Scalar, &|| ());
     let df = quadmc::results::samples::samples_frame(c.controllers(), &results, c.requirement()).unwrap();
     let (margin, rate, theta, tilt, all) = (
         f64s(&df, "margin"),

@@ -134,6 +134,10 @@ pub struct RunArgs {
     /// Worker threads (default: all cores).
     #[arg(long, value_name = "N")]
     pub threads: Option<usize>,
+    /// Simulation kernel: `batched` flies four samples per thread at once in AVX2 lanes where the
+    /// CPU has AVX2 (the scalar kernel elsewhere), `scalar` one at a time; both give the same bits.
+    #[arg(long, value_enum, default_value_t = KernelArg::Batched)]
+    pub kernel: KernelArg,
     /// Run only shard K of N (0-based): a disjoint range of chunks; combine shards with `quadmc merge`.
     #[arg(long, value_name = "K/N")]
     pub shard: Option<Shard>,
@@ -213,4 +217,20 @@ pub struct SimulateArgs {
     /// Skip the PNG figures.
     #[arg(long)]
     pub no_plots: bool,
+}
+
+/// `--kernel`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum KernelArg {
+    Scalar,
+    Batched,
+}
+
+impl From<KernelArg> for crate::simulation::kernel::KernelChoice {
+    fn from(k: KernelArg) -> Self {
+        match k {
+            KernelArg::Scalar => Self::Scalar,
+            KernelArg::Batched => Self::Batched,
+        }
+    }
 }

@@ -73,15 +73,18 @@ pub fn run(args: &RunArgs) -> Result<ExitCode, CliError> {
         resume: args.resume,
         until_decided: args.until_decided,
         quiet: super::quiet(),
+        kernel: crate::simulation::kernel::Kernel::select(args.kernel.into()),
     };
     let provenance = Provenance::new(campaign.name(), &text, campaign.seed());
     log::debug!(
-        "campaign {}: {} samples x {} controllers, seed {}, {} threads, into {}",
+        "campaign {}: {} samples x {} controllers, seed {}, {} threads, {} kernel ({} lanes), into {}",
         campaign.name(),
         campaign.samples(),
         campaign.controllers().len(),
         campaign.seed(),
         threads,
+        settings.kernel.name(),
+        settings.kernel.lanes(),
         out.display()
     );
     let report = crate::pipeline::run::run(&campaign, &provenance, &out, &settings, checks.as_ref())?;

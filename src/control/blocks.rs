@@ -12,6 +12,8 @@
 use nalgebra::{Matrix3, SVector, Vector3, Vector4};
 
 use super::design::{Mat4x12, Mat12, Mat12x4, N_X};
+use crate::numerics::real::Real;
+use crate::numerics::small::const_mat_vec;
 
 /// Design-state indices of channel `c`.
 #[inline]
@@ -22,8 +24,8 @@ pub const fn channel_states(c: usize) -> [usize; 3] {
 /// Relative size below which an off-block entry counts as rounding.
 const OFF_BLOCK_TOLERANCE: f64 = 1e-10;
 
-#[inline]
-fn gather(x: &SVector<f64, N_X>, c: usize) -> Vector3<f64> {
+#[inline(always)]
+fn gather<T: Real>(x: &SVector<T, N_X>, c: usize) -> Vector3<T> {
     let [a, b, d] = channel_states(c);
     Vector3::new(x[a], x[b], x[d])
 }
@@ -52,11 +54,11 @@ impl ChannelBlocks {
     }
 
     /// M x.
-    #[inline]
-    pub fn mul(&self, x: &SVector<f64, N_X>) -> SVector<f64, N_X> {
-        let mut out = SVector::<f64, N_X>::zeros();
+    #[inline(always)]
+    pub fn mul<T: Real>(&self, x: &SVector<T, N_X>) -> SVector<T, N_X> {
+        let mut out = SVector::<T, N_X>::zeros();
         for c in 0..4 {
-            let y = self.blocks[c] * gather(x, c);
+            let y = const_mat_vec(&self.blocks[c], &gather(x, c));
             let [a, b, d] = channel_states(c);
             out[a] = y.x;
             out[b] = y.y;
@@ -96,14 +98,14 @@ impl ChannelGain {
     }
 
     /// K x.
-    #[inline]
-    pub fn mul(&self, x: &SVector<f64, N_X>) -> Vector4<f64> {
-        Vector4::new(
-            self.rows[0].dot(&gather(x, 0)),
-            self.rows[1].dot(&gather(x, 1)),
-            self.rows[2].dot(&gather(x, 2)),
-            self.rows[3].dot(&gather(x, 3)),
-        )
+    #[inline(always)]
+    pub fn mul<T: Real>(&self, x: &SVector<T, N_X>) -> Vector4<T> {
+        // nalgebra's 3-vector dot: k0 x0 + k1 x1 + k2 x2, left to right.
+        let row = |c: usize| {
+            let (k, x) = (&self.rows[c], gather(x, c));
+            T::splat(k.x) * x.x + T::splat(k.y) * x.y + T::splat(k.z) * x.z
+        };
+        Vector4::new(row(0), row(1), row(2), row(3))
     }
 }
 

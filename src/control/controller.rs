@@ -8,61 +8,74 @@ use super::design::N_X;
 use crate::model::plant::{Measurement, allocation_matrix};
 use crate::model::vehicle::VehicleParams;
 use crate::numerics::integrator::OdeState;
+use crate::numerics::real::Real;
+use crate::numerics::small::const_mat_vec;
 
 /// Everything a controller computes at one instant.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct ControlOutput {
+pub struct ControlOutput<T: Real = f64> {
     /// Virtual input [dF (N), M_x, M_y, M_z (N m)].
-    pub u: Vector4<f64>,
+    pub u: Vector4<T>,
     /// Baseline part u_bl = -K x.
-    pub u_bl: Vector4<f64>,
+    pub u_bl: Vector4<T>,
 }
 
 /// A continuous-time controller with internal state (integrators, reference model, adaptive
-/// parameters) integrated together with the plant.
-pub trait Controller {
-    type State: OdeState;
+/// parameters) integrated together with the plant. Its gains are those of one design; the state
+/// and the evaluation run over `f64` (one sample) or one `f64` per lane (several samples flown by
+/// the same controller).
+pub trait Controller: Sync {
+    type State<T: Real>: OdeState<Real = T>;
 
     /// Controller state at t = 0 for the first measurement.
-    fn initial_state(&self, meas: &Measurement) -> Self::State;
+    fn initial_state(&self, meas: &Measurement) -> Self::State<f64>;
+
+    /// A state of lanes, each set to `one`.
+    fn splat_state<T: Real>(one: &Self::State<f64>) -> Self::State<T>;
+
+    /// Puts `one` into lane `i` of `state`.
+    fn load_lane<T: Real>(state: &mut Self::State<T>, i: usize, one: &Self::State<f64>);
+
+    /// Lane `i` of `state`.
+    fn lane_state<T: Real>(state: &Self::State<T>, i: usize) -> Self::State<f64>;
 
     /// Control output for a measurement and the command y_c = [z (m), phi, theta, psi (rad)];
     /// writes the controller-state derivative into `d_state`.
-    fn evaluate(
+    fn evaluate<T: Real>(
         &self,
-        meas: &Measurement,
-        y_c: &Vector4<f64>,
-        state: &Self::State,
-        d_state: &mut Self::State,
-    ) -> ControlOutput;
+        meas: &Measurement<T>,
+        y_c: &Vector4<T>,
+        state: &Self::State<T>,
+        d_state: &mut Self::State<T>,
+    ) -> ControlOutput<T>;
 
     /// Applied to the controller state after every integration step (default: nothing). The MRAC
     /// clamps Theta_hat to its projection bound here, which makes the bound hold exactly in
     /// discrete time.
-    fn after_step(&self, _state: &mut Self::State) {}
+    fn after_step<T: Real>(&self, _state: &mut Self::State<T>) {}
 
-    /// Told, when the motors saturate, the part of the virtual input they could not deliver
-    /// (delivered minus commanded); a controller that hedges its reference model adds its effect
-    /// to `d_state` (default: nothing).
-    fn hedge(&self, _deficit: &Vector4<f64>, _d_state: &mut Self::State) {}
+    /// Told, in the lanes where the motors saturate (`saturated`), the part of the virtual input
+    /// they could not deliver (delivered minus commanded); a controller that hedges its reference
+    /// model adds its effect to `d_state` in those lanes (default: nothing).
+    fn hedge<T: Real>(&self, _deficit: &Vector4<T>, _saturated: T::Mask, _d_state: &mut Self::State<T>) {}
 
     /// Frobenius norm of the adaptive parameters (0 for a non-adaptive controller).
-    fn theta_hat_norm(&self, _state: &Self::State) -> f64 {
-        0.0
+    fn theta_hat_norm<T: Real>(&self, _state: &Self::State<T>) -> T {
+        T::zero()
     }
 
     /// Outputs [z, phi, theta, psi] of the reference model, when the controller has one.
-    fn reference_outputs(&self, _state: &Self::State) -> Option<Vector4<f64>> {
+    fn reference_outputs(&self, _state: &Self::State<f64>) -> Option<Vector4<f64>> {
         None
     }
 }
 
 /// Design state x = [e_I; z, phi, theta, psi; z_dot, p, q, r] of eq. 15 from a measurement and the
 /// integrated tracking errors.
-#[inline]
-pub fn design_state(e_i: &Vector4<f64>, meas: &Measurement) -> SVector<f64, N_X> {
+#[inline(always)]
+pub fn design_state<T: Real>(e_i: &Vector4<T>, meas: &Measurement<T>) -> SVector<T, N_X> {
     let (e, r) = (&meas.euler, &meas.rates);
-    SVector::<f64, N_X>::from([
+    SVector::<T, N_X>::from([
         e_i[0], e_i[1], e_i[2], e_i[3], meas.z, e.x, e.y, e.z, meas.z_dot, r.x, r.y, r.z,
     ])
 }
@@ -90,21 +103,24 @@ impl Mixer {
     }
 
     /// Motor thrust commands (N) for a virtual input, before saturation.
-    #[inline]
-    pub fn thrusts(&self, u: &Vector4<f64>) -> Vector4<f64> {
-        self.alloc_inv * Vector4::new(self.hover_thrust_total + u[0], u[1], u[2], u[3])
+    #[inline(always)]
+    pub fn thrusts<T: Real>(&self, u: &Vector4<T>) -> Vector4<T> {
+        const_mat_vec(
+            &self.alloc_inv,
+            &Vector4::new(T::splat(self.hover_thrust_total) + u[0], u[1], u[2], u[3]),
+        )
     }
 
     /// The virtual input the clipped thrusts deliver minus the commanded one, through the same
     /// nominal allocation: A_alloc (T_clipped - T_commanded).
-    #[inline]
-    pub fn deficit(&self, commanded: &Vector4<f64>, clipped: &Vector4<f64>) -> Vector4<f64> {
-        self.alloc * (clipped - commanded)
+    #[inline(always)]
+    pub fn deficit<T: Real>(&self, commanded: &Vector4<T>, clipped: &Vector4<T>) -> Vector4<T> {
+        const_mat_vec(&self.alloc, &(clipped - commanded))
     }
 
     /// Per-motor thrust for u = 0 (the nominal trim), m_hat g / 4 (N).
     pub fn trim_thrust(&self) -> Vector4<f64> {
-        self.thrusts(&Vector4::zeros())
+        self.thrusts(&Vector4::<f64>::zeros())
     }
 }
 

@@ -12,6 +12,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::model::vehicle::VehicleParams;
 use crate::numerics::linalg::{self, LinalgError};
+use crate::numerics::real::Real;
 
 /// Design-state dimension n.
 pub const N_X: usize = 12;
@@ -135,9 +136,9 @@ impl DesignModel {
 
     /// A x using the structure of A (two shifted identity blocks): what the simulation loop uses
     /// instead of a dense 12 x 12 product. Equal to `self.a * x` exactly.
-    #[inline]
-    pub fn a_times(&self, x: &SVector<f64, N_X>) -> SVector<f64, N_X> {
-        let mut out = SVector::<f64, N_X>::zeros();
+    #[inline(always)]
+    pub fn a_times<T: Real>(&self, x: &SVector<T, N_X>) -> SVector<T, N_X> {
+        let mut out = SVector::<T, N_X>::zeros();
         for i in 0..8 {
             out[i] = x[i + 4];
         }
@@ -145,19 +146,19 @@ impl DesignModel {
     }
 
     /// B u using the structure of B (diagonal in the rate rows). Equal to `self.b * u` exactly.
-    #[inline]
-    pub fn b_times(&self, u: &Vector4<f64>) -> SVector<f64, N_X> {
-        let mut out = SVector::<f64, N_X>::zeros();
+    #[inline(always)]
+    pub fn b_times<T: Real>(&self, u: &Vector4<T>) -> SVector<T, N_X> {
+        let mut out = SVector::<T, N_X>::zeros();
         for i in 0..4 {
-            out[8 + i] = self.b[(8 + i, i)] * u[i];
+            out[8 + i] = T::splat(self.b[(8 + i, i)]) * u[i];
         }
         out
     }
 
     /// B_ref y_c = [-y_c; 0]. Equal to `self.b_ref * y_c` exactly.
-    #[inline]
-    pub fn b_ref_times(&self, y_c: &Vector4<f64>) -> SVector<f64, N_X> {
-        let mut out = SVector::<f64, N_X>::zeros();
+    #[inline(always)]
+    pub fn b_ref_times<T: Real>(&self, y_c: &Vector4<T>) -> SVector<T, N_X> {
+        let mut out = SVector::<T, N_X>::zeros();
         out.fixed_rows_mut::<4>(0).copy_from(&(-y_c));
         out
     }

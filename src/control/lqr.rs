@@ -2,6 +2,8 @@
 //! integrators e_I_dot = y - y_c on the four tracked outputs.
 
 use nalgebra::Vector4;
+
+use crate::numerics::integrator::LaneState;
 use serde::{Deserialize, Serialize};
 
 use super::blocks::ChannelGain;
@@ -10,6 +12,7 @@ use super::design::{DesignModel, LqrWeights, Mat4x12, k_lqr_paper};
 use crate::model::plant::Measurement;
 use crate::model::vehicle::VehicleParams;
 use crate::numerics::linalg::LinalgError;
+use crate::numerics::real::Real;
 
 /// Where K_LQR comes from.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
@@ -55,28 +58,45 @@ impl Lqr {
     }
 
     /// u_bl = -K x for integrator state `e_i`, and e_I_dot = y - y_c.
-    #[inline]
-    pub fn baseline(&self, meas: &Measurement, y_c: &Vector4<f64>, e_i: &Vector4<f64>) -> (Vector4<f64>, Vector4<f64>) {
+    #[inline(always)]
+    pub fn baseline<T: Real>(
+        &self,
+        meas: &Measurement<T>,
+        y_c: &Vector4<T>,
+        e_i: &Vector4<T>,
+    ) -> (Vector4<T>, Vector4<T>) {
         let x = design_state(e_i, meas);
         (-self.k_blocks.mul(&x), meas.outputs() - y_c)
     }
 }
 
 impl Controller for Lqr {
-    type State = Vector4<f64>;
+    type State<T: Real> = Vector4<T>;
 
-    fn initial_state(&self, _meas: &Measurement) -> Self::State {
+    fn initial_state(&self, _meas: &Measurement) -> Self::State<f64> {
         Vector4::zeros()
     }
 
-    #[inline]
-    fn evaluate(
+    fn splat_state<T: Real>(one: &Vector4<f64>) -> Vector4<T> {
+        one.map(T::splat)
+    }
+
+    fn load_lane<T: Real>(state: &mut Vector4<T>, i: usize, one: &Vector4<f64>) {
+        state.load(i, one);
+    }
+
+    fn lane_state<T: Real>(state: &Vector4<T>, i: usize) -> Vector4<f64> {
+        state.map(|v| v.lane(i))
+    }
+
+    #[inline(always)]
+    fn evaluate<T: Real>(
         &self,
-        meas: &Measurement,
-        y_c: &Vector4<f64>,
-        e_i: &Self::State,
-        d_e_i: &mut Self::State,
-    ) -> ControlOutput {
+        meas: &Measurement<T>,
+        y_c: &Vector4<T>,
+        e_i: &Vector4<T>,
+        d_e_i: &mut Vector4<T>,
+    ) -> ControlOutput<T> {
         let (u_bl, e_i_dot) = self.baseline(meas, y_c, e_i);
         *d_e_i = e_i_dot;
         ControlOutput { u: u_bl, u_bl }

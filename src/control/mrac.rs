@@ -18,9 +18,10 @@ use super::design::{self, DesignModel, Mat12, Mat12x4, N_X, l_v_paper};
 use super::lqr::{Lqr, LqrSettings};
 use crate::model::plant::Measurement;
 use crate::model::vehicle::VehicleParams;
-use crate::numerics::integrator::OdeState;
+use crate::numerics::integrator::{LaneState, OdeState};
 use crate::numerics::linalg::{self, LinalgError};
-use crate::numerics::small::{put, rows};
+use crate::numerics::real::Real;
+use crate::numerics::small::{const_mat_vec, put, rows};
 
 /// Number of regressor entries Phi(x) (eq. 16).
 pub const N_PHI: usize = 13;
@@ -145,38 +146,42 @@ pub const N_DENSE_PARAMS: usize = N_PHI_BAR * 4;
 /// MRAC controller state: e_I (4) and x_ref (12) in `core`, and the `P` free entries of Theta_hat
 /// in `theta` (the others are structurally zero and never integrated).
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct MracState<const P: usize> {
-    pub core: SVector<f64, { 4 + N_X }>,
-    pub theta: SVector<f64, P>,
+pub struct MracState<const P: usize, T: Real = f64> {
+    pub core: SVector<T, { 4 + N_X }>,
+    pub theta: SVector<T, P>,
 }
 
-impl<const P: usize> MracState<P> {
+impl<const P: usize, T: Real> MracState<P, T> {
     /// Integrated tracking errors e_I.
-    pub fn e_i(&self) -> Vector4<f64> {
-        rows::<4>(self.core.as_slice(), 0)
+    #[inline(always)]
+    pub fn e_i(&self) -> Vector4<T> {
+        rows::<4, _>(self.core.as_slice(), 0)
     }
 
     /// Reference model state x_ref.
-    pub fn x_ref(&self) -> SVector<f64, N_X> {
-        rows::<N_X>(self.core.as_slice(), 4)
+    #[inline(always)]
+    pub fn x_ref(&self) -> SVector<T, N_X> {
+        rows::<N_X, _>(self.core.as_slice(), 4)
     }
 }
 
-impl<const P: usize> OdeState for MracState<P> {
-    #[inline]
-    fn set_axpy(&mut self, x: &Self, h: f64, k: &Self) {
+impl<const P: usize, T: Real> OdeState for MracState<P, T> {
+    type Real = T;
+
+    #[inline(always)]
+    fn set_axpy(&mut self, x: &Self, h: T, k: &Self) {
         self.core.set_axpy(&x.core, h, &k.core);
         self.theta.set_axpy(&x.theta, h, &k.theta);
     }
 
-    #[inline]
-    fn add_rk4(&mut self, h: f64, k1: &Self, k2: &Self, k3: &Self, k4: &Self) {
+    #[inline(always)]
+    fn add_rk4(&mut self, h: T, k1: &Self, k2: &Self, k3: &Self, k4: &Self) {
         self.core.add_rk4(h, &k1.core, &k2.core, &k3.core, &k4.core);
         self.theta.add_rk4(h, &k1.theta, &k2.theta, &k3.theta, &k4.theta);
     }
 
-    #[inline]
-    fn is_finite(&self) -> bool {
+    #[inline(always)]
+    fn is_finite(&self) -> T::Mask {
         (self.core.sum() + self.theta.sum()).is_finite()
     }
 }
@@ -185,12 +190,12 @@ impl<const P: usize> OdeState for MracState<P> {
 /// [g, |p|p, qr, f_z, f_y, |q|q, rp, f_x, f_z, |r|r, pq, f_y, f_x], where f is the specific force at
 /// the body origin, f = [u_dot - vr + wq + g sin(theta), v_dot - wp + ur - g cos(theta) sin(phi),
 /// w_dot - uq + vp - g cos(theta) cos(phi)] (the brackets of eq. 9 and 16).
-#[inline]
-pub fn regressor(meas: &Measurement, gravity: f64) -> SVector<f64, N_PHI> {
+#[inline(always)]
+pub fn regressor<T: Real>(meas: &Measurement<T>, gravity: f64) -> SVector<T, N_PHI> {
     let (p, q, r) = (meas.rates.x, meas.rates.y, meas.rates.z);
     let f = &meas.specific_force;
-    SVector::<f64, N_PHI>::from([
-        gravity,
+    SVector::<T, N_PHI>::from([
+        T::splat(gravity),
         p.abs() * p,
         q * r,
         f.z,
@@ -255,23 +260,27 @@ pub fn project(
 /// [`project`] applied to every column of Theta_hat at once, over the compact parameter vector:
 /// `theta` the parameters, `d_theta` their raw update (replaced by the projected one), `slots`
 /// the (row, column) of each parameter.
-pub fn project_columns(theta: &[f64], d_theta: &mut [f64], slots: &[(usize, usize)], proj: &ProjectionSettings) {
-    let mut n2 = [0.0; 4];
-    let mut outward = [0.0; 4];
+#[inline(always)]
+pub fn project_columns<T: Real>(theta: &[T], d_theta: &mut [T], slots: &[(usize, usize)], proj: &ProjectionSettings) {
+    let mut n2 = [T::zero(); 4];
+    let mut outward = [T::zero(); 4];
     for ((t, d), &(_, col)) in theta.iter().zip(d_theta.iter()).zip(slots) {
-        n2[col] += t * t;
-        outward[col] += t * d;
+        n2[col] += *t * *t;
+        outward[col] += *t * *d;
     }
     let tmax2 = proj.theta_max * proj.theta_max;
-    let mut scale = [0.0; 4];
-    for j in 0..4 {
-        let f = ((1.0 + proj.epsilon) * n2[j] - tmax2) / (proj.epsilon * tmax2);
-        if f > 0.0 && outward[j] > 0.0 {
-            scale[j] = f * outward[j] / n2[j];
-        }
-    }
+    let (a, b, c) = (
+        T::splat(1.0 + proj.epsilon),
+        T::splat(tmax2),
+        T::splat(proj.epsilon * tmax2),
+    );
+    let scale: [T; 4] = std::array::from_fn(|j| {
+        let f = (a * n2[j] - b) / c;
+        let pushes_out = f.gt(T::zero()) & outward[j].gt(T::zero());
+        T::select(pushes_out, f * outward[j] / n2[j], T::zero())
+    });
     for ((d, t), &(_, col)) in d_theta.iter_mut().zip(theta).zip(slots) {
-        *d -= scale[col] * t;
+        *d -= scale[col] * *t;
     }
 }
 
@@ -390,20 +399,26 @@ impl<const P: usize> Mrac<P> {
     }
 
     /// Squared norm of each column of Theta_hat.
-    #[inline]
-    fn column_norms_squared(&self, theta: &SVector<f64, P>) -> [f64; 4] {
-        let mut n2 = [0.0; 4];
+    #[inline(always)]
+    fn column_norms_squared<T: Real>(&self, theta: &SVector<T, P>) -> [T; 4] {
+        let mut n2 = [T::zero(); 4];
         for (t, &(_, col)) in theta.as_slice().iter().zip(&self.slots) {
-            n2[col] += t * t;
+            n2[col] += *t * *t;
         }
         n2
     }
 }
 
-impl<const P: usize> Controller for Mrac<P> {
-    type State = MracState<P>;
+/// sqrt(0 + v . v): nalgebra's `norm()`, operation for operation.
+#[inline(always)]
+fn norm<T: Real, const N: usize>(v: &SVector<T, N>) -> T {
+    (T::zero() + v.dot(v)).sqrt()
+}
 
-    fn initial_state(&self, meas: &Measurement) -> Self::State {
+impl<const P: usize> Controller for Mrac<P> {
+    type State<T: Real> = MracState<P, T>;
+
+    fn initial_state(&self, meas: &Measurement) -> MracState<P> {
         // The reference model starts where the plant is, so e(0) = 0; Theta_hat starts at 0.
         let mut core = SVector::<f64, { 4 + N_X }>::zeros();
         core.fixed_rows_mut::<N_X>(4)
@@ -414,26 +429,51 @@ impl<const P: usize> Controller for Mrac<P> {
         }
     }
 
-    #[inline]
-    fn evaluate(&self, meas: &Measurement, y_c: &Vector4<f64>, s: &Self::State, ds: &mut Self::State) -> ControlOutput {
+    fn splat_state<T: Real>(one: &MracState<P>) -> MracState<P, T> {
+        MracState {
+            core: one.core.map(T::splat),
+            theta: one.theta.map(T::splat),
+        }
+    }
+
+    fn load_lane<T: Real>(state: &mut MracState<P, T>, i: usize, one: &MracState<P>) {
+        state.core.load(i, &one.core);
+        state.theta.load(i, &one.theta);
+    }
+
+    fn lane_state<T: Real>(state: &MracState<P, T>, i: usize) -> MracState<P> {
+        MracState {
+            core: state.core.map(|v| v.lane(i)),
+            theta: state.theta.map(|v| v.lane(i)),
+        }
+    }
+
+    #[inline(always)]
+    fn evaluate<T: Real>(
+        &self,
+        meas: &Measurement<T>,
+        y_c: &Vector4<T>,
+        s: &MracState<P, T>,
+        ds: &mut MracState<P, T>,
+    ) -> ControlOutput<T> {
         let x = design_state(&s.e_i(), meas);
         let x_ref = s.x_ref();
         let k = &self.baseline.k_blocks;
         let u_bl = -k.mul(&x);
 
-        let mut phi_bar = SVector::<f64, N_PHI_BAR>::zeros();
+        let mut phi_bar = SVector::<T, N_PHI_BAR>::zeros();
         put(phi_bar.as_mut_slice(), 0, &u_bl);
         put(phi_bar.as_mut_slice(), 4, &regressor(meas, self.gravity));
 
         // u_ad = -Theta_hat^T Phi_bar over the free entries, column by column (the hot loop).
-        let phi: &[f64] = phi_bar.as_slice();
-        let theta: &[f64] = s.theta.as_slice();
-        let mut u_ad = [0.0; 4];
+        let phi: &[T] = phi_bar.as_slice();
+        let theta: &[T] = s.theta.as_slice();
+        let mut u_ad = [T::zero(); 4];
         for (col, u) in u_ad.iter_mut().enumerate() {
             let range = self.col_start[col]..self.col_start[col + 1];
-            let mut acc = 0.0;
+            let mut acc = T::zero();
             for (t, &row) in theta[range.clone()].iter().zip(&self.rows[range]) {
-                acc += t * phi[row];
+                acc += *t * phi[row];
             }
             *u = -acc;
         }
@@ -448,27 +488,33 @@ impl<const P: usize> Controller for Mrac<P> {
 
         // Theta_hat_dot = Gamma Phi_bar (e^T P B): entry (row, col) is Gamma Phi_bar[row] (B^T P e)[col].
         let b_pe = self.p_b_t_blocks.mul(&e);
+        let gamma = T::splat(self.gamma);
         let gain = if self.normalization > 0.0 {
-            self.gamma / (1.0 + self.normalization * phi_bar.norm_squared())
+            gamma / (T::splat(1.0) + T::splat(self.normalization) * (T::zero() + phi_bar.dot(&phi_bar)))
         } else {
-            self.gamma
+            gamma
         };
-        let e_pb: [f64; 4] = (b_pe * gain).into();
-        let d_theta: &mut [f64] = ds.theta.as_mut_slice();
+        let e_pb: [T; 4] = (b_pe * gain).into();
+        let d_theta: &mut [T] = ds.theta.as_mut_slice();
         for (col, g) in e_pb.iter().enumerate() {
             let range = self.col_start[col]..self.col_start[col + 1];
             for (d, &row) in d_theta[range.clone()].iter_mut().zip(&self.rows[range]) {
-                *d = phi[row] * g;
+                *d = phi[row] * *g;
             }
         }
         if self.sigma > 0.0 || self.e_modification > 0.0 {
-            let leak = self.gamma * (self.sigma + self.e_modification * b_pe.norm());
+            let leak = gamma * (T::splat(self.sigma) + T::splat(self.e_modification) * norm(&b_pe));
             for (d, t) in d_theta.iter_mut().zip(theta) {
-                *d -= leak * t;
+                *d -= leak * *t;
             }
         }
-        if self.dead_zone > 0.0 && e.dot(&(self.p * e)) <= self.dead_zone * self.dead_zone {
-            d_theta.fill(0.0);
+        if self.dead_zone > 0.0 {
+            let inside = e
+                .dot(&const_mat_vec(&self.p, &e))
+                .le(T::splat(self.dead_zone * self.dead_zone));
+            for d in d_theta.iter_mut() {
+                *d = T::select(inside, T::zero(), *d);
+            }
         }
         if let Some(proj) = &self.projection {
             project_columns(theta, d_theta, &self.slots, proj);
@@ -477,41 +523,37 @@ impl<const P: usize> Controller for Mrac<P> {
         ControlOutput { u: u_bl + u_ad, u_bl }
     }
 
-    #[inline]
-    fn after_step(&self, s: &mut Self::State) {
+    #[inline(always)]
+    fn after_step<T: Real>(&self, s: &mut MracState<P, T>) {
         // The projection operator bounds Theta_hat in continuous time only; a high-gain RK4 step
         // can still leave the ball, so each column is pulled back radially onto it.
         if let Some(proj) = &self.projection {
-            let n2 = self.column_norms_squared(&s.theta);
-            let shrink = n2.map(|n2| {
-                if n2.sqrt() > proj.theta_max {
-                    proj.theta_max / n2.sqrt()
-                } else {
-                    1.0
-                }
-            });
+            let tmax = T::splat(proj.theta_max);
+            let shrink = self
+                .column_norms_squared(&s.theta)
+                .map(|n2| T::select(n2.sqrt().gt(tmax), tmax / n2.sqrt(), T::splat(1.0)));
             for (t, &(_, col)) in s.theta.as_mut_slice().iter_mut().zip(&self.slots) {
                 *t *= shrink[col];
             }
         }
     }
 
-    #[inline]
-    fn hedge(&self, deficit: &Vector4<f64>, ds: &mut Self::State) {
+    #[inline(always)]
+    fn hedge<T: Real>(&self, deficit: &Vector4<T>, saturated: T::Mask, ds: &mut MracState<P, T>) {
         if self.hedging {
             let dx_ref = self.baseline.design.b_times(deficit);
             for (d, h) in ds.core.as_mut_slice()[4..].iter_mut().zip(dx_ref.iter()) {
-                *d += h;
+                *d = T::select(saturated, *d + *h, *d);
             }
         }
     }
 
-    #[inline]
-    fn theta_hat_norm(&self, s: &Self::State) -> f64 {
-        s.theta.norm()
+    #[inline(always)]
+    fn theta_hat_norm<T: Real>(&self, s: &MracState<P, T>) -> T {
+        norm(&s.theta)
     }
 
-    fn reference_outputs(&self, s: &Self::State) -> Option<Vector4<f64>> {
+    fn reference_outputs(&self, s: &MracState<P>) -> Option<Vector4<f64>> {
         Some(s.core.fixed_rows::<4>(8).into_owned())
     }
 }

@@ -20,14 +20,17 @@ use nalgebra::{Matrix3, Matrix4, Matrix6, SVector, Vector3, Vector4, Vector6};
 
 use crate::model::parameters::ParamError;
 use crate::model::vehicle::{MOTORS, VehicleParams};
-use crate::numerics::small::{put, rows};
+use crate::numerics::integrator::LaneState;
+use crate::numerics::real::Real;
+use crate::numerics::small::{cross, mat_vec, put, rows};
 
 /// Number of plant states: position (3), body velocity (3), quaternion (4), body rates (3), motor
 /// thrusts (4).
 pub const PLANT_STATES: usize = 17;
 
-/// The plant state vector; see the index constants for its layout.
-pub type PlantState = SVector<f64, PLANT_STATES>;
+/// The plant state vector (of one sample, or of one per lane); see the index constants for its
+/// layout.
+pub type PlantState<T = f64> = SVector<T, PLANT_STATES>;
 
 /// Index of the NED position (m) in [`PlantState`].
 pub const POS: usize = 0;
@@ -72,29 +75,30 @@ pub fn skew(a: &Vector3<f64>) -> Matrix3<f64> {
 
 /// Rotation matrix body -> NED from a quaternion (normalised on the fly is not needed: the
 /// integrator renormalises after every step).
-#[inline]
-pub fn rotation(q: &Vector4<f64>) -> Matrix3<f64> {
+#[inline(always)]
+pub fn rotation<T: Real>(q: &Vector4<T>) -> Matrix3<T> {
     let (q0, q1, q2, q3) = (q[0], q[1], q[2], q[3]);
+    let (one, two) = (T::splat(1.0), T::splat(2.0));
     Matrix3::new(
-        1.0 - 2.0 * (q2 * q2 + q3 * q3),
-        2.0 * (q1 * q2 - q0 * q3),
-        2.0 * (q1 * q3 + q0 * q2),
-        2.0 * (q1 * q2 + q0 * q3),
-        1.0 - 2.0 * (q1 * q1 + q3 * q3),
-        2.0 * (q2 * q3 - q0 * q1),
-        2.0 * (q1 * q3 - q0 * q2),
-        2.0 * (q2 * q3 + q0 * q1),
-        1.0 - 2.0 * (q1 * q1 + q2 * q2),
+        one - two * (q2 * q2 + q3 * q3),
+        two * (q1 * q2 - q0 * q3),
+        two * (q1 * q3 + q0 * q2),
+        two * (q1 * q2 + q0 * q3),
+        one - two * (q1 * q1 + q3 * q3),
+        two * (q2 * q3 - q0 * q1),
+        two * (q1 * q3 - q0 * q2),
+        two * (q2 * q3 + q0 * q1),
+        one - two * (q1 * q1 + q2 * q2),
     )
 }
 
 /// ZYX Euler angles [phi, theta, psi] (rad) of a body -> NED rotation matrix.
-#[inline]
-pub fn euler_from_rotation(r: &Matrix3<f64>) -> Vector3<f64> {
-    // libm (a port of musl) rather than the platform's libm: the same bits on every machine.
-    let phi = libm::atan2(r[(2, 1)], r[(2, 2)]);
-    let theta = -libm::asin(r[(2, 0)].clamp(-1.0, 1.0));
-    let psi = libm::atan2(r[(1, 0)], r[(0, 0)]);
+#[inline(always)]
+pub fn euler_from_rotation<T: Real>(r: &Matrix3<T>) -> Vector3<T> {
+    // libm's functions (a port of musl) rather than the platform's: the same bits on every machine.
+    let phi = r[(2, 1)].atan2(r[(2, 2)]);
+    let theta = -r[(2, 0)].clamp(T::splat(-1.0), T::splat(1.0)).asin();
+    let psi = r[(1, 0)].atan2(r[(0, 0)]);
     Vector3::new(phi, theta, psi)
 }
 
@@ -113,34 +117,47 @@ pub fn quaternion_from_euler(phi: f64, theta: f64, psi: f64) -> Vector4<f64> {
 
 /// Rigid-body part of the plant derivative at one state, plus the quantities a controller measures.
 #[derive(Debug, Clone, Copy)]
-pub struct RigidBodyRates {
+pub struct RigidBodyRates<T: Real = f64> {
     /// Rotation body -> NED at this state.
-    pub rotation: Matrix3<f64>,
+    pub rotation: Matrix3<T>,
     /// d/dt of the NED position (m/s).
-    pub pos_dot: Vector3<f64>,
+    pub pos_dot: Vector3<T>,
     /// d/dt of the body velocity (m/s^2).
-    pub vel_dot: Vector3<f64>,
+    pub vel_dot: Vector3<T>,
     /// d/dt of the quaternion (1/s).
-    pub quat_dot: Vector4<f64>,
+    pub quat_dot: Vector4<T>,
     /// d/dt of the body rates (rad/s^2).
-    pub rate_dot: Vector3<f64>,
+    pub rate_dot: Vector3<T>,
     /// Specific force at the body origin in body axes, a_O - g_b = v_dot + w x v - g_b (m/s^2):
     /// what an accelerometer at the origin reads, and the CoG entries of the regressor (eq. 16).
-    pub specific_force: Vector3<f64>,
+    pub specific_force: Vector3<T>,
 }
 
 /// A plant built for one vehicle: parameters plus the constant matrices derived from them.
 #[derive(Debug, Clone)]
 pub struct Plant {
     params: VehicleParams,
-    r_g: Vector3<f64>,
-    inertia: Matrix3<f64>,
-    /// Inverse of the generalized mass matrix, formed once per vehicle from its Cholesky factor.
-    mass_matrix_inv: Matrix6<f64>,
     mass_matrix: Matrix6<f64>,
+    dynamics: Dynamics<f64>,
+}
+
+/// What the plant's equations read of a vehicle, for one sample (`T = f64`) or one per lane: the
+/// constants of [`Plant`] in the number type the simulation runs in.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Dynamics<T: Real = f64> {
+    mass: T,
+    gravity: T,
+    /// Quadratic drag coefficients [k_f_u, k_f_v, k_f_w] and [k_m_p, k_m_q, k_m_r].
+    k_f: Vector3<T>,
+    k_m: Vector3<T>,
+    tau_motor: T,
+    r_g: Vector3<T>,
+    inertia: Matrix3<T>,
+    /// Inverse of the generalized mass matrix, formed once per vehicle from its Cholesky factor.
+    mass_matrix_inv: Matrix6<T>,
     /// Healthy allocation matrix [F; M] = A_alloc T.
-    allocation: Matrix4<f64>,
-    max_thrust: f64,
+    allocation: Matrix4<T>,
+    max_thrust: T,
 }
 
 impl Plant {
@@ -163,19 +180,32 @@ impl Plant {
             value: params.ixx,
             allowed: "the generalized mass matrix must be positive definite".into(),
         })?;
-        Ok(Self {
-            params,
+        let dynamics = Dynamics {
+            mass: m,
+            gravity: params.gravity,
+            k_f: Vector3::new(params.k_f_u, params.k_f_v, params.k_f_w),
+            k_m: Vector3::new(params.k_m_p, params.k_m_q, params.k_m_r),
+            tau_motor: params.tau_motor,
             r_g,
             inertia,
             mass_matrix_inv: chol.inverse(),
-            mass_matrix,
             allocation: allocation_matrix(&params),
             max_thrust: params.max_thrust(),
+        };
+        Ok(Self {
+            params,
+            mass_matrix,
+            dynamics,
         })
     }
 
     pub fn params(&self) -> &VehicleParams {
         &self.params
+    }
+
+    /// The plant's equations for this vehicle.
+    pub fn dynamics(&self) -> &Dynamics {
+        &self.dynamics
     }
 
     /// The 6x6 generalized mass matrix [[m I, -m S(r_G)], [m S(r_G), I_O]].
@@ -185,7 +215,7 @@ impl Plant {
 
     /// Per-motor thrust limit (N).
     pub fn max_thrust(&self) -> f64 {
-        self.max_thrust
+        self.dynamics.max_thrust
     }
 
     /// Initial plant state: at the NED origin, the given attitude (rad), body rates (rad/s) and body
@@ -205,13 +235,10 @@ impl Plant {
         x
     }
 
-    /// Clips each motor thrust command to [0, T_max]; returns the clipped commands and whether any
-    /// motor was at a limit.
+    /// See [`Dynamics::saturate`].
     #[inline]
     pub fn saturate(&self, thrust_cmd: &Vector4<f64>) -> (Vector4<f64>, bool) {
-        let clipped = thrust_cmd.map(|t| t.clamp(0.0, self.max_thrust));
-        // NaN commands propagate (clamp keeps NaN); the simulation reports them as non-finite.
-        (clipped, clipped != *thrust_cmd)
+        self.dynamics.saturate(thrust_cmd)
     }
 
     /// PWM pulse width (us, 1000-2000) of a thrust command, for plots: the ESC is taken to set rotor
@@ -221,81 +248,28 @@ impl Plant {
         1000.0 + 1000.0 * (w / self.params.max_rotor_speed).min(1.0)
     }
 
-    /// Motor-lag derivative: T_i_dot = (T_cmd,i - T_i) / tau, unit DC gain (erratum E4 on eq. 8).
+    /// See [`Dynamics::motor_rates`].
     #[inline]
     pub fn motor_rates(&self, x: &PlantState, thrust_cmd_clipped: &Vector4<f64>) -> Vector4<f64> {
-        (thrust_cmd_clipped - rows::<4>(x.as_slice(), THRUST)) / self.params.tau_motor
+        self.dynamics.motor_rates(x, thrust_cmd_clipped)
     }
 
-    /// Body-frame force (N) and moment about the origin (N m) of the rotors, eq. 7 with gamma:
-    /// each rotor pushes -gamma_i T_i along z_body at its hub (so M = r_i x F_i) and reacts a yaw
-    /// torque +/- c_T gamma_i T_i; together, [F; M] = A_alloc (gamma .* T).
+    /// See [`Dynamics::thrust_wrench`].
     #[inline]
     pub fn thrust_wrench(&self, thrust: &Vector4<f64>, gamma: &Vector4<f64>) -> (Vector3<f64>, Vector3<f64>) {
-        let w = self.allocation * thrust.component_mul(gamma);
-        (Vector3::new(0.0, 0.0, -w[0]), Vector3::new(w[1], w[2], w[3]))
+        self.dynamics.thrust_wrench(thrust, gamma)
     }
 
-    /// Gravity force in body axes, m g [-sin(theta), sin(phi) cos(theta), cos(phi) cos(theta)] (N),
-    /// and its moment about the origin, r_G x F_g (N m): eq. 5 with the sign of the x component
-    /// corrected (erratum E5).
+    /// See [`Dynamics::gravity_wrench`].
     #[inline]
     pub fn gravity_wrench(&self, rotation: &Matrix3<f64>) -> (Vector3<f64>, Vector3<f64>) {
-        // g_b = R^T [0, 0, g]: the third row of the body -> NED rotation.
-        let g_b = Vector3::new(rotation[(2, 0)], rotation[(2, 1)], rotation[(2, 2)]) * self.params.gravity;
-        let f = g_b * self.params.mass;
-        (f, self.r_g.cross(&f))
+        self.dynamics.gravity_wrench(rotation)
     }
 
-    /// Rigid-body derivative of a state with motor effectiveness `gamma`.
+    /// See [`Dynamics::rigid_body_rates`].
     #[inline]
     pub fn rigid_body_rates(&self, x: &PlantState, gamma: &Vector4<f64>) -> RigidBodyRates {
-        let p = &self.params;
-        let xs = x.as_slice();
-        let v = rows::<3>(xs, VEL);
-        let q = rows::<4>(xs, QUAT);
-        let w = rows::<3>(xs, RATE);
-        let thrust = rows::<4>(xs, THRUST);
-        let rot = rotation(&q);
-
-        let (f_g, m_g) = self.gravity_wrench(&rot);
-        let (f_t, m_t) = self.thrust_wrench(&thrust, gamma);
-        let f_a = Vector3::new(
-            -p.k_f_u * v.x.abs() * v.x,
-            -p.k_f_v * v.y.abs() * v.y,
-            -p.k_f_w * v.z.abs() * v.z,
-        );
-        let m_a = Vector3::new(
-            -p.k_m_p * w.x.abs() * w.x,
-            -p.k_m_q * w.y.abs() * w.y,
-            -p.k_m_r * w.z.abs() * w.z,
-        );
-
-        let m = p.mass;
-        let w_x_v = w.cross(&v);
-        let force = f_g + f_t + f_a - m * w_x_v - m * w.cross(&w.cross(&self.r_g));
-        let moment = m_g + m_t + m_a - w.cross(&(self.inertia * w)) - m * self.r_g.cross(&w_x_v);
-        let rhs = Vector6::new(force.x, force.y, force.z, moment.x, moment.y, moment.z);
-        let acc = self.mass_matrix_inv * rhs;
-        let vel_dot = rows::<3>(acc.as_slice(), 0);
-        let rate_dot = rows::<3>(acc.as_slice(), 3);
-
-        let quat_dot = 0.5
-            * Vector4::new(
-                -q[1] * w.x - q[2] * w.y - q[3] * w.z,
-                q[0] * w.x + q[2] * w.z - q[3] * w.y,
-                q[0] * w.y - q[1] * w.z + q[3] * w.x,
-                q[0] * w.z + q[1] * w.y - q[2] * w.x,
-            );
-        let g_b = f_g / m;
-        RigidBodyRates {
-            rotation: rot,
-            pos_dot: rot * v,
-            vel_dot,
-            quat_dot,
-            rate_dot,
-            specific_force: vel_dot + w_x_v - g_b,
-        }
+        self.dynamics.rigid_body_rates(x, gamma)
     }
 
     /// Full plant derivative for given motor effectiveness and clipped thrust commands.
@@ -307,9 +281,133 @@ impl Plant {
     }
 }
 
+impl<T: Real> Dynamics<T> {
+    /// Every lane set to the dynamics of `one`.
+    pub fn splat(one: &Dynamics) -> Self {
+        let v = |m: &Vector3<f64>| m.map(T::splat);
+        Self {
+            mass: T::splat(one.mass),
+            gravity: T::splat(one.gravity),
+            k_f: v(&one.k_f),
+            k_m: v(&one.k_m),
+            tau_motor: T::splat(one.tau_motor),
+            r_g: v(&one.r_g),
+            inertia: one.inertia.map(T::splat),
+            mass_matrix_inv: one.mass_matrix_inv.map(T::splat),
+            allocation: one.allocation.map(T::splat),
+            max_thrust: T::splat(one.max_thrust),
+        }
+    }
+
+    /// Puts the dynamics of `one` into lane `i`.
+    pub fn load(&mut self, i: usize, one: &Dynamics) {
+        self.mass.set_lane(i, one.mass);
+        self.gravity.set_lane(i, one.gravity);
+        self.k_f.load(i, &one.k_f);
+        self.k_m.load(i, &one.k_m);
+        self.tau_motor.set_lane(i, one.tau_motor);
+        self.r_g.load(i, &one.r_g);
+        self.inertia.load(i, &one.inertia);
+        self.mass_matrix_inv.load(i, &one.mass_matrix_inv);
+        self.allocation.load(i, &one.allocation);
+        self.max_thrust.set_lane(i, one.max_thrust);
+    }
+
+    /// Clips each motor thrust command to [0, T_max]; returns the clipped commands and whether any
+    /// motor was at a limit.
+    #[inline(always)]
+    pub fn saturate(&self, thrust_cmd: &Vector4<T>) -> (Vector4<T>, T::Mask) {
+        let c = |i: usize| thrust_cmd[i].clamp(T::zero(), self.max_thrust);
+        let clipped = Vector4::new(c(0), c(1), c(2), c(3));
+        // NaN commands propagate (clamp keeps NaN) and count as clipped; the simulation reports
+        // them as non-finite.
+        let differs = (0..4).fold(clipped[0].ne(thrust_cmd[0]), |m, i| m | clipped[i].ne(thrust_cmd[i]));
+        (clipped, differs)
+    }
+
+    /// Motor-lag derivative: T_i_dot = (T_cmd,i - T_i) / tau, unit DC gain (erratum E4 on eq. 8).
+    #[inline(always)]
+    pub fn motor_rates(&self, x: &PlantState<T>, thrust_cmd_clipped: &Vector4<T>) -> Vector4<T> {
+        (thrust_cmd_clipped - rows::<4, _>(x.as_slice(), THRUST)) / self.tau_motor
+    }
+
+    /// Body-frame force (N) and moment about the origin (N m) of the rotors, eq. 7 with gamma:
+    /// each rotor pushes -gamma_i T_i along z_body at its hub (so M = r_i x F_i) and reacts a yaw
+    /// torque +/- c_T gamma_i T_i; together, [F; M] = A_alloc (gamma .* T).
+    #[inline(always)]
+    pub fn thrust_wrench(&self, thrust: &Vector4<T>, gamma: &Vector4<T>) -> (Vector3<T>, Vector3<T>) {
+        let w = mat_vec(&self.allocation, &thrust.component_mul(gamma));
+        (
+            Vector3::new(T::zero(), T::zero(), -w[0]),
+            Vector3::new(w[1], w[2], w[3]),
+        )
+    }
+
+    /// Gravity force in body axes, m g [-sin(theta), sin(phi) cos(theta), cos(phi) cos(theta)] (N),
+    /// and its moment about the origin, r_G x F_g (N m): eq. 5 with the sign of the x component
+    /// corrected (erratum E5).
+    #[inline(always)]
+    pub fn gravity_wrench(&self, rotation: &Matrix3<T>) -> (Vector3<T>, Vector3<T>) {
+        // g_b = R^T [0, 0, g]: the third row of the body -> NED rotation.
+        let g_b = Vector3::new(rotation[(2, 0)], rotation[(2, 1)], rotation[(2, 2)]) * self.gravity;
+        let f = g_b * self.mass;
+        (f, cross(&self.r_g, &f))
+    }
+
+    /// Rigid-body derivative of a state with motor effectiveness `gamma`.
+    #[inline(always)]
+    pub fn rigid_body_rates(&self, x: &PlantState<T>, gamma: &Vector4<T>) -> RigidBodyRates<T> {
+        let xs = x.as_slice();
+        let v = rows::<3, _>(xs, VEL);
+        let q = rows::<4, _>(xs, QUAT);
+        let w = rows::<3, _>(xs, RATE);
+        let thrust = rows::<4, _>(xs, THRUST);
+        let rot = rotation(&q);
+
+        let (f_g, m_g) = self.gravity_wrench(&rot);
+        let (f_t, m_t) = self.thrust_wrench(&thrust, gamma);
+        let (k_f, k_m) = (&self.k_f, &self.k_m);
+        let f_a = Vector3::new(
+            -k_f.x * v.x.abs() * v.x,
+            -k_f.y * v.y.abs() * v.y,
+            -k_f.z * v.z.abs() * v.z,
+        );
+        let m_a = Vector3::new(
+            -k_m.x * w.x.abs() * w.x,
+            -k_m.y * w.y.abs() * w.y,
+            -k_m.z * w.z.abs() * w.z,
+        );
+
+        let m = self.mass;
+        let w_x_v = cross(&w, &v);
+        let force = f_g + f_t + f_a - w_x_v * m - cross(&w, &cross(&w, &self.r_g)) * m;
+        let moment = m_g + m_t + m_a - cross(&w, &mat_vec(&self.inertia, &w)) - cross(&self.r_g, &w_x_v) * m;
+        let rhs = Vector6::new(force.x, force.y, force.z, moment.x, moment.y, moment.z);
+        let acc = mat_vec(&self.mass_matrix_inv, &rhs);
+        let vel_dot = rows::<3, _>(acc.as_slice(), 0);
+        let rate_dot = rows::<3, _>(acc.as_slice(), 3);
+
+        let quat_dot = Vector4::new(
+            -q[1] * w.x - q[2] * w.y - q[3] * w.z,
+            q[0] * w.x + q[2] * w.z - q[3] * w.y,
+            q[0] * w.y - q[1] * w.z + q[3] * w.x,
+            q[0] * w.z + q[1] * w.y - q[2] * w.x,
+        ) * T::splat(0.5);
+        let g_b = f_g / m;
+        RigidBodyRates {
+            rotation: rot,
+            pos_dot: mat_vec(&rot, &v),
+            vel_dot,
+            quat_dot,
+            rate_dot,
+            specific_force: vel_dot + w_x_v - g_b,
+        }
+    }
+}
+
 /// Stacks the rigid-body and motor derivatives into a plant-state derivative.
-#[inline]
-pub fn assemble_derivative(rb: &RigidBodyRates, motor_rates: &Vector4<f64>, dx: &mut PlantState) {
+#[inline(always)]
+pub fn assemble_derivative<T: Real>(rb: &RigidBodyRates<T>, motor_rates: &Vector4<T>, dx: &mut PlantState<T>) {
     let d = dx.as_mut_slice();
     put(d, POS, &rb.pos_dot);
     put(d, VEL, &rb.vel_dot);
@@ -320,49 +418,52 @@ pub fn assemble_derivative(rb: &RigidBodyRates, motor_rates: &Vector4<f64>, dx: 
 
 /// Renormalises the quaternion of a state (done after every integration step; the drift per 1 ms
 /// RK4 step is of order 1e-13).
-#[inline]
-pub fn normalize_attitude(x: &mut PlantState) {
-    let n = x.fixed_rows::<4>(QUAT).norm();
-    if n > 0.0 && n.is_finite() {
-        x.fixed_rows_mut::<4>(QUAT).unscale_mut(n);
+#[inline(always)]
+pub fn normalize_attitude<T: Real>(x: &mut PlantState<T>) {
+    // |q| as nalgebra's norm() forms it: sqrt(0 + q . q), the dot product in its pairing.
+    let q = rows::<4, _>(x.as_slice(), QUAT);
+    let n = (T::zero() + q.dot(&q)).sqrt();
+    let renormalise = n.gt(T::zero()) & n.is_finite();
+    for i in QUAT..QUAT + 4 {
+        x[i] = T::select(renormalise, x[i] / n, x[i]);
     }
 }
 
 /// What a controller sees of the plant: the outputs and rates of the design model (altitude
 /// positive up, see `docs/model.md` §1 and §3.4) and the specific force at the body origin.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Measurement {
+pub struct Measurement<T: Real = f64> {
     /// Altitude above the start point, positive up, z = -z_NED (m).
-    pub z: f64,
+    pub z: T,
     /// Euler angles [phi, theta, psi] (rad).
-    pub euler: Vector3<f64>,
+    pub euler: Vector3<T>,
     /// Climb rate, d/dt of `z` (m/s).
-    pub z_dot: f64,
+    pub z_dot: T,
     /// Body velocity [u, v, w] (m/s).
-    pub velocity: Vector3<f64>,
+    pub velocity: Vector3<T>,
     /// Body rates [p, q, r] (rad/s).
-    pub rates: Vector3<f64>,
+    pub rates: Vector3<T>,
     /// Specific force at the body origin (m/s^2).
-    pub specific_force: Vector3<f64>,
+    pub specific_force: Vector3<T>,
 }
 
-impl Measurement {
+impl<T: Real> Measurement<T> {
     /// Reads the measurement from a state and its rigid-body rates.
-    #[inline]
-    pub fn new(x: &PlantState, rb: &RigidBodyRates) -> Self {
+    #[inline(always)]
+    pub fn new(x: &PlantState<T>, rb: &RigidBodyRates<T>) -> Self {
         Self {
             z: -x[POS + 2],
             euler: euler_from_rotation(&rb.rotation),
             z_dot: -rb.pos_dot.z,
-            velocity: rows::<3>(x.as_slice(), VEL),
-            rates: rows::<3>(x.as_slice(), RATE),
+            velocity: rows::<3, _>(x.as_slice(), VEL),
+            rates: rows::<3, _>(x.as_slice(), RATE),
             specific_force: rb.specific_force,
         }
     }
 
     /// The tracked outputs y = [z, phi, theta, psi] (m, rad).
-    #[inline]
-    pub fn outputs(&self) -> Vector4<f64> {
+    #[inline(always)]
+    pub fn outputs(&self) -> Vector4<T> {
         Vector4::new(self.z, self.euler.x, self.euler.y, self.euler.z)
     }
 }

@@ -3,46 +3,85 @@
 
 use nalgebra::SMatrix;
 
+use super::real::Real;
+
 /// A state an explicit Runge-Kutta method can integrate: copyable, with the in-place linear
-/// combinations RK4 needs.
+/// combinations RK4 needs, over `f64` (one sample) or one `f64` per lane (several).
 pub trait OdeState: Copy {
+    type Real: Real;
     /// self = x + h k.
-    fn set_axpy(&mut self, x: &Self, h: f64, k: &Self);
+    fn set_axpy(&mut self, x: &Self, h: Self::Real, k: &Self);
     /// self += h/6 (k1 + 2 k2 + 2 k3 + k4).
-    fn add_rk4(&mut self, h: f64, k1: &Self, k2: &Self, k3: &Self, k4: &Self);
-    /// True when every component is finite.
-    fn is_finite(&self) -> bool;
+    fn add_rk4(&mut self, h: Self::Real, k1: &Self, k2: &Self, k3: &Self, k4: &Self);
+    /// True (per lane) when every component is finite.
+    fn is_finite(&self) -> <Self::Real as Real>::Mask;
 
     /// x + h k, by value (for tests and setup code).
-    fn scaled_add(&self, h: f64, k: &Self) -> Self {
+    fn scaled_add(&self, h: Self::Real, k: &Self) -> Self {
         let mut out = *self;
         out.set_axpy(self, h, k);
         out
     }
 }
 
-impl<const R: usize, const C: usize> OdeState for SMatrix<f64, R, C> {
-    #[inline]
-    fn set_axpy(&mut self, x: &Self, h: f64, k: &Self) {
+/// A state of several samples, one per lane, that a sample's own state can be loaded into.
+pub trait LaneState: OdeState {
+    /// The state of one sample.
+    type One: OdeState<Real = f64>;
+    /// Puts `one` into lane `i`.
+    fn load(&mut self, i: usize, one: &Self::One);
+}
+
+impl<T: Real, const R: usize, const C: usize> OdeState for SMatrix<T, R, C> {
+    type Real = T;
+
+    #[inline(always)]
+    fn set_axpy(&mut self, x: &Self, h: T, k: &Self) {
         for ((o, x), k) in self.as_mut_slice().iter_mut().zip(x.as_slice()).zip(k.as_slice()) {
-            *o = x + h * k;
+            *o = *x + h * *k;
         }
     }
 
-    #[inline]
-    fn add_rk4(&mut self, h: f64, k1: &Self, k2: &Self, k3: &Self, k4: &Self) {
-        let h6 = h / 6.0;
+    #[inline(always)]
+    fn add_rk4(&mut self, h: T, k1: &Self, k2: &Self, k3: &Self, k4: &Self) {
+        let h6 = h / T::splat(6.0);
+        let two = T::splat(2.0);
         let (k1, k2, k3, k4) = (k1.as_slice(), k2.as_slice(), k3.as_slice(), k4.as_slice());
         for (i, o) in self.as_mut_slice().iter_mut().enumerate() {
-            *o += h6 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
+            *o += h6 * (k1[i] + two * k2[i] + two * k3[i] + k4[i]);
         }
     }
 
-    #[inline]
-    fn is_finite(&self) -> bool {
+    #[inline(always)]
+    fn is_finite(&self) -> T::Mask {
         // A NaN or infinite entry makes the sum non-finite (finite entries near f64::MAX could
         // overflow it, far outside anything a simulation holds).
-        self.as_slice().iter().sum::<f64>().is_finite()
+        self.as_slice().iter().fold(T::zero(), |a, b| a + *b).is_finite()
+    }
+}
+
+impl<T: Real, const R: usize, const C: usize> LaneState for SMatrix<T, R, C> {
+    type One = SMatrix<f64, R, C>;
+
+    #[inline(always)]
+    fn load(&mut self, i: usize, one: &Self::One) {
+        for (o, v) in self.as_mut_slice().iter_mut().zip(one.as_slice()) {
+            o.set_lane(i, *v);
+        }
+    }
+}
+
+/// The right-hand side x_dot = f(x) that RK4 integrates: `derivative(x, dx)` writes f(x) into `dx`.
+/// A closure is one; the simulation implements it on a struct so that its evaluation inlines
+/// into the (per-instruction-set) kernel that calls the step.
+pub trait VectorField<S> {
+    fn derivative(&mut self, x: &S, dx: &mut S);
+}
+
+impl<S, F: FnMut(&S, &mut S)> VectorField<S> for F {
+    #[inline(always)]
+    fn derivative(&mut self, x: &S, dx: &mut S) {
+        self(x, dx)
     }
 }
 
@@ -68,23 +107,24 @@ impl<S: OdeState> Rk4<S> {
     /// One step of x_dot = f(x) from `x` (updated in place) with step `h`; `k1` is f(x), already
     /// evaluated by the caller (the simulation reads its diagnostics from that evaluation).
     /// `f(state, derivative)` writes the derivative.
-    #[inline]
-    pub fn step(&mut self, x: &mut S, k1: &S, h: f64, mut f: impl FnMut(&S, &mut S)) {
-        self.tmp.set_axpy(x, 0.5 * h, k1);
-        f(&self.tmp, &mut self.k2);
-        self.tmp.set_axpy(x, 0.5 * h, &self.k2);
-        f(&self.tmp, &mut self.k3);
+    #[inline(always)]
+    pub fn step(&mut self, x: &mut S, k1: &S, h: S::Real, mut f: impl VectorField<S>) {
+        let half = <S::Real as Real>::splat(0.5) * h;
+        self.tmp.set_axpy(x, half, k1);
+        f.derivative(&self.tmp, &mut self.k2);
+        self.tmp.set_axpy(x, half, &self.k2);
+        f.derivative(&self.tmp, &mut self.k3);
         self.tmp.set_axpy(x, h, &self.k3);
-        f(&self.tmp, &mut self.k4);
+        f.derivative(&self.tmp, &mut self.k4);
         x.add_rk4(h, k1, &self.k2, &self.k3, &self.k4);
     }
 }
 
 /// One RK4 step of x_dot = f(x), by value (tests, benchmarks, setup code).
-pub fn rk4_step<S: OdeState>(x: &S, h: f64, mut f: impl FnMut(&S) -> S) -> S {
+pub fn rk4_step<S: OdeState>(x: &S, h: S::Real, mut f: impl FnMut(&S) -> S) -> S {
     let k1 = f(x);
     let mut out = *x;
-    Rk4::new(x).step(&mut out, &k1, h, |s, d| *d = f(s));
+    Rk4::new(x).step(&mut out, &k1, h, |s: &S, d: &mut S| *d = f(s));
     out
 }
 

@@ -123,6 +123,10 @@ pub fn atan(x: Lanes) -> Lanes {
     out
 }
 
+/// Ratios |y / x| inside (1 / RATIO_LIMIT, RATIO_LIMIT) with finite, nonzero arguments are never
+/// special (musl's limits are 2^+-64 on the high words).
+const RATIO_LIMIT: f64 = 1152921504606846976.0; // 2^60
+
 /// musl's special cases of atan2: NaN, a zero or an infinity, or a ratio beyond 2^64.
 #[inline(always)]
 fn atan2_special(y: f64, x: f64) -> bool {
@@ -194,7 +198,7 @@ pub fn asin(x: Lanes) -> Lanes {
 pub mod avx2 {
     use std::arch::x86_64::*;
 
-    use super::{AT, LANES, Lanes, PI, PI_LO, REDUCTION, TINY};
+    use super::{AT, LANES, Lanes, PI, PI_LO, RATIO_LIMIT, REDUCTION, TINY};
 
     #[inline]
     #[target_feature(enable = "avx2")]
@@ -256,6 +260,7 @@ pub mod avx2 {
     ///
     /// # Safety
     /// The CPU must have AVX2.
+    #[inline]
     #[target_feature(enable = "avx2")]
     pub unsafe fn atan2(y: Lanes, x: Lanes) -> Lanes {
         unsafe {
@@ -271,9 +276,32 @@ pub mod avx2 {
             let r = _mm256_xor_pd(r, _mm256_and_pd(vy, sign));
             let mut out = [0.0; LANES];
             _mm256_storeu_pd(out.as_mut_ptr(), r);
-            for i in 0..LANES {
-                if super::atan2_special(y[i], x[i]) {
-                    out[i] = libm::atan2(y[i], x[i]);
+            // Lanes that may be special (a superset: non-finite or zero arguments, or a ratio
+            // beyond 2^+-60, which contains musl's 2^+-64 by high words) are looked at one by one.
+            let ax = _mm256_andnot_pd(sign, vx);
+            let ay = _mm256_andnot_pd(sign, vy);
+            let inf = splat(f64::INFINITY);
+            let ordinary = _mm256_and_pd(
+                _mm256_and_pd(
+                    _mm256_cmp_pd::<_CMP_LT_OQ>(ax, inf),
+                    _mm256_cmp_pd::<_CMP_LT_OQ>(ay, inf),
+                ),
+                _mm256_and_pd(
+                    _mm256_and_pd(
+                        _mm256_cmp_pd::<_CMP_GT_OQ>(ax, splat(0.0)),
+                        _mm256_cmp_pd::<_CMP_GT_OQ>(ay, splat(0.0)),
+                    ),
+                    _mm256_and_pd(
+                        _mm256_cmp_pd::<_CMP_LT_OQ>(t, splat(RATIO_LIMIT)),
+                        _mm256_cmp_pd::<_CMP_GT_OQ>(t, splat(1.0 / RATIO_LIMIT)),
+                    ),
+                ),
+            );
+            if _mm256_movemask_pd(ordinary) != 0b1111 {
+                for i in 0..LANES {
+                    if super::atan2_special(y[i], x[i]) {
+                        out[i] = libm::atan2(y[i], x[i]);
+                    }
                 }
             }
             out

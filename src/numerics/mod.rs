@@ -1,10 +1,12 @@
 //! Numerical building blocks with no knowledge of quadrotors: dense linear algebra for the
 //! controller designs ([`linalg`]), fixed-size copies ([`small`]) and the fixed-step RK4
-//! integrator ([`integrator`]).
+//! integrator ([`integrator`]), and the number type the simulation is generic over ([`real`]: `f64`
+//! for one sample, one `f64` per SIMD lane for several).
 
 pub mod integrator;
 pub mod lanes;
 pub mod linalg;
+pub mod real;
 pub mod small;
 
 /// SplitMix64 finaliser: a bijective 64-bit mix (Steele, Lea and Flood 2014); seeds every random

@@ -17,6 +17,7 @@ use crate::results::manifest::{Manifest, RunStats};
 use crate::results::provenance::Provenance;
 use crate::results::{envelopes, parquet, samples};
 use crate::runner::{self, fly_samples};
+use crate::simulation::kernel::Kernel;
 
 /// How a campaign is run.
 #[derive(Debug, Clone)]
@@ -29,6 +30,8 @@ pub struct RunSettings {
     pub until_decided: bool,
     /// No progress and no warnings on stderr.
     pub quiet: bool,
+    /// The simulation kernel (every kernel gives the same bits).
+    pub kernel: Kernel,
 }
 
 /// What a run did.
@@ -188,7 +191,8 @@ impl Job<'_> {
             if !reuse[c as usize] {
                 let range = chunk_samples(campaign, c);
                 let t = Instant::now();
-                let results = pool.install(|| fly_samples(campaign, range.clone(), &|| progress.inc()));
+                let results =
+                    pool.install(|| fly_samples(campaign, range.clone(), self.settings.kernel, &|| progress.inc()));
                 flown.sim_time += t.elapsed();
                 log::debug!(
                     "chunk {c}: samples {}..{} flown in {:.2} s",
@@ -282,6 +286,8 @@ impl Job<'_> {
             finished: timestamp(SystemTime::now()),
             wall_s: t_wall.elapsed().as_secs_f64(),
             until_decided: s.until_decided,
+            kernel: s.kernel.name().to_string(),
+            lanes: s.kernel.lanes(),
         }
     }
 }

@@ -29,6 +29,12 @@ pub struct RunStats {
     /// confidence sequences, also when judged again later.
     #[serde(default)]
     pub until_decided: bool,
+    /// The simulation kernel (`scalar`, `batched-avx2`, ...) and the samples it flew at once per
+    /// thread; manifests from before the batched kernel name none.
+    #[serde(default)]
+    pub kernel: String,
+    #[serde(default)]
+    pub lanes: usize,
 }
 
 /// `manifest.json`.

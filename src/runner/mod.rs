@@ -12,6 +12,7 @@ use crate::model::plant::Plant;
 use crate::sampling::{SampledCase, draw_case};
 use crate::simulation::envelope::{Envelope, EnvelopeRecorder, FlightBins};
 use crate::simulation::flight::{RunResult, simulate_catching};
+use crate::simulation::kernel::{self, Kernel};
 
 /// How one controller's flight of one sample ended.
 #[derive(Debug, Clone, PartialEq)]
@@ -101,19 +102,76 @@ pub fn fly_sample(campaign: &Campaign, index: u64) -> SampleResult {
     SampleResult { case, flights, bins }
 }
 
-/// Flies samples `range` in parallel (on the current rayon pool) and returns them in index order;
-/// `progress` is called once per finished sample.
+/// Samples a thread flies together with the batched kernel (each controller's runs of them fill
+/// the lanes in turn): enough that lanes seldom idle as the last runs end, few enough that the
+/// threads share the work evenly.
+const BATCH: u64 = 64;
+
+/// Flies samples `range` in parallel (on the current rayon pool) with `kernel` and returns them
+/// in index order; `progress` is called once per finished sample.
 pub fn fly_samples(
     campaign: &Campaign,
     range: std::ops::Range<u64>,
+    kernel: Kernel,
     progress: &(dyn Fn() + Sync),
 ) -> Vec<SampleResult> {
-    range
+    if kernel == Kernel::Scalar {
+        return range
+            .into_par_iter()
+            .map(|i| {
+                let r = fly_sample(campaign, i);
+                progress();
+                r
+            })
+            .collect();
+    }
+    let starts: Vec<u64> = range.clone().step_by(BATCH as usize).collect();
+    starts
         .into_par_iter()
-        .map(|i| {
-            let r = fly_sample(campaign, i);
-            progress();
-            r
+        .flat_map_iter(|start| {
+            let results = fly_batch(campaign, start..(start + BATCH).min(range.end), kernel);
+            results.iter().for_each(|_| progress());
+            results
+        })
+        .collect()
+}
+
+/// Samples `range` flown by the batched `kernel`: the same results as [`fly_sample`] gives for
+/// each.
+fn fly_batch(campaign: &Campaign, range: std::ops::Range<u64>, kernel: Kernel) -> Vec<SampleResult> {
+    let cases: Vec<SampledCase> = range.map(|i| draw_case(campaign, i)).collect();
+    let plants: Vec<Result<Plant, String>> = cases
+        .iter()
+        .map(|c| Plant::new(c.plant).map_err(|e| format!("sampled plant: {e}")))
+        .collect();
+    let valid: Vec<usize> = (0..cases.len()).filter(|&j| plants[j].is_ok()).collect();
+    let runs: Vec<(&Plant, &crate::model::scenario::Scenario)> = valid
+        .iter()
+        .filter_map(|&j| Some((plants[j].as_ref().ok()?, &cases[j].scenario)))
+        .collect();
+    let n = campaign.controllers().len();
+    let mut flights: Vec<Vec<FlightOutcome>> = (0..cases.len()).map(|_| Vec::with_capacity(n)).collect();
+    let mut bins: Vec<Vec<Option<Box<FlightBins>>>> = (0..cases.len()).map(|_| Vec::with_capacity(n)).collect();
+    for ctrl in campaign.controllers() {
+        let flown = kernel::fly_runs(kernel, campaign.mixer(), &ctrl.built, &runs, |j| {
+            EnvelopeRecorder::new(runs[j].1)
+        });
+        for (&j, ((result, panic), rec)) in valid.iter().zip(flown) {
+            flights[j].push(FlightOutcome::Flown { result, panic });
+            bins[j].push(Some(Box::new(rec.flight)));
+        }
+    }
+    cases
+        .into_iter()
+        .zip(plants)
+        .zip(flights.into_iter().zip(bins))
+        .map(|((case, plant), (flights, bins))| match plant {
+            Ok(_) => SampleResult { case, flights, bins },
+            Err(e) => SampleResult {
+                case,
+                flights: vec![FlightOutcome::Invalid(e); n],
+                bins: vec![None; n],
+            },
         })
         .collect()
 }

@@ -10,34 +10,37 @@ use nalgebra::{Vector3, Vector4};
 
 use crate::control::BuiltController;
 use crate::control::controller::{ControlOutput, Controller, Mixer};
-use crate::model::plant::{self, Measurement, Plant, PlantState};
+use crate::model::plant::{self, Dynamics, Measurement, Plant, PlantState};
 use crate::model::scenario::Scenario;
-use crate::numerics::integrator::{OdeState, Rk4};
+use crate::numerics::integrator::{LaneState, OdeState, Rk4, VectorField};
+use crate::numerics::real::{MAX_LANES, Mask, Real};
 use crate::simulation::metrics::{DivergenceReason, GridObservation, MetricsAccumulator, Outcome, RunMetrics};
 
-/// State of the closed loop: plant and controller together.
+/// State of the closed loop: plant and controller together (of one sample, or one per lane).
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct ClosedLoopState<S> {
-    pub plant: PlantState,
+pub struct ClosedLoopState<S: OdeState> {
+    pub plant: PlantState<S::Real>,
     pub ctrl: S,
 }
 
 impl<S: OdeState> OdeState for ClosedLoopState<S> {
-    #[inline]
-    fn set_axpy(&mut self, x: &Self, h: f64, k: &Self) {
+    type Real = S::Real;
+
+    #[inline(always)]
+    fn set_axpy(&mut self, x: &Self, h: S::Real, k: &Self) {
         self.plant.set_axpy(&x.plant, h, &k.plant);
         self.ctrl.set_axpy(&x.ctrl, h, &k.ctrl);
     }
 
-    #[inline]
-    fn add_rk4(&mut self, h: f64, k1: &Self, k2: &Self, k3: &Self, k4: &Self) {
+    #[inline(always)]
+    fn add_rk4(&mut self, h: S::Real, k1: &Self, k2: &Self, k3: &Self, k4: &Self) {
         self.plant.add_rk4(h, &k1.plant, &k2.plant, &k3.plant, &k4.plant);
         self.ctrl.add_rk4(h, &k1.ctrl, &k2.ctrl, &k3.ctrl, &k4.ctrl);
     }
 
-    #[inline]
-    fn is_finite(&self) -> bool {
-        self.plant.is_finite() && self.ctrl.is_finite()
+    #[inline(always)]
+    fn is_finite(&self) -> <S::Real as Real>::Mask {
+        self.plant.is_finite() & self.ctrl.is_finite()
     }
 }
 
@@ -67,16 +70,21 @@ pub fn closed_loop_derivative<C: Controller>(
     plant: &Plant,
     mixer: &Mixer,
     ctrl: &C,
-    x: &ClosedLoopState<C::State>,
+    x: &ClosedLoopState<C::State<f64>>,
     y_c: &Vector4<f64>,
     gamma: &Vector4<f64>,
-    dx: &mut ClosedLoopState<C::State>,
+    dx: &mut ClosedLoopState<C::State<f64>>,
 ) {
-    evaluate(plant, mixer, ctrl, x, y_c, gamma, dx);
+    evaluate(plant.dynamics(), mixer, ctrl, x, y_c, gamma, dx);
 }
 
-/// Receives every grid point of a run (and decides itself what to keep).
+/// Receives the grid points of a run (and decides itself what to keep).
 pub trait Recorder {
+    /// Whether [`Recorder::record`] wants grid point `k` (the batched kernel gathers a lane's
+    /// point only then).
+    fn wants(&self, _k: usize) -> bool {
+        true
+    }
     fn record(&mut self, point: &GridPoint<'_>);
 }
 
@@ -84,6 +92,10 @@ pub trait Recorder {
 pub struct NoRecorder;
 
 impl Recorder for NoRecorder {
+    #[inline]
+    fn wants(&self, _k: usize) -> bool {
+        false
+    }
     #[inline]
     fn record(&mut self, _point: &GridPoint<'_>) {}
 }
@@ -95,25 +107,96 @@ pub struct RunResult {
     pub metrics: RunMetrics,
 }
 
-struct Evaluation {
-    meas: Measurement,
-    control: ControlOutput,
-    thrust_cmd_raw: Vector4<f64>,
-    thrust_cmd: Vector4<f64>,
-    saturated: bool,
+/// One evaluation of the closed loop and what the metrics see of it.
+#[derive(Debug, Clone, Copy)]
+struct Evaluation<T: Real = f64> {
+    meas: Measurement<T>,
+    control: ControlOutput<T>,
+    thrust_cmd_raw: Vector4<T>,
+    thrust_cmd: Vector4<T>,
+    saturated: T::Mask,
+}
+
+impl<T: Real> Evaluation<T> {
+    /// Each lane's evaluation (the first `T::LANES` entries), each quantity read out once.
+    #[inline(always)]
+    fn lanes(&self) -> [Evaluation; MAX_LANES] {
+        #[inline(always)]
+        fn v3<T: Real>(v: &Vector3<T>) -> [Vector3<f64>; MAX_LANES] {
+            let (x, y, z) = (v.x.lanes(), v.y.lanes(), v.z.lanes());
+            let mut out = [Vector3::zeros(); MAX_LANES];
+            for (i, o) in out.iter_mut().enumerate() {
+                *o = Vector3::new(x[i], y[i], z[i]);
+            }
+            out
+        }
+        #[inline(always)]
+        fn v4<T: Real>(v: &Vector4<T>) -> [Vector4<f64>; MAX_LANES] {
+            let (a, b, c, d) = (v[0].lanes(), v[1].lanes(), v[2].lanes(), v[3].lanes());
+            let mut out = [Vector4::zeros(); MAX_LANES];
+            for (i, o) in out.iter_mut().enumerate() {
+                *o = Vector4::new(a[i], b[i], c[i], d[i]);
+            }
+            out
+        }
+        let m = &self.meas;
+        let (z, z_dot) = (m.z.lanes(), m.z_dot.lanes());
+        let (euler, velocity, rates, force) = (v3(&m.euler), v3(&m.velocity), v3(&m.rates), v3(&m.specific_force));
+        let (u, u_bl, raw, cmd) = (
+            v4(&self.control.u),
+            v4(&self.control.u_bl),
+            v4(&self.thrust_cmd_raw),
+            v4(&self.thrust_cmd),
+        );
+        let zero = Vector3::zeros();
+        let mut out = [Evaluation {
+            meas: Measurement {
+                z: 0.0,
+                euler: zero,
+                z_dot: 0.0,
+                velocity: zero,
+                rates: zero,
+                specific_force: zero,
+            },
+            control: ControlOutput {
+                u: Vector4::zeros(),
+                u_bl: Vector4::zeros(),
+            },
+            thrust_cmd_raw: Vector4::zeros(),
+            thrust_cmd: Vector4::zeros(),
+            saturated: false,
+        }; MAX_LANES];
+        for (i, e) in out.iter_mut().enumerate().take(T::LANES) {
+            *e = Evaluation {
+                meas: Measurement {
+                    z: z[i],
+                    euler: euler[i],
+                    z_dot: z_dot[i],
+                    velocity: velocity[i],
+                    rates: rates[i],
+                    specific_force: force[i],
+                },
+                control: ControlOutput { u: u[i], u_bl: u_bl[i] },
+                thrust_cmd_raw: raw[i],
+                thrust_cmd: cmd[i],
+                saturated: self.saturated.lane(i),
+            };
+        }
+        out
+    }
 }
 
 /// The closed-loop derivative at `x`, written into `dx`, and what the metrics see of it.
-#[inline]
-fn evaluate<C: Controller>(
-    plant: &Plant,
+#[inline(always)]
+fn evaluate<T: Real, C: Controller>(
+    plant: &Dynamics<T>,
     mixer: &Mixer,
     ctrl: &C,
-    x: &ClosedLoopState<C::State>,
-    y_c: &Vector4<f64>,
-    gamma: &Vector4<f64>,
-    dx: &mut ClosedLoopState<C::State>,
-) -> Evaluation {
+    x: &ClosedLoopState<C::State<T>>,
+    y_c: &Vector4<T>,
+    gamma: &Vector4<T>,
+    dx: &mut ClosedLoopState<C::State<T>>,
+) -> Evaluation<T> {
     // The rigid-body accelerations depend on the motor-lag state only, so the specific force the
     // regressor needs is known before the controller runs: no algebraic loop.
     let rb = plant.rigid_body_rates(&x.plant, gamma);
@@ -121,8 +204,8 @@ fn evaluate<C: Controller>(
     let control = ctrl.evaluate(&meas, y_c, &x.ctrl, &mut dx.ctrl);
     let thrust_cmd_raw = mixer.thrusts(&control.u);
     let (thrust_cmd, saturated) = plant.saturate(&thrust_cmd_raw);
-    if saturated {
-        ctrl.hedge(&mixer.deficit(&thrust_cmd_raw, &thrust_cmd), &mut dx.ctrl);
+    if saturated.any() {
+        ctrl.hedge(&mixer.deficit(&thrust_cmd_raw, &thrust_cmd), saturated, &mut dx.ctrl);
     }
     plant::assemble_derivative(&rb, &plant.motor_rates(&x.plant, &thrust_cmd), &mut dx.plant);
     Evaluation {
@@ -131,6 +214,23 @@ fn evaluate<C: Controller>(
         thrust_cmd_raw,
         thrust_cmd,
         saturated,
+    }
+}
+
+/// The closed loop with the command and motor effectiveness held over a step: what RK4
+/// integrates.
+struct ClosedLoop<'a, T: Real, C> {
+    plant: &'a Dynamics<T>,
+    mixer: &'a Mixer,
+    ctrl: &'a C,
+    y_c: &'a Vector4<T>,
+    gamma: &'a Vector4<T>,
+}
+
+impl<T: Real, C: Controller> VectorField<ClosedLoopState<C::State<T>>> for ClosedLoop<'_, T, C> {
+    #[inline(always)]
+    fn derivative(&mut self, x: &ClosedLoopState<C::State<T>>, dx: &mut ClosedLoopState<C::State<T>>) {
+        evaluate(self.plant, self.mixer, self.ctrl, x, self.y_c, self.gamma, dx);
     }
 }
 
@@ -178,7 +278,138 @@ fn check_limits(
     None
 }
 
-/// Flies `plant` under `ctrl` through `scenario`.
+/// The bookkeeping of one sample's run, whichever kernel advances its state: the grid index,
+/// the events (commands, motor faults) due so far, the metrics and the recorder.
+struct Run<'a, R> {
+    scenario: &'a Scenario,
+    n_steps: usize,
+    k: usize,
+    next_cmd: usize,
+    next_fault: usize,
+    y_c: Vector4<f64>,
+    gamma: Vector4<f64>,
+    acc: MetricsAccumulator,
+    recorder: R,
+}
+
+impl<'a, R: Recorder> Run<'a, R> {
+    /// The run of `plant` under `ctrl` through `scenario`, and its closed-loop state at t = 0.
+    fn start<C: Controller>(
+        plant: &Plant,
+        mixer: &Mixer,
+        ctrl: &C,
+        scenario: &'a Scenario,
+        recorder: R,
+    ) -> (Self, ClosedLoopState<C::State<f64>>) {
+        let trim = mixer.trim_thrust();
+        let (thrust0, _) = plant.saturate(&trim);
+        let init = &scenario.initial;
+        let plant0 = Plant::initial_state(init.euler, init.rates, init.velocity, thrust0);
+        let gamma = Vector4::from(plant.params().gamma);
+        let rb0 = plant.rigid_body_rates(&plant0, &gamma);
+        let x = ClosedLoopState {
+            plant: plant0,
+            ctrl: ctrl.initial_state(&Measurement::new(&plant0, &rb0)),
+        };
+        let fault_k = scenario.first_fault_s().map(|t| scenario.step_of(t));
+        let window_k = scenario.step_of((scenario.duration_s - scenario.boundedness.window_s).max(0.0));
+        let run = Run {
+            scenario,
+            n_steps: scenario.steps(),
+            k: 0,
+            next_cmd: 0,
+            next_fault: 0,
+            y_c: Vector4::zeros(),
+            gamma,
+            acc: MetricsAccumulator::new(scenario.dt_s, trim, fault_k, window_k, scenario.boundedness.bound),
+            recorder,
+        };
+        (run, x)
+    }
+
+    /// Applies the commands and motor faults due at the current grid index; true when any was.
+    #[inline]
+    fn apply_events(&mut self) -> bool {
+        let (s, k) = (self.scenario, self.k);
+        let mut applied = false;
+        while self.next_cmd < s.commands.len() && s.step_of(s.commands[self.next_cmd].t_s) <= k {
+            self.y_c = s.commands[self.next_cmd].y_c;
+            self.next_cmd += 1;
+            applied = true;
+        }
+        while self.next_fault < s.faults.len() && s.step_of(s.faults[self.next_fault].t_s) <= k {
+            let f = &s.faults[self.next_fault];
+            self.gamma[f.motor] = f.gamma;
+            self.next_fault += 1;
+            applied = true;
+        }
+        applied
+    }
+
+    /// Takes in the evaluation at the current grid index; returns how the run ended if it ends
+    /// here. `point` gives the plant state and the reference outputs for the recorder, asked for
+    /// only when the recorder wants this point.
+    #[inline]
+    fn observe(
+        &mut self,
+        eval: &Evaluation,
+        theta_hat_norm: f64,
+        finite: bool,
+        point: impl FnOnce() -> (PlantState, Option<Vector4<f64>>),
+    ) -> Option<Outcome> {
+        let (scenario, k, y_c) = (self.scenario, self.k, self.y_c);
+        let error = eval.meas.outputs() - y_c;
+        // A non-finite point ends the run below; metrics and records cover the flown, finite part.
+        if finite {
+            self.acc.observe(&GridObservation {
+                k,
+                error,
+                thrust_cmd: eval.thrust_cmd,
+                saturated: eval.saturated,
+                theta_hat_norm,
+                limit_use: limit_use(scenario, eval, &y_c, theta_hat_norm),
+            });
+            if self.recorder.wants(k) {
+                let (plant, y_ref) = point();
+                self.recorder.record(&GridPoint {
+                    k,
+                    t_s: k as f64 * scenario.dt_s,
+                    plant: &plant,
+                    meas: eval.meas,
+                    y_c,
+                    y_ref,
+                    control: eval.control,
+                    thrust_cmd_raw: eval.thrust_cmd_raw,
+                    thrust_cmd: eval.thrust_cmd,
+                    gamma: self.gamma,
+                    theta_hat_norm,
+                });
+            }
+        }
+        if let Some(reason) = check_limits(scenario, eval, &y_c, theta_hat_norm, finite) {
+            return Some(Outcome::Diverged {
+                reason,
+                t_s: k as f64 * scenario.dt_s,
+            });
+        }
+        (k == self.n_steps).then_some(Outcome::Completed)
+    }
+
+    fn finish(self, outcome: Outcome) -> (RunResult, R) {
+        let result = RunResult {
+            outcome,
+            metrics: self.acc.finish(&outcome),
+        };
+        (result, self.recorder)
+    }
+}
+
+/// Flies `plant` under `ctrl` through `scenario`: the scalar kernel.
+///
+/// Per grid point t_k = k dt: apply the events due at k, evaluate the closed-loop derivative at
+/// x_k (RK4's k1, which also yields what the metrics and the recorder see), check the divergence
+/// limits, take the RK4 step with the command and motor effectiveness held, renormalise the
+/// quaternion.
 pub fn simulate<C: Controller, R: Recorder>(
     plant: &Plant,
     mixer: &Mixer,
@@ -186,83 +417,148 @@ pub fn simulate<C: Controller, R: Recorder>(
     scenario: &Scenario,
     recorder: &mut R,
 ) -> RunResult {
+    let dynamics = plant.dynamics();
     let dt = scenario.dt_s;
-    let n_steps = scenario.steps();
-    let trim = mixer.trim_thrust();
-    let (thrust0, _) = plant.saturate(&trim);
-    let init = &scenario.initial;
-    let plant0 = Plant::initial_state(init.euler, init.rates, init.velocity, thrust0);
-    let rb0 = plant.rigid_body_rates(&plant0, &Vector4::from(plant.params().gamma));
-    let mut x = ClosedLoopState {
-        plant: plant0,
-        ctrl: ctrl.initial_state(&Measurement::new(&plant0, &rb0)),
-    };
+    let (mut run, mut x) = Run::start(plant, mixer, ctrl, scenario, recorder);
     let mut k1 = x;
     let mut rk4 = Rk4::new(&x);
-
-    let mut gamma = Vector4::from(plant.params().gamma);
-    let mut y_c = Vector4::zeros();
-    let (mut next_cmd, mut next_fault) = (0usize, 0usize);
-    let fault_k = scenario.first_fault_s().map(|t| scenario.step_of(t));
-    let window_k = scenario.step_of((scenario.duration_s - scenario.boundedness.window_s).max(0.0));
-    let mut acc = MetricsAccumulator::new(dt, trim, fault_k, window_k, scenario.boundedness.bound);
-    let mut outcome = Outcome::Completed;
-
-    for k in 0..=n_steps {
-        while next_cmd < scenario.commands.len() && scenario.step_of(scenario.commands[next_cmd].t_s) <= k {
-            y_c = scenario.commands[next_cmd].y_c;
-            next_cmd += 1;
-        }
-        while next_fault < scenario.faults.len() && scenario.step_of(scenario.faults[next_fault].t_s) <= k {
-            let f = &scenario.faults[next_fault];
-            gamma[f.motor] = f.gamma;
-            next_fault += 1;
-        }
-        let t_s = k as f64 * dt;
-        let eval = evaluate(plant, mixer, ctrl, &x, &y_c, &gamma, &mut k1);
+    loop {
+        run.apply_events();
+        let (y_c, gamma) = (run.y_c, run.gamma);
+        let eval = evaluate(dynamics, mixer, ctrl, &x, &y_c, &gamma, &mut k1);
         let theta_hat_norm = ctrl.theta_hat_norm(&x.ctrl);
-        let error = eval.meas.outputs() - y_c;
         let finite = x.is_finite() && k1.is_finite();
-        // A non-finite point ends the run below; metrics and records cover the flown, finite part.
-        if finite {
-            acc.observe(&GridObservation {
-                k,
-                error,
-                thrust_cmd: eval.thrust_cmd,
-                saturated: eval.saturated,
-                theta_hat_norm,
-                limit_use: limit_use(scenario, &eval, &y_c, theta_hat_norm),
-            });
-            recorder.record(&GridPoint {
-                k,
-                t_s,
-                plant: &x.plant,
-                meas: eval.meas,
-                y_c,
-                y_ref: ctrl.reference_outputs(&x.ctrl),
-                control: eval.control,
-                thrust_cmd_raw: eval.thrust_cmd_raw,
-                thrust_cmd: eval.thrust_cmd,
-                gamma,
-                theta_hat_norm,
-            });
+        if let Some(outcome) = run.observe(&eval, theta_hat_norm, finite, || {
+            (x.plant, ctrl.reference_outputs(&x.ctrl))
+        }) {
+            return run.finish(outcome).0;
         }
-        if let Some(reason) = check_limits(scenario, &eval, &y_c, theta_hat_norm, finite) {
-            outcome = Outcome::Diverged { reason, t_s };
-            break;
-        }
-        if k == n_steps {
-            break;
-        }
-        rk4.step(&mut x, &k1, dt, |s, d| {
-            evaluate(plant, mixer, ctrl, s, &y_c, &gamma, d);
-        });
+        let field = ClosedLoop {
+            plant: dynamics,
+            mixer,
+            ctrl,
+            y_c: &y_c,
+            gamma: &gamma,
+        };
+        rk4.step(&mut x, &k1, dt, field);
         plant::normalize_attitude(&mut x.plant);
         ctrl.after_step(&mut x.ctrl);
+        run.k += 1;
     }
-    RunResult {
-        outcome,
-        metrics: acc.finish(&outcome),
+}
+
+impl<R: Recorder + ?Sized> Recorder for &mut R {
+    #[inline]
+    fn wants(&self, k: usize) -> bool {
+        (**self).wants(k)
+    }
+    #[inline]
+    fn record(&mut self, point: &GridPoint<'_>) {
+        (**self).record(point)
+    }
+}
+
+/// One run for the batched kernel: a vehicle, its scenario and its recorder.
+pub struct Job<'a, R> {
+    pub plant: &'a Plant,
+    pub scenario: &'a Scenario,
+    pub recorder: R,
+}
+
+/// Flies every job under `ctrl`, `T::LANES` at a time, one sample per lane: the batched kernel.
+/// Each lane performs the scalar kernel's operations in the same order ([`simulate`] is the same
+/// code over `f64`), so every sample's result equals [`simulate`]'s bit for bit whatever lane it
+/// lands in. A lane whose run ends takes the next job at the next step. `done(index, result,
+/// recorder)` receives each job's result, in the order runs end.
+#[inline(always)]
+pub fn simulate_lanes<'a, T: Real, C: Controller, R: Recorder>(
+    mixer: &Mixer,
+    ctrl: &C,
+    jobs: impl IntoIterator<Item = Job<'a, R>>,
+    mut done: impl FnMut(usize, RunResult, R),
+) {
+    let mut jobs = jobs.into_iter().enumerate().peekable();
+    let Some((_, first)) = jobs.peek() else {
+        return;
+    };
+    let (_, x_first) = Run::start(first.plant, mixer, ctrl, first.scenario, NoRecorder);
+    let mut dynamics = Dynamics::<T>::splat(first.plant.dynamics());
+    let mut x = ClosedLoopState::<C::State<T>> {
+        plant: x_first.plant.map(T::splat),
+        ctrl: C::splat_state(&x_first.ctrl),
+    };
+    let mut dt = T::splat(first.scenario.dt_s);
+    let (mut y_c, mut gamma) = (Vector4::<T>::zeros(), Vector4::<T>::repeat(T::splat(1.0)));
+    let mut k1 = x;
+    let mut rk4 = Rk4::new(&x);
+    let mut lanes: Vec<Option<(usize, Run<'a, R>)>> = (0..T::LANES).map(|_| None).collect();
+    // Lanes whose command and motor effectiveness must be loaded (refilled, or an event applied).
+    let mut fresh = [false; MAX_LANES];
+    let mut idle = (*first.plant.dynamics(), x_first, first.scenario.dt_s);
+    loop {
+        // Empty lanes take the next jobs; a lane with none left keeps a sane (finished) state.
+        for (i, lane) in lanes.iter_mut().enumerate() {
+            if lane.is_none()
+                && let Some((index, job)) = jobs.next()
+            {
+                let (run, x0) = Run::start(job.plant, mixer, ctrl, job.scenario, job.recorder);
+                dynamics.load(i, job.plant.dynamics());
+                x.plant.load(i, &x0.plant);
+                C::load_lane(&mut x.ctrl, i, &x0.ctrl);
+                dt.set_lane(i, job.scenario.dt_s);
+                idle = (*job.plant.dynamics(), x0, job.scenario.dt_s);
+                fresh[i] = true;
+                *lane = Some((index, run));
+            }
+        }
+        if lanes.iter().all(Option::is_none) {
+            return;
+        }
+        for (i, lane) in lanes.iter_mut().enumerate() {
+            if let Some((_, run)) = lane
+                && (run.apply_events() | std::mem::take(&mut fresh[i]))
+            {
+                y_c.load(i, &run.y_c);
+                gamma.load(i, &run.gamma);
+            }
+        }
+        let eval = evaluate(&dynamics, mixer, ctrl, &x, &y_c, &gamma, &mut k1);
+        let theta_hat_norm = ctrl.theta_hat_norm(&x.ctrl);
+        let finite = x.is_finite() & k1.is_finite();
+        let (evals, thetas) = (eval.lanes(), theta_hat_norm.lanes());
+        for (i, lane) in lanes.iter_mut().enumerate() {
+            let Some((index, run)) = lane else { continue };
+            let ended = run.observe(&evals[i], thetas[i], finite.lane(i), || {
+                (
+                    x.plant.map(|v| v.lane(i)),
+                    ctrl.reference_outputs(&C::lane_state(&x.ctrl, i)),
+                )
+            });
+            if let Some(outcome) = ended {
+                let index = *index;
+                let (result, recorder) = lane.take().expect("an active lane").1.finish(outcome);
+                done(index, result, recorder);
+                // Until a job refills it, the lane flies a copy of a freshly started one.
+                let (d, x0, h) = &idle;
+                dynamics.load(i, d);
+                x.plant.load(i, &x0.plant);
+                C::load_lane(&mut x.ctrl, i, &x0.ctrl);
+                dt.set_lane(i, *h);
+            }
+        }
+        let field = ClosedLoop {
+            plant: &dynamics,
+            mixer,
+            ctrl,
+            y_c: &y_c,
+            gamma: &gamma,
+        };
+        rk4.step(&mut x, &k1, dt, field);
+        plant::normalize_attitude(&mut x.plant);
+        ctrl.after_step(&mut x.ctrl);
+        for (_, run) in lanes.iter_mut().flatten() {
+            run.k += 1;
+        }
     }
 }
 

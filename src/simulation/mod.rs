@@ -4,5 +4,6 @@
 
 pub mod envelope;
 pub mod flight;
+pub mod kernel;
 pub mod margin;
 pub mod metrics;

@@ -1,0 +1,493 @@
+//! [`Real`] in x86-64 vector registers: four samples in an AVX2 `__m256d`, eight in an AVX-512
+//! `__m512d`. Every operation is the IEEE instruction the scalar code's operation compiles to,
+//! applied per lane (add, sub, mul, div, sqrt; sign-bit and, xor for abs and negation; ordered
+//! compares, unordered not-equal as `!=` is), so each lane rounds as `f64` does.
+//!
+//! The methods are `#[inline(always)]` and call the intrinsics: they are only ever executed inside
+//! the batched kernel's entry points compiled with `#[target_feature]` for the instruction set,
+//! which are reached after the CPU was checked for it. The types are private to the crate for
+//! that reason.
+
+use std::arch::x86_64::*;
+use std::fmt;
+use std::ops::{Add, AddAssign, BitAnd, BitOr, Div, DivAssign, Mul, MulAssign, Neg, Not, Sub, SubAssign};
+
+use num_traits::{One, Zero};
+
+use super::{MAX_LANES, Mask, Real};
+use crate::numerics::lanes;
+
+/// Four f64 in an AVX2 register.
+#[derive(Clone, Copy)]
+pub(crate) struct Avx2x4(__m256d);
+
+/// Per-lane truth of an [`Avx2x4`]: all ones or all zeros per lane, as compares give.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct Avx2Mask(__m256d);
+
+/// Eight f64 in an AVX-512 register.
+#[derive(Clone, Copy)]
+pub(crate) struct Avx512x8(__m512d);
+
+/// Per-lane truth of an [`Avx512x8`]: one bit per lane.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct Avx512Mask(__mmask8);
+
+// SAFETY (every `unsafe` block below): these values exist only inside the kernels compiled for
+// AVX2 (and AVX-512F for the 8-lane type), entered after `is_x86_feature_detected!`.
+
+impl Avx2x4 {
+    #[inline(always)]
+    fn to_array(self) -> [f64; 4] {
+        let mut a = [0.0; 4];
+        unsafe { _mm256_storeu_pd(a.as_mut_ptr(), self.0) };
+        a
+    }
+    #[inline(always)]
+    fn from_array(a: [f64; 4]) -> Self {
+        Self(unsafe { _mm256_loadu_pd(a.as_ptr()) })
+    }
+}
+
+impl Avx512x8 {
+    #[inline(always)]
+    fn to_array(self) -> [f64; 8] {
+        let mut a = [0.0; 8];
+        unsafe { _mm512_storeu_pd(a.as_mut_ptr(), self.0) };
+        a
+    }
+    #[inline(always)]
+    fn from_array(a: [f64; 8]) -> Self {
+        Self(unsafe { _mm512_loadu_pd(a.as_ptr()) })
+    }
+}
+
+macro_rules! common {
+    ($t:ident, $add:ident, $sub:ident, $mul:ident, $div:ident) => {
+        impl fmt::Debug for $t {
+            fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+                self.to_array().fmt(f)
+            }
+        }
+        impl PartialEq for $t {
+            fn eq(&self, o: &Self) -> bool {
+                self.to_array() == o.to_array()
+            }
+        }
+        impl Add for $t {
+            type Output = Self;
+            #[inline(always)]
+            fn add(self, o: Self) -> Self {
+                Self(unsafe { $add(self.0, o.0) })
+            }
+        }
+        impl Sub for $t {
+            type Output = Self;
+            #[inline(always)]
+            fn sub(self, o: Self) -> Self {
+                Self(unsafe { $sub(self.0, o.0) })
+            }
+        }
+        impl Mul for $t {
+            type Output = Self;
+            #[inline(always)]
+            fn mul(self, o: Self) -> Self {
+                Self(unsafe { $mul(self.0, o.0) })
+            }
+        }
+        impl Div for $t {
+            type Output = Self;
+            #[inline(always)]
+            fn div(self, o: Self) -> Self {
+                Self(unsafe { $div(self.0, o.0) })
+            }
+        }
+        impl AddAssign for $t {
+            #[inline(always)]
+            fn add_assign(&mut self, o: Self) {
+                *self = *self + o;
+            }
+        }
+        impl SubAssign for $t {
+            #[inline(always)]
+            fn sub_assign(&mut self, o: Self) {
+                *self = *self - o;
+            }
+        }
+        impl MulAssign for $t {
+            #[inline(always)]
+            fn mul_assign(&mut self, o: Self) {
+                *self = *self * o;
+            }
+        }
+        impl DivAssign for $t {
+            #[inline(always)]
+            fn div_assign(&mut self, o: Self) {
+                *self = *self / o;
+            }
+        }
+        impl Zero for $t {
+            #[inline(always)]
+            fn zero() -> Self {
+                Self::splat(0.0)
+            }
+            fn is_zero(&self) -> bool {
+                self.to_array().iter().all(|v| *v == 0.0)
+            }
+        }
+        impl One for $t {
+            #[inline(always)]
+            fn one() -> Self {
+                Self::splat(1.0)
+            }
+        }
+    };
+}
+
+common!(Avx2x4, _mm256_add_pd, _mm256_sub_pd, _mm256_mul_pd, _mm256_div_pd);
+common!(Avx512x8, _mm512_add_pd, _mm512_sub_pd, _mm512_mul_pd, _mm512_div_pd);
+
+impl Neg for Avx2x4 {
+    type Output = Self;
+    #[inline(always)]
+    fn neg(self) -> Self {
+        Self(unsafe { _mm256_xor_pd(self.0, _mm256_set1_pd(-0.0)) })
+    }
+}
+
+impl Neg for Avx512x8 {
+    type Output = Self;
+    #[inline(always)]
+    fn neg(self) -> Self {
+        // xor of the sign bit through the integer unit (AVX-512F has no f64 xor without DQ).
+        Self(unsafe {
+            _mm512_castsi512_pd(_mm512_xor_si512(
+                _mm512_castpd_si512(self.0),
+                _mm512_castpd_si512(_mm512_set1_pd(-0.0)),
+            ))
+        })
+    }
+}
+
+impl BitAnd for Avx2Mask {
+    type Output = Self;
+    #[inline(always)]
+    fn bitand(self, o: Self) -> Self {
+        Self(unsafe { _mm256_and_pd(self.0, o.0) })
+    }
+}
+impl BitOr for Avx2Mask {
+    type Output = Self;
+    #[inline(always)]
+    fn bitor(self, o: Self) -> Self {
+        Self(unsafe { _mm256_or_pd(self.0, o.0) })
+    }
+}
+impl Not for Avx2Mask {
+    type Output = Self;
+    #[inline(always)]
+    fn not(self) -> Self {
+        Self(unsafe { _mm256_xor_pd(self.0, _mm256_castsi256_pd(_mm256_set1_epi64x(-1))) })
+    }
+}
+impl Mask for Avx2Mask {
+    #[inline(always)]
+    fn any(self) -> bool {
+        unsafe { _mm256_movemask_pd(self.0) != 0 }
+    }
+    #[inline(always)]
+    fn lane(self, i: usize) -> bool {
+        unsafe { (_mm256_movemask_pd(self.0) >> i) & 1 != 0 }
+    }
+}
+
+impl BitAnd for Avx512Mask {
+    type Output = Self;
+    #[inline(always)]
+    fn bitand(self, o: Self) -> Self {
+        Self(self.0 & o.0)
+    }
+}
+impl BitOr for Avx512Mask {
+    type Output = Self;
+    #[inline(always)]
+    fn bitor(self, o: Self) -> Self {
+        Self(self.0 | o.0)
+    }
+}
+impl Not for Avx512Mask {
+    type Output = Self;
+    #[inline(always)]
+    fn not(self) -> Self {
+        Self(!self.0)
+    }
+}
+impl Mask for Avx512Mask {
+    #[inline(always)]
+    fn any(self) -> bool {
+        self.0 != 0
+    }
+    #[inline(always)]
+    fn lane(self, i: usize) -> bool {
+        (self.0 >> i) & 1 != 0
+    }
+}
+
+impl Real for Avx2x4 {
+    type Mask = Avx2Mask;
+    const LANES: usize = 4;
+
+    #[inline(always)]
+    fn splat(v: f64) -> Self {
+        Self(unsafe { _mm256_set1_pd(v) })
+    }
+    #[inline(always)]
+    fn lane(self, i: usize) -> f64 {
+        self.to_array()[i]
+    }
+    #[inline(always)]
+    fn lanes(self) -> [f64; MAX_LANES] {
+        let a = self.to_array();
+        std::array::from_fn(|i| a[i % a.len()])
+    }
+    #[inline(always)]
+    fn set_lane(&mut self, i: usize, v: f64) {
+        let mut a = self.to_array();
+        a[i] = v;
+        *self = Self::from_array(a);
+    }
+    #[inline(always)]
+    fn abs(self) -> Self {
+        Self(unsafe { _mm256_andnot_pd(_mm256_set1_pd(-0.0), self.0) })
+    }
+    #[inline(always)]
+    fn sqrt(self) -> Self {
+        Self(unsafe { _mm256_sqrt_pd(self.0) })
+    }
+    #[inline(always)]
+    fn clamp(self, lo: Self, hi: Self) -> Self {
+        // f64::clamp: below lo becomes lo, then above hi becomes hi; NaN compares false and stays.
+        let x = Self::select(self.lt(lo), lo, self);
+        Self::select(x.gt(hi), hi, x)
+    }
+    #[inline(always)]
+    fn atan2(self, x: Self) -> Self {
+        Self::from_array(unsafe { lanes::avx2::atan2(self.to_array(), x.to_array()) })
+    }
+    #[inline(always)]
+    fn asin(self) -> Self {
+        Self::from_array(self.to_array().map(libm::asin))
+    }
+    #[inline(always)]
+    fn lt(self, o: Self) -> Avx2Mask {
+        Avx2Mask(unsafe { _mm256_cmp_pd::<_CMP_LT_OQ>(self.0, o.0) })
+    }
+    #[inline(always)]
+    fn gt(self, o: Self) -> Avx2Mask {
+        Avx2Mask(unsafe { _mm256_cmp_pd::<_CMP_GT_OQ>(self.0, o.0) })
+    }
+    #[inline(always)]
+    fn le(self, o: Self) -> Avx2Mask {
+        Avx2Mask(unsafe { _mm256_cmp_pd::<_CMP_LE_OQ>(self.0, o.0) })
+    }
+    #[inline(always)]
+    fn ne(self, o: Self) -> Avx2Mask {
+        Avx2Mask(unsafe { _mm256_cmp_pd::<_CMP_NEQ_UQ>(self.0, o.0) })
+    }
+    #[inline(always)]
+    fn is_finite(self) -> Avx2Mask {
+        self.abs().lt(Self::splat(f64::INFINITY))
+    }
+    #[inline(always)]
+    fn select(m: Avx2Mask, a: Self, b: Self) -> Self {
+        Self(unsafe { _mm256_blendv_pd(b.0, a.0, m.0) })
+    }
+}
+
+impl Real for Avx512x8 {
+    type Mask = Avx512Mask;
+    const LANES: usize = 8;
+
+    #[inline(always)]
+    fn splat(v: f64) -> Self {
+        Self(unsafe { _mm512_set1_pd(v) })
+    }
+    #[inline(always)]
+    fn lane(self, i: usize) -> f64 {
+        self.to_array()[i]
+    }
+    #[inline(always)]
+    fn lanes(self) -> [f64; MAX_LANES] {
+        let a = self.to_array();
+        std::array::from_fn(|i| a[i % a.len()])
+    }
+    #[inline(always)]
+    fn set_lane(&mut self, i: usize, v: f64) {
+        let mut a = self.to_array();
+        a[i] = v;
+        *self = Self::from_array(a);
+    }
+    #[inline(always)]
+    fn abs(self) -> Self {
+        Self(unsafe { _mm512_abs_pd(self.0) })
+    }
+    #[inline(always)]
+    fn sqrt(self) -> Self {
+        Self(unsafe { _mm512_sqrt_pd(self.0) })
+    }
+    #[inline(always)]
+    fn clamp(self, lo: Self, hi: Self) -> Self {
+        let x = Self::select(self.lt(lo), lo, self);
+        Self::select(x.gt(hi), hi, x)
+    }
+    #[inline(always)]
+    fn atan2(self, x: Self) -> Self {
+        let (y, x) = (self.to_array(), x.to_array());
+        let half = |a: &[f64; 8], h: usize| -> [f64; 4] { std::array::from_fn(|i| a[4 * h + i]) };
+        let (lo, hi) = unsafe {
+            (
+                lanes::avx2::atan2(half(&y, 0), half(&x, 0)),
+                lanes::avx2::atan2(half(&y, 1), half(&x, 1)),
+            )
+        };
+        Self::from_array(std::array::from_fn(|i| if i < 4 { lo[i] } else { hi[i - 4] }))
+    }
+    #[inline(always)]
+    fn asin(self) -> Self {
+        Self::from_array(self.to_array().map(libm::asin))
+    }
+    #[inline(always)]
+    fn lt(self, o: Self) -> Avx512Mask {
+        Avx512Mask(unsafe { _mm512_cmp_pd_mask::<_CMP_LT_OQ>(self.0, o.0) })
+    }
+    #[inline(always)]
+    fn gt(self, o: Self) -> Avx512Mask {
+        Avx512Mask(unsafe { _mm512_cmp_pd_mask::<_CMP_GT_OQ>(self.0, o.0) })
+    }
+    #[inline(always)]
+    fn le(self, o: Self) -> Avx512Mask {
+        Avx512Mask(unsafe { _mm512_cmp_pd_mask::<_CMP_LE_OQ>(self.0, o.0) })
+    }
+    #[inline(always)]
+    fn ne(self, o: Self) -> Avx512Mask {
+        Avx512Mask(unsafe { _mm512_cmp_pd_mask::<_CMP_NEQ_UQ>(self.0, o.0) })
+    }
+    #[inline(always)]
+    fn is_finite(self) -> Avx512Mask {
+        self.abs().lt(Self::splat(f64::INFINITY))
+    }
+    #[inline(always)]
+    fn select(m: Avx512Mask, a: Self, b: Self) -> Self {
+        Self(unsafe { _mm512_mask_blend_pd(m.0, b.0, a.0) })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const SPECIAL: [f64; 12] = [
+        0.0,
+        -0.0,
+        1.5,
+        -2.25,
+        f64::NAN,
+        f64::INFINITY,
+        f64::NEG_INFINITY,
+        f64::MIN_POSITIVE,
+        -1e-310,
+        1e300,
+        0.999_999,
+        -1.000_001,
+    ];
+
+    #[target_feature(enable = "avx2")]
+    fn check_avx2() {
+        let same = |w: Avx2x4, f: &dyn Fn(usize) -> f64| {
+            for i in 0..4 {
+                assert_eq!(w.lane(i).to_bits(), f(i).to_bits(), "lane {i}");
+            }
+        };
+        for a0 in 0..SPECIAL.len() {
+            let a: [f64; 4] = std::array::from_fn(|i| SPECIAL[(a0 + i) % SPECIAL.len()]);
+            let b: [f64; 4] = std::array::from_fn(|i| SPECIAL[(a0 + 5 * i + 3) % SPECIAL.len()]);
+            let (wa, wb) = (Avx2x4::from_array(a), Avx2x4::from_array(b));
+            same(wa + wb, &|i| a[i] + b[i]);
+            same(wa - wb, &|i| a[i] - b[i]);
+            same(wa * wb, &|i| a[i] * b[i]);
+            same(wa / wb, &|i| a[i] / b[i]);
+            same(-wa, &|i| -a[i]);
+            same(wa.abs(), &|i| a[i].abs());
+            same(wa.sqrt(), &|i| a[i].sqrt());
+            same(wa.clamp(Avx2x4::splat(-1.0), Avx2x4::splat(1.0)), &|i| {
+                a[i].clamp(-1.0, 1.0)
+            });
+            same(wa.atan2(wb), &|i| libm::atan2(a[i], b[i]));
+            same(wa.asin(), &|i| libm::asin(a[i]));
+            for i in 0..4 {
+                assert_eq!(wa.lt(wb).lane(i), a[i] < b[i]);
+                assert_eq!(wa.gt(wb).lane(i), a[i] > b[i]);
+                assert_eq!(wa.le(wb).lane(i), a[i] <= b[i]);
+                assert_eq!(wa.ne(wb).lane(i), a[i] != b[i]);
+                assert_eq!(wa.is_finite().lane(i), a[i].is_finite());
+                assert_eq!(
+                    (!wa.lt(wb)).lane(i),
+                    a[i].partial_cmp(&b[i]) != Some(std::cmp::Ordering::Less)
+                );
+            }
+            same(Avx2x4::select(wa.lt(wb), wa, wb), &|i| {
+                if a[i] < b[i] { a[i] } else { b[i] }
+            });
+            let mut w = wa;
+            w.set_lane(2, 7.0);
+            assert_eq!(w.lane(2), 7.0);
+        }
+    }
+
+    #[target_feature(enable = "avx512f,avx2")]
+    fn check_avx512() {
+        let same = |w: Avx512x8, f: &dyn Fn(usize) -> f64| {
+            for i in 0..8 {
+                assert_eq!(w.lane(i).to_bits(), f(i).to_bits(), "lane {i}");
+            }
+        };
+        for a0 in 0..SPECIAL.len() {
+            let a: [f64; 8] = std::array::from_fn(|i| SPECIAL[(a0 + i) % SPECIAL.len()]);
+            let b: [f64; 8] = std::array::from_fn(|i| SPECIAL[(a0 + 5 * i + 3) % SPECIAL.len()]);
+            let (wa, wb) = (Avx512x8::from_array(a), Avx512x8::from_array(b));
+            same(wa + wb, &|i| a[i] + b[i]);
+            same(wa - wb, &|i| a[i] - b[i]);
+            same(wa * wb, &|i| a[i] * b[i]);
+            same(wa / wb, &|i| a[i] / b[i]);
+            same(-wa, &|i| -a[i]);
+            same(wa.abs(), &|i| a[i].abs());
+            same(wa.sqrt(), &|i| a[i].sqrt());
+            same(wa.clamp(Avx512x8::splat(-1.0), Avx512x8::splat(1.0)), &|i| {
+                a[i].clamp(-1.0, 1.0)
+            });
+            same(wa.atan2(wb), &|i| libm::atan2(a[i], b[i]));
+            same(wa.asin(), &|i| libm::asin(a[i]));
+            for i in 0..8 {
+                assert_eq!(wa.lt(wb).lane(i), a[i] < b[i]);
+                assert_eq!(wa.gt(wb).lane(i), a[i] > b[i]);
+                assert_eq!(wa.le(wb).lane(i), a[i] <= b[i]);
+                assert_eq!(wa.ne(wb).lane(i), a[i] != b[i]);
+                assert_eq!(wa.is_finite().lane(i), a[i].is_finite());
+            }
+            same(Avx512x8::select(wa.lt(wb), wa, wb), &|i| {
+                if a[i] < b[i] { a[i] } else { b[i] }
+            });
+        }
+    }
+
+    /// Every lane of every operation equals the f64 operation bit for bit, special values included.
+    #[test]
+    fn vector_registers_compute_what_f64_computes() {
+        if std::is_x86_feature_detected!("avx2") {
+            unsafe { check_avx2() };
+        }
+        if std::is_x86_feature_detected!("avx512f") && std::is_x86_feature_detected!("avx2") {
+            unsafe { check_avx512() };
+        }
+    }
+}

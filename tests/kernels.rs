@@ -1,0 +1,97 @@
+//! The batched kernel (one sample per SIMD lane) against the scalar kernel: every sample's
+//! metrics, outcome, divergence time and envelope bins are the same bits, whatever lane or batch
+//! the sample lands in and whichever instruction set runs (the portable fallback, AVX2,
+//! AVX-512, as the CPU has them), for the LQR and every adaptive law, diverging runs included.
+
+use quadmc::campaign::Campaign;
+use quadmc::runner::{FlightOutcome, SampleResult, fly_samples};
+use quadmc::simulation::kernel::{self, Kernel, KernelChoice};
+
+fn bundled(name: &str) -> String {
+    std::fs::read_to_string(format!("{}/campaigns/{name}.toml", env!("CARGO_MANIFEST_DIR"))).unwrap()
+}
+
+/// Every f64 of a sample's results, as bits (Debug prints each f64 exactly; NaN as `NaN`).
+fn bits(results: &[SampleResult]) -> Vec<String> {
+    results.iter().map(|r| format!("{r:?}")).collect()
+}
+
+fn diverged(results: &[SampleResult]) -> usize {
+    results
+        .iter()
+        .flat_map(|r| &r.flights)
+        .filter(|f| matches!(f, FlightOutcome::Flown { result, .. } if !result.outcome.is_completed()))
+        .count()
+}
+
+/// Flies `range` of `campaign` with every kernel this CPU has and compares each with the scalar
+/// kernel; returns the scalar results.
+fn same_bits_on_every_kernel(campaign: &Campaign, range: std::ops::Range<u64>) -> Vec<SampleResult> {
+    let reference = fly_samples(campaign, range.clone(), Kernel::Scalar, &|| {});
+    let expected = bits(&reference);
+    for kernel in Kernel::available().into_iter().skip(1) {
+        let got = bits(&fly_samples(campaign, range.clone(), kernel, &|| {}));
+        for (i, (e, g)) in expected.iter().zip(&got).enumerate() {
+            assert_eq!(
+                e,
+                g,
+                "{}: sample {} differs from the scalar kernel",
+                kernel.name(),
+                range.start + i as u64
+            );
+        }
+    }
+    assert_eq!(
+        kernel::fallbacks(),
+        0,
+        "a batch panicked and was flown by the scalar kernel"
+    );
+    reference
+}
+
+/// The default campaign: LQR, MRAC at Gamma = 0.1 and the paper's Gamma = 500, which diverges
+/// in most samples, so lanes are refilled mid-batch; 150 samples span two batches and a part.
+#[test]
+fn default_campaign_with_diverging_runs_gives_the_scalar_bits() {
+    let c = Campaign::parse(&bundled("payload_robustness"), "payload_robustness.toml").unwrap();
+    let r = same_bits_on_every_kernel(&c, 0..150);
+    let d = diverged(&r);
+    assert!(
+        d > 50 && d < 300,
+        "{d} diverged runs: the test must mix diverging and completed runs"
+    );
+}
+
+/// Motor faults at sampled times (per-lane events) under LQR and MRAC; a range that starts
+/// mid-campaign puts samples into other lanes than a run from 0 does.
+#[test]
+fn motor_faults_give_the_scalar_bits_in_any_lane() {
+    let c = Campaign::parse(&bundled("motor_faults"), "motor_faults.toml").unwrap();
+    let whole = bits(&same_bits_on_every_kernel(&c, 0..72));
+    let shifted = bits(&fly_samples(&c, 5..72, Kernel::best(), &|| {}));
+    assert_eq!(whole[5..], shifted[..]);
+}
+
+/// Every robust adaptive law (projection, sigma, e-modification, dead zone, normalisation,
+/// hedging under saturation, the open-loop reference model) at five gains, and a dense regressor.
+#[test]
+fn every_adaptive_law_gives_the_scalar_bits() {
+    let text = bundled("adaptive_law_study").replace("samples = 500", "samples = 500\n")
+        + "\n[[controller]]\nname = \"dense\"\ntype = \"mrac\"\nregressor = \"dense\"\ngamma = 10.0\nprojection = { theta_max = 3.0 }\n";
+    let c = Campaign::parse(&text, "adaptive_law_study.toml").unwrap();
+    let r = same_bits_on_every_kernel(&c, 0..3);
+    assert!(diverged(&r) > 0);
+}
+
+/// The dispatch picks AVX2 where the CPU has it and falls back to the scalar kernel elsewhere;
+/// the portable 4-lane kernel (the batched code without vector instructions) is compared above
+/// with the others on every CPU.
+#[test]
+fn dispatch_picks_avx2_or_falls_back_to_scalar() {
+    let best = Kernel::select(KernelChoice::Batched);
+    assert!(Kernel::available().contains(&best));
+    assert_eq!(Kernel::select(KernelChoice::Scalar), Kernel::Scalar);
+    let avx2 = std::is_x86_feature_detected!("avx2");
+    assert_eq!(best.name(), if avx2 { "batched-avx2" } else { "scalar" });
+    assert!(Kernel::available().contains(&Kernel::Portable4));
+}
