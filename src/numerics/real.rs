@@ -38,9 +38,6 @@ impl Mask for bool {
     }
 }
 
-/// The most lanes a [`Real`] has.
-pub const MAX_LANES: usize = 8;
-
 /// A real number, or one per lane, with the operations the simulation uses.
 pub trait Real:
     nalgebra::Scalar
@@ -60,6 +57,8 @@ pub trait Real:
     + DivAssign
 {
     type Mask: Mask;
+    /// One f64 per lane.
+    type Array: Copy + AsRef<[f64]>;
     /// Lanes (1 for `f64`).
     const LANES: usize;
 
@@ -67,8 +66,8 @@ pub trait Real:
     fn splat(v: f64) -> Self;
     /// Lane `i`.
     fn lane(self, i: usize) -> f64;
-    /// Every lane, in the first `LANES` entries.
-    fn lanes(self) -> [f64; MAX_LANES];
+    /// Every lane.
+    fn to_lanes(self) -> Self::Array;
     /// Sets lane `i`.
     fn set_lane(&mut self, i: usize, v: f64);
     fn abs(self) -> Self;
@@ -91,6 +90,7 @@ pub trait Real:
 
 impl Real for f64 {
     type Mask = bool;
+    type Array = [f64; 1];
     const LANES: usize = 1;
 
     #[inline(always)]
@@ -102,8 +102,8 @@ impl Real for f64 {
         self
     }
     #[inline(always)]
-    fn lanes(self) -> [f64; MAX_LANES] {
-        [self; MAX_LANES]
+    fn to_lanes(self) -> [f64; 1] {
+        [self]
     }
     #[inline(always)]
     fn set_lane(&mut self, _i: usize, v: f64) {
@@ -302,6 +302,7 @@ impl<const N: usize> Mask for WideMask<N> {
 
 impl<const N: usize, I: Isa> Real for Wide<N, I> {
     type Mask = WideMask<N>;
+    type Array = [f64; N];
     const LANES: usize = N;
 
     #[inline(always)]
@@ -313,8 +314,8 @@ impl<const N: usize, I: Isa> Real for Wide<N, I> {
         self.0[i]
     }
     #[inline(always)]
-    fn lanes(self) -> [f64; MAX_LANES] {
-        std::array::from_fn(|i| self.0[i.min(N - 1)])
+    fn to_lanes(self) -> [f64; N] {
+        self.0
     }
     #[inline(always)]
     fn set_lane(&mut self, i: usize, v: f64) {
@@ -372,10 +373,8 @@ impl<const N: usize, I: Isa> Real for Wide<N, I> {
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
-
-    type W = Wide<4, Portable>;
 
     const SPECIAL: [f64; 12] = [
         0.0,
@@ -392,37 +391,59 @@ mod tests {
         -1.000_001,
     ];
 
-    /// Every lane of every operation equals the f64 operation bit for bit, special values included.
-    #[test]
-    fn lanes_compute_what_f64_computes() {
-        let same = |w: W, f: &dyn Fn(usize) -> f64| {
-            for i in 0..4 {
+    /// Every lane of every operation of `T` equals the f64 operation bit for bit, special values
+    /// included (for the register types, call it where the CPU has their instruction set).
+    pub(crate) fn check_lanewise<T: Real>() {
+        let n = T::LANES;
+        let make = |v: &dyn Fn(usize) -> f64| {
+            let mut w = T::splat(0.0);
+            for i in 0..n {
+                w.set_lane(i, v(i));
+            }
+            w
+        };
+        let same = |w: T, f: &dyn Fn(usize) -> f64| {
+            let all = w.to_lanes();
+            assert_eq!(all.as_ref().len(), n);
+            for i in 0..n {
                 assert_eq!(w.lane(i).to_bits(), f(i).to_bits(), "lane {i}");
+                assert_eq!(all.as_ref()[i].to_bits(), f(i).to_bits(), "to_lanes()[{i}]");
             }
         };
         for a0 in 0..SPECIAL.len() {
-            let a: [f64; 4] = std::array::from_fn(|i| SPECIAL[(a0 + i) % SPECIAL.len()]);
-            let b: [f64; 4] = std::array::from_fn(|i| SPECIAL[(a0 + 5 * i + 3) % SPECIAL.len()]);
-            let (wa, wb) = (W::new(a), W::new(b));
-            same(wa + wb, &|i| a[i] + b[i]);
-            same(wa - wb, &|i| a[i] - b[i]);
-            same(wa * wb, &|i| a[i] * b[i]);
-            same(wa / wb, &|i| a[i] / b[i]);
-            same(-wa, &|i| -a[i]);
-            same(wa.abs(), &|i| a[i].abs());
-            same(wa.sqrt(), &|i| a[i].sqrt());
-            same(wa.clamp(W::splat(-1.0), W::splat(1.0)), &|i| a[i].clamp(-1.0, 1.0));
-            same(wa.atan2(wb), &|i| libm::atan2(a[i], b[i]));
-            same(wa.asin(), &|i| libm::asin(a[i]));
-            for i in 0..4 {
-                assert_eq!(wa.lt(wb).lane(i), a[i] < b[i]);
-                assert_eq!(wa.gt(wb).lane(i), a[i] > b[i]);
-                assert_eq!(wa.le(wb).lane(i), a[i] <= b[i]);
-                assert_eq!(wa.ne(wb).lane(i), a[i] != b[i]);
-                assert_eq!(wa.is_finite().lane(i), a[i].is_finite());
-            }
+            let a = |i: usize| SPECIAL[(a0 + i) % SPECIAL.len()];
+            let b = |i: usize| SPECIAL[(a0 + 5 * i + 3) % SPECIAL.len()];
+            let (wa, wb) = (make(&a), make(&b));
+            same(wa + wb, &|i| a(i) + b(i));
+            same(wa - wb, &|i| a(i) - b(i));
+            same(wa * wb, &|i| a(i) * b(i));
+            same(wa / wb, &|i| a(i) / b(i));
+            same(-wa, &|i| -a(i));
+            same(wa.abs(), &|i| a(i).abs());
+            same(wa.sqrt(), &|i| a(i).sqrt());
+            same(wa.clamp(T::splat(-1.0), T::splat(1.0)), &|i| a(i).clamp(-1.0, 1.0));
+            same(wa.atan2(wb), &|i| libm::atan2(a(i), b(i)));
+            same(wa.asin(), &|i| libm::asin(a(i)));
             let m = wa.lt(wb);
-            same(W::select(m, wa, wb), &|i| if a[i] < b[i] { a[i] } else { b[i] });
+            for i in 0..n {
+                assert_eq!(m.lane(i), a(i) < b(i));
+                assert_eq!((!m).lane(i), a(i).partial_cmp(&b(i)) != Some(std::cmp::Ordering::Less));
+                assert_eq!(wa.gt(wb).lane(i), a(i) > b(i));
+                assert_eq!(wa.le(wb).lane(i), a(i) <= b(i));
+                assert_eq!(wa.ne(wb).lane(i), a(i) != b(i));
+                assert_eq!(wa.is_finite().lane(i), a(i).is_finite());
+                assert_eq!((m & wa.is_finite()).lane(i), a(i) < b(i) && a(i).is_finite());
+                assert_eq!((m | wa.is_finite()).lane(i), a(i) < b(i) || a(i).is_finite());
+            }
+            assert_eq!(m.any(), (0..n).any(|i| a(i) < b(i)));
+            same(T::select(m, wa, wb), &|i| if a(i) < b(i) { a(i) } else { b(i) });
         }
+    }
+
+    #[test]
+    fn f64_and_portable_lanes_compute_what_f64_computes() {
+        check_lanewise::<f64>();
+        check_lanewise::<Wide<4, Portable>>();
+        check_lanewise::<Wide<8, Portable>>();
     }
 }

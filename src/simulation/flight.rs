@@ -13,7 +13,7 @@ use crate::control::controller::{ControlOutput, Controller, Mixer};
 use crate::model::plant::{self, Dynamics, Measurement, Plant, PlantState};
 use crate::model::scenario::Scenario;
 use crate::numerics::integrator::{LaneState, OdeState, Rk4, VectorField};
-use crate::numerics::real::{MAX_LANES, Mask, Real};
+use crate::numerics::real::{Mask, Real};
 use crate::simulation::metrics::{DivergenceReason, GridObservation, MetricsAccumulator, Outcome, RunMetrics};
 
 /// State of the closed loop: plant and controller together (of one sample, or one per lane).
@@ -117,72 +117,66 @@ struct Evaluation<T: Real = f64> {
     saturated: T::Mask,
 }
 
-impl<T: Real> Evaluation<T> {
-    /// Each lane's evaluation (the first `T::LANES` entries), each quantity read out once.
+/// An evaluation of several lanes with each quantity's lanes read out once, from which each
+/// lane's evaluation is gathered.
+struct LaneReadout<T: Real> {
+    z: T::Array,
+    z_dot: T::Array,
+    euler: [T::Array; 3],
+    velocity: [T::Array; 3],
+    rates: [T::Array; 3],
+    specific_force: [T::Array; 3],
+    u: [T::Array; 4],
+    u_bl: [T::Array; 4],
+    thrust_cmd_raw: [T::Array; 4],
+    thrust_cmd: [T::Array; 4],
+    saturated: T::Mask,
+}
+
+impl<T: Real> LaneReadout<T> {
     #[inline(always)]
-    fn lanes(&self) -> [Evaluation; MAX_LANES] {
-        #[inline(always)]
-        fn v3<T: Real>(v: &Vector3<T>) -> [Vector3<f64>; MAX_LANES] {
-            let (x, y, z) = (v.x.lanes(), v.y.lanes(), v.z.lanes());
-            let mut out = [Vector3::zeros(); MAX_LANES];
-            for (i, o) in out.iter_mut().enumerate() {
-                *o = Vector3::new(x[i], y[i], z[i]);
-            }
-            out
+    fn new(e: &Evaluation<T>) -> Self {
+        let v3 = |v: &Vector3<T>| [v.x.to_lanes(), v.y.to_lanes(), v.z.to_lanes()];
+        let v4 = |v: &Vector4<T>| [v[0].to_lanes(), v[1].to_lanes(), v[2].to_lanes(), v[3].to_lanes()];
+        let m = &e.meas;
+        Self {
+            z: m.z.to_lanes(),
+            z_dot: m.z_dot.to_lanes(),
+            euler: v3(&m.euler),
+            velocity: v3(&m.velocity),
+            rates: v3(&m.rates),
+            specific_force: v3(&m.specific_force),
+            u: v4(&e.control.u),
+            u_bl: v4(&e.control.u_bl),
+            thrust_cmd_raw: v4(&e.thrust_cmd_raw),
+            thrust_cmd: v4(&e.thrust_cmd),
+            saturated: e.saturated,
         }
-        #[inline(always)]
-        fn v4<T: Real>(v: &Vector4<T>) -> [Vector4<f64>; MAX_LANES] {
-            let (a, b, c, d) = (v[0].lanes(), v[1].lanes(), v[2].lanes(), v[3].lanes());
-            let mut out = [Vector4::zeros(); MAX_LANES];
-            for (i, o) in out.iter_mut().enumerate() {
-                *o = Vector4::new(a[i], b[i], c[i], d[i]);
-            }
-            out
-        }
-        let m = &self.meas;
-        let (z, z_dot) = (m.z.lanes(), m.z_dot.lanes());
-        let (euler, velocity, rates, force) = (v3(&m.euler), v3(&m.velocity), v3(&m.rates), v3(&m.specific_force));
-        let (u, u_bl, raw, cmd) = (
-            v4(&self.control.u),
-            v4(&self.control.u_bl),
-            v4(&self.thrust_cmd_raw),
-            v4(&self.thrust_cmd),
-        );
-        let zero = Vector3::zeros();
-        let mut out = [Evaluation {
+    }
+
+    /// Lane `i`'s evaluation.
+    #[inline(always)]
+    fn get(&self, i: usize) -> Evaluation {
+        let v3 = |v: &[T::Array; 3]| Vector3::new(v[0].as_ref()[i], v[1].as_ref()[i], v[2].as_ref()[i]);
+        let v4 =
+            |v: &[T::Array; 4]| Vector4::new(v[0].as_ref()[i], v[1].as_ref()[i], v[2].as_ref()[i], v[3].as_ref()[i]);
+        Evaluation {
             meas: Measurement {
-                z: 0.0,
-                euler: zero,
-                z_dot: 0.0,
-                velocity: zero,
-                rates: zero,
-                specific_force: zero,
+                z: self.z.as_ref()[i],
+                euler: v3(&self.euler),
+                z_dot: self.z_dot.as_ref()[i],
+                velocity: v3(&self.velocity),
+                rates: v3(&self.rates),
+                specific_force: v3(&self.specific_force),
             },
             control: ControlOutput {
-                u: Vector4::zeros(),
-                u_bl: Vector4::zeros(),
+                u: v4(&self.u),
+                u_bl: v4(&self.u_bl),
             },
-            thrust_cmd_raw: Vector4::zeros(),
-            thrust_cmd: Vector4::zeros(),
-            saturated: false,
-        }; MAX_LANES];
-        for (i, e) in out.iter_mut().enumerate().take(T::LANES) {
-            *e = Evaluation {
-                meas: Measurement {
-                    z: z[i],
-                    euler: euler[i],
-                    z_dot: z_dot[i],
-                    velocity: velocity[i],
-                    rates: rates[i],
-                    specific_force: force[i],
-                },
-                control: ControlOutput { u: u[i], u_bl: u_bl[i] },
-                thrust_cmd_raw: raw[i],
-                thrust_cmd: cmd[i],
-                saturated: self.saturated.lane(i),
-            };
+            thrust_cmd_raw: v4(&self.thrust_cmd_raw),
+            thrust_cmd: v4(&self.thrust_cmd),
+            saturated: self.saturated.lane(i),
         }
-        out
     }
 }
 
@@ -493,7 +487,7 @@ pub fn simulate_lanes<'a, T: Real, C: Controller, R: Recorder>(
     let mut rk4 = Rk4::new(&x);
     let mut lanes: Vec<Option<(usize, Run<'a, R>)>> = (0..T::LANES).map(|_| None).collect();
     // Lanes whose command and motor effectiveness must be loaded (refilled, or an event applied).
-    let mut fresh = [false; MAX_LANES];
+    let mut fresh = vec![false; T::LANES];
     let mut idle = (*first.plant.dynamics(), x_first, first.scenario.dt_s);
     loop {
         // Empty lanes take the next jobs; a lane with none left keeps a sane (finished) state.
@@ -525,10 +519,10 @@ pub fn simulate_lanes<'a, T: Real, C: Controller, R: Recorder>(
         let eval = evaluate(&dynamics, mixer, ctrl, &x, &y_c, &gamma, &mut k1);
         let theta_hat_norm = ctrl.theta_hat_norm(&x.ctrl);
         let finite = x.is_finite() & k1.is_finite();
-        let (evals, thetas) = (eval.lanes(), theta_hat_norm.lanes());
+        let (evals, thetas) = (LaneReadout::new(&eval), theta_hat_norm.to_lanes());
         for (i, lane) in lanes.iter_mut().enumerate() {
             let Some((index, run)) = lane else { continue };
-            let ended = run.observe(&evals[i], thetas[i], finite.lane(i), || {
+            let ended = run.observe(&evals.get(i), thetas.as_ref()[i], finite.lane(i), || {
                 (
                     x.plant.map(|v| v.lane(i)),
                     ctrl.reference_outputs(&C::lane_state(&x.ctrl, i)),

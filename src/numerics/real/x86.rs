@@ -14,7 +14,7 @@ use std::ops::{Add, AddAssign, BitAnd, BitOr, Div, DivAssign, Mul, MulAssign, Ne
 
 use num_traits::{One, Zero};
 
-use super::{MAX_LANES, Mask, Real};
+use super::{Mask, Real};
 use crate::numerics::lanes;
 
 /// Four f64 in an AVX2 register.
@@ -235,6 +235,7 @@ impl Mask for Avx512Mask {
 
 impl Real for Avx2x4 {
     type Mask = Avx2Mask;
+    type Array = [f64; 4];
     const LANES: usize = 4;
 
     #[inline(always)]
@@ -246,9 +247,8 @@ impl Real for Avx2x4 {
         self.to_array()[i]
     }
     #[inline(always)]
-    fn lanes(self) -> [f64; MAX_LANES] {
-        let a = self.to_array();
-        std::array::from_fn(|i| a[i % a.len()])
+    fn to_lanes(self) -> Self::Array {
+        self.to_array()
     }
     #[inline(always)]
     fn set_lane(&mut self, i: usize, v: f64) {
@@ -306,6 +306,7 @@ impl Real for Avx2x4 {
 
 impl Real for Avx512x8 {
     type Mask = Avx512Mask;
+    type Array = [f64; 8];
     const LANES: usize = 8;
 
     #[inline(always)]
@@ -317,9 +318,8 @@ impl Real for Avx512x8 {
         self.to_array()[i]
     }
     #[inline(always)]
-    fn lanes(self) -> [f64; MAX_LANES] {
-        let a = self.to_array();
-        std::array::from_fn(|i| a[i % a.len()])
+    fn to_lanes(self) -> Self::Array {
+        self.to_array()
     }
     #[inline(always)]
     fn set_lane(&mut self, i: usize, v: f64) {
@@ -385,109 +385,15 @@ impl Real for Avx512x8 {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::numerics::real::tests::check_lanewise;
 
-    const SPECIAL: [f64; 12] = [
-        0.0,
-        -0.0,
-        1.5,
-        -2.25,
-        f64::NAN,
-        f64::INFINITY,
-        f64::NEG_INFINITY,
-        f64::MIN_POSITIVE,
-        -1e-310,
-        1e300,
-        0.999_999,
-        -1.000_001,
-    ];
-
-    #[target_feature(enable = "avx2")]
-    fn check_avx2() {
-        let same = |w: Avx2x4, f: &dyn Fn(usize) -> f64| {
-            for i in 0..4 {
-                assert_eq!(w.lane(i).to_bits(), f(i).to_bits(), "lane {i}");
-            }
-        };
-        for a0 in 0..SPECIAL.len() {
-            let a: [f64; 4] = std::array::from_fn(|i| SPECIAL[(a0 + i) % SPECIAL.len()]);
-            let b: [f64; 4] = std::array::from_fn(|i| SPECIAL[(a0 + 5 * i + 3) % SPECIAL.len()]);
-            let (wa, wb) = (Avx2x4::from_array(a), Avx2x4::from_array(b));
-            same(wa + wb, &|i| a[i] + b[i]);
-            same(wa - wb, &|i| a[i] - b[i]);
-            same(wa * wb, &|i| a[i] * b[i]);
-            same(wa / wb, &|i| a[i] / b[i]);
-            same(-wa, &|i| -a[i]);
-            same(wa.abs(), &|i| a[i].abs());
-            same(wa.sqrt(), &|i| a[i].sqrt());
-            same(wa.clamp(Avx2x4::splat(-1.0), Avx2x4::splat(1.0)), &|i| {
-                a[i].clamp(-1.0, 1.0)
-            });
-            same(wa.atan2(wb), &|i| libm::atan2(a[i], b[i]));
-            same(wa.asin(), &|i| libm::asin(a[i]));
-            for i in 0..4 {
-                assert_eq!(wa.lt(wb).lane(i), a[i] < b[i]);
-                assert_eq!(wa.gt(wb).lane(i), a[i] > b[i]);
-                assert_eq!(wa.le(wb).lane(i), a[i] <= b[i]);
-                assert_eq!(wa.ne(wb).lane(i), a[i] != b[i]);
-                assert_eq!(wa.is_finite().lane(i), a[i].is_finite());
-                assert_eq!(
-                    (!wa.lt(wb)).lane(i),
-                    a[i].partial_cmp(&b[i]) != Some(std::cmp::Ordering::Less)
-                );
-            }
-            same(Avx2x4::select(wa.lt(wb), wa, wb), &|i| {
-                if a[i] < b[i] { a[i] } else { b[i] }
-            });
-            let mut w = wa;
-            w.set_lane(2, 7.0);
-            assert_eq!(w.lane(2), 7.0);
-        }
-    }
-
-    #[target_feature(enable = "avx512f,avx2")]
-    fn check_avx512() {
-        let same = |w: Avx512x8, f: &dyn Fn(usize) -> f64| {
-            for i in 0..8 {
-                assert_eq!(w.lane(i).to_bits(), f(i).to_bits(), "lane {i}");
-            }
-        };
-        for a0 in 0..SPECIAL.len() {
-            let a: [f64; 8] = std::array::from_fn(|i| SPECIAL[(a0 + i) % SPECIAL.len()]);
-            let b: [f64; 8] = std::array::from_fn(|i| SPECIAL[(a0 + 5 * i + 3) % SPECIAL.len()]);
-            let (wa, wb) = (Avx512x8::from_array(a), Avx512x8::from_array(b));
-            same(wa + wb, &|i| a[i] + b[i]);
-            same(wa - wb, &|i| a[i] - b[i]);
-            same(wa * wb, &|i| a[i] * b[i]);
-            same(wa / wb, &|i| a[i] / b[i]);
-            same(-wa, &|i| -a[i]);
-            same(wa.abs(), &|i| a[i].abs());
-            same(wa.sqrt(), &|i| a[i].sqrt());
-            same(wa.clamp(Avx512x8::splat(-1.0), Avx512x8::splat(1.0)), &|i| {
-                a[i].clamp(-1.0, 1.0)
-            });
-            same(wa.atan2(wb), &|i| libm::atan2(a[i], b[i]));
-            same(wa.asin(), &|i| libm::asin(a[i]));
-            for i in 0..8 {
-                assert_eq!(wa.lt(wb).lane(i), a[i] < b[i]);
-                assert_eq!(wa.gt(wb).lane(i), a[i] > b[i]);
-                assert_eq!(wa.le(wb).lane(i), a[i] <= b[i]);
-                assert_eq!(wa.ne(wb).lane(i), a[i] != b[i]);
-                assert_eq!(wa.is_finite().lane(i), a[i].is_finite());
-            }
-            same(Avx512x8::select(wa.lt(wb), wa, wb), &|i| {
-                if a[i] < b[i] { a[i] } else { b[i] }
-            });
-        }
-    }
-
-    /// Every lane of every operation equals the f64 operation bit for bit, special values included.
     #[test]
     fn vector_registers_compute_what_f64_computes() {
         if std::is_x86_feature_detected!("avx2") {
-            unsafe { check_avx2() };
+            check_lanewise::<Avx2x4>();
         }
         if std::is_x86_feature_detected!("avx512f") && std::is_x86_feature_detected!("avx2") {
-            unsafe { check_avx512() };
+            check_lanewise::<Avx512x8>();
         }
     }
 }
