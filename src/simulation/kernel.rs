@@ -53,8 +53,8 @@ impl Kernel {
     /// The fastest kernel this CPU runs: AVX2 where the CPU has it, else the scalar one.
     ///
     /// Measured (`cargo bench --bench kernels`, 2-core Intel Xeon with AVX-512): AVX2 flies
-    /// 1.65x the scalar kernel's MRAC simulations per second, AVX-512 (8 lanes) 1.0x and the
-    /// portable 4-lane kernel 0.5x, so neither of the latter is picked; they stay available,
+    /// 1.8-2.1x the scalar kernel's simulations per second, AVX-512 (8 lanes) 1.0-1.3x and the
+    /// portable 4-lane kernel 0.5-1.4x, so neither of the latter is picked; they stay available,
     /// tested bit for bit like the others.
     pub fn best() -> Kernel {
         #[cfg(target_arch = "x86_64")]
