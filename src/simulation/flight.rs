@@ -496,11 +496,8 @@ pub fn simulate_lanes<'a, T: Real, C: Controller, R: Recorder>(
                 && let Some((index, job)) = jobs.next()
             {
                 let (run, x0) = Run::start(job.plant, mixer, ctrl, job.scenario, job.recorder);
-                dynamics.load(i, job.plant.dynamics());
-                x.plant.load(i, &x0.plant);
-                C::load_lane(&mut x.ctrl, i, &x0.ctrl);
-                dt.set_lane(i, job.scenario.dt_s);
                 idle = (*job.plant.dynamics(), x0, job.scenario.dt_s);
+                load_start::<T, C>(i, &idle, &mut dynamics, &mut x, &mut dt);
                 fresh[i] = true;
                 *lane = Some((index, run));
             }
@@ -532,12 +529,9 @@ pub fn simulate_lanes<'a, T: Real, C: Controller, R: Recorder>(
                 let index = *index;
                 let (result, recorder) = lane.take().expect("an active lane").1.finish(outcome);
                 done(index, result, recorder);
-                // Until a job refills it, the lane flies a copy of a freshly started one.
-                let (d, x0, h) = &idle;
-                dynamics.load(i, d);
-                x.plant.load(i, &x0.plant);
-                C::load_lane(&mut x.ctrl, i, &x0.ctrl);
-                dt.set_lane(i, *h);
+                // Until a job refills it, the lane flies a copy of the last started run (its
+                // results are dropped).
+                load_start::<T, C>(i, &idle, &mut dynamics, &mut x, &mut dt);
             }
         }
         let field = ClosedLoop {
@@ -554,6 +548,21 @@ pub fn simulate_lanes<'a, T: Real, C: Controller, R: Recorder>(
             run.k += 1;
         }
     }
+}
+
+/// A run's start (its vehicle, closed-loop state at t = 0 and step) put into lane `i`.
+#[inline(always)]
+fn load_start<T: Real, C: Controller>(
+    i: usize,
+    (plant, x0, dt_s): &(Dynamics, ClosedLoopState<C::State<f64>>, f64),
+    dynamics: &mut Dynamics<T>,
+    x: &mut ClosedLoopState<C::State<T>>,
+    dt: &mut T,
+) {
+    dynamics.load(i, plant);
+    x.plant.load(i, &x0.plant);
+    C::load_lane(&mut x.ctrl, i, &x0.ctrl);
+    dt.set_lane(i, *dt_s);
 }
 
 /// Flies `plant` under a built controller of either kind.
