@@ -145,6 +145,13 @@ impl EnvelopeRecorder {
 }
 
 impl Recorder for EnvelopeRecorder {
+    /// Only the grid points of the coarse grid (the batched kernel gathers a lane's point only
+    /// for these).
+    #[inline]
+    fn wants(&self, k: usize) -> bool {
+        self.flight.reached < TIME_POINTS && k == self.steps[self.flight.reached]
+    }
+
     #[inline]
     fn record(&mut self, g: &GridPoint<'_>) {
         // A scenario of fewer than TIME_POINTS steps maps several grid points to one step.

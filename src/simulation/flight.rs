@@ -14,7 +14,9 @@ use crate::model::plant::{self, Dynamics, Measurement, Plant, PlantState};
 use crate::model::scenario::Scenario;
 use crate::numerics::integrator::{LaneState, OdeState, Rk4, VectorField};
 use crate::numerics::real::{Mask, Real};
-use crate::simulation::metrics::{DivergenceReason, GridObservation, MetricsAccumulator, Outcome, RunMetrics};
+use crate::simulation::metrics::{
+    DivergenceReason, GridObservation, MetricsAccumulator, Outcome, RunMetrics, running_max,
+};
 
 /// State of the closed loop: plant and controller together (of one sample, or one per lane).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -228,52 +230,123 @@ impl<T: Real, C: Controller> VectorField<ClosedLoopState<C::State<T>>> for Close
     }
 }
 
+/// The divergence limits of a run, or of one run per lane.
+#[derive(Debug, Clone, Copy)]
+struct LimitLanes<T: Real = f64> {
+    max_tilt: T,
+    max_altitude_error: T,
+    max_rate: T,
+    max_theta_hat_norm: T,
+}
+
+impl LimitLanes {
+    fn of(scenario: &Scenario) -> Self {
+        let lim = &scenario.limits;
+        Self {
+            max_tilt: lim.max_tilt_rad,
+            max_altitude_error: lim.max_altitude_error_m,
+            max_rate: lim.max_rate_rad_s,
+            max_theta_hat_norm: lim.max_theta_hat_norm,
+        }
+    }
+}
+
+impl<T: Real> LimitLanes<T> {
+    fn splat(one: &LimitLanes) -> Self {
+        Self {
+            max_tilt: T::splat(one.max_tilt),
+            max_altitude_error: T::splat(one.max_altitude_error),
+            max_rate: T::splat(one.max_rate),
+            max_theta_hat_norm: T::splat(one.max_theta_hat_norm),
+        }
+    }
+
+    fn load(&mut self, i: usize, one: &LimitLanes) {
+        self.max_tilt.set_lane(i, one.max_tilt);
+        self.max_altitude_error.set_lane(i, one.max_altitude_error);
+        self.max_rate.set_lane(i, one.max_rate);
+        self.max_theta_hat_norm.set_lane(i, one.max_theta_hat_norm);
+    }
+}
+
+/// sqrt(0 + v . v): nalgebra's `norm()`, operation for operation, for any [`Real`].
+#[inline(always)]
+fn norm3<T: Real>(v: &Vector3<T>) -> T {
+    (T::zero() + v.dot(v)).sqrt()
+}
+
 /// How much of each divergence limit a point uses (1 on the limit), in the order of
 /// [`crate::simulation::metrics::Limit`]: max(|phi|, |theta|) over the tilt limit, |z - z_c| over
 /// the altitude-error limit, |omega| over the rate limit and |Theta_hat| over its limit. The
 /// margin's `limits` term is 1 minus the largest maximum over the run of the limits it grades.
-#[inline]
-fn limit_use(scenario: &Scenario, eval: &Evaluation, y_c: &Vector4<f64>, theta_norm: f64) -> [f64; 4] {
-    let lim = &scenario.limits;
+#[inline(always)]
+fn limit_use<T: Real>(lim: &LimitLanes<T>, eval: &Evaluation<T>, y_c: &Vector4<T>, theta_norm: T) -> [T; 4] {
     let m = &eval.meas;
     [
-        m.euler.x.abs().max(m.euler.y.abs()) / lim.max_tilt_rad,
-        (m.z - y_c[0]).abs() / lim.max_altitude_error_m,
-        m.rates.norm() / lim.max_rate_rad_s,
+        running_max(m.euler.x.abs(), m.euler.y.abs()) / lim.max_tilt,
+        (m.z - y_c[0]).abs() / lim.max_altitude_error,
+        norm3(&m.rates) / lim.max_rate,
         theta_norm / lim.max_theta_hat_norm,
     ]
 }
 
-#[inline]
-fn check_limits(
-    scenario: &Scenario,
-    eval: &Evaluation,
-    y_c: &Vector4<f64>,
-    theta_norm: f64,
-    finite: bool,
-) -> Option<DivergenceReason> {
-    let lim = &scenario.limits;
+/// Why a run stops at a point, in order of precedence: which of [`STOP_REASONS`] hold.
+#[inline(always)]
+fn broken_limits<T: Real>(
+    lim: &LimitLanes<T>,
+    eval: &Evaluation<T>,
+    y_c: &Vector4<T>,
+    theta_norm: T,
+    finite: T::Mask,
+) -> [T::Mask; 5] {
     let m = &eval.meas;
-    if !finite || !eval.thrust_cmd_raw.is_finite() || !theta_norm.is_finite() {
-        return Some(DivergenceReason::NonFinite);
-    }
-    if m.euler.x.abs() > lim.max_tilt_rad || m.euler.y.abs() > lim.max_tilt_rad {
-        return Some(DivergenceReason::AttitudeLimit);
-    }
-    if (m.z - y_c[0]).abs() > lim.max_altitude_error_m {
-        return Some(DivergenceReason::AltitudeErrorLimit);
-    }
-    if m.rates.norm_squared() > lim.max_rate_rad_s * lim.max_rate_rad_s {
-        return Some(DivergenceReason::RateLimit);
-    }
-    if theta_norm > lim.max_theta_hat_norm {
-        return Some(DivergenceReason::ParameterLimit);
-    }
-    None
+    let c = &eval.thrust_cmd_raw;
+    let all_finite =
+        finite & c[0].is_finite() & c[1].is_finite() & c[2].is_finite() & c[3].is_finite() & theta_norm.is_finite();
+    [
+        !all_finite,
+        m.euler.x.abs().gt(lim.max_tilt) | m.euler.y.abs().gt(lim.max_tilt),
+        (m.z - y_c[0]).abs().gt(lim.max_altitude_error),
+        (T::zero() + m.rates.dot(&m.rates)).gt(lim.max_rate * lim.max_rate),
+        theta_norm.gt(lim.max_theta_hat_norm),
+    ]
+}
+
+const STOP_REASONS: [DivergenceReason; 5] = [
+    DivergenceReason::NonFinite,
+    DivergenceReason::AttitudeLimit,
+    DivergenceReason::AltitudeErrorLimit,
+    DivergenceReason::RateLimit,
+    DivergenceReason::ParameterLimit,
+];
+
+/// The metrics take in the evaluation at grid index `k` (of the lanes where it is finite: a
+/// non-finite point ends the run, and metrics cover the flown, finite part); returns the limits it
+/// breaks.
+#[inline(always)]
+fn observe<T: Real>(
+    acc: &mut MetricsAccumulator<T>,
+    lim: &LimitLanes<T>,
+    k: T,
+    eval: &Evaluation<T>,
+    y_c: &Vector4<T>,
+    theta_norm: T,
+    finite: T::Mask,
+) -> [T::Mask; 5] {
+    let observation = GridObservation {
+        k,
+        error: eval.meas.outputs() - y_c,
+        thrust_cmd: eval.thrust_cmd,
+        saturated: eval.saturated,
+        theta_hat_norm: theta_norm,
+        limit_use: limit_use(lim, eval, y_c, theta_norm),
+    };
+    acc.observe(&observation, finite);
+    broken_limits(lim, eval, y_c, theta_norm, finite)
 }
 
 /// The bookkeeping of one sample's run, whichever kernel advances its state: the grid index,
-/// the events (commands, motor faults) due so far, the metrics and the recorder.
+/// the events (commands, motor faults) due so far and the recorder.
 struct Run<'a, R> {
     scenario: &'a Scenario,
     n_steps: usize,
@@ -282,19 +355,39 @@ struct Run<'a, R> {
     next_fault: usize,
     y_c: Vector4<f64>,
     gamma: Vector4<f64>,
-    acc: MetricsAccumulator,
     recorder: R,
 }
 
+/// Where a run starts: its vehicle, closed-loop state at t = 0, step, limits and empty metrics.
+struct Start<C: Controller> {
+    dynamics: Dynamics,
+    x: ClosedLoopState<C::State<f64>>,
+    dt: f64,
+    limits: LimitLanes,
+    acc: MetricsAccumulator,
+}
+
+impl<C: Controller> Clone for Start<C> {
+    fn clone(&self) -> Self {
+        Self {
+            dynamics: self.dynamics,
+            x: self.x,
+            dt: self.dt,
+            limits: self.limits,
+            acc: self.acc,
+        }
+    }
+}
+
 impl<'a, R: Recorder> Run<'a, R> {
-    /// The run of `plant` under `ctrl` through `scenario`, and its closed-loop state at t = 0.
+    /// The run of `plant` under `ctrl` through `scenario`, and where it starts.
     fn start<C: Controller>(
         plant: &Plant,
         mixer: &Mixer,
         ctrl: &C,
         scenario: &'a Scenario,
         recorder: R,
-    ) -> (Self, ClosedLoopState<C::State<f64>>) {
+    ) -> (Self, Start<C>) {
         let trim = mixer.trim_thrust();
         let (thrust0, _) = plant.saturate(&trim);
         let init = &scenario.initial;
@@ -315,10 +408,16 @@ impl<'a, R: Recorder> Run<'a, R> {
             next_fault: 0,
             y_c: Vector4::zeros(),
             gamma,
-            acc: MetricsAccumulator::new(scenario.dt_s, trim, fault_k, window_k, scenario.boundedness.bound),
             recorder,
         };
-        (run, x)
+        let start = Start {
+            dynamics: *plant.dynamics(),
+            x,
+            dt: scenario.dt_s,
+            limits: LimitLanes::of(scenario),
+            acc: MetricsAccumulator::new(scenario.dt_s, trim, fault_k, window_k, scenario.boundedness.bound),
+        };
+        (run, start)
     }
 
     /// Applies the commands and motor faults due at the current grid index; true when any was.
@@ -340,59 +439,46 @@ impl<'a, R: Recorder> Run<'a, R> {
         applied
     }
 
-    /// Takes in the evaluation at the current grid index; returns how the run ended if it ends
-    /// here. `point` gives the plant state and the reference outputs for the recorder, asked for
-    /// only when the recorder wants this point.
+    /// Hands the (finite) point at the current grid index to the recorder, when it wants it;
+    /// `point` gives the evaluation, |Theta_hat|, the plant state and the reference outputs.
     #[inline]
-    fn observe(
-        &mut self,
-        eval: &Evaluation,
-        theta_hat_norm: f64,
-        finite: bool,
-        point: impl FnOnce() -> (PlantState, Option<Vector4<f64>>),
-    ) -> Option<Outcome> {
-        let (scenario, k, y_c) = (self.scenario, self.k, self.y_c);
-        let error = eval.meas.outputs() - y_c;
-        // A non-finite point ends the run below; metrics and records cover the flown, finite part.
-        if finite {
-            self.acc.observe(&GridObservation {
-                k,
-                error,
-                thrust_cmd: eval.thrust_cmd,
-                saturated: eval.saturated,
-                theta_hat_norm,
-                limit_use: limit_use(scenario, eval, &y_c, theta_hat_norm),
-            });
-            if self.recorder.wants(k) {
-                let (plant, y_ref) = point();
-                self.recorder.record(&GridPoint {
-                    k,
-                    t_s: k as f64 * scenario.dt_s,
-                    plant: &plant,
-                    meas: eval.meas,
-                    y_c,
-                    y_ref,
-                    control: eval.control,
-                    thrust_cmd_raw: eval.thrust_cmd_raw,
-                    thrust_cmd: eval.thrust_cmd,
-                    gamma: self.gamma,
-                    theta_hat_norm,
-                });
-            }
+    fn record(&mut self, point: impl FnOnce() -> (Evaluation, f64, PlantState, Option<Vector4<f64>>)) {
+        if !self.recorder.wants(self.k) {
+            return;
         }
-        if let Some(reason) = check_limits(scenario, eval, &y_c, theta_hat_norm, finite) {
-            return Some(Outcome::Diverged {
-                reason,
-                t_s: k as f64 * scenario.dt_s,
-            });
-        }
-        (k == self.n_steps).then_some(Outcome::Completed)
+        let (eval, theta_hat_norm, plant, y_ref) = point();
+        self.recorder.record(&GridPoint {
+            k: self.k,
+            t_s: self.k as f64 * self.scenario.dt_s,
+            plant: &plant,
+            meas: eval.meas,
+            y_c: self.y_c,
+            y_ref,
+            control: eval.control,
+            thrust_cmd_raw: eval.thrust_cmd_raw,
+            thrust_cmd: eval.thrust_cmd,
+            gamma: self.gamma,
+            theta_hat_norm,
+        });
     }
 
-    fn finish(self, outcome: Outcome) -> (RunResult, R) {
+    /// How the run ends at the current grid index, if it does: at the first limit broken (in
+    /// the order of [`STOP_REASONS`]), or at the last grid point.
+    #[inline]
+    fn outcome(&self, broken: impl Fn(usize) -> bool) -> Option<Outcome> {
+        match (0..STOP_REASONS.len()).find(|&r| broken(r)) {
+            Some(r) => Some(Outcome::Diverged {
+                reason: STOP_REASONS[r],
+                t_s: self.k as f64 * self.scenario.dt_s,
+            }),
+            None => (self.k == self.n_steps).then_some(Outcome::Completed),
+        }
+    }
+
+    fn finish(self, outcome: Outcome, acc: &MetricsAccumulator) -> (RunResult, R) {
         let result = RunResult {
             outcome,
-            metrics: self.acc.finish(&outcome),
+            metrics: acc.finish(&outcome),
         };
         (result, self.recorder)
     }
@@ -412,8 +498,14 @@ pub fn simulate<C: Controller, R: Recorder>(
     recorder: &mut R,
 ) -> RunResult {
     let dynamics = plant.dynamics();
-    let dt = scenario.dt_s;
-    let (mut run, mut x) = Run::start(plant, mixer, ctrl, scenario, recorder);
+    let (mut run, start) = Run::start(plant, mixer, ctrl, scenario, recorder);
+    let Start {
+        mut x,
+        dt,
+        limits,
+        mut acc,
+        ..
+    } = start;
     let mut k1 = x;
     let mut rk4 = Rk4::new(&x);
     loop {
@@ -422,10 +514,12 @@ pub fn simulate<C: Controller, R: Recorder>(
         let eval = evaluate(dynamics, mixer, ctrl, &x, &y_c, &gamma, &mut k1);
         let theta_hat_norm = ctrl.theta_hat_norm(&x.ctrl);
         let finite = x.is_finite() && k1.is_finite();
-        if let Some(outcome) = run.observe(&eval, theta_hat_norm, finite, || {
-            (x.plant, ctrl.reference_outputs(&x.ctrl))
-        }) {
-            return run.finish(outcome).0;
+        let broken = observe(&mut acc, &limits, run.k as f64, &eval, &y_c, theta_hat_norm, finite);
+        if finite {
+            run.record(|| (eval, theta_hat_norm, x.plant, ctrl.reference_outputs(&x.ctrl)));
+        }
+        if let Some(outcome) = run.outcome(|r| broken[r]) {
+            return run.finish(outcome, &acc).0;
         }
         let field = ClosedLoop {
             plant: dynamics,
@@ -459,6 +553,45 @@ pub struct Job<'a, R> {
     pub recorder: R,
 }
 
+/// The lanes' state: each lane's vehicle, closed-loop state, step, grid index, limits and
+/// metrics.
+struct Lanes<T: Real, C: Controller> {
+    dynamics: Dynamics<T>,
+    x: ClosedLoopState<C::State<T>>,
+    dt: T,
+    k: T,
+    limits: LimitLanes<T>,
+    acc: MetricsAccumulator<T>,
+}
+
+impl<T: Real, C: Controller> Lanes<T, C> {
+    fn splat(start: &Start<C>) -> Self {
+        Self {
+            dynamics: Dynamics::splat(&start.dynamics),
+            x: ClosedLoopState {
+                plant: start.x.plant.map(T::splat),
+                ctrl: C::splat_state(&start.x.ctrl),
+            },
+            dt: T::splat(start.dt),
+            k: T::zero(),
+            limits: LimitLanes::splat(&start.limits),
+            acc: MetricsAccumulator::splat(&start.acc),
+        }
+    }
+
+    /// Puts a run's start into lane `i`.
+    #[inline(always)]
+    fn load(&mut self, i: usize, start: &Start<C>) {
+        self.dynamics.load(i, &start.dynamics);
+        self.x.plant.load(i, &start.x.plant);
+        C::load_lane(&mut self.x.ctrl, i, &start.x.ctrl);
+        self.dt.set_lane(i, start.dt);
+        self.k.set_lane(i, 0.0);
+        self.limits.load(i, &start.limits);
+        self.acc.load(i, &start.acc);
+    }
+}
+
 /// Flies every job under `ctrl`, `T::LANES` at a time, one sample per lane: the batched kernel.
 /// Each lane performs the scalar kernel's operations in the same order ([`simulate`] is the same
 /// code over `f64`), so every sample's result equals [`simulate`]'s bit for bit whatever lane it
@@ -475,29 +608,23 @@ pub fn simulate_lanes<'a, T: Real, C: Controller, R: Recorder>(
     let Some((_, first)) = jobs.peek() else {
         return;
     };
-    let (_, x_first) = Run::start(first.plant, mixer, ctrl, first.scenario, NoRecorder);
-    let mut dynamics = Dynamics::<T>::splat(first.plant.dynamics());
-    let mut x = ClosedLoopState::<C::State<T>> {
-        plant: x_first.plant.map(T::splat),
-        ctrl: C::splat_state(&x_first.ctrl),
-    };
-    let mut dt = T::splat(first.scenario.dt_s);
+    let (_, mut idle) = Run::start(first.plant, mixer, ctrl, first.scenario, NoRecorder);
+    let mut s = Lanes::<T, C>::splat(&idle);
     let (mut y_c, mut gamma) = (Vector4::<T>::zeros(), Vector4::<T>::repeat(T::splat(1.0)));
-    let mut k1 = x;
-    let mut rk4 = Rk4::new(&x);
+    let mut k1 = s.x;
+    let mut rk4 = Rk4::new(&s.x);
     let mut lanes: Vec<Option<(usize, Run<'a, R>)>> = (0..T::LANES).map(|_| None).collect();
     // Lanes whose command and motor effectiveness must be loaded (refilled, or an event applied).
     let mut fresh = vec![false; T::LANES];
-    let mut idle = (*first.plant.dynamics(), x_first, first.scenario.dt_s);
     loop {
         // Empty lanes take the next jobs; a lane with none left keeps a sane (finished) state.
         for (i, lane) in lanes.iter_mut().enumerate() {
             if lane.is_none()
                 && let Some((index, job)) = jobs.next()
             {
-                let (run, x0) = Run::start(job.plant, mixer, ctrl, job.scenario, job.recorder);
-                idle = (*job.plant.dynamics(), x0, job.scenario.dt_s);
-                load_start::<T, C>(i, &idle, &mut dynamics, &mut x, &mut dt);
+                let (run, start) = Run::start(job.plant, mixer, ctrl, job.scenario, job.recorder);
+                idle = start;
+                s.load(i, &idle);
                 fresh[i] = true;
                 *lane = Some((index, run));
             }
@@ -513,56 +640,55 @@ pub fn simulate_lanes<'a, T: Real, C: Controller, R: Recorder>(
                 gamma.load(i, &run.gamma);
             }
         }
-        let eval = evaluate(&dynamics, mixer, ctrl, &x, &y_c, &gamma, &mut k1);
-        let theta_hat_norm = ctrl.theta_hat_norm(&x.ctrl);
-        let finite = x.is_finite() & k1.is_finite();
-        let (evals, thetas) = (LaneReadout::new(&eval), theta_hat_norm.to_lanes());
+        let eval = evaluate(&s.dynamics, mixer, ctrl, &s.x, &y_c, &gamma, &mut k1);
+        let theta_hat_norm = ctrl.theta_hat_norm(&s.x.ctrl);
+        let finite = s.x.is_finite() & k1.is_finite();
+        let broken = observe(&mut s.acc, &s.limits, s.k, &eval, &y_c, theta_hat_norm, finite);
+        let stops = broken[1..].iter().fold(broken[0], |a, b| a | *b);
+        let any_stops = stops.any();
+        // Each quantity's lanes read out once, and only when some lane's point is wanted.
+        let mut readout = None;
         for (i, lane) in lanes.iter_mut().enumerate() {
             let Some((index, run)) = lane else { continue };
-            let ended = run.observe(&evals.get(i), thetas.as_ref()[i], finite.lane(i), || {
-                (
-                    x.plant.map(|v| v.lane(i)),
-                    ctrl.reference_outputs(&C::lane_state(&x.ctrl, i)),
-                )
-            });
-            if let Some(outcome) = ended {
+            if finite.lane(i) {
+                run.record(|| {
+                    let evals = readout.get_or_insert_with(|| LaneReadout::new(&eval));
+                    (
+                        evals.get(i),
+                        theta_hat_norm.lane(i),
+                        s.x.plant.map(|v| v.lane(i)),
+                        ctrl.reference_outputs(&C::lane_state(&s.x.ctrl, i)),
+                    )
+                });
+            }
+            if (!any_stops || !stops.lane(i)) && run.k < run.n_steps {
+                continue;
+            }
+            if let Some(outcome) = run.outcome(|r| broken[r].lane(i)) {
                 let index = *index;
-                let (result, recorder) = lane.take().expect("an active lane").1.finish(outcome);
+                let acc = s.acc.lane(i);
+                let (result, recorder) = lane.take().expect("an active lane").1.finish(outcome, &acc);
                 done(index, result, recorder);
                 // Until a job refills it, the lane flies a copy of the last started run (its
                 // results are dropped).
-                load_start::<T, C>(i, &idle, &mut dynamics, &mut x, &mut dt);
+                s.load(i, &idle);
             }
         }
         let field = ClosedLoop {
-            plant: &dynamics,
+            plant: &s.dynamics,
             mixer,
             ctrl,
             y_c: &y_c,
             gamma: &gamma,
         };
-        rk4.step(&mut x, &k1, dt, field);
-        plant::normalize_attitude(&mut x.plant);
-        ctrl.after_step(&mut x.ctrl);
+        rk4.step(&mut s.x, &k1, s.dt, field);
+        plant::normalize_attitude(&mut s.x.plant);
+        ctrl.after_step(&mut s.x.ctrl);
+        s.k += T::splat(1.0);
         for (_, run) in lanes.iter_mut().flatten() {
             run.k += 1;
         }
     }
-}
-
-/// A run's start (its vehicle, closed-loop state at t = 0 and step) put into lane `i`.
-#[inline(always)]
-fn load_start<T: Real, C: Controller>(
-    i: usize,
-    (plant, x0, dt_s): &(Dynamics, ClosedLoopState<C::State<f64>>, f64),
-    dynamics: &mut Dynamics<T>,
-    x: &mut ClosedLoopState<C::State<T>>,
-    dt: &mut T,
-) {
-    dynamics.load(i, plant);
-    x.plant.load(i, &x0.plant);
-    C::load_lane(&mut x.ctrl, i, &x0.ctrl);
-    dt.set_lane(i, *dt_s);
 }
 
 /// Flies `plant` under a built controller of either kind.

@@ -7,6 +7,8 @@
 use nalgebra::Vector4;
 use serde::{Deserialize, Serialize};
 
+use crate::numerics::real::Real;
+
 /// Why a run was stopped early.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
@@ -291,116 +293,104 @@ impl RunMetrics {
     }
 }
 
-/// What the accumulator sees at one grid point.
+/// What the accumulator sees at one grid point (of one run, or of one run per lane).
 #[derive(Debug, Clone, Copy)]
-pub struct GridObservation {
-    pub k: usize,
+pub struct GridObservation<T: Real = f64> {
+    /// Grid index (a real so that it can live in a lane; exact far beyond any run's length).
+    pub k: T,
     /// y - y_c in m and rad.
-    pub error: Vector4<f64>,
+    pub error: Vector4<T>,
     /// Clipped motor thrust commands (N).
-    pub thrust_cmd: Vector4<f64>,
-    pub saturated: bool,
-    pub theta_hat_norm: f64,
+    pub thrust_cmd: Vector4<T>,
+    pub saturated: T::Mask,
+    pub theta_hat_norm: T,
     /// Share of each divergence limit used at this point ([`Limit`] order; 1 on the limit).
-    pub limit_use: [f64; 4],
+    pub limit_use: [T; 4],
 }
 
-/// Streaming accumulator of [`RunMetrics`].
-#[derive(Debug, Clone)]
-pub struct MetricsAccumulator {
-    dt: f64,
-    trim: Vector4<f64>,
-    fault_k: Option<usize>,
-    window_k: usize,
-    bound: f64,
-    count: usize,
-    sum_sq: Vector4<f64>,
-    max_abs: Vector4<f64>,
-    count_pf: usize,
-    sum_sq_pf: Vector4<f64>,
-    effort_sq: f64,
-    variation: f64,
-    last_cmd: Option<Vector4<f64>>,
-    saturated: usize,
-    theta_max: f64,
-    limit_use: [f64; 4],
-    window_max: f64,
-    window_seen: bool,
-    last_k: usize,
+/// Streaming accumulator of [`RunMetrics`], of one run or of one run per lane: the same code
+/// over `f64` and over the batched kernel's lanes. Counts are reals (exact below 2^53), and
+/// "the first fault was reached" or "inside the final window" are comparisons of the grid index
+/// rather than branches, so every lane performs the scalar operations in the scalar order.
+#[derive(Debug, Clone, Copy)]
+pub struct MetricsAccumulator<T: Real = f64> {
+    dt: T,
+    trim: Vector4<T>,
+    /// Grid index of the first fault (+inf without one).
+    fault_k: T,
+    window_k: T,
+    bound: T,
+    count: T,
+    sum_sq: Vector4<T>,
+    max_abs: Vector4<T>,
+    count_pf: T,
+    sum_sq_pf: Vector4<T>,
+    effort_sq: T,
+    variation: T,
+    last_cmd: Vector4<T>,
+    saturated: T,
+    theta_max: T,
+    limit_use: [T; 4],
+    window_max: T,
+    window_count: T,
+    last_k: T,
 }
 
-impl MetricsAccumulator {
+/// `f64::max(m, v)` for a running maximum `m` that is never NaN (nor -0: every quantity
+/// maximised here is an absolute value, a norm or a ratio of them): `v` when it is larger.
+#[inline(always)]
+pub fn running_max<T: Real>(m: T, v: T) -> T {
+    T::select(v.gt(m), v, m)
+}
+
+impl MetricsAccumulator<f64> {
     /// `fault_k`: grid index of the first fault; `window_k`: first grid index of the boundedness window.
     pub fn new(dt: f64, trim: Vector4<f64>, fault_k: Option<usize>, window_k: usize, bound: f64) -> Self {
         Self {
             dt,
             trim,
-            fault_k,
-            window_k,
+            fault_k: fault_k.map_or(f64::INFINITY, |k| k as f64),
+            window_k: window_k as f64,
             bound,
-            count: 0,
+            count: 0.0,
             sum_sq: Vector4::zeros(),
             max_abs: Vector4::zeros(),
-            count_pf: 0,
+            count_pf: 0.0,
             sum_sq_pf: Vector4::zeros(),
             effort_sq: 0.0,
             variation: 0.0,
-            last_cmd: None,
-            saturated: 0,
+            last_cmd: Vector4::zeros(),
+            saturated: 0.0,
             theta_max: 0.0,
             limit_use: [0.0; 4],
             window_max: 0.0,
-            window_seen: false,
-            last_k: 0,
+            window_count: 0.0,
+            last_k: 0.0,
         }
-    }
-
-    #[inline]
-    pub fn observe(&mut self, o: &GridObservation) {
-        let e2 = o.error.component_mul(&o.error);
-        self.count += 1;
-        self.sum_sq += e2;
-        self.max_abs = self.max_abs.zip_map(&o.error, |m, e| m.max(e.abs()));
-        if self.fault_k.is_some_and(|kf| o.k >= kf) {
-            self.count_pf += 1;
-            self.sum_sq_pf += e2;
-        }
-        let dev = o.thrust_cmd - self.trim;
-        self.effort_sq += dev.norm_squared();
-        if let Some(last) = self.last_cmd {
-            self.variation += (o.thrust_cmd - last).abs().sum();
-        }
-        self.last_cmd = Some(o.thrust_cmd);
-        self.saturated += o.saturated as usize;
-        self.theta_max = self.theta_max.max(o.theta_hat_norm);
-        for (m, u) in self.limit_use.iter_mut().zip(o.limit_use) {
-            *m = m.max(u);
-        }
-        if o.k >= self.window_k {
-            self.window_seen = true;
-            self.window_max = self.window_max.max(o.error.norm());
-        }
-        self.last_k = o.k;
     }
 
     pub fn finish(&self, outcome: &Outcome) -> RunMetrics {
-        let n = self.count.max(1) as f64;
+        let n = self.count.max(1.0);
         let to_units = |v: Vector4<f64>| [v[0], v[1].to_degrees(), v[2].to_degrees(), v[3].to_degrees()];
         let rmse = to_units((self.sum_sq / n).map(f64::sqrt));
-        let rmse_post_fault = if self.count_pf > 0 {
-            to_units((self.sum_sq_pf / self.count_pf as f64).map(f64::sqrt))
+        let rmse_post_fault = if self.count_pf > 0.0 {
+            to_units((self.sum_sq_pf / self.count_pf).map(f64::sqrt))
         } else {
             [f64::NAN; 4]
         };
-        let flown_s = self.last_k as f64 * self.dt;
-        let final_window_error_max = if self.window_seen { self.window_max } else { f64::NAN };
+        let flown_s = self.last_k * self.dt;
+        let final_window_error_max = if self.window_count > 0.0 {
+            self.window_max
+        } else {
+            f64::NAN
+        };
         RunMetrics {
             rmse,
             max_abs_error: to_units(self.max_abs),
             rmse_post_fault,
             thrust_cmd_rms_dev_n: (self.effort_sq / (4.0 * n)).sqrt(),
             thrust_cmd_variation_n_per_s: if flown_s > 0.0 { self.variation / flown_s } else { 0.0 },
-            saturation_fraction: self.saturated as f64 / n,
+            saturation_fraction: self.saturated / n,
             theta_hat_norm_max: self.theta_max,
             final_window_error_max,
             bounded: outcome.is_completed() && final_window_error_max <= self.bound,
@@ -408,6 +398,144 @@ impl MetricsAccumulator {
             limit_use: self.limit_use,
             limit_use_max: self.limit_use.into_iter().fold(0.0, f64::max),
         }
+    }
+}
+
+/// Reals in a [`MetricsAccumulator`]: 13 numbers, 5 four-vectors and the 4 limit shares.
+const ACCUMULATOR_FIELDS: usize = 13 + 5 * 4 + 4;
+
+impl<T: Real> MetricsAccumulator<T> {
+    /// `one` in every lane.
+    pub fn splat(one: &MetricsAccumulator<f64>) -> Self {
+        let v4 = |v: &Vector4<f64>| v.map(T::splat);
+        let o = one;
+        Self {
+            dt: T::splat(o.dt),
+            trim: v4(&o.trim),
+            fault_k: T::splat(o.fault_k),
+            window_k: T::splat(o.window_k),
+            bound: T::splat(o.bound),
+            count: T::splat(o.count),
+            sum_sq: v4(&o.sum_sq),
+            max_abs: v4(&o.max_abs),
+            count_pf: T::splat(o.count_pf),
+            sum_sq_pf: v4(&o.sum_sq_pf),
+            effort_sq: T::splat(o.effort_sq),
+            variation: T::splat(o.variation),
+            last_cmd: v4(&o.last_cmd),
+            saturated: T::splat(o.saturated),
+            theta_max: T::splat(o.theta_max),
+            limit_use: o.limit_use.map(T::splat),
+            window_max: T::splat(o.window_max),
+            window_count: T::splat(o.window_count),
+            last_k: T::splat(o.last_k),
+        }
+    }
+
+    /// Every field of lane `i`, as `f` visits them: the one list [`Self::load`] and
+    /// [`Self::lane`] share.
+    #[inline(always)]
+    fn fields(&mut self, mut f: impl FnMut(&mut T)) {
+        for v in [
+            &mut self.dt,
+            &mut self.fault_k,
+            &mut self.window_k,
+            &mut self.bound,
+            &mut self.count,
+            &mut self.count_pf,
+            &mut self.effort_sq,
+            &mut self.variation,
+            &mut self.saturated,
+            &mut self.theta_max,
+            &mut self.window_max,
+            &mut self.window_count,
+            &mut self.last_k,
+        ] {
+            f(v);
+        }
+        for v in [
+            &mut self.trim,
+            &mut self.sum_sq,
+            &mut self.max_abs,
+            &mut self.sum_sq_pf,
+            &mut self.last_cmd,
+        ] {
+            v.iter_mut().for_each(&mut f);
+        }
+        self.limit_use.iter_mut().for_each(f);
+    }
+
+    /// Puts `one` into lane `i`.
+    pub fn load(&mut self, i: usize, one: &MetricsAccumulator<f64>) {
+        let values = one.clone().values(|v| *v);
+        let mut n = 0;
+        self.fields(|v| {
+            v.set_lane(i, values[n]);
+            n += 1;
+        });
+    }
+
+    /// The accumulator of lane `i`.
+    pub fn lane(&self, i: usize) -> MetricsAccumulator<f64> {
+        let values = self.clone().values(|v| v.lane(i));
+        let mut one = MetricsAccumulator::<f64>::new(0.0, Vector4::zeros(), None, 0, 0.0);
+        let mut n = 0;
+        one.fields(|v| {
+            *v = values[n];
+            n += 1;
+        });
+        one
+    }
+
+    /// `f` of every field, in the order of [`Self::fields`].
+    fn values(mut self, f: impl Fn(&T) -> f64) -> [f64; ACCUMULATOR_FIELDS] {
+        let mut values = [0.0; ACCUMULATOR_FIELDS];
+        let mut n = 0;
+        self.fields(|v| {
+            values[n] = f(v);
+            n += 1;
+        });
+        values
+    }
+
+    /// Takes in a grid point of the lanes where `keep` holds (the others stay as they were).
+    #[inline(always)]
+    pub fn observe(&mut self, o: &GridObservation<T>, keep: T::Mask) {
+        let one = T::splat(1.0);
+        let keep_if = |new: T, old: T| T::select(keep, new, old);
+        let e = &o.error;
+        let e2 = Vector4::new(e[0] * e[0], e[1] * e[1], e[2] * e[2], e[3] * e[3]);
+        let has_last = self.count.gt(T::zero());
+        self.count = keep_if(self.count + one, self.count);
+        let post_fault = keep & self.fault_k.le(o.k);
+        self.count_pf = T::select(post_fault, self.count_pf + one, self.count_pf);
+        for c in 0..4 {
+            self.sum_sq[c] = keep_if(self.sum_sq[c] + e2[c], self.sum_sq[c]);
+            self.max_abs[c] = keep_if(running_max(self.max_abs[c], e[c].abs()), self.max_abs[c]);
+            self.sum_sq_pf[c] = T::select(post_fault, self.sum_sq_pf[c] + e2[c], self.sum_sq_pf[c]);
+        }
+        // |T_cmd - trim|^2 and sum_i |T_cmd,i - T_last,i| in nalgebra's order (0 + the dot
+        // product, a fold from 0).
+        let dev = o.thrust_cmd - self.trim;
+        self.effort_sq = keep_if(self.effort_sq + (T::zero() + dev.dot(&dev)), self.effort_sq);
+        let mut change = T::zero();
+        for c in 0..4 {
+            change += (o.thrust_cmd[c] - self.last_cmd[c]).abs();
+        }
+        self.variation = T::select(keep & has_last, self.variation + change, self.variation);
+        for c in 0..4 {
+            self.last_cmd[c] = keep_if(o.thrust_cmd[c], self.last_cmd[c]);
+        }
+        self.saturated = T::select(keep & o.saturated, self.saturated + one, self.saturated);
+        self.theta_max = keep_if(running_max(self.theta_max, o.theta_hat_norm), self.theta_max);
+        for (m, u) in self.limit_use.iter_mut().zip(o.limit_use) {
+            *m = keep_if(running_max(*m, u), *m);
+        }
+        let in_window = keep & self.window_k.le(o.k);
+        let norm = (T::zero() + e.dot(e)).sqrt();
+        self.window_count = T::select(in_window, self.window_count + one, self.window_count);
+        self.window_max = T::select(in_window, running_max(self.window_max, norm), self.window_max);
+        self.last_k = keep_if(o.k, self.last_k);
     }
 }
 
@@ -432,14 +560,17 @@ mod tests {
         let mut acc = MetricsAccumulator::new(0.5, trim, Some(2), 3, 0.25);
         let errors = [0.0, 0.3, 0.4, 0.2, 0.1];
         for (k, &e) in errors.iter().enumerate() {
-            acc.observe(&GridObservation {
-                k,
-                error: Vector4::new(e, 0.0, e.to_radians(), 0.0),
-                thrust_cmd: trim + Vector4::new(e, 0.0, 0.0, 0.0),
-                saturated: k == 1,
-                theta_hat_norm: k as f64,
-                limit_use: [0.1 * k as f64, 0.0, 0.05, 0.0],
-            });
+            acc.observe(
+                &GridObservation {
+                    k: k as f64,
+                    error: Vector4::new(e, 0.0, e.to_radians(), 0.0),
+                    thrust_cmd: trim + Vector4::new(e, 0.0, 0.0, 0.0),
+                    saturated: k == 1,
+                    theta_hat_norm: k as f64,
+                    limit_use: [0.1 * k as f64, 0.0, 0.05, 0.0],
+                },
+                true,
+            );
         }
         let m = acc.finish(&Outcome::Completed);
         let rms = ((0.09 + 0.16 + 0.04 + 0.01) / 5.0f64).sqrt();
