@@ -467,7 +467,7 @@ impl<T: Real> MetricsAccumulator<T> {
 
     /// Puts `one` into lane `i`.
     pub fn load(&mut self, i: usize, one: &MetricsAccumulator<f64>) {
-        let values = one.clone().values(|v| *v);
+        let values = (*one).values(|v| *v);
         let mut n = 0;
         self.fields(|v| {
             v.set_lane(i, values[n]);
@@ -477,7 +477,7 @@ impl<T: Real> MetricsAccumulator<T> {
 
     /// The accumulator of lane `i`.
     pub fn lane(&self, i: usize) -> MetricsAccumulator<f64> {
-        let values = self.clone().values(|v| v.lane(i));
+        let values = (*self).values(|v| v.lane(i));
         let mut one = MetricsAccumulator::<f64>::new(0.0, Vector4::zeros(), None, 0, 0.0);
         let mut n = 0;
         one.fields(|v| {
