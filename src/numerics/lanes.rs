@@ -194,118 +194,260 @@ pub fn asin(x: Lanes) -> Lanes {
 
 /// The general paths with AVX2 instructions: the same operations in the same order, four lanes
 /// per instruction (no fused multiply-add), selected per lane with blends.
+///
+/// [`avx2::atan2_m256`] and [`avx2::asin_m256`] work on registers and are `#[inline(always)]`
+/// without a `#[target_feature]` of their own, so the batched kernel's AVX2 entry point compiles
+/// them into its body (no call, no round trip of the lanes through memory); they must only run
+/// inside such a function. [`avx2::atan2`] and [`avx2::asin`] are the callable forms.
 #[cfg(target_arch = "x86_64")]
 pub mod avx2 {
     use std::arch::x86_64::*;
 
-    use super::{AT, LANES, Lanes, PI, PI_LO, RATIO_LIMIT, REDUCTION, TINY};
+    use super::{AT, LANES, Lanes, P_S0, P_S1, P_S2, P_S3, P_S4, P_S5, PI, PI_LO, Q_S1, Q_S2, Q_S3, Q_S4};
+    use super::{RATIO_LIMIT, REDUCTION, TINY};
 
-    #[inline]
-    #[target_feature(enable = "avx2")]
+    // SAFETY (every `unsafe` block below): the functions run only where the CPU has AVX2 (inside
+    // a `#[target_feature(enable = "avx2")]` function, entered after the CPU was checked).
+
+    #[inline(always)]
     fn splat(v: f64) -> __m256d {
-        _mm256_set1_pd(v)
+        unsafe { _mm256_set1_pd(v) }
     }
 
     /// `b` where `m` holds, else `a`.
-    #[inline]
-    #[target_feature(enable = "avx2")]
+    #[inline(always)]
     fn blend(a: __m256d, b: __m256d, m: __m256d) -> __m256d {
-        _mm256_blendv_pd(a, b, m)
+        unsafe { _mm256_blendv_pd(a, b, m) }
+    }
+
+    #[inline(always)]
+    fn add(a: __m256d, b: __m256d) -> __m256d {
+        unsafe { _mm256_add_pd(a, b) }
+    }
+
+    #[inline(always)]
+    fn sub(a: __m256d, b: __m256d) -> __m256d {
+        unsafe { _mm256_sub_pd(a, b) }
+    }
+
+    #[inline(always)]
+    fn mul(a: __m256d, b: __m256d) -> __m256d {
+        unsafe { _mm256_mul_pd(a, b) }
+    }
+
+    #[inline(always)]
+    fn div(a: __m256d, b: __m256d) -> __m256d {
+        unsafe { _mm256_div_pd(a, b) }
+    }
+
+    #[inline(always)]
+    fn lt(a: __m256d, b: __m256d) -> __m256d {
+        unsafe { _mm256_cmp_pd::<_CMP_LT_OQ>(a, b) }
+    }
+
+    #[inline(always)]
+    fn gt(a: __m256d, b: __m256d) -> __m256d {
+        unsafe { _mm256_cmp_pd::<_CMP_GT_OQ>(a, b) }
+    }
+
+    #[inline(always)]
+    fn and(a: __m256d, b: __m256d) -> __m256d {
+        unsafe { _mm256_and_pd(a, b) }
+    }
+
+    #[inline(always)]
+    fn abs(a: __m256d) -> __m256d {
+        unsafe { _mm256_andnot_pd(splat(-0.0), a) }
+    }
+
+    #[inline(always)]
+    fn all(m: __m256d) -> bool {
+        unsafe { _mm256_movemask_pd(m) == 0b1111 }
+    }
+
+    #[inline(always)]
+    fn to_array(v: __m256d) -> Lanes {
+        let mut out = [0.0; LANES];
+        unsafe { _mm256_storeu_pd(out.as_mut_ptr(), v) };
+        out
+    }
+
+    #[inline(always)]
+    fn from_array(a: Lanes) -> __m256d {
+        unsafe { _mm256_loadu_pd(a.as_ptr()) }
+    }
+
+    /// One of the five reduction values of a row of [`REDUCTION`], by interval.
+    #[inline(always)]
+    fn pick(v: [f64; 5], r: [__m256d; 4]) -> __m256d {
+        let x = blend(splat(v[4]), splat(v[3]), r[3]);
+        let x = blend(x, splat(v[2]), r[2]);
+        let x = blend(x, splat(v[1]), r[1]);
+        blend(x, splat(v[0]), r[0])
+    }
+
+    /// musl's coefficient aT[i] in every lane.
+    #[inline(always)]
+    fn at(i: usize) -> __m256d {
+        splat(AT[i])
     }
 
     /// [`super::atan_general`] of four lanes.
-    #[inline]
-    #[target_feature(enable = "avx2")]
+    #[inline(always)]
     fn atan_general(t: __m256d) -> __m256d {
-        {
-            let lt = |v: f64| _mm256_cmp_pd::<_CMP_LT_OQ>(t, splat(v));
-            let (r0, r1, r2, r3) = (lt(0.4375), lt(0.6875), lt(1.1875), lt(2.4375));
-            let pick = |v: [f64; 5]| {
-                let x = blend(splat(v[4]), splat(v[3]), r3);
-                let x = blend(x, splat(v[2]), r2);
-                let x = blend(x, splat(v[1]), r1);
-                blend(x, splat(v[0]), r0)
-            };
-            let [a, b, c, d, hi, lo] = REDUCTION.map(pick);
-            let (add, sub, mul) = (_mm256_add_pd, _mm256_sub_pd, _mm256_mul_pd);
-            let x = _mm256_div_pd(add(mul(a, t), b), add(mul(c, t), d));
-            let z = mul(x, x);
-            let w = mul(z, z);
-            let k = |i: usize| splat(AT[i]);
-            let s1 = mul(
-                z,
-                add(
-                    k(0),
-                    mul(
-                        w,
-                        add(
-                            k(2),
-                            mul(w, add(k(4), mul(w, add(k(6), mul(w, add(k(8), mul(w, k(10)))))))),
+        let r = [
+            lt(t, splat(0.4375)),
+            lt(t, splat(0.6875)),
+            lt(t, splat(1.1875)),
+            lt(t, splat(2.4375)),
+        ];
+        // No closures here: a closure is a function of its own, compiled without AVX2.
+        let (a, b, c, d) = (
+            pick(REDUCTION[0], r),
+            pick(REDUCTION[1], r),
+            pick(REDUCTION[2], r),
+            pick(REDUCTION[3], r),
+        );
+        let (hi, lo) = (pick(REDUCTION[4], r), pick(REDUCTION[5], r));
+        let x = div(add(mul(a, t), b), add(mul(c, t), d));
+        let z = mul(x, x);
+        let w = mul(z, z);
+        let s1 = mul(
+            z,
+            add(
+                at(0),
+                mul(
+                    w,
+                    add(
+                        at(2),
+                        mul(w, add(at(4), mul(w, add(at(6), mul(w, add(at(8), mul(w, at(10)))))))),
+                    ),
+                ),
+            ),
+        );
+        let s2 = mul(
+            w,
+            add(
+                at(1),
+                mul(w, add(at(3), mul(w, add(at(5), mul(w, add(at(7), mul(w, at(9)))))))),
+            ),
+        );
+        sub(hi, sub(sub(mul(x, add(s1, s2)), lo), x))
+    }
+
+    /// [`super::atan2`] of four lanes in registers, the general path four lanes at a time.
+    ///
+    /// # Safety
+    /// Only inside a function compiled with AVX2 (see the module).
+    #[inline(always)]
+    pub unsafe fn atan2_m256(vy: __m256d, vx: __m256d) -> __m256d {
+        let sign = splat(-0.0);
+        let t = abs(div(vy, vx));
+        let tiny = lt(t, splat(TINY));
+        let z = blend(atan_general(t), t, tiny);
+        // Quadrants by the signs of x and y.
+        let r = unsafe {
+            let x_neg = _mm256_castsi256_pd(_mm256_srai_epi32::<31>(_mm256_castpd_si256(vx)));
+            let x_neg = _mm256_castsi256_pd(_mm256_shuffle_epi32::<0xf5>(_mm256_castpd_si256(x_neg)));
+            let r = blend(z, sub(splat(PI), sub(z, splat(PI_LO))), x_neg);
+            _mm256_xor_pd(r, and(vy, sign))
+        };
+        // Lanes that may be special (a superset: non-finite or zero arguments, or a ratio beyond
+        // 2^+-60, which contains musl's 2^+-64 by high words) are looked at one by one.
+        let (ax, ay) = (abs(vx), abs(vy));
+        let inf = splat(f64::INFINITY);
+        let ordinary = and(
+            and(lt(ax, inf), lt(ay, inf)),
+            and(
+                and(gt(ax, splat(0.0)), gt(ay, splat(0.0))),
+                and(lt(t, splat(RATIO_LIMIT)), gt(t, splat(1.0 / RATIO_LIMIT))),
+            ),
+        );
+        if all(ordinary) {
+            return r;
+        }
+        let (y, x, mut out) = (to_array(vy), to_array(vx), to_array(r));
+        for i in 0..LANES {
+            if super::atan2_special(y[i], x[i]) {
+                out[i] = libm::atan2(y[i], x[i]);
+            }
+        }
+        from_array(out)
+    }
+
+    /// 2^-26 and 2^-1022: musl's asin returns arguments between them themselves.
+    const ASIN_TINY: f64 = 1.4901161193847656e-8;
+    const MIN_NORMAL: f64 = f64::MIN_POSITIVE;
+
+    /// `libm::asin` of four lanes in registers: musl's path for |x| < 0.5 (x itself for
+    /// 2^-1022 <= |x| < 2^-26, else x + x R(x^2)) four lanes at a time; other lanes (|x| >= 0.5,
+    /// NaN) through `libm`.
+    ///
+    /// # Safety
+    /// Only inside a function compiled with AVX2 (see the module).
+    #[inline(always)]
+    pub unsafe fn asin_m256(v: __m256d) -> __m256d {
+        let z = mul(v, v);
+        let k = splat;
+        let p = mul(
+            z,
+            add(
+                k(P_S0),
+                mul(
+                    z,
+                    add(
+                        k(P_S1),
+                        mul(
+                            z,
+                            add(k(P_S2), mul(z, add(k(P_S3), mul(z, add(k(P_S4), mul(z, k(P_S5))))))),
                         ),
                     ),
                 ),
-            );
-            let s2 = mul(
-                w,
-                add(
-                    k(1),
-                    mul(w, add(k(3), mul(w, add(k(5), mul(w, add(k(7), mul(w, k(9)))))))),
-                ),
-            );
-            sub(hi, sub(sub(mul(x, add(s1, s2)), lo), x))
+            ),
+        );
+        let q = add(
+            k(1.0),
+            mul(
+                z,
+                add(k(Q_S1), mul(z, add(k(Q_S2), mul(z, add(k(Q_S3), mul(z, k(Q_S4))))))),
+            ),
+        );
+        let general = add(v, mul(v, div(p, q)));
+        let a = abs(v);
+        let itself = and(lt(a, splat(ASIN_TINY)), unsafe {
+            _mm256_cmp_pd::<_CMP_GE_OQ>(a, splat(MIN_NORMAL))
+        });
+        let r = blend(general, v, itself);
+        if all(lt(a, splat(0.5))) {
+            return r;
         }
+        let (x, mut out) = (to_array(v), to_array(r));
+        for i in 0..LANES {
+            if !(x[i].abs() < 0.5) {
+                out[i] = libm::asin(x[i]);
+            }
+        }
+        from_array(out)
     }
 
-    /// [`super::atan2`] with the general path four lanes at a time.
+    /// `libm::atan2(y, x)` of every lane.
     ///
     /// # Safety
     /// The CPU must have AVX2.
     #[inline]
     #[target_feature(enable = "avx2")]
     pub unsafe fn atan2(y: Lanes, x: Lanes) -> Lanes {
-        unsafe {
-            let (vy, vx) = (_mm256_loadu_pd(y.as_ptr()), _mm256_loadu_pd(x.as_ptr()));
-            let sign = splat(-0.0);
-            let t = _mm256_andnot_pd(sign, _mm256_div_pd(vy, vx));
-            let tiny = _mm256_cmp_pd::<_CMP_LT_OQ>(t, splat(TINY));
-            let z = blend(atan_general(t), t, tiny);
-            // Quadrants by the signs of x and y.
-            let x_neg = _mm256_castsi256_pd(_mm256_srai_epi32::<31>(_mm256_castpd_si256(vx)));
-            let x_neg = _mm256_castsi256_pd(_mm256_shuffle_epi32::<0xf5>(_mm256_castpd_si256(x_neg)));
-            let r = blend(z, _mm256_sub_pd(splat(PI), _mm256_sub_pd(z, splat(PI_LO))), x_neg);
-            let r = _mm256_xor_pd(r, _mm256_and_pd(vy, sign));
-            let mut out = [0.0; LANES];
-            _mm256_storeu_pd(out.as_mut_ptr(), r);
-            // Lanes that may be special (a superset: non-finite or zero arguments, or a ratio
-            // beyond 2^+-60, which contains musl's 2^+-64 by high words) are looked at one by one.
-            let ax = _mm256_andnot_pd(sign, vx);
-            let ay = _mm256_andnot_pd(sign, vy);
-            let inf = splat(f64::INFINITY);
-            let ordinary = _mm256_and_pd(
-                _mm256_and_pd(
-                    _mm256_cmp_pd::<_CMP_LT_OQ>(ax, inf),
-                    _mm256_cmp_pd::<_CMP_LT_OQ>(ay, inf),
-                ),
-                _mm256_and_pd(
-                    _mm256_and_pd(
-                        _mm256_cmp_pd::<_CMP_GT_OQ>(ax, splat(0.0)),
-                        _mm256_cmp_pd::<_CMP_GT_OQ>(ay, splat(0.0)),
-                    ),
-                    _mm256_and_pd(
-                        _mm256_cmp_pd::<_CMP_LT_OQ>(t, splat(RATIO_LIMIT)),
-                        _mm256_cmp_pd::<_CMP_GT_OQ>(t, splat(1.0 / RATIO_LIMIT)),
-                    ),
-                ),
-            );
-            if _mm256_movemask_pd(ordinary) != 0b1111 {
-                for i in 0..LANES {
-                    if super::atan2_special(y[i], x[i]) {
-                        out[i] = libm::atan2(y[i], x[i]);
-                    }
-                }
-            }
-            out
-        }
+        unsafe { to_array(atan2_m256(from_array(y), from_array(x))) }
+    }
+
+    /// `libm::asin` of every lane.
+    ///
+    /// # Safety
+    /// The CPU must have AVX2.
+    #[inline]
+    #[target_feature(enable = "avx2")]
+    pub unsafe fn asin(x: Lanes) -> Lanes {
+        unsafe { to_array(asin_m256(from_array(x))) }
     }
 }
 
@@ -379,6 +521,11 @@ mod tests {
         check1(atan, libm::atan, &xs);
         let xs: Vec<f64> = xs.iter().map(|x| x.clamp(-1.0, 1.0)).chain(edges()).collect();
         check1(asin, libm::asin, &xs);
+        #[cfg(target_arch = "x86_64")]
+        if std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: the CPU has AVX2.
+            check1(|x| unsafe { avx2::asin(x) }, libm::asin, &xs);
+        }
     }
 
     #[test]

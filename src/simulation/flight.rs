@@ -353,6 +353,8 @@ struct Run<'a, R> {
     k: usize,
     next_cmd: usize,
     next_fault: usize,
+    /// Grid index of the next command or fault.
+    next_event_k: usize,
     y_c: Vector4<f64>,
     gamma: Vector4<f64>,
     recorder: R,
@@ -406,6 +408,7 @@ impl<'a, R: Recorder> Run<'a, R> {
             k: 0,
             next_cmd: 0,
             next_fault: 0,
+            next_event_k: 0,
             y_c: Vector4::zeros(),
             gamma,
             recorder,
@@ -421,8 +424,16 @@ impl<'a, R: Recorder> Run<'a, R> {
     }
 
     /// Applies the commands and motor faults due at the current grid index; true when any was.
-    #[inline]
+    #[inline(always)]
     fn apply_events(&mut self) -> bool {
+        if self.k < self.next_event_k {
+            return false;
+        }
+        self.apply_due_events()
+    }
+
+    #[inline(never)]
+    fn apply_due_events(&mut self) -> bool {
         let (s, k) = (self.scenario, self.k);
         let mut applied = false;
         while self.next_cmd < s.commands.len() && s.step_of(s.commands[self.next_cmd].t_s) <= k {
@@ -436,7 +447,16 @@ impl<'a, R: Recorder> Run<'a, R> {
             self.next_fault += 1;
             applied = true;
         }
+        self.next_event_k = self.next_event_step();
         applied
+    }
+
+    /// The grid index of the next command or fault (`usize::MAX` after the last).
+    fn next_event_step(&self) -> usize {
+        let s = self.scenario;
+        let cmd = s.commands.get(self.next_cmd).map_or(usize::MAX, |c| s.step_of(c.t_s));
+        let fault = s.faults.get(self.next_fault).map_or(usize::MAX, |f| s.step_of(f.t_s));
+        cmd.min(fault)
     }
 
     /// Hands the (finite) point at the current grid index to the recorder, when it wants it;

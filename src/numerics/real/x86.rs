@@ -272,11 +272,11 @@ impl Real for Avx2x4 {
     }
     #[inline(always)]
     fn atan2(self, x: Self) -> Self {
-        Self::from_array(unsafe { lanes::avx2::atan2(self.to_array(), x.to_array()) })
+        Self(unsafe { lanes::avx2::atan2_m256(self.0, x.0) })
     }
     #[inline(always)]
     fn asin(self) -> Self {
-        Self::from_array(self.to_array().map(libm::asin))
+        Self(unsafe { lanes::avx2::asin_m256(self.0) })
     }
     #[inline(always)]
     fn lt(self, o: Self) -> Avx2Mask {
@@ -354,7 +354,10 @@ impl Real for Avx512x8 {
     }
     #[inline(always)]
     fn asin(self) -> Self {
-        Self::from_array(self.to_array().map(libm::asin))
+        let v = self.to_array();
+        let half = |h: usize| -> [f64; 4] { std::array::from_fn(|i| v[4 * h + i]) };
+        let (lo, hi) = unsafe { (lanes::avx2::asin(half(0)), lanes::avx2::asin(half(1))) };
+        Self::from_array(std::array::from_fn(|i| if i < 4 { lo[i] } else { hi[i - 4] }))
     }
     #[inline(always)]
     fn lt(self, o: Self) -> Avx512Mask {
