@@ -423,7 +423,7 @@ pub mod avx2 {
         }
         let (x, mut out) = (to_array(v), to_array(r));
         for i in 0..LANES {
-            if !(x[i].abs() < 0.5) {
+            if x[i].abs() >= 0.5 || x[i].is_nan() {
                 out[i] = libm::asin(x[i]);
             }
         }
