@@ -159,7 +159,9 @@ impl DesignModel {
     #[inline(always)]
     pub fn b_ref_times<T: Real>(&self, y_c: &Vector4<T>) -> SVector<T, N_X> {
         let mut out = SVector::<T, N_X>::zeros();
-        out.fixed_rows_mut::<4>(0).copy_from(&(-y_c));
+        for i in 0..4 {
+            out[i] = -y_c[i];
+        }
         out
     }
 }

@@ -21,7 +21,7 @@ use crate::model::vehicle::VehicleParams;
 use crate::numerics::integrator::{LaneState, OdeState};
 use crate::numerics::linalg::{self, LinalgError};
 use crate::numerics::real::Real;
-use crate::numerics::small::{const_mat_vec, put, rows};
+use crate::numerics::small::{const_mat_vec, neg, put, rows};
 
 /// Number of regressor entries Phi(x) (eq. 16).
 pub const N_PHI: usize = 13;
@@ -459,7 +459,7 @@ impl<const P: usize> Controller for Mrac<P> {
         let x = design_state(&s.e_i(), meas);
         let x_ref = s.x_ref();
         let k = &self.baseline.k_blocks;
-        let u_bl = -k.mul(&x);
+        let u_bl = neg(&k.mul(&x));
 
         let mut phi_bar = SVector::<T, N_PHI_BAR>::zeros();
         put(phi_bar.as_mut_slice(), 0, &u_bl);

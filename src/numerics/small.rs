@@ -6,6 +6,17 @@ use nalgebra::{SMatrix, SVector};
 
 use super::real::Real;
 
+/// -v, entry by entry (nalgebra's `Neg` is a function the optimiser may leave out of line, and
+/// out of a `#[target_feature]` kernel it runs without the kernel's instructions).
+#[inline(always)]
+pub fn neg<const N: usize, T: Real>(v: &SVector<T, N>) -> SVector<T, N> {
+    let mut out = *v;
+    for e in out.as_mut_slice() {
+        *e = -*e;
+    }
+    out
+}
+
 /// Entries `at..at + N` of `v` as a vector.
 #[inline(always)]
 pub fn rows<const N: usize, T: Real>(v: &[T], at: usize) -> SVector<T, N> {

@@ -342,22 +342,21 @@ impl Real for Avx512x8 {
     }
     #[inline(always)]
     fn atan2(self, x: Self) -> Self {
-        let (y, x) = (self.to_array(), x.to_array());
-        let half = |a: &[f64; 8], h: usize| -> [f64; 4] { std::array::from_fn(|i| a[4 * h + i]) };
-        let (lo, hi) = unsafe {
-            (
-                lanes::avx2::atan2(half(&y, 0), half(&x, 0)),
-                lanes::avx2::atan2(half(&y, 1), half(&x, 1)),
-            )
-        };
-        Self::from_array(std::array::from_fn(|i| if i < 4 { lo[i] } else { hi[i - 4] }))
+        // The AVX2 atan2 on each half (AVX2 is enabled in the AVX-512 kernel too).
+        unsafe {
+            let (y, x) = (self.0, x.0);
+            let lo = lanes::avx2::atan2_m256(_mm512_castpd512_pd256(y), _mm512_castpd512_pd256(x));
+            let hi = lanes::avx2::atan2_m256(_mm512_extractf64x4_pd::<1>(y), _mm512_extractf64x4_pd::<1>(x));
+            Self(_mm512_insertf64x4::<1>(_mm512_castpd256_pd512(lo), hi))
+        }
     }
     #[inline(always)]
     fn asin(self) -> Self {
-        let v = self.to_array();
-        let half = |h: usize| -> [f64; 4] { std::array::from_fn(|i| v[4 * h + i]) };
-        let (lo, hi) = unsafe { (lanes::avx2::asin(half(0)), lanes::avx2::asin(half(1))) };
-        Self::from_array(std::array::from_fn(|i| if i < 4 { lo[i] } else { hi[i - 4] }))
+        unsafe {
+            let lo = lanes::avx2::asin_m256(_mm512_castpd512_pd256(self.0));
+            let hi = lanes::avx2::asin_m256(_mm512_extractf64x4_pd::<1>(self.0));
+            Self(_mm512_insertf64x4::<1>(_mm512_castpd256_pd512(lo), hi))
+        }
     }
     #[inline(always)]
     fn lt(self, o: Self) -> Avx512Mask {
