@@ -87,11 +87,17 @@ fn every_adaptive_law_gives_the_scalar_bits() {
 /// the portable 4-lane kernel (the batched code without vector instructions) is compared above
 /// with the others on every CPU.
 #[test]
-fn dispatch_picks_avx2_or_falls_back_to_scalar() {
+fn dispatch_picks_avx512_then_avx2_or_falls_back_to_scalar() {
     let best = Kernel::select(KernelChoice::Batched);
     assert!(Kernel::available().contains(&best));
     assert_eq!(Kernel::select(KernelChoice::Scalar), Kernel::Scalar);
     let avx2 = std::is_x86_feature_detected!("avx2");
-    assert_eq!(best.name(), if avx2 { "batched-avx2" } else { "scalar" });
+    let avx512 = avx2 && std::is_x86_feature_detected!("avx512f");
+    let expected = match (avx512, avx2) {
+        (true, _) => "batched-avx512",
+        (false, true) => "batched-avx2",
+        _ => "scalar",
+    };
+    assert_eq!(best.name(), expected);
     assert!(Kernel::available().contains(&Kernel::Portable4));
 }

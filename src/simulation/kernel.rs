@@ -50,15 +50,19 @@ impl Kernel {
         }
     }
 
-    /// The fastest kernel this CPU runs: AVX2 where the CPU has it, else the scalar one.
+    /// The fastest kernel this CPU runs: AVX-512 where the CPU has it, else AVX2, else the
+    /// scalar one.
     ///
-    /// Measured (`cargo bench --bench kernels`, 2-core Intel Xeon with AVX-512): AVX2 flies
-    /// 1.8-2.1x the scalar kernel's simulations per second, AVX-512 (8 lanes) 1.0-1.3x and the
-    /// portable 4-lane kernel 0.5-1.4x, so neither of the latter is picked; they stay available,
-    /// tested bit for bit like the others.
+    /// Measured (`cargo bench --bench kernels`, 2-core Intel Xeon with AVX-512, see README's
+    /// performance section): AVX-512 (8 lanes) flies 2.3-2.7x the scalar kernel's simulations
+    /// per second, AVX2 (4 lanes) 2.0-2.4x; the portable 4-lane kernel is not faster than the
+    /// scalar one, so it is never picked. All stay available, tested bit for bit.
     pub fn best() -> Kernel {
         #[cfg(target_arch = "x86_64")]
         {
+            if std::is_x86_feature_detected!("avx512f") && std::is_x86_feature_detected!("avx2") {
+                return Kernel::Avx512;
+            }
             if std::is_x86_feature_detected!("avx2") {
                 return Kernel::Avx2;
             }
