@@ -6,8 +6,8 @@
 //!     cargo bench --bench kernels
 //!
 //! Every kernel the CPU runs is measured: the scalar one, the batched one with the portable
-//! fallback, and with AVX2 and AVX-512 where the CPU has them. `quadmc run` uses AVX2 where the
-//! CPU has it (printed first).
+//! fallback, and with AVX2 and AVX-512 where the CPU has them. `quadmc run` uses the one printed
+//! first (AVX-512, else AVX2).
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use quadmc::campaign::Campaign;

@@ -134,8 +134,9 @@ pub struct RunArgs {
     /// Worker threads (default: all cores).
     #[arg(long, value_name = "N")]
     pub threads: Option<usize>,
-    /// Simulation kernel: `batched` flies four samples per thread at once in AVX2 lanes where the
-    /// CPU has AVX2 (the scalar kernel elsewhere), `scalar` one at a time; both give the same bits.
+    /// Simulation kernel: `batched` flies eight samples per thread at once in AVX-512 lanes, or
+    /// four in AVX2 lanes, where the CPU has them (the scalar kernel elsewhere), `scalar` one at a
+    /// time; all give the same bits.
     #[arg(long, value_enum, default_value_t = KernelArg::Batched)]
     pub kernel: KernelArg,
     /// Run only shard K of N (0-based): a disjoint range of chunks; combine shards with `quadmc merge`.

@@ -21,7 +21,7 @@ use crate::simulation::flight::{self, Job, Recorder, RunResult};
 pub enum KernelChoice {
     /// One sample at a time per thread (the reference).
     Scalar,
-    /// Several samples per thread, one per SIMD lane (AVX2), where the CPU has it; the scalar
+    /// Several samples per thread, one per SIMD lane (AVX-512 or AVX2), where the CPU has it; the scalar
     /// kernel elsewhere.
     #[default]
     Batched,
@@ -54,8 +54,8 @@ impl Kernel {
     /// scalar one.
     ///
     /// Measured (`cargo bench --bench kernels`, 2-core Intel Xeon with AVX-512, see README's
-    /// performance section): AVX-512 (8 lanes) flies 2.3-2.7x the scalar kernel's simulations
-    /// per second, AVX2 (4 lanes) 2.0-2.4x; the portable 4-lane kernel is not faster than the
+    /// performance section): AVX-512 (8 lanes) flies 2.7-3.2x the scalar kernel's simulations
+    /// per second, AVX2 (4 lanes) 2.0-2.6x (1 thread); the portable 4-lane kernel is not faster than the
     /// scalar one, so it is never picked. All stay available, tested bit for bit.
     pub fn best() -> Kernel {
         #[cfg(target_arch = "x86_64")]
