@@ -40,7 +40,7 @@ const ATANLO: [f64; 4] = [
     1.39033110312309984516e-17,
     6.12323399573676603587e-17,
 ];
-const AT: [f64; 11] = [
+pub(crate) const AT: [f64; 11] = [
     3.33333333333329318027e-01,
     -1.99999999998764832476e-01,
     1.42857142725034663711e-01,
@@ -55,7 +55,7 @@ const AT: [f64; 11] = [
 ];
 /// musl atan's reduction t -> (a t + b) / (c t + d) and offset hi + lo, as rows a, b, c, d, hi,
 /// lo over its five intervals (below 7/16, 11/16, 19/16, 39/16, and beyond).
-const REDUCTION: [[f64; 5]; 6] = [
+pub(crate) const REDUCTION: [[f64; 5]; 6] = [
     [1.0, 2.0, 1.0, 1.0, 0.0],
     [0.0, -1.0, -1.0, -1.5, -1.0],
     [0.0, 1.0, 1.0, 1.5, 1.0],
@@ -63,10 +63,10 @@ const REDUCTION: [[f64; 5]; 6] = [
     [0.0, ATANHI[0], ATANHI[1], ATANHI[2], ATANHI[3]],
     [0.0, ATANLO[0], ATANLO[1], ATANLO[2], ATANLO[3]],
 ];
-const PI: f64 = 3.1415926535897931160E+00;
+pub(crate) const PI: f64 = 3.1415926535897931160E+00;
 /// 2^-27: musl's atan returns smaller arguments themselves.
-const TINY: f64 = 7.450580596923828125e-9;
-const PI_LO: f64 = 1.2246467991473531772E-16;
+pub(crate) const TINY: f64 = 7.450580596923828125e-9;
+pub(crate) const PI_LO: f64 = 1.2246467991473531772E-16;
 
 /// musl's atan on its general path (2^-27 <= t < 2^66) for t = |x|, without branches: the
 /// reduction t -> (a t + b) / (c t + d) of each interval, with (a, b, c, d) and the offset
@@ -125,11 +125,11 @@ pub fn atan(x: Lanes) -> Lanes {
 
 /// Ratios |y / x| inside (1 / RATIO_LIMIT, RATIO_LIMIT) with finite, nonzero arguments are never
 /// special (musl's limits are 2^+-64 on the high words).
-const RATIO_LIMIT: f64 = 1152921504606846976.0; // 2^60
+pub(crate) const RATIO_LIMIT: f64 = 1152921504606846976.0; // 2^60
 
 /// musl's special cases of atan2: NaN, a zero or an infinity, or a ratio beyond 2^64.
 #[inline(always)]
-fn atan2_special(y: f64, x: f64) -> bool {
+pub(crate) fn atan2_special(y: f64, x: f64) -> bool {
     let (ix, iy) = (high(x), high(y));
     x.is_nan()
         || y.is_nan()
@@ -162,16 +162,19 @@ pub fn atan2(y: Lanes, x: Lanes) -> Lanes {
     out
 }
 
-const P_S0: f64 = 1.66666666666666657415e-01;
-const P_S1: f64 = -3.25565818622400915405e-01;
-const P_S2: f64 = 2.01212532134862925881e-01;
-const P_S3: f64 = -4.00555345006794114027e-02;
-const P_S4: f64 = 7.91534994289814532176e-04;
-const P_S5: f64 = 3.47933107596021167570e-05;
-const Q_S1: f64 = -2.40339491173441421878e+00;
-const Q_S2: f64 = 2.02094576023350569471e+00;
-const Q_S3: f64 = -6.88283971605453293030e-01;
-const Q_S4: f64 = 7.70381505559019352791e-02;
+pub(crate) const P_S0: f64 = 1.66666666666666657415e-01;
+pub(crate) const P_S1: f64 = -3.25565818622400915405e-01;
+pub(crate) const P_S2: f64 = 2.01212532134862925881e-01;
+pub(crate) const P_S3: f64 = -4.00555345006794114027e-02;
+pub(crate) const P_S4: f64 = 7.91534994289814532176e-04;
+pub(crate) const P_S5: f64 = 3.47933107596021167570e-05;
+pub(crate) const Q_S1: f64 = -2.40339491173441421878e+00;
+pub(crate) const Q_S2: f64 = 2.02094576023350569471e+00;
+pub(crate) const Q_S3: f64 = -6.88283971605453293030e-01;
+pub(crate) const Q_S4: f64 = 7.70381505559019352791e-02;
+
+/// 2^-26: musl's asin returns arguments from 2^-1022 up to this themselves.
+pub(crate) const ASIN_TINY: f64 = 1.4901161193847656e-8;
 
 /// `libm::asin` of every lane (its path for 2^-26 <= |x| < 0.5 here, the rest through libm).
 #[inline]
@@ -203,8 +206,8 @@ pub fn asin(x: Lanes) -> Lanes {
 pub mod avx2 {
     use std::arch::x86_64::*;
 
+    use super::{ASIN_TINY, RATIO_LIMIT, REDUCTION, TINY};
     use super::{AT, LANES, Lanes, P_S0, P_S1, P_S2, P_S3, P_S4, P_S5, PI, PI_LO, Q_S1, Q_S2, Q_S3, Q_S4};
-    use super::{RATIO_LIMIT, REDUCTION, TINY};
 
     // SAFETY (every `unsafe` block below): the functions run only where the CPU has AVX2 (inside
     // a `#[target_feature(enable = "avx2")]` function, entered after the CPU was checked).
@@ -375,10 +378,6 @@ pub mod avx2 {
         from_array(out)
     }
 
-    /// 2^-26 and 2^-1022: musl's asin returns arguments between them themselves.
-    const ASIN_TINY: f64 = 1.4901161193847656e-8;
-    const MIN_NORMAL: f64 = f64::MIN_POSITIVE;
-
     /// `libm::asin` of four lanes in registers: musl's path for |x| < 0.5 (x itself for
     /// 2^-1022 <= |x| < 2^-26, else x + x R(x^2)) four lanes at a time; other lanes (|x| >= 0.5,
     /// NaN) through `libm`.
@@ -415,7 +414,7 @@ pub mod avx2 {
         let general = add(v, mul(v, div(p, q)));
         let a = abs(v);
         let itself = and(lt(a, splat(ASIN_TINY)), unsafe {
-            _mm256_cmp_pd::<_CMP_GE_OQ>(a, splat(MIN_NORMAL))
+            _mm256_cmp_pd::<_CMP_GE_OQ>(a, splat(f64::MIN_POSITIVE))
         });
         let r = blend(general, v, itself);
         if all(lt(a, splat(0.5))) {

@@ -342,21 +342,11 @@ impl Real for Avx512x8 {
     }
     #[inline(always)]
     fn atan2(self, x: Self) -> Self {
-        // The AVX2 atan2 on each half (AVX2 is enabled in the AVX-512 kernel too).
-        unsafe {
-            let (y, x) = (self.0, x.0);
-            let lo = lanes::avx2::atan2_m256(_mm512_castpd512_pd256(y), _mm512_castpd512_pd256(x));
-            let hi = lanes::avx2::atan2_m256(_mm512_extractf64x4_pd::<1>(y), _mm512_extractf64x4_pd::<1>(x));
-            Self(_mm512_insertf64x4::<1>(_mm512_castpd256_pd512(lo), hi))
-        }
+        super::trig::atan2(self, x)
     }
     #[inline(always)]
     fn asin(self) -> Self {
-        unsafe {
-            let lo = lanes::avx2::asin_m256(_mm512_castpd512_pd256(self.0));
-            let hi = lanes::avx2::asin_m256(_mm512_extractf64x4_pd::<1>(self.0));
-            Self(_mm512_insertf64x4::<1>(_mm512_castpd256_pd512(lo), hi))
-        }
+        super::trig::asin(self)
     }
     #[inline(always)]
     fn lt(self, o: Self) -> Avx512Mask {
@@ -388,6 +378,64 @@ impl Real for Avx512x8 {
 mod tests {
     use super::*;
     use crate::numerics::real::tests::check_lanewise;
+
+    /// The AVX-512 type's atan2 and asin (the generic `trig` functions) against `libm`, bit for
+    /// bit, on rotation-matrix entries, ratios across every reduction interval, raw bit patterns
+    /// and the special values.
+    #[test]
+    fn avx512_inverse_trigonometry_equals_libm_bit_for_bit() {
+        use rand::{RngExt, SeedableRng};
+        if !(std::is_x86_feature_detected!("avx512f") && std::is_x86_feature_detected!("avx2")) {
+            return;
+        }
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
+        let special = [
+            0.0,
+            -0.0,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            f64::NAN,
+            5e-324,
+            1e-300,
+            1e300,
+            0.5,
+            -0.5,
+            1.0,
+        ];
+        let mut pairs: Vec<(f64, f64)> = special
+            .iter()
+            .flat_map(|&y| special.iter().map(move |&x| (y, x)))
+            .collect();
+        for _ in 0..200_000 {
+            pairs.push((2.0 * rng.random::<f64>() - 1.0, 2.0 * rng.random::<f64>() - 1.0));
+            let s = 10f64.powf(-25.0 + 50.0 * rng.random::<f64>());
+            pairs.push((s * (rng.random::<f64>() - 0.5), rng.random::<f64>() - 0.5));
+            pairs.push((f64::from_bits(rng.random::<u64>()), f64::from_bits(rng.random::<u64>())));
+        }
+        let same = |a: f64, b: f64| a.to_bits() == b.to_bits() || (a.is_nan() && b.is_nan());
+        #[target_feature(enable = "avx512f,avx2")]
+        fn check(c: &[(f64, f64)], same: &dyn Fn(f64, f64) -> bool) {
+            let mut y = [0.1; 8];
+            let mut x = [0.7; 8];
+            for (k, (a, b)) in c.iter().enumerate() {
+                (y[k], x[k]) = (*a, *b);
+            }
+            let (wy, wx) = (Avx512x8::from_array(y), Avx512x8::from_array(x));
+            let (a2, s) = (
+                wy.atan2(wx).to_array(),
+                wy.clamp(Avx512x8::splat(-1.0), Avx512x8::splat(1.0)).asin().to_array(),
+            );
+            for k in 0..8 {
+                assert!(same(a2[k], libm::atan2(y[k], x[k])), "atan2({:e}, {:e})", y[k], x[k]);
+                let v = y[k].clamp(-1.0, 1.0);
+                assert!(same(s[k], libm::asin(v)), "asin({v:e})");
+            }
+        }
+        for c in pairs.chunks(8) {
+            // SAFETY: the CPU has AVX-512F and AVX2.
+            unsafe { check(c, &same) };
+        }
+    }
 
     #[test]
     fn vector_registers_compute_what_f64_computes() {
