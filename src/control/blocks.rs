@@ -100,12 +100,14 @@ impl ChannelGain {
     /// K x.
     #[inline(always)]
     pub fn mul<T: Real>(&self, x: &SVector<T, N_X>) -> Vector4<T> {
-        // nalgebra's 3-vector dot: k0 x0 + k1 x1 + k2 x2, left to right.
-        let row = |c: usize| {
+        // nalgebra's 3-vector dot: k0 x0 + k1 x1 + k2 x2, left to right (a loop, not a closure:
+        // see `numerics::small`).
+        let mut out = Vector4::<T>::zeros();
+        for c in 0..4 {
             let (k, x) = (&self.rows[c], gather(x, c));
-            T::splat(k.x) * x.x + T::splat(k.y) * x.y + T::splat(k.z) * x.z
-        };
-        Vector4::new(row(0), row(1), row(2), row(3))
+            out[c] = T::splat(k.x) * x.x + T::splat(k.y) * x.y + T::splat(k.z) * x.z;
+        }
+        out
     }
 }
 

@@ -9,7 +9,7 @@ use crate::model::plant::{Measurement, allocation_matrix};
 use crate::model::vehicle::VehicleParams;
 use crate::numerics::integrator::OdeState;
 use crate::numerics::real::Real;
-use crate::numerics::small::const_mat_vec;
+use crate::numerics::small::{const_mat_vec, sub};
 
 /// Everything a controller computes at one instant.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -115,7 +115,7 @@ impl Mixer {
     /// nominal allocation: A_alloc (T_clipped - T_commanded).
     #[inline(always)]
     pub fn deficit<T: Real>(&self, commanded: &Vector4<T>, clipped: &Vector4<T>) -> Vector4<T> {
-        const_mat_vec(&self.alloc, &(clipped - commanded))
+        const_mat_vec(&self.alloc, &sub(clipped, commanded))
     }
 
     /// Per-motor thrust for u = 0 (the nominal trim), m_hat g / 4 (N).

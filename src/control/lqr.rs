@@ -13,7 +13,7 @@ use crate::model::plant::Measurement;
 use crate::model::vehicle::VehicleParams;
 use crate::numerics::linalg::LinalgError;
 use crate::numerics::real::Real;
-use crate::numerics::small::neg;
+use crate::numerics::small::{neg, sub};
 
 /// Where K_LQR comes from.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
@@ -67,7 +67,7 @@ impl Lqr {
         e_i: &Vector4<T>,
     ) -> (Vector4<T>, Vector4<T>) {
         let x = design_state(e_i, meas);
-        (neg(&self.k_blocks.mul(&x)), meas.outputs() - y_c)
+        (neg(&self.k_blocks.mul(&x)), sub(&meas.outputs(), y_c))
     }
 }
 

@@ -21,7 +21,7 @@ use crate::model::vehicle::VehicleParams;
 use crate::numerics::integrator::{LaneState, OdeState};
 use crate::numerics::linalg::{self, LinalgError};
 use crate::numerics::real::Real;
-use crate::numerics::small::{const_mat_vec, neg, put, rows};
+use crate::numerics::small::{add, const_mat_vec, dot, neg, norm, put, rows, scale, sub};
 
 /// Number of regressor entries Phi(x) (eq. 16).
 pub const N_PHI: usize = 13;
@@ -274,14 +274,58 @@ pub fn project_columns<T: Real>(theta: &[T], d_theta: &mut [T], slots: &[(usize,
         T::splat(tmax2),
         T::splat(proj.epsilon * tmax2),
     );
-    let scale: [T; 4] = std::array::from_fn(|j| {
+    let mut scale = [T::zero(); 4];
+    for j in 0..4 {
         let f = (a * n2[j] - b) / c;
         let pushes_out = f.gt(T::zero()) & outward[j].gt(T::zero());
-        T::select(pushes_out, f * outward[j] / n2[j], T::zero())
-    });
+        scale[j] = T::select(pushes_out, f * outward[j] / n2[j], T::zero());
+    }
     for ((d, t), &(_, col)) in d_theta.iter_mut().zip(theta).zip(slots) {
         *d -= scale[col] * *t;
     }
+}
+
+/// Consecutive free entries of one column of Theta_hat: parameters `theta..theta + len` are
+/// the rows `phi..phi + len` of Phi_bar.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+struct Run {
+    theta: usize,
+    phi: usize,
+    len: usize,
+}
+
+/// Each column's free entries as two runs (the second may be empty), known at compile time so
+/// that the loops over Theta_hat have constant bounds and no bounds checks: the block structure
+/// of eq. 16 (u_bl rows, then the column's own rows of Phi) for [`N_BLOCK_PARAMS`], every row for
+/// [`N_DENSE_PARAMS`]. [`Mrac::new`] checks them against the structure mask.
+const fn column_runs<const P: usize>() -> [[Run; 2]; 4] {
+    const fn run(theta: usize, phi: usize, len: usize) -> Run {
+        Run { theta, phi, len }
+    }
+    const fn col(c: usize) -> [Run; 2] {
+        [run(c * N_PHI_BAR, 0, N_PHI_BAR), run((c + 1) * N_PHI_BAR, N_PHI_BAR, 0)]
+    }
+    if P == N_BLOCK_PARAMS {
+        [
+            [run(0, 0, 5), run(5, 5, 0)],
+            [run(5, 0, 4), run(9, 5, 4)],
+            [run(13, 0, 4), run(17, 9, 4)],
+            [run(21, 0, 4), run(25, 13, 4)],
+        ]
+    } else {
+        [col(0), col(1), col(2), col(3)]
+    }
+}
+
+/// The (row, column) of each parameter that [`column_runs`] describes, in parameter order.
+fn slots_of_runs<const P: usize>() -> Vec<(usize, usize)> {
+    let mut slots = Vec::new();
+    for (col, runs) in column_runs::<P>().iter().enumerate() {
+        for run in runs {
+            slots.extend((run.phi..run.phi + run.len).map(|row| (row, col)));
+        }
+    }
+    slots
 }
 
 /// The MRAC controller designed on one nominal model, with `P` adaptive parameters: the free
@@ -302,10 +346,6 @@ pub struct Mrac<const P: usize> {
     /// Entry (row of Phi_bar, column = input channel) of Theta_hat that each parameter is, in
     /// column-major order.
     pub slots: [(usize, usize); P],
-    /// Row of Phi_bar of each parameter, and where each column's parameters start (slots are
-    /// column-major): the loops below run column by column without scattered accumulation.
-    rows: [usize; P],
-    col_start: [usize; 5],
     pub projection: Option<ProjectionSettings>,
     /// The robust modifications of the law (all off by default; see [`MracSettings`]).
     pub sigma: f64,
@@ -361,14 +401,13 @@ impl<const P: usize> Mrac<P> {
             return Err(LinalgError::NoStabilisingSolution);
         }
         let p_b = p * design.b;
-        let rows = slots.map(|(row, _)| row);
-        let mut col_start = [P; 5];
-        for col in (0..4).rev() {
-            col_start[col] = slots.iter().position(|&(_, c)| c >= col).unwrap_or(P);
+        if slots_of_runs::<P>() != slots {
+            return Err(LinalgError::Dimensions(format!(
+                "{:?}: the parameter runs do not match the structure",
+                settings.regressor
+            )));
         }
         Ok(Self {
-            rows,
-            col_start,
             l_v_blocks: ChannelBlocks::from_dense(&l_v).ok_or(LinalgError::Coupled("observer-like gain L_v"))?,
             p_b_t_blocks: ChannelGain::from_dense_transpose(&p_b)
                 .ok_or(LinalgError::Coupled("adaptive-law matrix P B"))?,
@@ -407,12 +446,6 @@ impl<const P: usize> Mrac<P> {
         }
         n2
     }
-}
-
-/// sqrt(0 + v . v): nalgebra's `norm()`, operation for operation.
-#[inline(always)]
-fn norm<T: Real, const N: usize>(v: &SVector<T, N>) -> T {
-    (T::zero() + v.dot(v)).sqrt()
 }
 
 impl<const P: usize> Controller for Mrac<P> {
@@ -468,38 +501,49 @@ impl<const P: usize> Controller for Mrac<P> {
         // u_ad = -Theta_hat^T Phi_bar over the free entries, column by column (the hot loop).
         let phi: &[T] = phi_bar.as_slice();
         let theta: &[T] = s.theta.as_slice();
+        let runs = const { column_runs::<P>() };
         let mut u_ad = [T::zero(); 4];
-        for (col, u) in u_ad.iter_mut().enumerate() {
-            let range = self.col_start[col]..self.col_start[col + 1];
+        for (u, col) in u_ad.iter_mut().zip(&runs) {
             let mut acc = T::zero();
-            for (t, &row) in theta[range.clone()].iter().zip(&self.rows[range]) {
-                acc += *t * phi[row];
+            for run in col {
+                for (t, f) in theta[run.theta..][..run.len].iter().zip(&phi[run.phi..][..run.len]) {
+                    acc += *t * *f;
+                }
             }
             *u = -acc;
         }
 
-        let e = x - x_ref;
+        let e = sub(&x, &x_ref);
         // A_ref x_ref = A x_ref - B (K x_ref), with the structured products of the design model.
         let design = &self.baseline.design;
-        let x_ref_dot =
-            design.a_times(&x_ref) - design.b_times(&k.mul(&x_ref)) + design.b_ref_times(y_c) + self.l_v_blocks.mul(&e);
-        put(ds.core.as_mut_slice(), 0, &(meas.outputs() - y_c));
+        let x_ref_dot = add(
+            &add(
+                &sub(&design.a_times(&x_ref), &design.b_times(&k.mul(&x_ref))),
+                &design.b_ref_times(y_c),
+            ),
+            &self.l_v_blocks.mul(&e),
+        );
+        put(ds.core.as_mut_slice(), 0, &sub(&meas.outputs(), y_c));
         put(ds.core.as_mut_slice(), 4, &x_ref_dot);
 
         // Theta_hat_dot = Gamma Phi_bar (e^T P B): entry (row, col) is Gamma Phi_bar[row] (B^T P e)[col].
         let b_pe = self.p_b_t_blocks.mul(&e);
         let gamma = T::splat(self.gamma);
         let gain = if self.normalization > 0.0 {
-            gamma / (T::splat(1.0) + T::splat(self.normalization) * (T::zero() + phi_bar.dot(&phi_bar)))
+            gamma / (T::splat(1.0) + T::splat(self.normalization) * (T::zero() + dot(&phi_bar, &phi_bar)))
         } else {
             gamma
         };
-        let e_pb: [T; 4] = (b_pe * gain).into();
+        let e_pb: [T; 4] = scale(&b_pe, gain).into();
         let d_theta: &mut [T] = ds.theta.as_mut_slice();
-        for (col, g) in e_pb.iter().enumerate() {
-            let range = self.col_start[col]..self.col_start[col + 1];
-            for (d, &row) in d_theta[range.clone()].iter_mut().zip(&self.rows[range]) {
-                *d = phi[row] * *g;
+        for (g, col) in e_pb.iter().zip(&runs) {
+            for run in col {
+                for (d, f) in d_theta[run.theta..][..run.len]
+                    .iter_mut()
+                    .zip(&phi[run.phi..][..run.len])
+                {
+                    *d = *f * *g;
+                }
             }
         }
         if self.sigma > 0.0 || self.e_modification > 0.0 {
@@ -509,9 +553,7 @@ impl<const P: usize> Controller for Mrac<P> {
             }
         }
         if self.dead_zone > 0.0 {
-            let inside = e
-                .dot(&const_mat_vec(&self.p, &e))
-                .le(T::splat(self.dead_zone * self.dead_zone));
+            let inside = dot(&e, &const_mat_vec(&self.p, &e)).le(T::splat(self.dead_zone * self.dead_zone));
             for d in d_theta.iter_mut() {
                 *d = T::select(inside, T::zero(), *d);
             }
@@ -520,7 +562,10 @@ impl<const P: usize> Controller for Mrac<P> {
             project_columns(theta, d_theta, &self.slots, proj);
         }
         let u_ad = Vector4::from(u_ad);
-        ControlOutput { u: u_bl + u_ad, u_bl }
+        ControlOutput {
+            u: add(&u_bl, &u_ad),
+            u_bl,
+        }
     }
 
     #[inline(always)]
@@ -529,9 +574,10 @@ impl<const P: usize> Controller for Mrac<P> {
         // can still leave the ball, so each column is pulled back radially onto it.
         if let Some(proj) = &self.projection {
             let tmax = T::splat(proj.theta_max);
-            let shrink = self
-                .column_norms_squared(&s.theta)
-                .map(|n2| T::select(n2.sqrt().gt(tmax), tmax / n2.sqrt(), T::splat(1.0)));
+            let mut shrink = self.column_norms_squared(&s.theta);
+            for n2 in &mut shrink {
+                *n2 = T::select(n2.sqrt().gt(tmax), tmax / n2.sqrt(), T::splat(1.0));
+            }
             for (t, &(_, col)) in s.theta.as_mut_slice().iter_mut().zip(&self.slots) {
                 *t *= shrink[col];
             }
@@ -674,7 +720,7 @@ mod tests {
         for &(row, col) in &m.slots {
             assert_eq!(mask[(row, col)], 1.0);
         }
-        assert_eq!(m.col_start, [0, 5, 13, 21, 29]);
+        assert_eq!(slots_of_runs::<N_BLOCK_PARAMS>(), m.slots);
         assert!(
             MracDense::new(&p, &MracSettings::default()).is_err(),
             "a dense controller needs the dense structure"
@@ -685,6 +731,6 @@ mod tests {
         };
         let d = MracDense::new(&p, &dense).unwrap();
         assert_eq!(d.slots[17], (0, 1));
-        assert_eq!(d.col_start, [0, 17, 34, 51, 68]);
+        assert_eq!(slots_of_runs::<N_DENSE_PARAMS>(), d.slots);
     }
 }

@@ -22,7 +22,7 @@ use crate::model::parameters::ParamError;
 use crate::model::vehicle::{MOTORS, VehicleParams};
 use crate::numerics::integrator::LaneState;
 use crate::numerics::real::Real;
-use crate::numerics::small::{cross, mat_vec, put, rows};
+use crate::numerics::small::{self, add, component_mul, cross, mat_vec, put, rows, scale, sub};
 
 /// Number of plant states: position (3), body velocity (3), quaternion (4), body rates (3), motor
 /// thrusts (4).
@@ -317,18 +317,26 @@ impl<T: Real> Dynamics<T> {
     /// motor was at a limit.
     #[inline(always)]
     pub fn saturate(&self, thrust_cmd: &Vector4<T>) -> (Vector4<T>, T::Mask) {
-        let c = |i: usize| thrust_cmd[i].clamp(T::zero(), self.max_thrust);
-        let clipped = Vector4::new(c(0), c(1), c(2), c(3));
+        let mut clipped = *thrust_cmd;
+        for c in clipped.as_mut_slice() {
+            *c = c.clamp(T::zero(), self.max_thrust);
+        }
         // NaN commands propagate (clamp keeps NaN) and count as clipped; the simulation reports
         // them as non-finite.
-        let differs = (0..4).fold(clipped[0].ne(thrust_cmd[0]), |m, i| m | clipped[i].ne(thrust_cmd[i]));
+        let mut differs = clipped[0].ne(thrust_cmd[0]);
+        for i in 1..4 {
+            differs = differs | clipped[i].ne(thrust_cmd[i]);
+        }
         (clipped, differs)
     }
 
     /// Motor-lag derivative: T_i_dot = (T_cmd,i - T_i) / tau, unit DC gain (erratum E4 on eq. 8).
     #[inline(always)]
     pub fn motor_rates(&self, x: &PlantState<T>, thrust_cmd_clipped: &Vector4<T>) -> Vector4<T> {
-        (thrust_cmd_clipped - rows::<4, _>(x.as_slice(), THRUST)) / self.tau_motor
+        small::div(
+            &sub(thrust_cmd_clipped, &rows::<4, _>(x.as_slice(), THRUST)),
+            self.tau_motor,
+        )
     }
 
     /// Body-frame force (N) and moment about the origin (N m) of the rotors, eq. 7 with gamma:
@@ -336,7 +344,7 @@ impl<T: Real> Dynamics<T> {
     /// torque +/- c_T gamma_i T_i; together, [F; M] = A_alloc (gamma .* T).
     #[inline(always)]
     pub fn thrust_wrench(&self, thrust: &Vector4<T>, gamma: &Vector4<T>) -> (Vector3<T>, Vector3<T>) {
-        let w = mat_vec(&self.allocation, &thrust.component_mul(gamma));
+        let w = mat_vec(&self.allocation, &component_mul(thrust, gamma));
         (
             Vector3::new(T::zero(), T::zero(), -w[0]),
             Vector3::new(w[1], w[2], w[3]),
@@ -349,8 +357,11 @@ impl<T: Real> Dynamics<T> {
     #[inline(always)]
     pub fn gravity_wrench(&self, rotation: &Matrix3<T>) -> (Vector3<T>, Vector3<T>) {
         // g_b = R^T [0, 0, g]: the third row of the body -> NED rotation.
-        let g_b = Vector3::new(rotation[(2, 0)], rotation[(2, 1)], rotation[(2, 2)]) * self.gravity;
-        let f = g_b * self.mass;
+        let g_b = scale(
+            &Vector3::new(rotation[(2, 0)], rotation[(2, 1)], rotation[(2, 2)]),
+            self.gravity,
+        );
+        let f = scale(&g_b, self.mass);
         (f, cross(&self.r_g, &f))
     }
 
@@ -380,27 +391,36 @@ impl<T: Real> Dynamics<T> {
 
         let m = self.mass;
         let w_x_v = cross(&w, &v);
-        let force = f_g + f_t + f_a - w_x_v * m - cross(&w, &cross(&w, &self.r_g)) * m;
-        let moment = m_g + m_t + m_a - cross(&w, &mat_vec(&self.inertia, &w)) - cross(&self.r_g, &w_x_v) * m;
+        let force = sub(
+            &sub(&add(&add(&f_g, &f_t), &f_a), &scale(&w_x_v, m)),
+            &scale(&cross(&w, &cross(&w, &self.r_g)), m),
+        );
+        let moment = sub(
+            &sub(&add(&add(&m_g, &m_t), &m_a), &cross(&w, &mat_vec(&self.inertia, &w))),
+            &scale(&cross(&self.r_g, &w_x_v), m),
+        );
         let rhs = Vector6::new(force.x, force.y, force.z, moment.x, moment.y, moment.z);
         let acc = mat_vec(&self.mass_matrix_inv, &rhs);
         let vel_dot = rows::<3, _>(acc.as_slice(), 0);
         let rate_dot = rows::<3, _>(acc.as_slice(), 3);
 
-        let quat_dot = Vector4::new(
-            -q[1] * w.x - q[2] * w.y - q[3] * w.z,
-            q[0] * w.x + q[2] * w.z - q[3] * w.y,
-            q[0] * w.y - q[1] * w.z + q[3] * w.x,
-            q[0] * w.z + q[1] * w.y - q[2] * w.x,
-        ) * T::splat(0.5);
-        let g_b = f_g / m;
+        let quat_dot = scale(
+            &Vector4::new(
+                -q[1] * w.x - q[2] * w.y - q[3] * w.z,
+                q[0] * w.x + q[2] * w.z - q[3] * w.y,
+                q[0] * w.y - q[1] * w.z + q[3] * w.x,
+                q[0] * w.z + q[1] * w.y - q[2] * w.x,
+            ),
+            T::splat(0.5),
+        );
+        let g_b = small::div(&f_g, m);
         RigidBodyRates {
             rotation: rot,
             pos_dot: mat_vec(&rot, &v),
             vel_dot,
             quat_dot,
             rate_dot,
-            specific_force: vel_dot + w_x_v - g_b,
+            specific_force: sub(&add(&vel_dot, &w_x_v), &g_b),
         }
     }
 }
@@ -422,7 +442,7 @@ pub fn assemble_derivative<T: Real>(rb: &RigidBodyRates<T>, motor_rates: &Vector
 pub fn normalize_attitude<T: Real>(x: &mut PlantState<T>) {
     // |q| as nalgebra's norm() forms it: sqrt(0 + q . q), the dot product in its pairing.
     let q = rows::<4, _>(x.as_slice(), QUAT);
-    let n = (T::zero() + q.dot(&q)).sqrt();
+    let n = small::norm(&q);
     let renormalise = n.gt(T::zero()) & n.is_finite();
     for i in QUAT..QUAT + 4 {
         x[i] = T::select(renormalise, x[i] / n, x[i]);

@@ -56,7 +56,11 @@ impl<T: Real, const R: usize, const C: usize> OdeState for SMatrix<T, R, C> {
     fn is_finite(&self) -> T::Mask {
         // A NaN or infinite entry makes the sum non-finite (finite entries near f64::MAX could
         // overflow it, far outside anything a simulation holds).
-        self.as_slice().iter().fold(T::zero(), |a, b| a + *b).is_finite()
+        let mut sum = T::zero();
+        for v in self.as_slice() {
+            sum += *v;
+        }
+        sum.is_finite()
     }
 }
 

@@ -298,21 +298,23 @@ pub mod avx2 {
     /// [`super::atan_general`] of four lanes.
     #[inline(always)]
     fn atan_general(t: __m256d) -> __m256d {
-        let r = [
-            lt(t, splat(0.4375)),
-            lt(t, splat(0.6875)),
-            lt(t, splat(1.1875)),
-            lt(t, splat(2.4375)),
-        ];
-        // No closures here: a closure is a function of its own, compiled without AVX2.
-        let (a, b, c, d) = (
-            pick(REDUCTION[0], r),
-            pick(REDUCTION[1], r),
-            pick(REDUCTION[2], r),
-            pick(REDUCTION[3], r),
-        );
-        let (hi, lo) = (pick(REDUCTION[4], r), pick(REDUCTION[5], r));
-        let x = div(add(mul(a, t), b), add(mul(c, t), d));
+        let first = lt(t, splat(0.4375));
+        let (x, hi, lo) = if all(first) {
+            // Every lane in the first interval: the reduction is t exactly and hi = lo = 0
+            // (`real::trig::atan_general`).
+            (t, splat(0.0), splat(0.0))
+        } else {
+            let r = [first, lt(t, splat(0.6875)), lt(t, splat(1.1875)), lt(t, splat(2.4375))];
+            // No closures here: a closure is a function of its own, compiled without AVX2.
+            let (a, b, c, d) = (
+                pick(REDUCTION[0], r),
+                pick(REDUCTION[1], r),
+                pick(REDUCTION[2], r),
+                pick(REDUCTION[3], r),
+            );
+            let (hi, lo) = (pick(REDUCTION[4], r), pick(REDUCTION[5], r));
+            (div(add(mul(a, t), b), add(mul(c, t), d)), hi, lo)
+        };
         let z = mul(x, x);
         let w = mul(z, z);
         let s1 = mul(
@@ -451,7 +453,7 @@ pub mod avx2 {
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
     use rand::{RngExt, SeedableRng};
 
@@ -506,6 +508,24 @@ mod tests {
         }
     }
 
+    /// Pairs (y, x) of the Euler angles' atan2 near level flight, in a row: ratios below 0.4375
+    /// (where whole batches take the vector functions' shortcut for the first interval) with
+    /// one in fifty just above it (batches that straddle the bound).
+    pub(crate) fn level_attitudes(rng: &mut rand_chacha::ChaCha8Rng, n: usize) -> Vec<(f64, f64)> {
+        (0..n)
+            .map(|_| {
+                let x = 0.5 + 0.5 * rng.random::<f64>();
+                let u = if rng.random::<f64>() < 0.02 {
+                    0.4375 + 0.01 * rng.random::<f64>()
+                } else {
+                    0.4375
+                };
+                let t = u * (2.0 * rng.random::<f64>() - 1.0);
+                (t * x, if rng.random::<bool>() { x } else { -x })
+            })
+            .collect()
+    }
+
     #[test]
     fn atan_and_asin_equal_libm_bit_for_bit() {
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);
@@ -539,6 +559,7 @@ mod tests {
             pairs.push((s * (rng.random::<f64>() - 0.5), rng.random::<f64>() - 0.5));
             pairs.push((f64::from_bits(rng.random::<u64>()), f64::from_bits(rng.random::<u64>())));
         }
+        pairs.extend(level_attitudes(&mut rng, 200_000));
         for c in pairs.chunks(LANES) {
             let mut y = [0.1; LANES];
             let mut x = [0.7; LANES];

@@ -23,6 +23,8 @@ pub(crate) use x86::{Avx2x4, Avx512x8};
 pub trait Mask: Copy + Debug + BitAnd<Output = Self> + BitOr<Output = Self> + Not<Output = Self> {
     /// True when any lane holds.
     fn any(self) -> bool;
+    /// True when every lane holds.
+    fn all(self) -> bool;
     /// Lane `i`.
     fn lane(self, i: usize) -> bool;
 }
@@ -30,6 +32,11 @@ pub trait Mask: Copy + Debug + BitAnd<Output = Self> + BitOr<Output = Self> + No
 impl Mask for bool {
     #[inline(always)]
     fn any(self) -> bool {
+        self
+    }
+
+    #[inline(always)]
+    fn all(self) -> bool {
         self
     }
 
@@ -296,6 +303,10 @@ impl<const N: usize> Mask for WideMask<N> {
         self.0.iter().fold(0, |a, m| a | m) != 0
     }
     #[inline(always)]
+    fn all(self) -> bool {
+        self.0.iter().all(|m| *m != 0)
+    }
+    #[inline(always)]
     fn lane(self, i: usize) -> bool {
         self.0[i] != 0
     }
@@ -423,6 +434,10 @@ pub(crate) mod tests {
             same(wa.abs(), &|i| a(i).abs());
             same(wa.sqrt(), &|i| a(i).sqrt());
             same(wa.clamp(T::splat(-1.0), T::splat(1.0)), &|i| a(i).clamp(-1.0, 1.0));
+            // Bounds that are signed zeros, as the motor saturation's lower bound is.
+            same(wa.clamp(T::splat(0.0), T::splat(2.0)), &|i| a(i).clamp(0.0, 2.0));
+            same(wa.clamp(T::splat(-0.0), T::splat(0.0)), &|i| a(i).clamp(-0.0, 0.0));
+            same(wa.clamp(T::splat(0.0), T::splat(0.0)), &|i| a(i).clamp(0.0, 0.0));
             same(wa.atan2(wb), &|i| libm::atan2(a(i), b(i)));
             same(wa.asin(), &|i| libm::asin(a(i)));
             let m = wa.lt(wb);

@@ -14,6 +14,7 @@ use crate::model::plant::{self, Dynamics, Measurement, Plant, PlantState};
 use crate::model::scenario::Scenario;
 use crate::numerics::integrator::{LaneState, OdeState, Rk4, VectorField};
 use crate::numerics::real::{Mask, Real};
+use crate::numerics::small;
 use crate::simulation::metrics::{
     DivergenceReason, GridObservation, MetricsAccumulator, Outcome, RunMetrics, running_max,
 };
@@ -269,12 +270,6 @@ impl<T: Real> LimitLanes<T> {
     }
 }
 
-/// sqrt(0 + v . v): nalgebra's `norm()`, operation for operation, for any [`Real`].
-#[inline(always)]
-fn norm3<T: Real>(v: &Vector3<T>) -> T {
-    (T::zero() + v.dot(v)).sqrt()
-}
-
 /// How much of each divergence limit a point uses (1 on the limit), in the order of
 /// [`crate::simulation::metrics::Limit`]: max(|phi|, |theta|) over the tilt limit, |z - z_c| over
 /// the altitude-error limit, |omega| over the rate limit and |Theta_hat| over its limit. The
@@ -285,7 +280,7 @@ fn limit_use<T: Real>(lim: &LimitLanes<T>, eval: &Evaluation<T>, y_c: &Vector4<T
     [
         running_max(m.euler.x.abs(), m.euler.y.abs()) / lim.max_tilt,
         (m.z - y_c[0]).abs() / lim.max_altitude_error,
-        norm3(&m.rates) / lim.max_rate,
+        small::norm(&m.rates) / lim.max_rate,
         theta_norm / lim.max_theta_hat_norm,
     ]
 }
@@ -307,7 +302,7 @@ fn broken_limits<T: Real>(
         !all_finite,
         m.euler.x.abs().gt(lim.max_tilt) | m.euler.y.abs().gt(lim.max_tilt),
         (m.z - y_c[0]).abs().gt(lim.max_altitude_error),
-        (T::zero() + m.rates.dot(&m.rates)).gt(lim.max_rate * lim.max_rate),
+        (T::zero() + small::dot(&m.rates, &m.rates)).gt(lim.max_rate * lim.max_rate),
         theta_norm.gt(lim.max_theta_hat_norm),
     ]
 }
@@ -335,7 +330,7 @@ fn observe<T: Real>(
 ) -> [T::Mask; 5] {
     let observation = GridObservation {
         k,
-        error: eval.meas.outputs() - y_c,
+        error: small::sub(&eval.meas.outputs(), y_c),
         thrust_cmd: eval.thrust_cmd,
         saturated: eval.saturated,
         theta_hat_norm: theta_norm,
@@ -664,7 +659,10 @@ pub fn simulate_lanes<'a, T: Real, C: Controller, R: Recorder>(
         let theta_hat_norm = ctrl.theta_hat_norm(&s.x.ctrl);
         let finite = s.x.is_finite() & k1.is_finite();
         let broken = observe(&mut s.acc, &s.limits, s.k, &eval, &y_c, theta_hat_norm, finite);
-        let stops = broken[1..].iter().fold(broken[0], |a, b| a | *b);
+        let mut stops = broken[0];
+        for b in &broken[1..] {
+            stops = stops | *b;
+        }
         let any_stops = stops.any();
         // Each quantity's lanes read out once, and only when some lane's point is wanted.
         let mut readout = None;

@@ -8,6 +8,7 @@ use nalgebra::Vector4;
 use serde::{Deserialize, Serialize};
 
 use crate::numerics::real::Real;
+use crate::numerics::small;
 
 /// Why a run was stopped early.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
@@ -516,8 +517,8 @@ impl<T: Real> MetricsAccumulator<T> {
         }
         // |T_cmd - trim|^2 and sum_i |T_cmd,i - T_last,i| in nalgebra's order (0 + the dot
         // product, a fold from 0).
-        let dev = o.thrust_cmd - self.trim;
-        self.effort_sq = keep_if(self.effort_sq + (T::zero() + dev.dot(&dev)), self.effort_sq);
+        let dev = small::sub(&o.thrust_cmd, &self.trim);
+        self.effort_sq = keep_if(self.effort_sq + (T::zero() + small::dot(&dev, &dev)), self.effort_sq);
         let mut change = T::zero();
         for c in 0..4 {
             change += (o.thrust_cmd[c] - self.last_cmd[c]).abs();
@@ -532,7 +533,7 @@ impl<T: Real> MetricsAccumulator<T> {
             *m = keep_if(running_max(*m, u), *m);
         }
         let in_window = keep & self.window_k.le(o.k);
-        let norm = (T::zero() + e.dot(e)).sqrt();
+        let norm = small::norm(e);
         self.window_count = T::select(in_window, self.window_count + one, self.window_count);
         self.window_max = T::select(in_window, running_max(self.window_max, norm), self.window_max);
         self.last_k = keep_if(o.k, self.last_k);

@@ -27,20 +27,28 @@ fn at<T: Real>(i: usize) -> T {
 /// musl's atan on its general path for t = |x| (`lanes::atan_general`).
 #[inline(always)]
 fn atan_general<T: Real>(t: T) -> T {
-    let r = [
-        t.lt(T::splat(0.4375)),
-        t.lt(T::splat(0.6875)),
-        t.lt(T::splat(1.1875)),
-        t.lt(T::splat(2.4375)),
-    ];
-    let (a, b, c, d) = (
-        pick::<T>(REDUCTION[0], r),
-        pick::<T>(REDUCTION[1], r),
-        pick::<T>(REDUCTION[2], r),
-        pick::<T>(REDUCTION[3], r),
-    );
-    let (hi, lo) = (pick::<T>(REDUCTION[4], r), pick::<T>(REDUCTION[5], r));
-    let x = (a * t + b) / (c * t + d);
+    let first = t.lt(T::splat(0.4375));
+    let (x, hi, lo) = if first.all() {
+        // Every lane in the first interval (the Euler angles below 23 degrees): there the
+        // reduction (1 t + 0) / (0 t + 1) is t exactly and hi = lo = 0, so the selects and the
+        // division are skipped with the same result.
+        (t, T::zero(), T::zero())
+    } else {
+        let r = [
+            first,
+            t.lt(T::splat(0.6875)),
+            t.lt(T::splat(1.1875)),
+            t.lt(T::splat(2.4375)),
+        ];
+        let (a, b, c, d) = (
+            pick::<T>(REDUCTION[0], r),
+            pick::<T>(REDUCTION[1], r),
+            pick::<T>(REDUCTION[2], r),
+            pick::<T>(REDUCTION[3], r),
+        );
+        let (hi, lo) = (pick::<T>(REDUCTION[4], r), pick::<T>(REDUCTION[5], r));
+        ((a * t + b) / (c * t + d), hi, lo)
+    };
     let z = x * x;
     let w = z * z;
     let s1 =

@@ -196,6 +196,10 @@ impl Mask for Avx2Mask {
         unsafe { _mm256_movemask_pd(self.0) != 0 }
     }
     #[inline(always)]
+    fn all(self) -> bool {
+        unsafe { _mm256_movemask_pd(self.0) == 0b1111 }
+    }
+    #[inline(always)]
     fn lane(self, i: usize) -> bool {
         unsafe { (_mm256_movemask_pd(self.0) >> i) & 1 != 0 }
     }
@@ -226,6 +230,10 @@ impl Mask for Avx512Mask {
     #[inline(always)]
     fn any(self) -> bool {
         self.0 != 0
+    }
+    #[inline(always)]
+    fn all(self) -> bool {
+        self.0 == 0xff
     }
     #[inline(always)]
     fn lane(self, i: usize) -> bool {
@@ -267,8 +275,9 @@ impl Real for Avx2x4 {
     #[inline(always)]
     fn clamp(self, lo: Self, hi: Self) -> Self {
         // f64::clamp: below lo becomes lo, then above hi becomes hi; NaN compares false and stays.
-        let x = Self::select(self.lt(lo), lo, self);
-        Self::select(x.gt(hi), hi, x)
+        // maxpd(a, b) is `a > b ? a : b` and minpd(a, b) `a < b ? a : b`, signed zeros and NaN
+        // included: exactly these two selects, in two instructions instead of four.
+        Self(unsafe { _mm256_min_pd(hi.0, _mm256_max_pd(lo.0, self.0)) })
     }
     #[inline(always)]
     fn atan2(self, x: Self) -> Self {
@@ -337,8 +346,8 @@ impl Real for Avx512x8 {
     }
     #[inline(always)]
     fn clamp(self, lo: Self, hi: Self) -> Self {
-        let x = Self::select(self.lt(lo), lo, self);
-        Self::select(x.gt(hi), hi, x)
+        // As Avx2x4's: maxpd and minpd are exactly f64::clamp's two selects.
+        Self(unsafe { _mm512_min_pd(hi.0, _mm512_max_pd(lo.0, self.0)) })
     }
     #[inline(always)]
     fn atan2(self, x: Self) -> Self {
@@ -412,6 +421,7 @@ mod tests {
             pairs.push((s * (rng.random::<f64>() - 0.5), rng.random::<f64>() - 0.5));
             pairs.push((f64::from_bits(rng.random::<u64>()), f64::from_bits(rng.random::<u64>())));
         }
+        pairs.extend(crate::numerics::lanes::tests::level_attitudes(&mut rng, 200_000));
         let same = |a: f64, b: f64| a.to_bits() == b.to_bits() || (a.is_nan() && b.is_nan());
         #[target_feature(enable = "avx512f,avx2")]
         fn check(c: &[(f64, f64)], same: &dyn Fn(f64, f64) -> bool) {
