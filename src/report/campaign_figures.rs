@@ -65,33 +65,43 @@ fn short_parameter(column: &str) -> String {
 
 const DIVERGED: RGBColor = RGBColor(214, 39, 40);
 
-/// Draws every figure into `dir/plots`; returns them in report order.
+/// One figure to draw: `None` when the data has nothing to show.
+type Job<'a> = Box<dyn Fn(&Path) -> Result<Option<Figure>, OutputError> + Send + Sync + 'a>;
+
+/// Draws every figure into `dir/plots`, in parallel (each figure is its own file, drawn from
+/// shared read-only data, so the files do not depend on the thread count); returns them in report
+/// order.
 pub fn campaign_figures(dir: &Path, data: &ReportData) -> Result<Vec<Figure>, OutputError> {
+    use rayon::prelude::*;
     let plots = dir.join("plots");
     std::fs::create_dir_all(&plots).map_err(|e| OutputError::io(&plots, e))?;
-    let mut figs = vec![rmse_ecdf(&plots, data)?];
+    let n = data.table.controllers.len();
     let base = data.campaign.baseline_index();
-    for c in (0..data.table.controllers.len()).filter(|c| *c != base) {
-        figs.push(paired_scatter(&plots, data, c)?);
+    let mut jobs: Vec<Job> = vec![Box::new(|p| rmse_ecdf(p, data).map(Some))];
+    for c in (0..n).filter(|c| *c != base) {
+        jobs.push(Box::new(move |p| paired_scatter(p, data, c).map(Some)));
     }
-    figs.push(metrics_boxplot(&plots, data)?);
+    jobs.push(Box::new(|p| metrics_boxplot(p, data).map(Some)));
     if !data.table.parameters.is_empty() {
         for (metric, label, unit) in Metric::RMSE {
-            figs.push(parameters_vs_rmse(&plots, data, metric, label, unit)?);
+            jobs.push(Box::new(move |p| {
+                parameters_vs_rmse(p, data, metric, label, unit).map(Some)
+            }));
         }
-        figs.push(parameters_vs_divergence(&plots, data)?);
-        for c in 0..data.table.controllers.len() {
-            figs.push(sensitivity(&plots, data, c)?);
+        jobs.push(Box::new(|p| parameters_vs_divergence(p, data).map(Some)));
+        for c in 0..n {
+            jobs.push(Box::new(move |p| sensitivity(p, data, c).map(Some)));
         }
-        figs.extend(failure_map(&plots, data)?);
+        jobs.push(Box::new(|p| failure_map(p, data)));
     }
     if data.envelopes.is_some() {
-        for c in 0..data.table.controllers.len() {
-            figs.push(envelope(&plots, data, c)?);
+        for c in 0..n {
+            jobs.push(Box::new(move |p| envelope(p, data, c).map(Some)));
         }
     }
-    figs.push(convergence(&plots, data)?);
-    Ok(figs)
+    jobs.push(Box::new(|p| convergence(p, data).map(Some)));
+    let figs: Vec<Option<Figure>> = jobs.par_iter().map(|job| job(&plots)).collect::<Result<_, _>>()?;
+    Ok(figs.into_iter().flatten().collect())
 }
 
 /// ECDFs of the RMSE channels over every flown run: a diverged run counts as worse than any
