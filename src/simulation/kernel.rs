@@ -54,8 +54,8 @@ impl Kernel {
     /// scalar one.
     ///
     /// Measured (`cargo bench --bench kernels`, 2-core Intel Xeon with AVX-512, see README's
-    /// performance section): AVX-512 (8 lanes) flies 2.7-3.7x the scalar kernel's simulations
-    /// per second, AVX2 (4 lanes) 2.0-2.5x; the portable 4-lane kernel is not faster than the
+    /// performance section): AVX-512 (8 lanes) flies 2.9-4.6x the scalar kernel's simulations
+    /// per second, AVX2 (4 lanes) 2.2-4.0x; the portable 4-lane kernel is not faster than the
     /// scalar one, so it is never picked. All stay available, tested bit for bit.
     pub fn best() -> Kernel {
         #[cfg(target_arch = "x86_64")]
