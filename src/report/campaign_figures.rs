@@ -611,7 +611,6 @@ fn envelope(plots: &Path, data: &ReportData, c: usize) -> Result<Figure, OutputE
         flying.first().map(|p| p.1).unwrap_or(0.0),
         flying.last().map(|p| p.1).unwrap_or(0.0),
     );
-    let over = format!("of the runs still flying ({first:.0} at the start, {last:.0} at the end)");
     // Bands describe the runs still flying: once fewer than half are, they would show the few
     // survivors as if they were the campaign, so only a dashed median continues.
     let majority = |t: f64| {
@@ -671,7 +670,7 @@ fn envelope(plots: &Path, data: &ReportData, c: usize) -> Result<Figure, OutputE
                 series,
                 bands: vec![
                     Band {
-                        label: format!("p5-p95 {over}"),
+                        label: "p5-p95 of the runs flying".into(),
                         color: plot::color(c),
                         opacity: 0.18,
                         points: b.iter().map(|(t, q)| (*t, q[0], q[4])).collect(),
@@ -688,7 +687,7 @@ fn envelope(plots: &Path, data: &ReportData, c: usize) -> Result<Figure, OutputE
         })
         .collect();
     panels.push(LinePanel {
-        title: "Runs still flying".into(),
+        title: "Runs still flying (what the bands are over)".into(),
         x_label: "time (s)".into(),
         y_label: "runs".into(),
         series: vec![Series {

@@ -278,13 +278,11 @@ fn draw_line_panel(
     let has_legend =
         !(panel.series.is_empty() && panel.bands.is_empty() && panel.points.is_empty() && panel.error_bars.is_empty());
     if has_legend {
+        let (w, h) = chart.plotting_area().dim_in_pixel();
+        let corner = legend_corner(panel, (x0, x1, y0, y1), (w as f64, h as f64));
         chart
             .configure_series_labels()
-            .position(if panel.legend_lower_right {
-                SeriesLabelPosition::LowerRight
-            } else {
-                SeriesLabelPosition::UpperRight
-            })
+            .position(corner)
             .background_style(WHITE.mix(0.85))
             .border_style(RGBColor(180, 180, 180))
             .label_font(("sans-serif", 17))
@@ -292,6 +290,98 @@ fn draw_line_panel(
             .map_err(|e| e.to_string())?;
     }
     Ok(())
+}
+
+/// The corner (or middle of a side) of the plotting area whose legend box covers the fewest drawn points (vertices
+/// and segment midpoints of lines, band edges and fills, markers, error bars), so the legend
+/// hides as little data as possible; ties go to the panel's preferred corner (upper right, or
+/// lower right for rising curves). The box is estimated from the labels: `size` is the plotting
+/// area in pixels, at the legend's 17 px font.
+fn legend_corner(panel: &LinePanel, (x0, x1, y0, y1): (f64, f64, f64, f64), size: (f64, f64)) -> SeriesLabelPosition {
+    let labels: Vec<&str> = panel
+        .bands
+        .iter()
+        .map(|b| b.label.as_str())
+        .chain(panel.series.iter().map(|s| s.label.as_str()))
+        .chain(panel.points.iter().map(|p| p.label.as_str()))
+        .chain(panel.error_bars.iter().map(|e| e.label.as_str()))
+        .collect();
+    let longest = labels.iter().map(|l| l.chars().count()).max().unwrap_or(0) as f64;
+    // Label width at about 9 px a character, plus the sample, padding and margin.
+    let (bw, bh) = (
+        ((longest * 9.0 + 60.0) / size.0).min(1.0),
+        ((labels.len() as f64 * 24.0 + 16.0) / size.1).min(1.0),
+    );
+    // Every drawn point in plotting-area fractions (0..1 from the left and from the bottom).
+    let mut at: Vec<(f64, f64)> = Vec::new();
+    let mut add = |x: f64, y: f64| {
+        if x.is_finite() && y.is_finite() {
+            at.push(((x - x0) / (x1 - x0), (y.clamp(y0, y1) - y0) / (y1 - y0)));
+        }
+    };
+    for s in &panel.series {
+        for (i, &(x, y)) in s.points.iter().enumerate() {
+            add(x, y);
+            if let Some(&(xn, yn)) = s.points.get(i + 1) {
+                add(0.5 * (x + xn), 0.5 * (y + yn));
+            }
+        }
+    }
+    for b in &panel.bands {
+        for &(x, lo, hi) in &b.points {
+            add(x, lo);
+            add(x, hi);
+            add(x, 0.5 * (lo + hi));
+        }
+    }
+    for p in &panel.points {
+        for &(x, y) in &p.points {
+            add(x, y);
+        }
+    }
+    for e in &panel.error_bars {
+        for &(x, est, lo, hi) in &e.points {
+            add(x, est);
+            add(x, lo);
+            add(x, hi);
+        }
+    }
+    // Vertical place of a candidate box: 1 top, 0 middle, -1 bottom.
+    let covered = |left: bool, place: i8| {
+        at.iter()
+            .filter(|(u, v)| {
+                let in_x = if left { *u <= bw } else { *u >= 1.0 - bw };
+                let in_y = match place {
+                    1 => *v >= 1.0 - bh,
+                    -1 => *v <= bh,
+                    _ => (*v - 0.5).abs() <= 0.5 * bh,
+                };
+                in_x && in_y
+            })
+            .count()
+    };
+    use SeriesLabelPosition::*;
+    let first = if panel.legend_lower_right {
+        (LowerRight, false, -1)
+    } else {
+        (UpperRight, false, 1)
+    };
+    let others = [
+        (UpperRight, false, 1),
+        (UpperLeft, true, 1),
+        (LowerRight, false, -1),
+        (LowerLeft, true, -1),
+        (MiddleRight, false, 0),
+        (MiddleLeft, true, 0),
+    ];
+    let mut best = (usize::MAX, UpperRight);
+    for (corner, left, place) in std::iter::once(first).chain(others) {
+        let n = covered(left, place);
+        if n < best.0 {
+            best = (n, corner);
+        }
+    }
+    best.1
 }
 
 /// The axes of a line panel, (x0, x1, y0, y1): the data's finite range (padded, but a time series
