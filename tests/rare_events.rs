@@ -2,11 +2,11 @@
 //! exactly, without flights: the linear limit state g(u) = beta - sum(u) / sqrt(d) in d standard
 //! normal dimensions fails with probability Phi(-beta) whatever d.
 
-use quadmc::stats::normal_cdf;
 use quadmc::stats::subset::{SubsetSettings, subset_simulation};
+use quadmc::stats::{normal_cdf, pointwise};
 
-fn linear(beta: f64, d: usize) -> impl Fn(&[f64]) -> f64 + Sync {
-    move |u: &[f64]| beta - u.iter().sum::<f64>() / (d as f64).sqrt()
+fn linear(beta: f64, d: usize) -> impl Fn(&[Vec<f64>]) -> Vec<f64> {
+    pointwise(move |u: &[f64]| beta - u.iter().sum::<f64>() / (d as f64).sqrt())
 }
 
 /// 50 independent seeds per case: the stated 95% interval must hold the exact probability in at
@@ -299,12 +299,52 @@ fn estimate_writes_every_level_and_is_identical_for_any_thread_count() {
     assert_eq!(&names[..4], ["level", "threshold", "margin", "z_0"]);
 }
 
+/// Every kernel this CPU runs gives the scalar kernel's estimate: the same estimate.parquet rows
+/// and summary (only the recorded kernel differs), through the chains of three levels of the
+/// rare-failure MRAC and on the payload campaign's Gamma = 500 MRAC, which diverges in most runs.
+#[test]
+fn an_estimate_is_identical_for_every_kernel() {
+    use quadmc::simulation::kernel::Kernel;
+    for (file, controller, levels) in [
+        ("rare_failures.toml", "mrac", 2),
+        ("payload_robustness.toml", "mrac_paper", 1),
+    ] {
+        let c = quadmc::campaign::Campaign::load(std::path::Path::new(&bundled(file))).unwrap();
+        let index = c.controller_index(controller).unwrap();
+        let settings = SubsetSettings {
+            n: 40,
+            p0: 0.25,
+            max_levels: levels,
+            ..Default::default()
+        };
+        let run = |kernel: Kernel| {
+            let dir = tempfile::tempdir().unwrap();
+            let (_, summary, path) =
+                quadmc::pipeline::estimate::estimate(&c, index, &settings, 3, kernel, dir.path(), true).unwrap();
+            (summary, quadmc::results::parquet::read(&path).unwrap())
+        };
+        let (reference, df) = run(Kernel::Scalar);
+        assert_eq!(df.height(), 40 * (reference.levels), "{file}");
+        for kernel in Kernel::available().into_iter().skip(1) {
+            let (mut summary, d) = run(kernel);
+            assert_eq!(
+                (summary.kernel.as_str(), summary.lanes),
+                (kernel.name(), kernel.lanes())
+            );
+            (summary.kernel, summary.lanes) = (reference.kernel.clone(), reference.lanes);
+            assert_eq!(summary, reference, "{file} {kernel:?}");
+            assert!(d.equals_missing(&df), "{file} {kernel:?}");
+        }
+    }
+    assert_eq!(quadmc::simulation::kernel::fallbacks(), 0);
+}
+
 /// Points with no flight (NaN margin, whichever sign bit) never fail and are never chosen as seeds:
 /// with half the space NaN the estimate is of the other half's failures.
 #[test]
 fn nan_points_count_as_no_failure_and_never_seed_a_level() {
     let g = |u: &[f64]| if u[1] < 0.0 { -f64::NAN } else { 3.0 - u[0] };
-    let r = subset_simulation(g, 2, &SubsetSettings::default(), 11).unwrap();
+    let r = subset_simulation(pointwise(g), 2, &SubsetSettings::default(), 11).unwrap();
     let exact = 0.5 * normal_cdf(-3.0);
     assert!(
         r.interval.0 <= exact && exact <= r.interval.1,

@@ -9,6 +9,7 @@ use std::path::Path;
 use polars::prelude::*;
 use quadmc::campaign::Campaign;
 use quadmc::pipeline::search::{RunOptions, plan, search};
+use quadmc::simulation::kernel::Kernel;
 use quadmc::stats::search::{Method, SearchSettings};
 
 fn bundled(file: &str) -> String {
@@ -52,6 +53,7 @@ fn options(seed: u64, baseline: bool) -> RunOptions {
         baseline,
         plots: false,
         quiet: true,
+        kernel: Kernel::best(),
     }
 }
 
@@ -143,6 +145,60 @@ fn a_search_is_identical_for_any_thread_count() {
         let a = run(1, 5);
         assert!(a == run(3, 5), "{method:?}");
         assert!(a.0 != run(1, 6).0, "{method:?}");
+    }
+}
+
+/// Every kernel this CPU runs gives the scalar kernel's search: the same points, margins and
+/// outcomes in search.parquet, the same worst point and summary; only the kernel recorded in the
+/// summary differs. The payload campaign's Gamma = 500 MRAC diverges in most of the box, so
+/// lanes end at different steps and are refilled.
+#[test]
+fn a_search_is_identical_for_every_kernel() {
+    for (file, controller) in [
+        ("rare_failures.toml", "mrac"),
+        ("payload_robustness.toml", "mrac_paper"),
+    ] {
+        let c = Campaign::load(Path::new(&bundled(file))).unwrap();
+        let settings = SearchSettings {
+            budget: 40,
+            ..Default::default()
+        };
+        let p = plan(&c, controller, &settings).unwrap();
+        let run = |kernel: Kernel| {
+            let dir = tempfile::tempdir().unwrap();
+            let opts = RunOptions {
+                kernel,
+                ..options(5, true)
+            };
+            let r = search(&c, &p, &settings, opts, dir.path()).unwrap();
+            let df = read(&dir.path().join("search.parquet"));
+            let worst = std::fs::read(dir.path().join("worst.toml")).unwrap();
+            (r.summary, df, worst)
+        };
+        let (reference, df, worst) = run(Kernel::Scalar);
+        assert!(df.height() == 80, "{}", df.height());
+        let diverged = strs(&df, "outcome")
+            .iter()
+            .filter(|o| o.as_deref() == Some("diverged"))
+            .count();
+        if controller == "mrac_paper" {
+            assert!(
+                diverged >= 20,
+                "{diverged} of 80 diverged: the test wants diverging lanes"
+            );
+        }
+        for kernel in Kernel::available().into_iter().skip(1) {
+            let (mut summary, d, w) = run(kernel);
+            assert_eq!(
+                (summary.kernel.as_str(), summary.lanes),
+                (kernel.name(), kernel.lanes())
+            );
+            (summary.kernel, summary.lanes) = (reference.kernel.clone(), reference.lanes);
+            assert_eq!(summary, reference, "{file} {kernel:?}");
+            assert!(d.equals_missing(&df), "{file} {kernel:?}");
+            assert_eq!(w, worst, "{file} {kernel:?}");
+        }
+        assert_eq!(quadmc::simulation::kernel::fallbacks(), 0);
     }
 }
 

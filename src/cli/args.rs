@@ -134,11 +134,8 @@ pub struct RunArgs {
     /// Worker threads (default: all cores).
     #[arg(long, value_name = "N")]
     pub threads: Option<usize>,
-    /// Simulation kernel: `batched` flies eight samples per thread at once in AVX-512 lanes, or
-    /// four in AVX2 lanes, where the CPU has them (the scalar kernel elsewhere), `scalar` one at a
-    /// time; all give the same bits.
-    #[arg(long, value_enum, default_value_t = KernelArg::Batched)]
-    pub kernel: KernelArg,
+    #[command(flatten)]
+    pub kernel: KernelArgs,
     /// Run only shard K of N (0-based): a disjoint range of chunks; combine shards with `quadmc merge`.
     #[arg(long, value_name = "K/N")]
     pub shard: Option<Shard>,
@@ -220,7 +217,23 @@ pub struct SimulateArgs {
     pub no_plots: bool,
 }
 
-/// `--kernel`.
+/// `--kernel`, of every command that flies many simulations.
+#[derive(Debug, Clone, Copy, Args)]
+pub struct KernelArgs {
+    /// Simulation kernel: `batched` flies eight samples per thread at once in AVX-512 lanes, or
+    /// four in AVX2 lanes, where the CPU has them (the scalar kernel elsewhere), `scalar` one at a
+    /// time; all give the same bits.
+    #[arg(long, value_enum, default_value_t = KernelArg::Batched)]
+    pub kernel: KernelArg,
+}
+
+impl KernelArgs {
+    /// The kernel asked for, as this CPU runs it.
+    pub fn select(self) -> crate::simulation::kernel::Kernel {
+        crate::simulation::kernel::Kernel::select(self.kernel.into())
+    }
+}
+
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
 pub enum KernelArg {
     Scalar,

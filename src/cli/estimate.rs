@@ -8,7 +8,7 @@ use std::process::ExitCode;
 use anyhow::anyhow;
 use clap::Args;
 
-use super::args::CampaignArgs;
+use super::args::{CampaignArgs, KernelArgs};
 use super::{CliError, input};
 use crate::stats::subset::SubsetSettings;
 
@@ -31,6 +31,8 @@ pub struct EstimateArgs {
     /// Seed of the chains (default: the campaign's seed).
     #[arg(long, value_name = "N")]
     pub seed: Option<u64>,
+    #[command(flatten)]
+    pub kernel: KernelArgs,
     /// Output folder (default: <reports>/<campaign name>/estimate-<controller>/).
     #[arg(long, value_name = "DIR")]
     pub out: Option<PathBuf>,
@@ -56,7 +58,15 @@ pub fn run(args: &EstimateArgs) -> Result<ExitCode, CliError> {
     });
     let seed = args.seed.unwrap_or(campaign.seed());
     let _lock = crate::results::lock::FolderLock::acquire(&out).map_err(crate::pipeline::PipelineError::from)?;
-    let (r, _, path) = crate::pipeline::estimate::estimate(&campaign, index, &settings, seed, &out, super::quiet())?;
+    let (r, _, path) = crate::pipeline::estimate::estimate(
+        &campaign,
+        index,
+        &settings,
+        seed,
+        args.kernel.select(),
+        &out,
+        super::quiet(),
+    )?;
     let conf = 100.0 * settings.confidence;
     super::say(format_args!(
         "P({} fails) = {:.3e}, {conf:.0}% interval [{:.3e}, {:.3e}], CoV {:.2} to {:.2}{}",

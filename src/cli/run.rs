@@ -73,7 +73,7 @@ pub fn run(args: &RunArgs) -> Result<ExitCode, CliError> {
         resume: args.resume,
         until_decided: args.until_decided,
         quiet: super::quiet(),
-        kernel: crate::simulation::kernel::Kernel::select(args.kernel.into()),
+        kernel: args.kernel.select(),
     };
     let provenance = Provenance::new(campaign.name(), &text, campaign.seed());
     log::debug!(

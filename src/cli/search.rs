@@ -11,7 +11,7 @@ use std::process::ExitCode;
 use anyhow::anyhow;
 use clap::{Args, ValueEnum};
 
-use super::args::CampaignArgs;
+use super::args::{CampaignArgs, KernelArgs};
 use super::{CliError, input, runtime};
 use crate::pipeline::search::RunOptions;
 use crate::stats::search::{Method, SearchSettings};
@@ -58,6 +58,8 @@ pub struct SearchArgs {
     /// Worker threads (default: all cores).
     #[arg(long, value_name = "N")]
     pub threads: Option<usize>,
+    #[command(flatten)]
+    pub kernel: KernelArgs,
     /// Output folder (default: <reports>/<campaign name>/search-<controller>/).
     #[arg(long, value_name = "DIR")]
     pub out: Option<PathBuf>,
@@ -92,6 +94,7 @@ pub fn run(args: &SearchArgs) -> Result<ExitCode, CliError> {
         baseline: !args.no_baseline,
         plots: !args.no_plots,
         quiet: super::quiet(),
+        kernel: args.kernel.select(),
     };
     let _lock = crate::results::lock::FolderLock::acquire(&out).map_err(crate::pipeline::PipelineError::from)?;
     let r = pool.install(|| crate::pipeline::search::search(&campaign, &plan, &settings, options, &out))?;

@@ -15,6 +15,7 @@ use crate::results::analyses::EstimateSummary;
 use crate::results::files::OutputError;
 use crate::results::parquet;
 use crate::sampling::unit_coordinate;
+use crate::simulation::kernel::Kernel;
 use crate::stats::subset::{SubsetResult, SubsetSettings, subset_simulation};
 
 /// The unit-cube point of a standard-normal one.
@@ -32,22 +33,23 @@ pub fn check(campaign: &Campaign, controller: &str, settings: &SubsetSettings) -
     Ok(index)
 }
 
-/// Runs the estimate for controller `index` and writes `<out>/estimate.parquet`; a spinner (or
-/// log lines) count the simulations unless `quiet`.
+/// Runs the estimate for controller `index`, flying each level's points with `kernel` (every
+/// kernel gives the same bits), and writes `<out>/estimate.parquet`; a spinner (or log lines)
+/// count the simulations unless `quiet`.
 pub fn estimate(
     campaign: &Campaign,
     index: usize,
     settings: &SubsetSettings,
     seed: u64,
+    kernel: Kernel,
     out: &Path,
     quiet: bool,
 ) -> Result<(SubsetResult, EstimateSummary, PathBuf), PipelineError> {
     let dims = campaign.uncertainty().dimensions();
     let progress = super::progress::Progress::counting(None, 1, quiet, "simulations");
-    let g = |z: &[f64]| {
-        let m = crate::runner::margin_at(campaign, index, &to_unit_cube(z));
-        progress.inc();
-        m
+    let g = |zs: &[Vec<f64>]| {
+        let us: Vec<Vec<f64>> = zs.iter().map(|z| to_unit_cube(z)).collect();
+        crate::runner::margins_at(campaign, index, &us, kernel, &|| progress.inc())
     };
     let result = subset_simulation(g, dims, settings, seed).map_err(PipelineError::Input);
     progress.finish();
@@ -75,6 +77,8 @@ pub fn estimate(
         simulations: result.evaluations as usize,
         converged: result.converged,
         seed,
+        kernel: kernel.name().to_string(),
+        lanes: kernel.lanes(),
     };
     let json = serde_json::to_string(&summary).map_err(|e| OutputError::format(&path, e.to_string()))?;
     let kv = vec![

@@ -31,8 +31,9 @@ use crate::results::analyses::{self, AtPoint, RandomBaseline, SearchSummary, Wor
 use crate::results::files::{OutputError, write_bytes_atomic};
 use crate::results::parquet;
 use crate::results::provenance::Provenance;
-use crate::runner::{FlightOutcome, SampleResult, fly_case, fly_point, margin_of};
+use crate::runner::{FlightOutcome, SampleResult, fly_case, fly_cases, fly_points, margin_of};
 use crate::sampling::{Coordinate, SampledCase, case_at, coordinates, fixed_spec, sample_seed, unit_coordinate};
+use crate::simulation::kernel::Kernel;
 use crate::stats::normal_quantile;
 use crate::stats::search::{SearchSettings, minimise};
 
@@ -166,6 +167,8 @@ pub struct RunOptions {
     /// Draw the figures of the worst point's replay.
     pub plots: bool,
     pub quiet: bool,
+    /// The kernel that flies each population and the baseline (every kernel gives the same bits).
+    pub kernel: Kernel,
 }
 
 /// Runs the search of `plan` and writes its outputs into `out`.
@@ -199,11 +202,14 @@ pub fn search(
             ..*settings
         };
         let seed = crate::numerics::splitmix64(options.seed ^ crate::numerics::splitmix64(j as u64));
-        let f = |z: &[f64]| {
-            let u = point(plan, category, z);
-            let (case, flight) = fly_point(campaign, plan.controller, &u);
-            progress.inc();
-            (margin_of(campaign, &case, &flight), (z.to_vec(), u, case, flight))
+        let f = |zs: &[Vec<f64>]| {
+            let us: Vec<Vec<f64>> = zs.iter().map(|z| point(plan, category, z)).collect();
+            let flown = fly_points(campaign, plan.controller, &us, options.kernel, &|| progress.inc());
+            zs.iter()
+                .zip(us)
+                .zip(flown)
+                .map(|((z, u), (case, flight))| (margin_of(campaign, &case, &flight), (z.clone(), u, case, flight)))
+                .collect()
         };
         let r = minimise(f, plan.continuous.len(), &s, seed);
         restarts += r.restarts;
@@ -233,27 +239,31 @@ pub fn search(
     }
     let searched = points.len();
     if options.baseline {
-        let baseline: Vec<Point> = (0..settings.budget as u64)
-            .into_par_iter()
+        let (us, cases): (Vec<Vec<f64>>, Vec<SampledCase>) = (0..settings.budget as u64)
             .map(|i| {
                 let seed = sample_seed(options.seed, i);
                 let u = crate::sampling::random_uniforms(campaign, seed);
                 let mut case = case_at(campaign, &u);
                 (case.index, case.seed) = (i, seed);
-                let flight = fly_case(campaign, plan.controller, &case);
-                progress.inc();
-                Point {
-                    search: "random",
-                    category: None,
-                    restart: None,
-                    generation: None,
-                    campaign_sample: Some(i),
-                    z: z_of(plan, &u),
-                    margin: margin_of(campaign, &case, &flight),
-                    u,
-                    case,
-                    flight,
-                }
+                (u, case)
+            })
+            .unzip();
+        let flights = fly_cases(campaign, plan.controller, &cases, options.kernel, &|| progress.inc());
+        let baseline: Vec<Point> = us
+            .into_iter()
+            .zip(cases)
+            .zip(flights)
+            .map(|((u, case), flight)| Point {
+                search: "random",
+                category: None,
+                restart: None,
+                generation: None,
+                campaign_sample: Some(case.index),
+                z: z_of(plan, &u),
+                margin: margin_of(campaign, &case, &flight),
+                u,
+                case,
+                flight,
             })
             .collect();
         points.extend(baseline);
@@ -303,6 +313,8 @@ pub fn search(
             failures: failures(random_points),
             first_failure: first(random_points),
         }),
+        kernel: options.kernel.name().to_string(),
+        lanes: options.kernel.lanes(),
     };
     let path = out.join("search.parquet");
     let mut df = frame(campaign, plan, &points).map_err(|e| OutputError::polars(&path, e))?;

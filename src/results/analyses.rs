@@ -126,6 +126,11 @@ pub struct SearchSummary {
     pub first_failure: Option<usize>,
     pub worst: Option<WorstPoint>,
     pub random: Option<RandomBaseline>,
+    /// The kernel that flew the simulations and its lanes, as in [`EstimateSummary`].
+    #[serde(default)]
+    pub kernel: String,
+    #[serde(default)]
+    pub lanes: usize,
 }
 
 /// What a rare-event estimate found.
@@ -154,6 +159,12 @@ pub struct EstimateSummary {
     /// False when the last level allowed still had too few failures: an upper estimate.
     pub converged: bool,
     pub seed: u64,
+    /// The kernel that flew the simulations (`simulation::kernel::Kernel::name`; every kernel
+    /// gives the same bits) and its lanes; empty and 0 in files written before it was recorded.
+    #[serde(default)]
+    pub kernel: String,
+    #[serde(default)]
+    pub lanes: usize,
 }
 
 /// Reads the summary kept in a file's metadata.

@@ -11,7 +11,7 @@ use crate::campaign::Campaign;
 use crate::model::plant::Plant;
 use crate::sampling::{SampledCase, draw_case};
 use crate::simulation::envelope::{Envelope, EnvelopeRecorder, FlightBins};
-use crate::simulation::flight::{RunResult, simulate_catching};
+use crate::simulation::flight::{NoRecorder, RunResult, simulate_catching};
 use crate::simulation::kernel::{self, Kernel};
 
 /// How one controller's flight of one sample ended.
@@ -61,6 +61,78 @@ pub fn fly_case(campaign: &Campaign, controller: usize, case: &SampledCase) -> F
     }
 }
 
+/// Controller `controller`'s flights of `cases`, in their order, flown in parallel (on the current
+/// rayon pool) with `kernel`: each the same bits as [`fly_case`] gives, whatever the batching.
+/// What a search's population or a rare-event estimate's level evaluates at once; `progress` is
+/// called once per flight, as its batch ends.
+pub fn fly_cases(
+    campaign: &Campaign,
+    controller: usize,
+    cases: &[SampledCase],
+    kernel: Kernel,
+    progress: &(dyn Fn() + Sync),
+) -> Vec<FlightOutcome> {
+    if kernel == Kernel::Scalar {
+        return cases
+            .par_iter()
+            .map(|c| {
+                let f = fly_case(campaign, controller, c);
+                progress();
+                f
+            })
+            .collect();
+    }
+    cases
+        .par_chunks(batch_size(cases.len(), kernel.lanes(), rayon::current_num_threads()))
+        .flat_map_iter(|chunk| {
+            let plants: Vec<Result<Plant, String>> = chunk
+                .iter()
+                .map(|c| Plant::new(c.plant).map_err(|e| format!("sampled plant: {e}")))
+                .collect();
+            let runs: Vec<(&Plant, &crate::model::scenario::Scenario)> = plants
+                .iter()
+                .zip(chunk)
+                .filter_map(|(p, c)| Some((p.as_ref().ok()?, &c.scenario)))
+                .collect();
+            let built = &campaign.controllers()[controller].built;
+            let mut flown = kernel::fly_runs(kernel, campaign.mixer(), built, &runs, |_| NoRecorder).into_iter();
+            plants
+                .into_iter()
+                .map(|p| match p {
+                    Ok(_) => {
+                        let ((result, panic), _) = flown.next().expect("a flight per valid plant");
+                        FlightOutcome::Flown { result, panic }
+                    }
+                    Err(e) => FlightOutcome::Invalid(e),
+                })
+                .inspect(|_| progress())
+                .collect::<Vec<_>>()
+        })
+        .collect()
+}
+
+/// The cases at `points` of the campaign's unit cube and controller `controller`'s flights of
+/// them ([`fly_cases`], which calls `progress`).
+pub fn fly_points(
+    campaign: &Campaign,
+    controller: usize,
+    points: &[Vec<f64>],
+    kernel: Kernel,
+    progress: &(dyn Fn() + Sync),
+) -> Vec<(SampledCase, FlightOutcome)> {
+    let cases: Vec<SampledCase> = points.iter().map(|u| crate::sampling::case_at(campaign, u)).collect();
+    let flights = fly_cases(campaign, controller, &cases, kernel, progress);
+    cases.into_iter().zip(flights).collect()
+}
+
+/// Runs per batch when `n` runs are split among `threads`: every thread gets work, each batch a
+/// whole number of lanes (so no lane idles that a smaller split would have filled), and at most
+/// [`BATCH`] runs.
+fn batch_size(n: usize, lanes: usize, threads: usize) -> usize {
+    let per_thread = n.div_ceil(threads.max(1)).max(1);
+    (per_thread.div_ceil(lanes) * lanes).min(BATCH as usize)
+}
+
 /// The robustness margin (`simulation::margin`) of a flight of `case`. NaN when the case is not
 /// a physical vehicle or the flight panicked (neither counts as the controller failing).
 pub fn margin_of(campaign: &Campaign, case: &SampledCase, flight: &FlightOutcome) -> f64 {
@@ -77,6 +149,21 @@ pub fn margin_of(campaign: &Campaign, case: &SampledCase, flight: &FlightOutcome
 pub fn margin_at(campaign: &Campaign, controller: usize, u: &[f64]) -> f64 {
     let (case, flight) = fly_point(campaign, controller, u);
     margin_of(campaign, &case, &flight)
+}
+
+/// The margins of controller `controller` at `points` of the campaign's unit cube, flown with
+/// `kernel`: each the bits [`margin_at`] gives.
+pub fn margins_at(
+    campaign: &Campaign,
+    controller: usize,
+    points: &[Vec<f64>],
+    kernel: Kernel,
+    progress: &(dyn Fn() + Sync),
+) -> Vec<f64> {
+    fly_points(campaign, controller, points, kernel, progress)
+        .iter()
+        .map(|(case, flight)| margin_of(campaign, case, flight))
+        .collect()
 }
 
 /// Draws sample `index` and flies it under every controller.

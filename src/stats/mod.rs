@@ -11,6 +11,13 @@ pub mod subset;
 
 use statrs::distribution::{Beta, Binomial, ContinuousCDF, DiscreteCDF};
 
+/// A function of one point as a function of a set of points, evaluated in parallel on the
+/// current rayon pool: what [`subset::subset_simulation`] and [`search::minimise`] take.
+pub fn pointwise<T: Send>(f: impl Fn(&[f64]) -> T + Sync) -> impl Fn(&[Vec<f64>]) -> Vec<T> {
+    use rayon::prelude::*;
+    move |points: &[Vec<f64>]| points.par_iter().map(|x| f(x)).collect()
+}
+
 /// The standard normal quantile function Phi^-1(p).
 pub fn normal_quantile(p: f64) -> f64 {
     use statrs::distribution::Normal;

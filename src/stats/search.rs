@@ -23,7 +23,6 @@ use nalgebra::{DMatrix, DVector};
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, StandardNormal};
-use rayon::prelude::*;
 
 use crate::numerics::splitmix64;
 
@@ -161,10 +160,11 @@ pub fn default_population(method: Method, dim: usize) -> usize {
     }
 }
 
-/// Minimises `f` over [-radius, radius]^dim; `f` returns the value and data kept with the
-/// evaluation.
-pub fn minimise<T: Send>(
-    f: impl Fn(&[f64]) -> (f64, T) + Sync,
+/// Minimises `f` over [-radius, radius]^dim. `f` evaluates a population at once (so the caller
+/// decides how: in parallel, in SIMD lanes) and returns, in the population's order, each point's
+/// value and the data kept with the evaluation.
+pub fn minimise<T>(
+    f: impl Fn(&[Vec<f64>]) -> Vec<(f64, T)>,
     dim: usize,
     settings: &SearchSettings,
     seed: u64,
@@ -199,7 +199,8 @@ pub fn minimise<T: Send>(
                 .map(|x| x.iter().map(|v| v.clamp(-r, r)).collect())
                 .collect();
             let n = candidates.len().min(remaining);
-            let results: Vec<(f64, T)> = repaired[..n].par_iter().map(|x| f(x)).collect();
+            let results = f(&repaired[..n]);
+            assert_eq!(results.len(), n, "one value per candidate");
             let mut values = Vec::with_capacity(n);
             for (x, (v, data)) in repaired.iter().zip(results) {
                 values.push(v);
@@ -482,7 +483,7 @@ mod tests {
     }
 
     fn run(f: impl Fn(&[f64]) -> f64 + Sync, dim: usize, s: &SearchSettings, seed: u64) -> SearchResult<()> {
-        minimise(|x| (f(x), ()), dim, s, seed)
+        minimise(crate::stats::pointwise(|x| (f(x), ())), dim, s, seed)
     }
 
     fn best(r: &SearchResult<()>) -> f64 {

@@ -23,12 +23,11 @@
 //! upper one, and its coverage is measured by simulation in the tests, not assumed.
 //!
 //! Every chain draws from its own ChaCha8 stream seeded from (seed, level, chain), so a run is
-//! bit-identical whatever the number of threads.
+//! bit-identical whatever the number of threads or however `g` evaluates its points.
 
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rand_distr::StandardNormal;
-use rayon::prelude::*;
 
 use crate::numerics::splitmix64;
 
@@ -125,25 +124,27 @@ fn stream(seed: u64, level: u64, chain: u64) -> ChaCha8Rng {
 }
 
 /// Estimates P(g(U) <= 0), U standard normal in `dim` dimensions. `g` may be expensive: it is
-/// evaluated in parallel across samples and chains.
+/// given every point of a step at once (level 0's samples, then one candidate per chain at each
+/// step of the chains, which all advance together) and returns their values in order, so the
+/// caller decides how they are evaluated (in parallel, in SIMD lanes; [`super::pointwise`] for a
+/// function of one point).
 pub fn subset_simulation<G>(g: G, dim: usize, settings: &SubsetSettings, seed: u64) -> Result<SubsetResult, String>
 where
-    G: Fn(&[f64]) -> f64 + Sync,
+    G: Fn(&[Vec<f64>]) -> Vec<f64>,
 {
     check(settings)?;
     let n = settings.n;
     let chains = (n as f64 * settings.p0).round() as usize;
     let steps = n / chains;
     // Level 0: independent draws, one stream per sample.
-    let mut samples: Vec<Point> = (0..n as u64)
-        .into_par_iter()
+    let points: Vec<Vec<f64>> = (0..n as u64)
         .map(|i| {
             let mut rng = stream(seed, 0, i);
-            let u: Vec<f64> = (0..dim).map(|_| rng.sample(StandardNormal)).collect();
-            let gu = g(&u);
-            (u, gu)
+            (0..dim).map(|_| rng.sample(StandardNormal)).collect()
         })
         .collect();
+    let values = evaluate(&g, &points);
+    let mut samples: Vec<Point> = points.into_iter().zip(values).collect();
     let mut evaluations = n as u64;
     let mut levels: Vec<Level> = Vec::new();
     let mut product = 1.0;
@@ -217,55 +218,82 @@ where
             gamma,
             samples,
         });
-        // One chain per seed, each on its own stream, in parallel; stored one after another.
-        let grown: Vec<(Vec<Point>, u64)> = seeds
-            .par_iter()
-            .enumerate()
-            .map(|(c, start)| {
-                let mut rng = stream(seed, level, c as u64);
-                grow_chain(&g, start, steps, threshold, settings.proposal_sd, &mut rng)
-            })
-            .collect();
-        evaluations += grown.iter().map(|(_, e)| e).sum::<u64>();
-        samples = grown.into_iter().flat_map(|(c, _)| c).collect();
+        let (grown, e) = grow_chains(&g, &seeds, steps, threshold, settings.proposal_sd, |c| {
+            stream(seed, level, c as u64)
+        });
+        evaluations += e;
+        samples = grown;
     }
 }
 
-/// A chain of `steps` states from `start` by the modified Metropolis algorithm, restricted to
-/// g <= threshold, and the evaluations of g it took (a candidate equal to the state needs none).
-fn grow_chain<G: Fn(&[f64]) -> f64>(
+/// `g` at `points`, checked to give one value per point.
+fn evaluate<G: Fn(&[Vec<f64>]) -> Vec<f64>>(g: &G, points: &[Vec<f64>]) -> Vec<f64> {
+    let values = g(points);
+    assert_eq!(values.len(), points.len(), "g gives one value per point");
+    values
+}
+
+/// One chain of `steps` states from each seed by the modified Metropolis algorithm, restricted to
+/// g <= threshold, stored one chain after another, and the evaluations of g they took (a
+/// candidate equal to its state needs none). Chain c draws only from its own stream `rng(c)`, so
+/// advancing all chains a step at a time (one call of `g` per step) gives each chain the states
+/// it would have on its own.
+fn grow_chains<G: Fn(&[Vec<f64>]) -> Vec<f64>>(
     g: &G,
-    start: &Point,
+    seeds: &[Point],
     steps: usize,
     threshold: f64,
     sd: f64,
-    rng: &mut ChaCha8Rng,
+    rng: impl Fn(usize) -> ChaCha8Rng,
 ) -> (Vec<Point>, u64) {
+    let mut rngs: Vec<ChaCha8Rng> = (0..seeds.len()).map(rng).collect();
+    let mut chains: Vec<Vec<Point>> = seeds
+        .iter()
+        .map(|s| {
+            let mut chain = Vec::with_capacity(steps);
+            chain.push(s.clone());
+            chain
+        })
+        .collect();
     let mut evaluations = 0;
-    let mut chain = Vec::with_capacity(steps);
-    let mut state = start.clone();
-    chain.push(state.clone());
     for _ in 1..steps {
-        let candidate: Vec<f64> = state
-            .0
+        let candidates: Vec<Vec<f64>> = chains
             .iter()
-            .map(|&u| {
-                let xi = u + sd * rng.sample::<f64, _>(StandardNormal);
-                // phi(xi) / phi(u) = exp((u^2 - xi^2) / 2)
-                let accept = ((u * u - xi * xi) / 2.0).exp().min(1.0);
-                if rng.random::<f64>() < accept { xi } else { u }
-            })
+            .zip(&mut rngs)
+            .map(|(chain, rng)| propose(&chain.last().expect("a state").0, sd, rng))
             .collect();
-        if candidate != state.0 {
-            evaluations += 1;
-            let gc = g(&candidate);
+        let moved: Vec<usize> = (0..chains.len())
+            .filter(|&c| candidates[c] != chains[c].last().expect("a state").0)
+            .collect();
+        let points: Vec<Vec<f64>> = moved.iter().map(|&c| candidates[c].clone()).collect();
+        let values = evaluate(g, &points);
+        evaluations += points.len() as u64;
+        let mut next: Vec<Option<Point>> = vec![None; chains.len()];
+        for ((&c, candidate), gc) in moved.iter().zip(points).zip(values) {
             if gc <= threshold {
-                state = (candidate, gc);
+                next[c] = Some((candidate, gc));
             }
         }
-        chain.push(state.clone());
+        for (chain, next) in chains.iter_mut().zip(next) {
+            let state = next.unwrap_or_else(|| chain.last().expect("a state").clone());
+            chain.push(state);
+        }
     }
-    (chain, evaluations)
+    (chains.into_iter().flatten().collect(), evaluations)
+}
+
+/// The modified Metropolis candidate from `state`: each coordinate moves to u + sd Z with
+/// probability min(1, phi(xi) / phi(u)), else stays.
+fn propose(state: &[f64], sd: f64, rng: &mut ChaCha8Rng) -> Vec<f64> {
+    state
+        .iter()
+        .map(|&u| {
+            let xi = u + sd * rng.sample::<f64, _>(StandardNormal);
+            // phi(xi) / phi(u) = exp((u^2 - xi^2) / 2)
+            let accept = ((u * u - xi * xi) / 2.0).exp().min(1.0);
+            if rng.random::<f64>() < accept { xi } else { u }
+        })
+        .collect()
 }
 
 /// gamma_j of Au and Beck's eq. 27: 2 sum_k (1 - k / Ns) rho(k), rho the autocorrelation of the
