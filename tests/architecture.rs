@@ -188,9 +188,10 @@ fn violations(files: &[SourceFile], stages: &[Stage]) -> Vec<String> {
     problems
 }
 
-/// A subcommand's file: `cli::<command>` but the arguments.
+/// A subcommand's file: `cli::<command>` but the files commands share (arguments, errors,
+/// output).
 fn is_command(module: &[String]) -> bool {
-    module.len() == 2 && module[1] != "args"
+    module.len() == 2 && !["args", "error", "output"].contains(&module[1].as_str())
 }
 
 /// The cycles of a directed graph: its strongly connected components of more than one node.

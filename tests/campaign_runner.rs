@@ -146,7 +146,8 @@ fn rerun_reproduces_a_campaign_row_bit_for_bit() {
         )
         .unwrap();
     assert_eq!(rows.height(), 2);
-    for name in quadmc::simulation::metrics::METRIC_COLUMNS {
+    let columns = quadmc::simulation::metrics::METRICS.iter().map(|d| d.column);
+    for name in columns.chain(["bounded"]) {
         let a = rows.column(name).unwrap().as_materialized_series();
         let b = metrics.column(name).unwrap().as_materialized_series();
         if name == "bounded" {

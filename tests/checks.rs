@@ -5,7 +5,7 @@ use std::path::PathBuf;
 
 use assert_cmd::Command;
 use predicates::prelude::*;
-use quadmc::campaign::spec::check::{CheckKind, CheckSpec, DivergedRuns, PairedTest};
+use quadmc::campaign::spec::check::{CheckSpec, ThresholdsFile};
 use quadmc::checks::judge_specs;
 use quadmc::checks::result::{CheckResult, Verdict};
 use quadmc::results::summary::Summary;
@@ -44,33 +44,24 @@ fn table(lqr: &[(u8, f64)], mrac: &[(u8, f64)]) -> SampleTable {
     }
 }
 
-fn spec(kind: CheckKind, metric: &str) -> CheckSpec {
-    CheckSpec {
-        name: None,
-        kind,
-        controller: "mrac".into(),
-        metric: metric.into(),
-        quantile: None,
-        statistic: None,
-        max: None,
-        min: None,
-        test: None,
-        baseline: None,
-        max_increase: None,
-        reference: None,
-        confidence: 0.95,
-        diverged: DivergedRuns::Worst,
-    }
+/// A check of the MRAC as a thresholds file writes it: `fields` besides `controller`.
+fn spec(fields: &str) -> CheckSpec {
+    let text = format!("[[check]]\ncontroller = \"mrac\"\n{fields}\n");
+    toml::from_str::<ThresholdsFile>(&text)
+        .unwrap_or_else(|e| panic!("{text}: {e}"))
+        .checks
+        .remove(0)
 }
 
 fn verdict(c: &CheckSpec, t: &SampleTable) -> (Verdict, CheckResult) {
-    let r = evaluate(std::slice::from_ref(c), t, "lqr", None).remove(0);
+    let r = evaluate(std::slice::from_ref(c), t, &Summary::default()).remove(0);
     (r.verdict, r)
 }
 
-/// Judges checks on a table (the library's judge, with an optional reference summary).
-fn evaluate(checks: &[CheckSpec], t: &SampleTable, baseline: &str, reference: Option<&Summary>) -> Vec<CheckResult> {
-    judge_specs(checks, t, baseline, reference).unwrap()
+/// Judges checks on a table (the library's judge, against the baseline lqr and a reference
+/// summary for regression checks).
+fn evaluate(checks: &[CheckSpec], t: &SampleTable, reference: &Summary) -> Vec<CheckResult> {
+    judge_specs(checks, t, 0, reference).unwrap()
 }
 
 /// Values 1..=n scaled to (0, 1].
@@ -81,40 +72,36 @@ fn uniform(n: usize) -> Vec<(u8, f64)> {
 #[test]
 fn quantile_checks_pass_fail_and_are_inconclusive_on_order_statistic_bounds() {
     let t = table(&uniform(100), &uniform(100));
-    let mut c = spec(CheckKind::Quantile, "rmse_z_m");
-    c.quantile = Some(0.95);
+    let c = |max: f64, diverged: &str| {
+        spec(&format!(
+            "kind = \"quantile\"\nmetric = \"rmse_z_m\"\nquantile = 0.95\nmax = {max:?}\ndiverged = \"{diverged}\""
+        ))
+    };
     // 95% one-sided bounds of the p95 of 100 values: X_(91) and X_(99) (binomial quantiles).
-    c.max = Some(2.0);
-    let (v, r) = verdict(&c, &t);
+    let (v, r) = verdict(&c(2.0, "worst"), &t);
     assert_eq!(v, Verdict::Pass);
     assert_eq!((r.low, r.high), (0.91, 0.99));
-    c.max = Some(0.5);
-    assert_eq!(verdict(&c, &t).0, Verdict::Fail);
-    c.max = Some(0.95);
-    assert_eq!(verdict(&c, &t).0, Verdict::Inconclusive);
+    assert_eq!(verdict(&c(0.5, "worst"), &t).0, Verdict::Fail);
+    assert_eq!(verdict(&c(0.95, "worst"), &t).0, Verdict::Inconclusive);
     // Diverged runs count as +inf: with 10 of 100 diverged the p95 bound is infinite.
     let mut m = uniform(100);
     for x in m.iter_mut().take(10) {
         x.0 = 1;
     }
     let t = table(&uniform(100), &m);
-    c.max = Some(2.0);
-    let (v, r) = verdict(&c, &t);
+    let (v, r) = verdict(&c(2.0, "worst"), &t);
     assert_eq!(v, Verdict::Fail, "{r:?}");
-    c.diverged = DivergedRuns::Exclude;
-    assert_eq!(verdict(&c, &t).0, Verdict::Pass);
+    assert_eq!(verdict(&c(2.0, "exclude"), &t).0, Verdict::Pass);
     // Too few runs to bound p95 from above: inconclusive, and the message says how many.
     let t = table(&uniform(20), &uniform(20));
-    c.diverged = DivergedRuns::Worst;
-    let (v, r) = verdict(&c, &t);
+    let (v, r) = verdict(&c(2.0, "worst"), &t);
     assert_eq!(v, Verdict::Inconclusive);
     assert!(r.message.contains("at least 59 runs"), "{}", r.message);
 }
 
 #[test]
 fn rate_checks_use_clopper_pearson_bounds_and_say_how_many_samples_decide() {
-    let mut c = spec(CheckKind::Rate, "divergence");
-    c.max = Some(0.01);
+    let c = spec("kind = \"rate\"\nmetric = \"divergence\"\nmax = 0.01");
     let ok = table(&uniform(299), &uniform(299));
     assert_eq!(
         verdict(&c, &ok).0,
@@ -132,8 +119,7 @@ fn rate_checks_use_clopper_pearson_bounds_and_say_how_many_samples_decide() {
     }
     assert_eq!(verdict(&c, &table(&uniform(100), &bad)).0, Verdict::Fail);
     // bounded rate at least 0.95
-    let mut c = spec(CheckKind::Rate, "bounded");
-    c.min = Some(0.95);
+    let c = spec("kind = \"rate\"\nmetric = \"bounded\"\nmin = 0.95");
     assert_eq!(verdict(&c, &ok).0, Verdict::Pass);
     assert_eq!(verdict(&c, &table(&uniform(100), &bad)).0, Verdict::Fail);
     // 99 of 100: the one-sided lower bound 0.953 clears 0.95; 96 of 100 straddles it.
@@ -152,9 +138,7 @@ fn paired_checks_on_fraction_better_median_difference_and_mcnemar() {
     let base = uniform(100);
     let better: Vec<(u8, f64)> = base.iter().map(|(o, v)| (*o, v - 0.01)).collect();
     let t = table(&base, &better);
-    let mut c = spec(CheckKind::Paired, "rmse_z_m");
-    c.test = Some(PairedTest::FractionBetter);
-    c.min = Some(0.9);
+    let c = spec("kind = \"paired\"\nmetric = \"rmse_z_m\"\ntest = \"fraction_better\"\nmin = 0.9");
     assert_eq!(verdict(&c, &t).0, Verdict::Pass);
     let mixed: Vec<(u8, f64)> = base
         .iter()
@@ -169,9 +153,7 @@ fn paired_checks_on_fraction_better_median_difference_and_mcnemar() {
     let worse: Vec<(u8, f64)> = base.iter().map(|(o, v)| (*o, v + 0.01)).collect();
     assert_eq!(verdict(&c, &table(&base, &worse)).0, Verdict::Fail);
 
-    let mut c = spec(CheckKind::Paired, "rmse_z_m");
-    c.test = Some(PairedTest::MedianDifference);
-    c.max = Some(0.0);
+    let c = spec("kind = \"paired\"\nmetric = \"rmse_z_m\"\ntest = \"median_difference\"\nmax = 0.0");
     assert_eq!(verdict(&c, &t).0, Verdict::Pass);
     assert_eq!(verdict(&c, &table(&base, &worse)).0, Verdict::Fail);
     let half: Vec<(u8, f64)> = base
@@ -182,9 +164,12 @@ fn paired_checks_on_fraction_better_median_difference_and_mcnemar() {
     assert_eq!(verdict(&c, &table(&base, &half)).0, Verdict::Inconclusive);
 
     // Paired divergence: the rate difference (controller - baseline) at most `max`.
-    let mut c = spec(CheckKind::Paired, "divergence");
-    c.test = Some(PairedTest::Mcnemar);
-    c.max = Some(0.0);
+    let mcnemar = |metric: &str, max: f64| {
+        spec(&format!(
+            "kind = \"paired\"\nmetric = \"{metric}\"\ntest = \"mcnemar\"\nmax = {max:?}"
+        ))
+    };
+    let c = mcnemar("divergence", 0.0);
     // mrac diverges in 12 samples where lqr does not: significantly worse
     let mut m = uniform(100);
     for x in m.iter_mut().take(12) {
@@ -208,24 +193,22 @@ fn paired_checks_on_fraction_better_median_difference_and_mcnemar() {
     let (v, r) = verdict(&c, &table(&base, &base));
     assert_eq!(v, Verdict::Inconclusive, "{r:?}");
     assert!((r.high - (1.0 - 0.025f64.powf(0.01))).abs() < 1e-12, "{}", r.high);
-    c.max = Some(0.05);
-    assert_eq!(verdict(&c, &table(&base, &base)).0, Verdict::Pass);
+    assert_eq!(
+        verdict(&mcnemar("divergence", 0.05), &table(&base, &base)).0,
+        Verdict::Pass
+    );
 
     // metric = "bounded": the event is ending unbounded, not diverging. 12 runs where only mrac
     // diverged fail as before; bounded flags alone (all completed) decide it too.
-    let mut c = spec(CheckKind::Paired, "bounded");
-    c.test = Some(PairedTest::Mcnemar);
-    c.max = Some(0.0);
     let mut t = table(&base, &base);
     for s in 0..12 {
         t.bounded[2 * s + 1] = false; // row 2s + 1 is mrac's run of sample s
     }
-    let (v, r) = verdict(&c, &t);
+    let (v, r) = verdict(&mcnemar("bounded", 0.0), &t);
     assert_eq!(v, Verdict::Fail, "{r:?}");
     assert!(r.message.contains("unbounded"), "{}", r.message);
-    c.metric = "divergence".into();
     assert_eq!(
-        verdict(&c, &t).0,
+        verdict(&mcnemar("divergence", 0.0), &t).0,
         Verdict::Inconclusive,
         "no divergence at all: the bounded flags must not leak into a divergence test"
     );
@@ -271,50 +254,114 @@ fn regression_checks_compare_against_a_reference_summary() {
             }),
         ],
     };
+    let p95 = |max_increase: f64, diverged: &str| {
+        spec(&format!(
+            "kind = \"regression\"\nmetric = \"rmse_z_m\"\nstatistic = \"p95\"\nmax_increase = {max_increase:?}\ndiverged = \"{diverged}\""
+        ))
+    };
+    let judge = |c: &CheckSpec, t: &SampleTable| evaluate(std::slice::from_ref(c), t, &reference).remove(0);
     let t = table(&uniform(100), &uniform(100));
-    let mut c = spec(CheckKind::Regression, "rmse_z_m");
-    c.statistic = Some("p95".into());
-    c.max_increase = Some(0.05); // bound 0.9975: the upper bound 0.99 is below
-    let r = evaluate(std::slice::from_ref(&c), &t, "lqr", Some(&reference)).remove(0);
+    // bound 0.9975: the upper bound 0.99 is below
+    let r = judge(&p95(0.05, "worst"), &t);
     assert_eq!(r.verdict, Verdict::Pass, "{r:?}");
-    c.max_increase = Some(-0.1); // bound 0.855: the lower bound 0.91 is above
-    assert_eq!(
-        evaluate(std::slice::from_ref(&c), &t, "lqr", Some(&reference))
-            .remove(0)
-            .verdict,
-        Verdict::Fail
-    );
-    c.max_increase = Some(0.0); // bound 0.95 inside [0.91, 0.99]
-    assert_eq!(
-        evaluate(std::slice::from_ref(&c), &t, "lqr", Some(&reference))
-            .remove(0)
-            .verdict,
-        Verdict::Inconclusive
-    );
-    let mut c = spec(CheckKind::Regression, "divergence");
-    c.max_increase = Some(0.02);
+    // bound 0.855: the lower bound 0.91 is above
+    assert_eq!(judge(&p95(-0.1, "worst"), &t).verdict, Verdict::Fail);
+    // bound 0.95 inside [0.91, 0.99]
+    assert_eq!(judge(&p95(0.0, "worst"), &t).verdict, Verdict::Inconclusive);
+    let c = spec("kind = \"regression\"\nmetric = \"divergence\"\nmax_increase = 0.02");
     let ok = table(&uniform(299), &uniform(299));
-    assert_eq!(
-        evaluate(std::slice::from_ref(&c), &ok, "lqr", Some(&reference))
-            .remove(0)
-            .verdict,
-        Verdict::Pass
-    );
+    assert_eq!(judge(&c, &ok).verdict, Verdict::Pass);
 
     // Diverged runs count as +inf, as in a quantile check: 40 of 100 diverged cannot pass a p95
     // regression however good the 60 that completed are.
-    let mut c = spec(CheckKind::Regression, "rmse_z_m");
-    c.statistic = Some("p95".into());
-    c.max_increase = Some(0.05);
     let mostly_diverged: Vec<(u8, f64)> = (0..100)
         .map(|i| if i < 40 { (1, f64::NAN) } else { (0, i as f64 / 100.0) })
         .collect();
     let t = table(&uniform(100), &mostly_diverged);
-    let r = evaluate(std::slice::from_ref(&c), &t, "lqr", Some(&reference)).remove(0);
+    let r = judge(&p95(0.05, "worst"), &t);
     assert_eq!(r.verdict, Verdict::Fail, "{r:?}");
-    c.diverged = DivergedRuns::Exclude;
-    let r = evaluate(std::slice::from_ref(&c), &t, "lqr", Some(&reference)).remove(0);
+    let r = judge(&p95(0.05, "exclude"), &t);
     assert_eq!(r.verdict, Verdict::Pass, "excluded on request: {r:?}");
+}
+
+/// Each kind's own fields are required, another kind's are refused, and bounds that can never
+/// fail (or never pass) are input errors naming the field.
+#[test]
+fn checks_are_parsed_with_their_field_paths() {
+    use quadmc::checks::parse::{CheckError, Controllers, validate};
+    let names = vec!["lqr".to_string(), "mrac".to_string()];
+    let controllers = Controllers {
+        names: &names,
+        baseline: 0,
+    };
+    let parse_error = |fields: &str| -> String {
+        let text = format!("[[check]]\ncontroller = \"mrac\"\n{fields}\n");
+        toml::from_str::<ThresholdsFile>(&text).unwrap_err().to_string()
+    };
+    assert!(parse_error("kind = \"quantile\"\nmetric = \"rmse_z_m\"\nmax = 1.0").contains("missing field `quantile`"));
+    assert!(
+        parse_error("kind = \"rate\"\nmetric = \"divergence\"\nmax = 0.1\ntest = \"mcnemar\"")
+            .contains("unknown field `test`")
+    );
+    for (fields, path) in [
+        (
+            "kind = \"quantile\"\nmetric = \"rmse_z_m\"\nquantile = 1.5\nmax = 1.0",
+            "check[0].quantile",
+        ),
+        (
+            "kind = \"quantile\"\nmetric = \"rmse_z_m\"\nquantile = 0.5\nmax = nan",
+            "check[0].max",
+        ),
+        (
+            "kind = \"quantile\"\nmetric = \"rmse_z_m\"\nquantile = 0.5\nmax = inf",
+            "check[0].max",
+        ),
+        (
+            "kind = \"quantile\"\nmetric = \"divergence\"\nquantile = 0.5\nmax = 1.0",
+            "check[0].metric",
+        ),
+        ("kind = \"rate\"\nmetric = \"divergence\"\nmin = 0.9", "check[0].max"),
+        (
+            "kind = \"rate\"\nmetric = \"divergence\"\nmax = 0.1\nmin = 0.2",
+            "check[0].min",
+        ),
+        (
+            "kind = \"rate\"\nmetric = \"divergence\"\nmax = 0.1\ndiverged = \"exclude\"",
+            "check[0].diverged",
+        ),
+        ("kind = \"paired\"\nmetric = \"rmse_z_m\"\nmax = 0.0", "check[0].min"),
+        (
+            "kind = \"paired\"\nmetric = \"rmse_z_m\"\nmin = 0.5\nbaseline = \"mrac\"",
+            "check[0].baseline",
+        ),
+        (
+            "kind = \"paired\"\nmetric = \"rmse_z_m\"\ntest = \"mcnemar\"\nmax = 0.1",
+            "check[0].metric",
+        ),
+        (
+            "kind = \"regression\"\nmetric = \"rmse_z_m\"\nstatistic = \"p42\"\nmax_increase = 0.1",
+            "check[0].statistic",
+        ),
+        (
+            "kind = \"rate\"\nmetric = \"divergence\"\nmax = 0.1\nconfidence = 0.4",
+            "check[0].confidence",
+        ),
+    ] {
+        match validate(&[spec(fields)], controllers) {
+            Err(CheckError::Invalid { path: p, .. }) => assert_eq!(p, path, "{fields}"),
+            other => panic!("{fields}: {other:?}"),
+        }
+    }
+    let c = |controller: &str| {
+        let text =
+            format!("[[check]]\ncontroller = \"{controller}\"\nkind = \"rate\"\nmetric = \"bounded\"\nmin = 0.9\n");
+        toml::from_str::<ThresholdsFile>(&text).unwrap().checks
+    };
+    assert!(validate(&c("mrac"), controllers).is_ok());
+    assert!(matches!(
+        validate(&c("pid"), controllers),
+        Err(CheckError::Invalid { path, .. }) if path == "check[0].controller"
+    ));
 }
 
 fn quadmc() -> Command {
@@ -531,7 +578,7 @@ fn until_decided_adds_chunks_of_a_bigger_campaign_until_every_check_is_decided()
     run(&[])
         .code(2)
         .stderr(predicate::str::contains("campaign.sampling = \"latin_hypercube\""))
-        .stderr(predicate::str::contains("--set campaign.sampling=random"));
+        .stderr(predicate::str::contains("allowed: \"random\""));
     assert!(!out.exists(), "nothing is flown before the input is rejected");
     run(&["--set", "campaign.sampling=random"])
         .code(0)

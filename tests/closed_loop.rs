@@ -15,6 +15,7 @@ use quadmc::model::scenario::Scenario;
 use quadmc::model::vehicle::VehicleParams;
 use quadmc::numerics::integrator::{OdeState, rk4_step};
 use quadmc::simulation::flight::{NoRecorder, RunResult, TraceRecorder, simulate_built};
+use quadmc::simulation::metrics::Metric;
 use quadmc::simulation::metrics::{DivergenceReason, Outcome};
 
 fn campaign(file: &str) -> Campaign {
@@ -76,14 +77,14 @@ fn both_controllers_stabilise_the_nominal_plant() {
         assert!(
             r.metrics.bounded,
             "{s:?}: final-window error {}",
-            r.metrics.final_window_error_max
+            r.metrics[Metric::FinalWindowErrorMax]
         );
         assert!(
-            r.metrics.final_window_error_max < 0.02,
+            r.metrics[Metric::FinalWindowErrorMax] < 0.02,
             "{s:?}: {}",
-            r.metrics.final_window_error_max
+            r.metrics[Metric::FinalWindowErrorMax]
         );
-        assert_eq!(r.metrics.saturation_fraction, 0.0, "{s:?}");
+        assert_eq!(r.metrics[Metric::SaturationFraction], 0.0, "{s:?}");
     }
 }
 
@@ -210,9 +211,9 @@ fn paper_gamma_500_does_not_reproduce_the_claim_it_drives_the_motors_into_satura
             r.outcome
         );
         assert!(
-            r.metrics.saturation_fraction > 0.9,
+            r.metrics[Metric::SaturationFraction] > 0.9,
             "{file}: {}",
-            r.metrics.saturation_fraction
+            r.metrics[Metric::SaturationFraction]
         );
     }
 }
@@ -228,10 +229,10 @@ fn small_adaptation_gains_reproduce_the_qualitative_claim_in_both_scenarios() {
             assert_eq!(r.outcome, Outcome::Completed);
             for ch in 0..4 {
                 assert!(
-                    r.metrics.rmse[ch] < base.metrics.rmse[ch],
+                    r.metrics[Metric::RMSE[ch].0] < base.metrics[Metric::RMSE[ch].0],
                     "{file}, gamma {gamma}, channel {ch}: {:?} vs {:?}",
-                    r.metrics.rmse,
-                    base.metrics.rmse
+                    &r.metrics.values[..4],
+                    &base.metrics.values[..4]
                 );
             }
         }
@@ -253,11 +254,14 @@ fn projection_bounds_every_column_of_theta_hat() {
     let r = fly(c.plant(), c.design(), &settings, c.scenario());
     // Four columns, each of norm at most 0.5.
     assert!(
-        r.metrics.theta_hat_norm_max <= 1.0 + 1e-12,
+        r.metrics[Metric::ThetaHatNormMax] <= 1.0 + 1e-12,
         "{}",
-        r.metrics.theta_hat_norm_max
+        r.metrics[Metric::ThetaHatNormMax]
     );
-    assert!(r.metrics.theta_hat_norm_max > 0.9, "the bound is reached at this gain");
+    assert!(
+        r.metrics[Metric::ThetaHatNormMax] > 0.9,
+        "the bound is reached at this gain"
+    );
 }
 
 #[test]
@@ -288,7 +292,7 @@ fn a_diverging_run_ends_with_its_reason_and_time_not_a_panic() {
         other => panic!("expected an altitude-error divergence, got {other:?}"),
     }
     assert!(!r.metrics.bounded);
-    assert!((r.metrics.flown_s - r.outcome.divergence_time_s().unwrap()).abs() < 1e-12);
+    assert!((r.metrics[Metric::FlownS] - r.outcome.divergence_time_s().unwrap()).abs() < 1e-12);
 }
 
 #[test]
@@ -318,14 +322,14 @@ fn a_non_finite_divergence_keeps_finite_metrics_of_the_flown_part() {
         "non-finite at the second grid point"
     );
     let m = &r.metrics;
-    for v in m.rmse.iter().chain(&m.max_abs_error) {
+    for v in &m.values[..8] {
         assert!(v.is_finite(), "{m:?}");
     }
     assert!(
-        m.thrust_cmd_rms_dev_n.is_finite() && m.thrust_cmd_variation_n_per_s.is_finite(),
+        m[Metric::ThrustCmdRmsDev].is_finite() && m[Metric::ThrustCmdVariation].is_finite(),
         "{m:?}"
     );
-    assert!((0.0..=1.0).contains(&m.saturation_fraction), "{m:?}");
+    assert!((0.0..=1.0).contains(&m[Metric::SaturationFraction]), "{m:?}");
 }
 
 #[test]

@@ -222,7 +222,10 @@ fn estimate_inputs_are_checked_before_anything_flies() {
             "not a controller of the campaign; one of lqr, mrac",
         ),
         (vec!["--controller", "mrac", "--p0", "0.3"], "1 / p0 must be whole"),
-        (vec!["--controller", "mrac", "--samples-per-level", "0"], "n >= 10"),
+        (
+            vec!["--controller", "mrac", "--samples-per-level", "0"],
+            "--samples-per-level 0: at least 10",
+        ),
     ] {
         quadmc()
             .args(["estimate", &bundled("smoke.toml"), "--out", out.to_str().unwrap()])
@@ -309,8 +312,10 @@ fn an_estimate_is_identical_for_every_kernel() {
         ("rare_failures.toml", "mrac", 2),
         ("payload_robustness.toml", "mrac_paper", 1),
     ] {
-        let c = quadmc::campaign::Campaign::load(std::path::Path::new(&bundled(file))).unwrap();
-        let index = c.controller_index(controller).unwrap();
+        use quadmc::pipeline::Study;
+        use quadmc::pipeline::estimate::{EstimateOptions, plan};
+        use quadmc::pipeline::folders::Destination;
+        let input = quadmc::pipeline::input::Input::load(std::path::Path::new(&bundled(file)), &[]).unwrap();
         let settings = SubsetSettings {
             n: 40,
             p0: 0.25,
@@ -319,9 +324,20 @@ fn an_estimate_is_identical_for_every_kernel() {
         };
         let run = |kernel: Kernel| {
             let dir = tempfile::tempdir().unwrap();
-            let (_, summary, path) =
-                quadmc::pipeline::estimate::estimate(&c, index, &settings, 3, kernel, dir.path(), true).unwrap();
-            (summary, quadmc::results::parquet::read(&path).unwrap())
+            let options = EstimateOptions {
+                controller: controller.into(),
+                seed: 3,
+                kernel,
+                threads: 2,
+                quiet: true,
+            };
+            let destination = Destination::Exactly(dir.path().to_path_buf());
+            let done = plan(input.clone(), settings, options, &destination)
+                .unwrap()
+                .conduct()
+                .unwrap();
+            let df = quadmc::results::parquet::read(&dir.path().join("estimate.parquet")).unwrap();
+            (done.outcome.summary, df)
         };
         let (reference, df) = run(Kernel::Scalar);
         assert_eq!(df.height(), 40 * (reference.levels), "{file}");

@@ -14,6 +14,7 @@ use quadmc::control::mrac::{MracBlock, MracSettings, MracState, N_BLOCK_PARAMS, 
 use quadmc::model::plant::{Measurement, Plant};
 use quadmc::model::vehicle::VehicleParams;
 use quadmc::numerics::integrator::rk4_step;
+use quadmc::simulation::metrics::Metric;
 
 use crate::closed_loop::Pair;
 use quadmc::simulation::flight::{NoRecorder, RunResult, simulate_built};
@@ -443,7 +444,7 @@ fn every_modification_at_zero_flies_bit_for_bit_like_the_unmodified_law() {
         ..Default::default()
     };
     let r = fly_on(&c, c.design(), calm);
-    assert_eq!(r.metrics.saturation_fraction, 0.0);
+    assert_eq!(r.metrics[Metric::SaturationFraction], 0.0);
     let hedged = fly_on(&c, c.design(), MracSettings { hedging: true, ..calm });
     assert_eq!(format!("{hedged:?}"), format!("{r:?}"));
 }
@@ -485,9 +486,9 @@ fn at_high_gain_the_unmodified_law_drifts_to_the_parameter_limit_and_the_modifie
         assert_eq!(r.outcome, Outcome::Completed, "{name}");
         assert!(r.metrics.bounded, "{name}");
         assert!(
-            r.metrics.theta_hat_norm_max < 1e4,
+            r.metrics[Metric::ThetaHatNormMax] < 1e4,
             "{name}: {}",
-            r.metrics.theta_hat_norm_max
+            r.metrics[Metric::ThetaHatNormMax]
         );
     }
     // Hedging alone does not hold Gamma = 500, but it does hold Gamma = 10, where the unmodified law
@@ -511,9 +512,9 @@ fn at_high_gain_the_unmodified_law_drifts_to_the_parameter_limit_and_the_modifie
     let r = fly(&c, MracSettings { hedging: true, ..base });
     assert_eq!(r.outcome, Outcome::Completed);
     assert!(
-        r.metrics.bounded && r.metrics.theta_hat_norm_max < 100.0,
+        r.metrics.bounded && r.metrics[Metric::ThetaHatNormMax] < 100.0,
         "{}",
-        r.metrics.theta_hat_norm_max
+        r.metrics[Metric::ThetaHatNormMax]
     );
 }
 

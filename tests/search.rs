@@ -8,7 +8,10 @@ use std::path::Path;
 
 use polars::prelude::*;
 use quadmc::campaign::Campaign;
-use quadmc::pipeline::search::{RunOptions, plan, search};
+use quadmc::pipeline::Study;
+use quadmc::pipeline::folders::Destination;
+use quadmc::pipeline::input::Input;
+use quadmc::pipeline::search::{SearchOptions, SearchOutcome, SearchPlan, Source, plan};
 use quadmc::simulation::kernel::Kernel;
 use quadmc::stats::search::{Method, SearchSettings};
 
@@ -47,14 +50,29 @@ fn read(path: &Path) -> DataFrame {
     quadmc::results::parquet::read(path).unwrap()
 }
 
-fn options(seed: u64, baseline: bool) -> RunOptions {
-    RunOptions {
+fn options(controller: &str, seed: u64, baseline: bool) -> SearchOptions {
+    SearchOptions {
+        controller: controller.into(),
         seed,
         baseline,
         plots: false,
         quiet: true,
         kernel: Kernel::best(),
+        threads: 2,
     }
+}
+
+fn input(file: &str) -> Input {
+    Input::load(Path::new(&bundled(file)), &[]).unwrap()
+}
+
+/// The plan of a search written into `dir`.
+fn planned(file: &str, settings: SearchSettings, options: SearchOptions, dir: &Path) -> SearchPlan {
+    plan(input(file), settings, options, &Destination::Exactly(dir.to_path_buf())).unwrap()
+}
+
+fn conduct(plan: &SearchPlan) -> SearchOutcome {
+    plan.conduct().unwrap().outcome
 }
 
 /// The CLI's search on the rare-failure campaign finds its lowest margin, writes it as a campaign
@@ -122,21 +140,19 @@ fn the_worst_point_replays_its_margin_bit_for_bit_under_simulate() {
 /// optimisers; another seed gives another search.
 #[test]
 fn a_search_is_identical_for_any_thread_count() {
-    let c = Campaign::load(Path::new(&bundled("rare_failures.toml"))).unwrap();
     for method in [Method::CmaEs, Method::CrossEntropy] {
         let settings = SearchSettings {
             method,
             budget: 30,
             ..Default::default()
         };
-        let p = plan(&c, "mrac", &settings).unwrap();
         let run = |threads: usize, seed: u64| {
             let dir = tempfile::tempdir().unwrap();
-            rayon::ThreadPoolBuilder::new()
-                .num_threads(threads)
-                .build()
-                .unwrap()
-                .install(|| search(&c, &p, &settings, options(seed, true), dir.path()).unwrap());
+            let o = SearchOptions {
+                threads,
+                ..options("mrac", seed, true)
+            };
+            conduct(&planned("rare_failures.toml", settings, o, dir.path()));
             (
                 std::fs::read(dir.path().join("search.parquet")).unwrap(),
                 std::fs::read(dir.path().join("worst.toml")).unwrap(),
@@ -158,19 +174,17 @@ fn a_search_is_identical_for_every_kernel() {
         ("rare_failures.toml", "mrac"),
         ("payload_robustness.toml", "mrac_paper"),
     ] {
-        let c = Campaign::load(Path::new(&bundled(file))).unwrap();
         let settings = SearchSettings {
             budget: 40,
             ..Default::default()
         };
-        let p = plan(&c, controller, &settings).unwrap();
         let run = |kernel: Kernel| {
             let dir = tempfile::tempdir().unwrap();
-            let opts = RunOptions {
+            let opts = SearchOptions {
                 kernel,
-                ..options(5, true)
+                ..options(controller, 5, true)
             };
-            let r = search(&c, &p, &settings, opts, dir.path()).unwrap();
+            let r = conduct(&planned(file, settings, opts, dir.path()));
             let df = read(&dir.path().join("search.parquet"));
             let worst = std::fs::read(dir.path().join("worst.toml")).unwrap();
             (r.summary, df, worst)
@@ -211,9 +225,13 @@ fn the_random_baseline_is_the_campaigns_own_samples() {
         budget: 12,
         ..Default::default()
     };
-    let p = plan(&c, "mrac", &settings).unwrap();
     let dir = tempfile::tempdir().unwrap();
-    let r = search(&c, &p, &settings, options(c.seed(), true), dir.path()).unwrap();
+    let r = conduct(&planned(
+        "rare_failures.toml",
+        settings,
+        options("mrac", c.seed(), true),
+        dir.path(),
+    ));
     let results = quadmc::runner::fly_samples(&c, 0..12, quadmc::simulation::kernel::Kernel::Scalar, &|| ());
     let rows = quadmc::results::samples::samples_frame(c.controllers(), &results, c.requirement()).unwrap();
     let ctrl = strs(&rows, "controller");
@@ -225,7 +243,7 @@ fn the_random_baseline_is_the_campaigns_own_samples() {
     let baseline: Vec<u64> = r
         .points
         .iter()
-        .filter(|p| p.search == "random")
+        .filter(|p| p.source == Source::Random)
         .map(|p| p.margin.to_bits())
         .collect();
     assert_eq!(baseline, campaign);
@@ -235,15 +253,14 @@ fn the_random_baseline_is_the_campaigns_own_samples() {
 /// budget, and every point of a category flies that set.
 #[test]
 fn categorical_uncertainties_are_searched_category_by_category() {
-    let c = Campaign::load(Path::new(&bundled("motor_faults.toml"))).unwrap();
     let settings = SearchSettings {
         budget: 110,
         ..Default::default()
     };
-    let p = plan(&c, "mrac", &settings).unwrap();
-    assert_eq!(p.categories.len(), 6);
     let dir = tempfile::tempdir().unwrap();
-    search(&c, &p, &settings, options(3, false), dir.path()).unwrap();
+    let p = planned("motor_faults.toml", settings, options("mrac", 3, false), dir.path());
+    assert_eq!(p.categories.len(), 6);
+    conduct(&p);
     let df = read(&dir.path().join("search.parquet"));
     assert_eq!(df.height(), 110);
     let category = strs(&df, "category");

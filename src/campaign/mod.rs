@@ -100,14 +100,12 @@ impl Campaign {
         Self::try_from(spec).map_err(|inv| CampaignError::invalid(file, text, inv))
     }
 
-    /// The index of the controller named `name`, or an error naming the controllers there are.
+    /// The index of the controller named `name`, or what is allowed: the controllers there are.
     pub fn controller_index(&self, name: &str) -> Result<usize, String> {
-        self.names.iter().position(|n| n == name).ok_or_else(|| {
-            format!(
-                "--controller {name}: not a controller of the campaign; one of {}",
-                self.names.join(", ")
-            )
-        })
+        self.names
+            .iter()
+            .position(|n| n == name)
+            .ok_or_else(|| format!("not a controller of the campaign; one of {}", self.names.join(", ")))
     }
 
     /// The file as parsed, every default filled in.

@@ -1,7 +1,7 @@
 //! Statistical threshold checks on campaign results, for CI: each check is judged on a confidence
 //! bound, never on a point estimate, and ends Pass, Fail or Inconclusive (the interval straddles
 //! the bound). Two layers: the `[[check]]` entries as written ([`crate::campaign::spec::check`])
-//! are validated by [`build`] into a [`Check`], one variant per kind with its own judge:
+//! are parsed by [`parse`] into a [`Check`], one variant per kind with its own judge:
 //!
 //! - [`quantile`]: the q-quantile of a metric is below `max` (distribution-free order-statistic
 //!   bounds; diverged runs count as +inf unless `diverged = "exclude"`);
@@ -22,24 +22,21 @@
 //! [`export`] turns results into the JSON, JUnit and Markdown files.
 
 pub mod bounds;
-pub mod build;
 pub mod export;
 pub mod paired;
+pub mod parse;
 pub mod quantile;
 pub mod rate;
 pub mod regression;
 pub mod result;
 
-use std::path::{Path, PathBuf};
-
 use serde::{Deserialize, Serialize};
 
-use crate::campaign::spec::check::{CheckKind, CheckSpec};
-use crate::results::parquet;
+use crate::campaign::spec::check::CheckSpec;
 use crate::results::summary::Summary;
 use crate::results::table::SampleTable;
 pub use bounds::Looks;
-use build::{CheckError, Reference};
+use parse::{CheckError, Controllers};
 use result::{CheckResult, Verdict};
 
 /// A validated check, ready to judge a samples table.
@@ -68,61 +65,23 @@ impl Check {
     }
 }
 
-/// Validates checks and builds them, reading each regression check's reference summary (its own
-/// `reference`, else `default_reference`) now, before anything runs.
-pub fn build_all(
-    specs: &[CheckSpec],
-    controllers: &[String],
-    baseline: &str,
-    default_reference: Option<&Path>,
-) -> Result<Vec<Check>, CheckError> {
-    build::validate(specs, controllers, baseline)?;
-    specs
-        .iter()
-        .map(|spec| {
-            let reference = match spec.kind {
-                CheckKind::Regression => {
-                    let path = spec.reference.as_ref().map(PathBuf::from);
-                    match path.as_deref().or(default_reference) {
-                        Some(p) => Some(read_reference(spec, p)?),
-                        None => None,
-                    }
-                }
-                _ => None,
-            };
-            build::build(spec, baseline, reference.as_ref())
-        })
-        .collect()
-}
-
-fn read_reference(spec: &CheckSpec, path: &Path) -> Result<Reference, CheckError> {
-    let name = spec.name.clone().unwrap_or_else(|| build::default_name(spec));
-    let df = parquet::read(path).map_err(|e| CheckError::Reference(format!("reference of check {name:?}: {e}")))?;
-    // A file that is not a summary holds no statistic: the check then says what it lacks.
-    let summary = Summary::from_frame(&df).unwrap_or_default();
-    Ok(Reference {
-        source: path.display().to_string(),
-        summary,
-    })
-}
-
-/// Validates, builds and judges specs on a table of one look, with one reference summary for
-/// regression checks (for library use and tests; campaigns go through [`build_all`]).
+/// Parses specs against the controllers of `table` and judges them on it in one look, with one
+/// reference summary for regression checks (for library use and tests; campaigns go through
+/// [`parse::parse`]).
 pub fn judge_specs(
     specs: &[CheckSpec],
     table: &SampleTable,
-    baseline: &str,
-    reference: Option<&Summary>,
+    baseline: usize,
+    reference: &Summary,
 ) -> Result<Vec<CheckResult>, CheckError> {
-    build::validate(specs, &table.controllers, baseline)?;
-    let reference = reference.map(|s| Reference {
-        source: "reference".into(),
-        summary: s.clone(),
-    });
-    specs
+    let controllers = Controllers {
+        names: &table.controllers,
+        baseline,
+    };
+    Ok(parse::parse_against(specs, controllers, reference)?
         .iter()
-        .map(|s| Ok(build::build(s, baseline, reference.as_ref())?.judge(table, Looks::Single)))
-        .collect()
+        .map(|c| c.judge(table, Looks::Single))
+        .collect())
 }
 
 /// The metrics a set of checks reads from the samples table.

@@ -48,7 +48,9 @@ pub enum PairedTest {
 #[derive(Debug, Clone, PartialEq)]
 pub struct PairedCheck {
     pub common: Common,
-    pub baseline: String,
+    /// The baseline's index among the campaign's controllers, and its name.
+    pub baseline: usize,
+    pub baseline_name: String,
     pub test: PairedTest,
     /// For the fraction better and the median difference: whether a diverged run counts as worse
     /// than any completed run (a sample both diverged on is a tie) or the sample is left out.
@@ -57,10 +59,7 @@ pub struct PairedCheck {
 
 impl PairedCheck {
     pub fn judge(&self, t: &SampleTable, looks: Looks) -> CheckResult {
-        let ci = t
-            .controller_index(&self.common.controller)
-            .expect("validated controller");
-        let bi = t.controller_index(&self.baseline).expect("validated baseline");
+        let (ci, bi) = (self.common.index, self.baseline);
         let pairs: Vec<(usize, usize)> = t
             .row_by_sample(ci)
             .into_iter()
@@ -89,7 +88,7 @@ impl PairedCheck {
         bound: f64,
         looks: Looks,
     ) -> CheckResult {
-        let (c, base) = (&self.common.controller, &self.baseline);
+        let (c, base) = (&self.common.controller, &self.baseline_name);
         let (mut only_base, mut only_ctrl, mut n) = (0u64, 0u64, 0u64);
         for &(x, b) in pairs {
             if !(t.outcome[x].flown() && t.outcome[b].flown()) {
@@ -142,7 +141,7 @@ impl PairedCheck {
         r.message = format!(
             "{} lower than {} in {k} of {n} samples {}; {}",
             self.common.controller,
-            self.baseline,
+            self.baseline_name,
             over(self.diverged),
             kind.phrase(&self.common.percent())
         );
@@ -169,7 +168,7 @@ impl PairedCheck {
         r.message = format!(
             "median of {} − {} over {n} samples {}; {}",
             self.common.controller,
-            self.baseline,
+            self.baseline_name,
             over(self.diverged),
             kind.phrase(&self.common.percent())
         );

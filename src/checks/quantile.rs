@@ -24,9 +24,7 @@ impl QuantileCheck {
     pub fn judge(&self, t: &SampleTable, looks: Looks) -> CheckResult {
         let (q, conf, bound) = (self.q, self.common.confidence, self.max);
         let mut r = self.common.result(CheckKind::Quantile);
-        let c = t
-            .controller_index(&self.common.controller)
-            .expect("validated controller");
+        let c = self.common.index;
         let v = quantile_values(t, c, self.metric, self.diverged);
         r.n = v.len() as u64;
         r.estimate = stats::quantile_sorted(&v, q);

@@ -2,7 +2,7 @@
 //! on one-sided bounds of a proportion (Clopper-Pearson for one look, a confidence sequence for
 //! many), with the sample count that would decide an inconclusive one.
 
-use super::bounds::{self, Looks, Side};
+use super::bounds::{self, Bounds, Looks, Side};
 use super::result::{CheckResult, Common, Verdict, at_least, at_most};
 use crate::campaign::spec::check::CheckKind;
 use crate::results::format;
@@ -27,26 +27,26 @@ pub fn count_events(t: &SampleTable, c: usize, event: RateEvent) -> (u64, u64) {
     (k as u64, flown.len() as u64)
 }
 
-/// Sets estimate and one-sided bounds of k in n (a confidence sequence centred on `bound`).
-pub fn rate_bounds(r: &mut CheckResult, k: u64, n: u64, conf: f64, looks: Looks, bound: f64) {
+/// Sets estimate and one-sided bounds of k in n (a confidence sequence centred on `bound`);
+/// returns which bounds they are.
+pub fn rate_bounds(r: &mut CheckResult, k: u64, n: u64, conf: f64, looks: Looks, bound: f64) -> Bounds {
     r.n = n;
     r.estimate = if n > 0 { k as f64 / n as f64 } else { f64::NAN };
     let (low, high, kind) = bounds::proportion(k, n, conf, looks, bound);
     (r.low, r.high, r.bounds) = (low, high, Some(kind));
+    kind
 }
 
 impl RateCheck {
     pub fn judge(&self, t: &SampleTable, looks: Looks) -> CheckResult {
         let conf = self.common.confidence;
-        let c = t
-            .controller_index(&self.common.controller)
-            .expect("validated controller");
+        let c = self.common.index;
         let (k, n) = count_events(t, c, self.event);
         let mut r = self.common.result(CheckKind::Rate);
         let bound = self.bound;
-        rate_bounds(&mut r, k, n, conf, looks, bound);
+        let kind = rate_bounds(&mut r, k, n, conf, looks, bound);
         r.bound = bound;
-        let phrase = r.bounds.expect("set").phrase(&self.common.percent());
+        let phrase = kind.phrase(&self.common.percent());
         let side = match self.event {
             RateEvent::Divergence => {
                 r.verdict = at_most(r.low, r.high, bound);

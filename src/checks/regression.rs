@@ -54,9 +54,7 @@ impl RegressionCheck {
     pub fn judge(&self, t: &SampleTable, looks: Looks) -> CheckResult {
         let conf = self.common.confidence;
         let (old, inc) = (self.reference, self.max_increase);
-        let c = t
-            .controller_index(&self.common.controller)
-            .expect("validated controller");
+        let c = self.common.index;
         let mut r = self.common.result(CheckKind::Regression);
         match self.target {
             RegressionTarget::Rate(event) => {
@@ -65,7 +63,7 @@ impl RegressionCheck {
                     RateEvent::Divergence => old + inc,
                     RateEvent::Bounded => old - inc,
                 };
-                rate_bounds(&mut r, k, n, conf, looks, bound);
+                let kind = rate_bounds(&mut r, k, n, conf, looks, bound);
                 match event {
                     RateEvent::Divergence => {
                         r.bound = old + inc;
@@ -91,7 +89,7 @@ impl RegressionCheck {
                 r.message = format!(
                     "{} rate now {k} of {n}; {}",
                     self.common.metric,
-                    r.bounds.expect("set").phrase(&self.common.percent())
+                    kind.phrase(&self.common.percent())
                 );
             }
             RegressionTarget::Quantile {

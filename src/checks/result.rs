@@ -66,12 +66,14 @@ fn nan_if_null<'de, D: serde::Deserializer<'de>>(d: D) -> Result<f64, D::Error> 
     Ok(Option::<f64>::deserialize(d)?.unwrap_or(f64::NAN))
 }
 
-/// What every check has: its name, the controller it judges, the metric as written, and the
-/// confidence of its bounds.
+/// What every check has: its name, the controller it judges (name and index), the metric as
+/// written, and the confidence of its bounds.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Common {
     pub name: String,
     pub controller: String,
+    /// The controller's index among the campaign's (and the samples table's).
+    pub index: usize,
     pub metric: String,
     pub confidence: f64,
 }

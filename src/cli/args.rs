@@ -1,4 +1,5 @@
-//! Command-line interface: clap types only. Each subcommand's work lives in [`crate::cli`].
+//! Command-line interface: every clap type, and how each turns into the library's settings. Each
+//! subcommand's recipe lives in its own file of [`crate::cli`].
 //!
 //! Exit codes: 0 success; 1 a threshold check failed (or was inconclusive when told to fail);
 //! 2 usage or input error (bad arguments, invalid campaign, unreadable inputs); 3 a runtime failure
@@ -8,7 +9,11 @@ use std::path::PathBuf;
 
 use clap::{Args, Parser, Subcommand};
 
+use crate::pipeline::checks::CheckRequest;
 use crate::pipeline::chunks::Shard;
+use crate::pipeline::folders::Destination;
+use crate::stats::search::{Method, SearchSettings};
+use crate::stats::subset::SubsetSettings;
 
 #[derive(Debug, Parser)]
 #[command(name = "quadmc", version, about = "Monte Carlo robustness analysis of quadrotor flight controllers: LQR with integral action vs closed-loop-reference MRAC", long_about = None)]
@@ -60,19 +65,19 @@ pub enum Command {
     /// Judge threshold checks on a campaign's results with confidence bounds (exit 1 on a failed
     /// check); writes checks.json, a JUnit XML file and a Markdown summary.
     Check(CheckArgs),
-    /// Validate a campaign file (with its overrides and checks) and say what it would run,
-    /// without running it: exit 0 when valid, 2 with the field and the allowed range when not.
     /// Estimate the probability that a controller fails (robustness margin <= 0) over the
     /// campaign's uncertainty by subset simulation; writes estimate.parquet.
-    Estimate(super::estimate::EstimateArgs),
+    Estimate(EstimateArgs),
     /// Search the campaign's uncertainty set for the point where a controller's robustness
     /// margin is lowest (CMA-ES), beside random sampling with as many simulations; writes
     /// search.parquet and the worst point as a campaign file.
-    Search(super::search::SearchArgs),
+    Search(SearchArgs),
+    /// Validate a campaign file (with its overrides and checks) and say what it would run,
+    /// without running it: exit 0 when valid, 2 with the field and the allowed range when not.
     Validate(ValidateArgs),
     /// Say how a campaign splits into shards for a cluster job array: its name, chunk count,
     /// shard count and the array indices, as shell-readable lines.
-    Plan(super::plan::PlanArgs),
+    Plan(PlanArgs),
     /// Print a shell completion script: `quadmc completions bash > ~/.local/share/bash-completion/completions/quadmc`
     /// (also zsh, fish, elvish, powershell).
     Completions(CompletionsArgs),
@@ -109,6 +114,19 @@ pub struct CheckOptions {
     /// when that is set).
     #[arg(long, value_name = "FILE")]
     pub markdown: Option<PathBuf>,
+}
+
+impl CheckOptions {
+    /// The checks asked for, as the pipeline takes them.
+    pub fn request(&self) -> CheckRequest {
+        CheckRequest {
+            thresholds: self.thresholds.clone(),
+            reference: self.reference.clone(),
+            fail_on_inconclusive: self.fail_on_inconclusive,
+            junit: self.junit.clone(),
+            markdown: self.markdown.clone(),
+        }
+    }
 }
 
 #[derive(Debug, Args)]
@@ -182,6 +200,9 @@ pub struct MergeArgs {
     /// Root folder of reports.
     #[arg(long, default_value = "reports", value_name = "DIR")]
     pub reports: PathBuf,
+    /// Worker threads (default: all cores).
+    #[arg(long, value_name = "N")]
+    pub threads: Option<usize>,
 }
 
 /// Where outputs go.
@@ -193,6 +214,12 @@ pub struct OutputArgs {
     /// Write exactly into this folder instead of <reports>/<campaign name>/...
     #[arg(long, value_name = "DIR")]
     pub out: Option<PathBuf>,
+}
+
+impl OutputArgs {
+    pub fn destination(&self) -> Destination {
+        Destination::new(&self.reports, self.out.as_deref())
+    }
 }
 
 /// A campaign file and overrides of its values.
@@ -247,4 +274,143 @@ impl From<KernelArg> for crate::simulation::kernel::KernelChoice {
             KernelArg::Batched => Self::Batched,
         }
     }
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum MethodArg {
+    /// CMA-ES with IPOP restarts.
+    Cmaes,
+    /// The cross-entropy method (diagonal Gaussian).
+    CrossEntropy,
+}
+
+#[derive(Debug, Args)]
+pub struct SearchArgs {
+    #[command(flatten)]
+    pub campaign: CampaignArgs,
+    /// The controller whose worst case is searched.
+    #[arg(long, value_name = "NAME")]
+    pub controller: String,
+    /// Simulations the search spends (the random baseline spends as many again).
+    #[arg(long, default_value_t = 1000, value_name = "N")]
+    pub budget: usize,
+    #[arg(long, value_enum, default_value_t = MethodArg::Cmaes)]
+    pub method: MethodArg,
+    /// Half-width of the searched box in standard deviations of each parameter's normal score
+    /// (3: from the 0.13% to the 99.87% quantile of every distribution).
+    #[arg(long, default_value_t = 3.0, value_name = "R")]
+    pub radius: f64,
+    /// Initial step size in the same units (1: the first population is a draw of the campaign).
+    #[arg(long, default_value_t = 1.0, value_name = "S")]
+    pub sigma0: f64,
+    /// Population of the first run (default 4 + 3 ln d for CMA-ES, max(20, 2d) for cross-entropy).
+    #[arg(long, value_name = "N")]
+    pub population: Option<usize>,
+    /// Seed of the search (default: the campaign's seed).
+    #[arg(long, value_name = "N")]
+    pub seed: Option<u64>,
+    /// Skip the random baseline (the convergence figure then shows the search alone).
+    #[arg(long)]
+    pub no_baseline: bool,
+    /// Skip the figures of the worst point's replay.
+    #[arg(long)]
+    pub no_plots: bool,
+    /// Worker threads (default: all cores).
+    #[arg(long, value_name = "N")]
+    pub threads: Option<usize>,
+    #[command(flatten)]
+    pub kernel: KernelArgs,
+    /// Output folder (default: <reports>/<campaign name>/search-<controller>/).
+    #[arg(long, value_name = "DIR")]
+    pub out: Option<PathBuf>,
+    /// Root folder of reports.
+    #[arg(long, default_value = "reports", value_name = "DIR")]
+    pub reports: PathBuf,
+}
+
+impl SearchArgs {
+    pub fn settings(&self) -> SearchSettings {
+        SearchSettings {
+            method: match self.method {
+                MethodArg::Cmaes => Method::CmaEs,
+                MethodArg::CrossEntropy => Method::CrossEntropy,
+            },
+            budget: self.budget,
+            radius: self.radius,
+            sigma0: self.sigma0,
+            population: self.population,
+        }
+    }
+
+    pub fn destination(&self) -> Destination {
+        Destination::new(&self.reports, self.out.as_deref())
+    }
+}
+
+#[derive(Debug, Args)]
+pub struct EstimateArgs {
+    #[command(flatten)]
+    pub campaign: CampaignArgs,
+    /// The controller whose failure probability is estimated.
+    #[arg(long, value_name = "NAME")]
+    pub controller: String,
+    /// Samples per level (N; N p0 must be whole).
+    #[arg(long, default_value_t = 1000, value_name = "N")]
+    pub samples_per_level: usize,
+    /// Conditional probability of each intermediate level (1 / p0 must be whole).
+    #[arg(long, default_value_t = 0.1, value_name = "P")]
+    pub p0: f64,
+    /// Levels after the first at most.
+    #[arg(long, default_value_t = 12, value_name = "N")]
+    pub max_levels: usize,
+    /// Seed of the chains (default: the campaign's seed).
+    #[arg(long, value_name = "N")]
+    pub seed: Option<u64>,
+    /// Worker threads (default: all cores).
+    #[arg(long, value_name = "N")]
+    pub threads: Option<usize>,
+    #[command(flatten)]
+    pub kernel: KernelArgs,
+    /// Output folder (default: <reports>/<campaign name>/estimate-<controller>/).
+    #[arg(long, value_name = "DIR")]
+    pub out: Option<PathBuf>,
+    /// Root folder of reports.
+    #[arg(long, default_value = "reports", value_name = "DIR")]
+    pub reports: PathBuf,
+}
+
+impl EstimateArgs {
+    pub fn settings(&self) -> SubsetSettings {
+        SubsetSettings {
+            n: self.samples_per_level,
+            p0: self.p0,
+            max_levels: self.max_levels,
+            ..Default::default()
+        }
+    }
+
+    pub fn destination(&self) -> Destination {
+        Destination::new(&self.reports, self.out.as_deref())
+    }
+}
+
+#[derive(Debug, Args)]
+#[command(
+    after_help = "Prints shell-readable lines, e.g. for a campaign of 64 samples in chunks of 16:
+
+  name=smoke          [campaign].name: shards go to <reports>/shards/<name>/shard-K, the merge to <reports>/<name>
+  samples=64
+  chunk_size=16
+  chunks=4            the most shards a campaign can have (one chunk each)
+  shards=4            --shards, or the chunk count
+  array=0-3           the indices to submit (sbatch --array, an Indexed Job's completions)
+
+Shard K of N runs `quadmc run <campaign.toml> --shard K/N --out <reports>/shards/<name>/shard-K --resume`."
+)]
+pub struct PlanArgs {
+    #[command(flatten)]
+    pub campaign: CampaignArgs,
+    /// The number of shards (1 to the chunk count; default: the chunk count).
+    #[arg(long, value_name = "N")]
+    pub shards: Option<u64>,
 }

@@ -6,28 +6,29 @@
 
 use std::process::ExitCode;
 
-use anyhow::anyhow;
-
 use super::args::CheckArgs;
-use super::{CliError, input, runtime};
-use crate::pipeline::checks;
+use super::error::CliError;
+use super::output::say;
+use crate::pipeline::checks::{CheckPlan, folder_looks, judge, write_outputs};
+use crate::pipeline::input::Input;
+use crate::report::terminal;
+use crate::results::lock::FolderLock;
 
 pub fn run(args: &CheckArgs) -> Result<ExitCode, CliError> {
-    if !args.dir.join("samples.parquet").is_file() {
-        return Err(input(anyhow!(
-            "{} has no samples.parquet: run or merge the campaign first",
-            args.dir.display()
-        )));
+    let dir = &args.dir;
+    let input = Input::finished_folder(dir)?;
+    let mut plan = CheckPlan::new(&input.campaign, &args.options.request())?;
+    let _lock = FolderLock::acquire(dir).map_err(crate::pipeline::PipelineError::from)?;
+    plan.looks = folder_looks(dir);
+    let report = judge(dir, &input.campaign, &plan)?;
+    write_outputs(dir, input.campaign.name(), &report, &plan)?;
+    if dir.join("index.html").exists() {
+        crate::report::rebuild_html(dir, Some(&report))?;
     }
-    let campaign = super::finished_folder_inputs(&args.dir)?;
-    let mut plan = super::check_plan(&campaign, &args.options)?;
-    let _lock = crate::results::lock::FolderLock::acquire(&args.dir).map_err(crate::pipeline::PipelineError::from)?;
-    plan.looks = checks::folder_looks(&args.dir);
-    let report = checks::judge(&args.dir, &campaign, &plan)?;
-    checks::write_outputs(&args.dir, campaign.name(), &report, &plan)?;
-    if args.dir.join("index.html").exists() {
-        crate::report::rebuild_html(&args.dir, Some(&report)).map_err(runtime)?;
-    }
-    super::print_checks(&report);
-    Ok(super::checks_exit(Some(&report)))
+    say(terminal::checks(&report));
+    Ok(if report.failed() {
+        ExitCode::from(1)
+    } else {
+        ExitCode::SUCCESS
+    })
 }

@@ -4,26 +4,26 @@
 
 use std::process::ExitCode;
 
-use super::CliError;
 use super::args::MergeArgs;
-use crate::pipeline::merge;
+use super::error::CliError;
+use super::output::{say, thread_count};
+use crate::pipeline::Study;
+use crate::pipeline::folders::Destination;
+use crate::pipeline::merge::plan;
 use crate::report::terminal::summary_table;
 
 pub fn run(args: &MergeArgs) -> Result<ExitCode, CliError> {
-    let campaign = super::folder_campaign(&args.dirs[0])?;
-    let out = args.out.clone().unwrap_or_else(|| args.reports.join(campaign.name()));
-    let (finalized, n_chunks) = merge::merge(&args.dirs, &out, None)?;
-    super::say(summary_table(
-        &finalized.summary,
-        campaign.controller_names(),
-        campaign.baseline(),
-    ));
-    super::say(format_args!(
+    let destination = Destination::new(&args.reports, args.out.as_deref());
+    let plan = plan(&args.dirs, &destination, thread_count(args.threads)?)?;
+    let done = plan.conduct()?;
+    let c = &plan.campaign;
+    say(summary_table(&done.outcome.summary, c.controller_names(), c.baseline()));
+    say(format_args!(
         "merged {} shards ({} chunks) into {} ({} files)",
-        args.dirs.len(),
-        n_chunks,
-        out.display(),
-        finalized.files.len()
+        plan.shards,
+        plan.chunks.len(),
+        plan.folder.display(),
+        done.files.len()
     ));
     Ok(ExitCode::SUCCESS)
 }

@@ -6,29 +6,25 @@ use std::process::ExitCode;
 use anyhow::anyhow;
 
 use super::args::ReportArgs;
-use super::{CliError, input, runtime};
+use super::error::{CliError, input};
+use super::output::say;
+use crate::pipeline::input::Input;
+use crate::results::lock::FolderLock;
 
 pub fn run(args: &ReportArgs) -> Result<ExitCode, CliError> {
-    if !args.dir.is_dir() {
-        return Err(input(anyhow!("{} is not a folder", args.dir.display())));
+    let dir = &args.dir;
+    if !dir.is_dir() {
+        return Err(input(anyhow!("{} is not a folder", dir.display())));
     }
     // First, so a folder a run is still writing says so.
-    let _lock = crate::results::lock::FolderLock::acquire(&args.dir).map_err(crate::pipeline::PipelineError::from)?;
-    for f in ["campaign.toml", "manifest.json", "samples.parquet", "summary.parquet"] {
-        if !args.dir.join(f).is_file() {
-            return Err(input(anyhow!(
-                "{} has no {f}: not a finished campaign folder",
-                args.dir.display()
-            )));
-        }
-    }
-    super::finished_folder_inputs(&args.dir)?;
-    let checks = crate::pipeline::checks::read_report(&args.dir);
-    let files = crate::report::build_campaign_report(&args.dir, checks.as_ref()).map_err(runtime)?;
-    super::say(format_args!(
+    let _lock = FolderLock::acquire(dir).map_err(crate::pipeline::PipelineError::from)?;
+    Input::finished_folder(dir)?;
+    let checks = crate::pipeline::checks::read_report(dir);
+    let files = crate::report::build_campaign_report(dir, checks.as_ref())?;
+    say(format_args!(
         "wrote {} files; open {}",
         files.len(),
-        args.dir.join("index.html").display()
+        dir.join("index.html").display()
     ));
     Ok(ExitCode::SUCCESS)
 }

@@ -1,15 +1,34 @@
-//! Judging a campaign folder's checks and writing their outputs: `checks.json`, the JUnit XML and
-//! Markdown files (and `$GITHUB_STEP_SUMMARY` when set).
+//! The checks a study judges ([`CheckPlan::new`]: from a thresholds file or the campaign's own,
+//! parsed with their regression references before anything runs), judging them on a campaign
+//! folder and writing their outputs: `checks.json`, the JUnit XML and Markdown files (and
+//! `$GITHUB_STEP_SUMMARY` when set).
 
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
 use super::PipelineError;
 use crate::campaign::Campaign;
+use crate::campaign::spec::check::ThresholdsFile;
 use crate::checks::export::{json, junit, markdown};
+use crate::checks::parse::CheckError;
 use crate::checks::{self, Check, CheckReport, Looks};
 use crate::results::files::{OutputError, write_bytes_atomic};
 use crate::results::table::SampleTable;
+
+/// Which checks to judge and where their outputs go, as asked.
+#[derive(Debug, Clone, Default)]
+pub struct CheckRequest {
+    /// A thresholds file (`[[check]]` entries) instead of the campaign's own checks.
+    pub thresholds: Option<PathBuf>,
+    /// The reference summary of regression checks that name none.
+    pub reference: Option<PathBuf>,
+    /// An inconclusive check fails the job.
+    pub fail_on_inconclusive: bool,
+    /// JUnit XML output (default `<dir>/checks.junit.xml`).
+    pub junit: Option<PathBuf>,
+    /// Markdown output (default `<dir>/checks.md`).
+    pub markdown: Option<PathBuf>,
+}
 
 /// The checks of a run and where their outputs go.
 pub struct CheckPlan {
@@ -22,6 +41,56 @@ pub struct CheckPlan {
     pub markdown: Option<PathBuf>,
     /// How often the run looks: a sequential run's checks are judged with confidence sequences.
     pub looks: Looks,
+}
+
+impl CheckPlan {
+    /// The checks `request` asks for on `campaign`, parsed and with their regression references
+    /// read, and their output files' folders checked, before anything runs.
+    pub fn new(campaign: &Campaign, request: &CheckRequest) -> Result<CheckPlan, PipelineError> {
+        let specs = match &request.thresholds {
+            Some(path) => {
+                let text = crate::campaign::read_text(path)
+                    .map_err(|e| PipelineError::Input(format!("cannot read {}: {e}", path.display())))?;
+                let file: ThresholdsFile = toml::from_str(&text)
+                    .map_err(|e| PipelineError::Input(format!("{}: {}", path.display(), e.to_string().trim_end())))?;
+                file.checks
+            }
+            None => campaign.check_specs().to_vec(),
+        };
+        if specs.is_empty() {
+            return Err(PipelineError::Input(
+                "no checks: add [[check]] entries to the campaign or pass a thresholds file".into(),
+            ));
+        }
+        let controllers = super::input::controllers(campaign);
+        let checks = checks::parse::parse(&specs, controllers, request.reference.as_deref()).map_err(|e| {
+            match (&e, &request.thresholds) {
+                (CheckError::Invalid { .. }, Some(path)) => PipelineError::Input(format!("{}: {e}", path.display())),
+                _ => PipelineError::Input(e.to_string()),
+            }
+        })?;
+        // Report files go where they are asked to, into a folder that exists: a typo in a CI path
+        // should fail now, not create directories somewhere or fail after the simulations.
+        for (what, path) in [("JUnit", &request.junit), ("Markdown", &request.markdown)] {
+            if let Some(path) = path
+                && let Some(parent) = path.parent().filter(|p| !p.as_os_str().is_empty())
+                && !parent.is_dir()
+            {
+                return Err(PipelineError::Input(format!(
+                    "the {what} output {}: the folder {} does not exist",
+                    path.display(),
+                    parent.display()
+                )));
+            }
+        }
+        Ok(CheckPlan {
+            checks,
+            fail_on_inconclusive: request.fail_on_inconclusive,
+            junit: request.junit.clone(),
+            markdown: request.markdown.clone(),
+            looks: Looks::Single,
+        })
+    }
 }
 
 /// Judges the checks on the campaign's `samples.parquet` in `dir`.

@@ -48,6 +48,31 @@ pub fn chunk_count(campaign: &Campaign) -> u64 {
     campaign.samples().div_ceil(campaign.chunk_size())
 }
 
+/// How a campaign splits into `shards` shards (default one per chunk), as the shell-readable
+/// lines `quadmc plan` prints for the cluster scripts; every shard owns at least one chunk.
+pub fn shard_plan(campaign: &Campaign, shards: Option<u64>) -> Result<String, PipelineError> {
+    let chunks = chunk_count(campaign);
+    let shards = shards.unwrap_or(chunks);
+    if shards == 0 || shards > chunks {
+        return Err(PipelineError::setting(
+            "shards",
+            shards,
+            format!(
+                "1 to {chunks} (the campaign's {} samples make {chunks} chunks of {}; a shard without chunks would run nothing)",
+                campaign.samples(),
+                campaign.chunk_size()
+            ),
+        ));
+    }
+    Ok(format!(
+        "name={}\nsamples={}\nchunk_size={}\nchunks={chunks}\nshards={shards}\narray=0-{}\n",
+        campaign.name(),
+        campaign.samples(),
+        campaign.chunk_size(),
+        shards - 1
+    ))
+}
+
 /// Samples of chunk `c`.
 pub fn chunk_samples(campaign: &Campaign, c: u64) -> std::ops::Range<u64> {
     let start = c * campaign.chunk_size();

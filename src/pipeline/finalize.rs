@@ -1,7 +1,8 @@
-//! A complete set of chunks into the campaign's outputs: `samples.parquet` (the chunks
-//! concatenated in order), `summary.parquet`, `envelopes.parquet`, `traces.parquet` (the campaign's
-//! trace samples) and `worst.parquet` (each controller's worst sample flown again), the manifest,
-//! the judged checks and the report.
+//! A complete set of chunks into the campaign's outputs: [`assemble`] concatenates them in order
+//! into `samples.parquet`, summarises it and judges the checks; [`write_outputs`] writes
+//! `summary.parquet`, `envelopes.parquet`, `traces.parquet` (the campaign's trace samples) and
+//! `worst.parquet` (each controller's worst sample flown again), the manifest, the report and the
+//! checks' files. A run and a merge end with both.
 
 use std::path::{Path, PathBuf};
 
@@ -20,39 +21,57 @@ use crate::results::{envelopes, frames, parquet};
 use crate::simulation::envelope::Envelope;
 use crate::simulation::flight::TraceRow;
 
-/// What finalizing wrote.
-pub struct Finalized {
-    pub files: Vec<PathBuf>,
+/// The campaign's data assembled from its chunks: what its outputs are written from.
+pub struct Assembled {
     pub summary: Summary,
     /// The judged checks, when the run had any.
     pub checks: Option<CheckReport>,
 }
 
-/// With every chunk of the campaign in `chunks` (in chunk order): writes the outputs of the
-/// campaign into `dir`, judges `checks` and draws the report with their verdicts.
-pub fn finalize(
+/// With every chunk of the campaign in `chunks` (in chunk order): concatenates them into
+/// `samples.parquet` (the campaign's data, too large for memory), summarises it and judges
+/// `checks` on it.
+pub fn assemble(
     dir: &Path,
     campaign: &Campaign,
     provenance: &Provenance,
-    manifest: &mut Manifest,
     chunks: &[PathBuf],
     checks: Option<&CheckPlan>,
-) -> Result<Finalized, PipelineError> {
+) -> Result<Assembled, PipelineError> {
     if let Some(missing) = chunks.iter().find(|p| !p.exists()) {
         return Err(PipelineError::Input(format!(
             "{} is missing: the campaign is incomplete",
             missing.display()
         )));
     }
-    let kv = provenance.key_values();
     ChunkStore::new(dir).remove_derived_outputs()?;
     let samples_path = dir.join("samples.parquet");
-    parquet::concat_files(chunks, &samples_path, &kv)?;
+    parquet::concat_files(chunks, &samples_path, &provenance.key_values())?;
     let summary = summary::summarize(&samples_path, campaign.controller_names(), campaign.baseline())?;
+    let checks = checks.map(|plan| checks::judge(dir, campaign, plan)).transpose()?;
+    Ok(Assembled { summary, checks })
+}
+
+/// Writes the outputs of an assembled campaign into `dir`: `summary.parquet`, `envelopes.parquet`,
+/// `traces.parquet`, `worst.parquet`, the manifest, the report with the checks' verdicts, then the
+/// checks' own files (so an unwritable JUnit path still leaves the report); returns the files.
+pub fn write_outputs(
+    dir: &Path,
+    campaign: &Campaign,
+    provenance: &Provenance,
+    manifest: &mut Manifest,
+    chunks: &[PathBuf],
+    assembled: &Assembled,
+    checks: Option<&CheckPlan>,
+) -> Result<Vec<PathBuf>, PipelineError> {
+    let kv = provenance.key_values();
     let summary_path = dir.join("summary.parquet");
-    let mut summary_frame = summary.to_frame().map_err(|e| OutputError::polars(&summary_path, e))?;
+    let mut summary_frame = assembled
+        .summary
+        .to_frame()
+        .map_err(|e| OutputError::polars(&summary_path, e))?;
     parquet::write(&summary_path, &mut summary_frame, &kv)?;
-    let mut files = vec![samples_path, summary_path];
+    let mut files = vec![dir.join("samples.parquet"), summary_path];
     files.push(write_envelopes(dir, campaign, chunks, &kv)?);
     if !campaign.trace_samples().is_empty() {
         files.extend(write_traces(
@@ -80,15 +99,11 @@ pub fn finalize(
     manifest.outputs.push("index.html".into());
     manifest.outputs.push("plots/".into());
     manifest.write(dir)?;
-    // The report shows the verdicts; their own files come after it, so an unwritable JUnit path
-    // still leaves the report.
-    let report = checks.map(|plan| checks::judge(dir, campaign, plan)).transpose()?;
-    files.extend(crate::report::build_campaign_report(dir, report.as_ref())?);
-    if let (Some(plan), Some(report)) = (checks, &report) {
+    files.extend(crate::report::build_campaign_report(dir, assembled.checks.as_ref())?);
+    if let (Some(plan), Some(report)) = (checks, &assembled.checks) {
         checks::write_outputs(dir, campaign.name(), report, plan)?;
     }
-    let checks = report;
-    Ok(Finalized { files, summary, checks })
+    Ok(files)
 }
 
 /// Sums the chunks' envelope files into `envelopes.parquet`.

@@ -1,35 +1,44 @@
 //! Merging sharded runs: the chunk files of shards of one campaign (same file, same overrides),
-//! each chunk exactly once, finalized into the same outputs as an unsharded run, row for row.
+//! each chunk exactly once, assembled into the same outputs as an unsharded run, row for row.
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
-use super::PipelineError;
-use super::checks::CheckPlan;
 use super::chunks::{ChunkStore, chunk_count};
-use super::finalize::{Finalized, finalize};
+use super::finalize::{Assembled, assemble, write_outputs};
+use super::folders::Destination;
+use super::input::Input;
+use super::{PipelineError, Study};
 use crate::campaign::Campaign;
 use crate::results::files::write_bytes_atomic;
-use crate::results::lock::FolderLock;
 use crate::results::manifest::Manifest;
+use crate::results::provenance::Provenance;
 
-/// The shards' campaign, read from the first shard's resolved `campaign.toml` (its text too).
-pub fn shard_campaign(first: &Path) -> Result<(Campaign, String), PipelineError> {
-    let file = first.join("campaign.toml");
-    let text = std::fs::read_to_string(&file)
-        .map_err(|e| PipelineError::Input(format!("cannot read {}: {e}", file.display())))?;
-    let campaign =
-        Campaign::parse(&text, &file.display().to_string()).map_err(|e| PipelineError::Input(e.to_string()))?;
-    Ok((campaign, text))
+/// A merge ready to run: the shards' campaign, its manifests and every chunk once.
+pub struct MergePlan {
+    /// The shards' campaign, read from the first shard's resolved `campaign.toml`.
+    pub campaign: Campaign,
+    /// That file's text, written as the merged folder's `campaign.toml`.
+    pub text: String,
+    pub provenance: Provenance,
+    /// The shards' manifests, their runs combined.
+    pub manifest: Manifest,
+    /// Every chunk of the campaign, in order.
+    pub chunks: Vec<PathBuf>,
+    pub shards: usize,
+    pub folder: PathBuf,
+    pub threads: usize,
 }
 
-/// Merges the shards in `dirs` into `out`; returns the outputs and the number of chunks.
-pub fn merge(dirs: &[PathBuf], out: &Path, checks: Option<&CheckPlan>) -> Result<(Finalized, u64), PipelineError> {
-    let (campaign, text) = shard_campaign(&dirs[0])?;
-    let _lock = FolderLock::acquire(out)?;
+/// The merge of the shards in `dirs` (each written by `run --shard K/N`) into `destination`, or
+/// why they cannot be merged: of different campaigns, a chunk twice, or chunks missing.
+pub fn plan(dirs: &[PathBuf], destination: &Destination, threads: usize) -> Result<MergePlan, PipelineError> {
+    let first = dirs
+        .first()
+        .ok_or_else(|| PipelineError::Input("no shard folders to merge".into()))?;
+    let Input { campaign, text, .. } = Input::from_folder(first)?;
     let manifests = read_manifests(dirs)?;
     let provenance = manifests[0].provenance.clone();
-    // Every chunk exactly once, each belonging to this campaign.
     let mut chunks: BTreeMap<u64, PathBuf> = BTreeMap::new();
     for dir in dirs {
         for (index, path) in ChunkStore::new(dir).list(&provenance.campaign_sha256)? {
@@ -49,13 +58,50 @@ pub fn merge(dirs: &[PathBuf], out: &Path, checks: Option<&CheckPlan>) -> Result
             "the shards miss chunks {missing:?} of 0..{n_chunks}: run the missing shards first"
         )));
     }
-    write_bytes_atomic(&out.join("campaign.toml"), text.as_bytes())?;
     let mut manifest = manifests[0].clone();
     manifest.runs = manifests.iter().flat_map(|m| m.runs.clone()).collect();
-    let paths: Vec<PathBuf> = chunks.into_values().collect();
-    let finalized = finalize(out, &campaign, &provenance, &mut manifest, &paths, checks)?;
-    manifest.write(out)?;
-    Ok((finalized, n_chunks))
+    Ok(MergePlan {
+        folder: destination.campaign(&campaign),
+        campaign,
+        text,
+        provenance,
+        manifest,
+        chunks: chunks.into_values().collect(),
+        shards: dirs.len(),
+        threads,
+    })
+}
+
+impl Study for MergePlan {
+    type Outcome = Assembled;
+
+    fn folder(&self) -> &Path {
+        &self.folder
+    }
+
+    fn threads(&self) -> usize {
+        self.threads
+    }
+
+    fn execute(&self) -> Result<Assembled, PipelineError> {
+        write_bytes_atomic(&self.folder.join("campaign.toml"), self.text.as_bytes())?;
+        assemble(&self.folder, &self.campaign, &self.provenance, &self.chunks, None)
+    }
+
+    fn write(&self, assembled: &Assembled) -> Result<Vec<PathBuf>, PipelineError> {
+        let mut manifest = self.manifest.clone();
+        let files = write_outputs(
+            &self.folder,
+            &self.campaign,
+            &self.provenance,
+            &mut manifest,
+            &self.chunks,
+            assembled,
+            None,
+        )?;
+        manifest.write(&self.folder)?;
+        Ok(files)
+    }
 }
 
 /// The shards' manifests, checked to be of one campaign.

@@ -5,14 +5,17 @@
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant, SystemTime};
 
-use super::PipelineError;
-use super::checks::{self, CheckPlan};
+use super::checks::{self, CheckPlan, CheckRequest};
 use super::chunks::{ChunkState, ChunkStore, Shard, chunk_count, chunk_name, chunk_samples, design_metadata};
-use super::finalize::{Finalized, finalize};
+use super::finalize::{Assembled, assemble, write_outputs};
+use super::folders::Destination;
+use super::input::Input;
 use super::progress::Progress;
+use super::{PipelineError, Study};
 use crate::campaign::Campaign;
+use crate::campaign::spec::SamplingMethod;
+use crate::checks::Looks;
 use crate::results::files::{OutputError, write_bytes_atomic};
-use crate::results::lock::FolderLock;
 use crate::results::manifest::{Manifest, RunStats};
 use crate::results::provenance::Provenance;
 use crate::results::{envelopes, parquet, samples};
@@ -26,89 +29,209 @@ pub struct RunSettings {
     pub shard: Shard,
     /// Keep the chunks an interrupted run finished.
     pub resume: bool,
-    /// Stop adding chunks once every check is decided (needs checks).
+    /// Add chunks until every check is decided, up to `max_samples` (needs checks).
     pub until_decided: bool,
+    /// The sample cap of `until_decided` (default 16 times the campaign's samples).
+    pub max_samples: Option<u64>,
     /// No progress and no warnings on stderr.
     pub quiet: bool,
     /// The simulation kernel (every kernel gives the same bits).
     pub kernel: Kernel,
 }
 
+/// A campaign run ready to fly: the campaign as it will be flown, where, and the checks.
+pub struct RunPlan {
+    /// With `until_decided`, the first samples of a campaign of the sample cap.
+    pub campaign: Campaign,
+    pub provenance: Provenance,
+    pub folder: PathBuf,
+    pub settings: RunSettings,
+    pub checks: Option<CheckPlan>,
+}
+
 /// What a run did.
-pub struct RunReport {
+pub struct RunOutcome {
     /// The campaign as flown (with `until_decided`, cut to the samples that decided).
     pub campaign: Campaign,
     pub stats: RunStats,
     /// The shard's chunks, of `n_chunks`.
     pub chunks: std::ops::Range<u64>,
     pub n_chunks: u64,
-    /// The outputs, when the run completed the campaign (not for a partial shard).
-    pub finalized: Option<Finalized>,
+    /// The campaign's data, when the run completed it (not for a partial shard).
+    pub assembled: Option<Assembled>,
     /// With `until_decided`: whether every check was decided before the cap.
     pub decided: Option<bool>,
 }
 
-/// Runs `campaign` into `out`.
-pub fn run(
-    campaign: &Campaign,
-    provenance: &Provenance,
-    out: &Path,
-    settings: &RunSettings,
-    checks: Option<&CheckPlan>,
-) -> Result<RunReport, PipelineError> {
-    let job = Job {
-        store: ChunkStore::new(out),
+/// The run of `input`'s campaign into `destination` with `settings` and, when given, the checks
+/// `checks` asks for; or why it cannot run (before anything flies or is created).
+pub fn plan(
+    input: Input,
+    settings: RunSettings,
+    checks: Option<&CheckRequest>,
+    destination: &Destination,
+) -> Result<RunPlan, PipelineError> {
+    let Input {
+        mut campaign,
+        provenance,
+        ..
+    } = input;
+    let folder = destination.campaign(&campaign);
+    let mut checks = checks.map(|request| CheckPlan::new(&campaign, request)).transpose()?;
+    if settings.until_decided {
+        let Some(plan) = checks.as_mut() else {
+            return Err(PipelineError::setting(
+                "until_decided",
+                true,
+                "a sequential run adds samples until its checks are decided: it needs checks",
+            ));
+        };
+        plan.looks = Looks::Sequential;
+        campaign = sequential_campaign(&campaign, &settings)?;
+    }
+    let n_chunks = chunk_count(&campaign);
+    if settings.shard.chunks(n_chunks).is_empty() {
+        return Err(PipelineError::setting(
+            "shard",
+            format!("{}/{}", settings.shard.index, settings.shard.count),
+            format!("the campaign has only {n_chunks} chunks: a shard without chunks would run nothing"),
+        ));
+    }
+    Ok(RunPlan {
         campaign,
         provenance,
+        folder,
         settings,
         checks,
+    })
+}
+
+/// The campaign a sequential run flies: the first samples of a campaign of the sample cap (the
+/// same samples a campaign of that size would draw), drawn independently.
+fn sequential_campaign(campaign: &Campaign, settings: &RunSettings) -> Result<Campaign, PipelineError> {
+    if settings.shard != Shard::WHOLE {
+        return Err(PipelineError::setting(
+            "shard",
+            format!("{}/{}", settings.shard.index, settings.shard.count),
+            "a sequential run (until decided) covers the whole campaign: it cannot run one shard",
+        ));
+    }
+    // The confidence sequences hold for independent draws; the first n points of a Latin
+    // hypercube or Sobol' design are neither independent nor a design of their own.
+    let design = match campaign.sampling() {
+        SamplingMethod::Random => None,
+        SamplingMethod::LatinHypercube => Some(("latin_hypercube", "Latin hypercube")),
+        SamplingMethod::Sobol => Some(("sobol", "Sobol'")),
     };
-    let n_chunks = chunk_count(campaign);
-    let chunks = settings.shard.chunks(n_chunks);
-    if chunks.is_empty() {
+    if let Some((key, name)) = design {
         return Err(PipelineError::Input(format!(
-            "shard {}/{} has no chunks: the campaign has only {n_chunks}",
-            settings.shard.index, settings.shard.count
+            "campaign.sampling = \"{key}\": a sequential run (until decided) needs independent samples, allowed: \"random\" (the first samples of a {name} design are not independent draws, so bounds that hold at every look would not hold)"
         )));
     }
-    // Held until the run returns: no other run can write into this folder meanwhile.
-    let _lock = FolderLock::acquire(out)?;
-    let (started, t_wall) = (SystemTime::now(), Instant::now());
-    job.store.create()?;
-    job.store.remove_temporary_files()?;
-    let reuse = job.reusable_chunks(chunks.clone())?;
-    job.store.remove_derived_outputs()?;
-    write_campaign(out, campaign)?;
-    let flown_chunks = job.fly_chunks(chunks.clone(), &reuse)?;
-    let mut flown = campaign.clone();
-    let mut decided = None;
-    if settings.until_decided {
-        let n = chunk_samples(campaign, flown_chunks.last_chunk - 1).end;
-        decided = Some(flown_chunks.last_chunk < n_chunks);
-        flown = campaign
-            .with_samples(n, campaign.design_samples())
-            .map_err(|e| PipelineError::Input(format!("{} = {}: {}", e.path, e.value, e.allowed)))?;
-        write_campaign(out, &flown)?;
+    let max = crate::campaign::MAX_SAMPLES;
+    let cap = settings
+        .max_samples
+        .unwrap_or(campaign.samples().saturating_mul(16).min(max));
+    if cap > max || cap < campaign.samples() {
+        return Err(PipelineError::setting(
+            "max_samples",
+            cap,
+            format!("campaign.samples = {} to {max}", campaign.samples()),
+        ));
     }
-    let stats = job.stats(&flown_chunks, &reuse, n_chunks, started, t_wall);
-    let mut manifest = Manifest::new(provenance, &flown, vec![stats.clone()]);
-    let complete = chunks.start == 0 && (chunks.end == n_chunks || settings.until_decided);
-    let finalized = if complete {
-        let all: Vec<PathBuf> = (0..chunk_count(&flown)).map(|c| job.store.chunk_file(c)).collect();
-        Some(finalize(out, &flown, provenance, &mut manifest, &all, checks)?)
-    } else {
-        manifest.outputs = chunks.clone().map(|c| format!("chunks/{}", chunk_name(c))).collect();
-        manifest.write(out)?;
-        None
-    };
-    Ok(RunReport {
-        campaign: flown,
-        stats,
-        chunks,
-        n_chunks,
-        finalized,
-        decided,
-    })
+    campaign
+        .with_samples(cap, cap)
+        .map_err(|e| PipelineError::Input(format!("{} = {}: {}", e.path, e.value, e.allowed)))
+}
+
+impl Study for RunPlan {
+    type Outcome = RunOutcome;
+
+    fn folder(&self) -> &Path {
+        &self.folder
+    }
+
+    fn threads(&self) -> usize {
+        self.settings.threads
+    }
+
+    /// Flies the shard's chunks into the folder's chunk store and, when the campaign is complete,
+    /// assembles its data.
+    fn execute(&self) -> Result<RunOutcome, PipelineError> {
+        let (campaign, settings, out) = (&self.campaign, &self.settings, &self.folder);
+        let job = Job {
+            store: ChunkStore::new(out),
+            campaign,
+            provenance: &self.provenance,
+            settings,
+            checks: self.checks.as_ref(),
+        };
+        let n_chunks = chunk_count(campaign);
+        let chunks = settings.shard.chunks(n_chunks);
+        let (started, t_wall) = (SystemTime::now(), Instant::now());
+        job.store.create()?;
+        job.store.remove_temporary_files()?;
+        let reuse = job.reusable_chunks(chunks.clone())?;
+        job.store.remove_derived_outputs()?;
+        write_campaign(out, campaign)?;
+        let flown_chunks = job.fly_chunks(chunks.clone(), &reuse)?;
+        let mut flown = campaign.clone();
+        let mut decided = None;
+        if settings.until_decided {
+            let n = chunk_samples(campaign, flown_chunks.last_chunk - 1).end;
+            decided = Some(flown_chunks.last_chunk < n_chunks);
+            flown = campaign
+                .with_samples(n, campaign.design_samples())
+                .map_err(|e| PipelineError::Input(format!("{} = {}: {}", e.path, e.value, e.allowed)))?;
+            write_campaign(out, &flown)?;
+        }
+        let stats = job.stats(&flown_chunks, &reuse, n_chunks, started, t_wall);
+        let complete = chunks.start == 0 && (chunks.end == n_chunks || settings.until_decided);
+        let assembled = if complete {
+            let all: Vec<PathBuf> = (0..chunk_count(&flown)).map(|c| job.store.chunk_file(c)).collect();
+            Some(assemble(out, &flown, &self.provenance, &all, self.checks.as_ref())?)
+        } else {
+            None
+        };
+        Ok(RunOutcome {
+            campaign: flown,
+            stats,
+            chunks,
+            n_chunks,
+            assembled,
+            decided,
+        })
+    }
+
+    /// The manifest and, for a complete campaign, its outputs ([`write_outputs`]).
+    fn write(&self, outcome: &RunOutcome) -> Result<Vec<PathBuf>, PipelineError> {
+        let (out, flown) = (&self.folder, &outcome.campaign);
+        let mut manifest = Manifest::new(&self.provenance, flown, vec![outcome.stats.clone()]);
+        let store = ChunkStore::new(out);
+        match &outcome.assembled {
+            Some(assembled) => {
+                let all: Vec<PathBuf> = (0..chunk_count(flown)).map(|c| store.chunk_file(c)).collect();
+                write_outputs(
+                    out,
+                    flown,
+                    &self.provenance,
+                    &mut manifest,
+                    &all,
+                    assembled,
+                    self.checks.as_ref(),
+                )
+            }
+            None => {
+                manifest.outputs = outcome
+                    .chunks
+                    .clone()
+                    .map(|c| format!("chunks/{}", chunk_name(c)))
+                    .collect();
+                manifest.write(out)?;
+                Ok(outcome.chunks.clone().map(|c| store.chunk_file(c)).collect())
+            }
+        }
+    }
 }
 
 /// One run's campaign, chunk store and settings.
@@ -166,13 +289,9 @@ impl Job<'_> {
         Ok(reuse)
     }
 
-    /// Flies and writes every chunk not reused, in order, on a pool of the settings' threads;
+    /// Flies and writes every chunk not reused, in order, on the current pool;
     /// with `until_decided`, stops once the checks are decided on the chunks so far.
     fn fly_chunks(&self, chunks: std::ops::Range<u64>, reuse: &[bool]) -> Result<FlownChunks, PipelineError> {
-        let pool = rayon::ThreadPoolBuilder::new()
-            .num_threads(self.settings.threads)
-            .build()
-            .map_err(|e| PipelineError::Runtime(e.to_string()))?;
         let campaign = self.campaign;
         let todo: u64 = chunks
             .clone()
@@ -191,8 +310,7 @@ impl Job<'_> {
             if !reuse[c as usize] {
                 let range = chunk_samples(campaign, c);
                 let t = Instant::now();
-                let results =
-                    pool.install(|| fly_samples(campaign, range.clone(), self.settings.kernel, &|| progress.inc()));
+                let results = fly_samples(campaign, range.clone(), self.settings.kernel, &|| progress.inc());
                 flown.sim_time += t.elapsed();
                 log::debug!(
                     "chunk {c}: samples {}..{} flown in {:.2} s",

@@ -24,18 +24,21 @@ use std::path::{Path, PathBuf};
 use polars::prelude::*;
 use rayon::prelude::*;
 
-use super::PipelineError;
+use super::folders::Destination;
+use super::input::Input;
 use super::progress::Progress;
+use super::{PipelineError, Study};
 use crate::campaign::Campaign;
 use crate::results::analyses::{self, AtPoint, RandomBaseline, SearchSummary, WorstPoint};
 use crate::results::files::{OutputError, write_bytes_atomic};
 use crate::results::parquet;
 use crate::results::provenance::Provenance;
-use crate::runner::{FlightOutcome, SampleResult, fly_case, fly_cases, fly_points, margin_of};
+use crate::runner::traced::Flight as TracedFlight;
+use crate::runner::{FlightOutcome as Flight, SampleResult, fly_case, fly_cases, fly_points, margin_of};
 use crate::sampling::{Coordinate, SampledCase, case_at, coordinates, fixed_spec, sample_seed, unit_coordinate};
 use crate::simulation::kernel::Kernel;
 use crate::stats::normal_quantile;
-use crate::stats::search::{SearchSettings, minimise};
+use crate::stats::search::{Method, SearchSettings, minimise};
 
 /// At most this many combinations of categories are searched one by one.
 pub const MAX_CATEGORIES: usize = 256;
@@ -49,32 +52,101 @@ pub struct Category {
     pub fixed: Vec<(usize, f64)>,
 }
 
-/// What a search over a campaign flies: the controller, the coordinates, which of them are
-/// searched and the categories searched one after another.
-#[derive(Debug, Clone, PartialEq)]
+/// How a search runs besides the optimiser's settings.
+#[derive(Debug, Clone)]
+pub struct SearchOptions {
+    /// The controller whose worst case is searched.
+    pub controller: String,
+    /// Seed of the search and of the baseline's draws.
+    pub seed: u64,
+    /// Fly the random baseline.
+    pub baseline: bool,
+    /// Draw the figures of the worst point's replay.
+    pub plots: bool,
+    pub quiet: bool,
+    /// The kernel that flies each population and the baseline (every kernel gives the same bits).
+    pub kernel: Kernel,
+    pub threads: usize,
+}
+
+/// A search ready to fly: the controller, the coordinates, which of them are searched and the
+/// categories searched one after another.
+#[derive(Debug, Clone)]
 pub struct SearchPlan {
+    pub campaign: Campaign,
     pub controller: usize,
     pub coordinates: Vec<Coordinate>,
     pub continuous: Vec<usize>,
     pub categories: Vec<Category>,
+    pub settings: SearchSettings,
+    pub options: SearchOptions,
+    pub folder: PathBuf,
+    /// The campaign folder whose report the search joins, when it was written into it.
+    pub campaign_report: Option<PathBuf>,
 }
 
-/// The search of `controller` over `campaign`, or why it cannot run (before anything flies).
-pub fn plan(campaign: &Campaign, controller: &str, settings: &SearchSettings) -> Result<SearchPlan, String> {
-    let index = campaign.controller_index(controller)?;
-    let coords = coordinates(campaign);
-    let continuous: Vec<usize> = (0..coords.len())
-        .filter(|&k| matches!(coords[k], Coordinate::Continuous(_)))
+/// The search of `options.controller` over `input`'s campaign, or why it cannot run (before
+/// anything flies).
+pub fn plan(
+    input: Input,
+    settings: SearchSettings,
+    options: SearchOptions,
+    destination: &Destination,
+) -> Result<SearchPlan, PipelineError> {
+    let campaign = input.campaign;
+    let controller = campaign
+        .controller_index(&options.controller)
+        .map_err(|allowed| PipelineError::setting("controller", &options.controller, allowed))?;
+    let coordinates = coordinates(&campaign);
+    let continuous: Vec<usize> = (0..coordinates.len())
+        .filter(|&k| matches!(coordinates[k], Coordinate::Continuous(_)))
         .collect();
     if continuous.is_empty() {
-        return Err(if coords.is_empty() {
+        return Err(PipelineError::Input(if coordinates.is_empty() {
             "the campaign has no random uncertainty: [uncertainty] must sample at least one parameter".into()
         } else {
             "the campaign has no continuous uncertainty to search (only categorical ones): fly each category with `quadmc run`".into()
-        });
+        }));
     }
-    crate::stats::search::check(settings, continuous.len())?;
-    // Every combination of categories with a non-zero probability.
+    crate::stats::search::check(&settings, continuous.len())?;
+    let categories = categories(&coordinates)?;
+    let population = settings.population.unwrap_or(crate::stats::search::default_population(
+        settings.method,
+        continuous.len(),
+    ));
+    let per_category = MIN_PER_CATEGORY.max(2 * population);
+    if categories.len() > 1 && settings.budget < categories.len() * per_category {
+        return Err(PipelineError::setting(
+            "budget",
+            settings.budget,
+            format!(
+                "the {} combinations of categories ({}) are searched one by one and need at least {per_category} simulations (two populations) each, a budget of at least {}",
+                categories.len(),
+                categories
+                    .iter()
+                    .filter_map(|c| c.label.clone())
+                    .collect::<Vec<_>>()
+                    .join(" | "),
+                categories.len() * per_category
+            ),
+        ));
+    }
+    let subfolder = super::folders::study_subfolder("search", &options.controller);
+    Ok(SearchPlan {
+        folder: destination.study(&campaign, &subfolder),
+        campaign_report: destination.campaign_report(&campaign),
+        campaign,
+        controller,
+        coordinates,
+        continuous,
+        categories,
+        settings,
+        options,
+    })
+}
+
+/// Every combination of categories with a non-zero probability.
+fn categories(coords: &[Coordinate]) -> Result<Vec<Category>, PipelineError> {
     let mut categories = vec![Category {
         label: None,
         fixed: Vec::new(),
@@ -102,42 +174,38 @@ pub fn plan(campaign: &Campaign, controller: &str, settings: &SearchSettings) ->
                 });
             }
             if next.len() > MAX_CATEGORIES {
-                return Err(format!(
+                return Err(PipelineError::Input(format!(
                     "the campaign's categorical uncertainties have more than {MAX_CATEGORIES} combinations, each searched on its own: fix some of them"
-                ));
+                )));
             }
         }
         categories = next;
     }
-    let population = settings.population.unwrap_or(crate::stats::search::default_population(
-        settings.method,
-        continuous.len(),
-    ));
-    let per_category = MIN_PER_CATEGORY.max(2 * population);
-    if categories.len() > 1 && settings.budget < categories.len() * per_category {
-        return Err(format!(
-            "--budget {}: the {} combinations of categories ({}) are searched one by one and need at least {per_category} simulations (two populations) each, a budget of at least {}",
-            settings.budget,
-            categories.len(),
-            categories
-                .iter()
-                .filter_map(|c| c.label.clone())
-                .collect::<Vec<_>>()
-                .join(" | "),
-            categories.len() * per_category
-        ));
+    Ok(categories)
+}
+
+/// Which sampler evaluated a point.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Source {
+    /// The search, with its method.
+    Search(Method),
+    /// The random baseline.
+    Random,
+}
+
+impl Source {
+    /// Its value in the `search` column: the method's name, or `random`.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Source::Search(m) => m.as_str(),
+            Source::Random => "random",
+        }
     }
-    Ok(SearchPlan {
-        controller: index,
-        coordinates: coords,
-        continuous,
-        categories,
-    })
 }
 
 /// One evaluated point, of the search or of the random baseline.
 pub struct Point {
-    pub search: &'static str,
+    pub source: Source,
     pub category: Option<String>,
     pub restart: Option<u32>,
     pub generation: Option<u32>,
@@ -147,200 +215,281 @@ pub struct Point {
     pub u: Vec<f64>,
     pub margin: f64,
     pub case: SampledCase,
-    pub flight: FlightOutcome,
+    pub flight: Flight,
 }
 
-/// What [`search`] found and wrote.
+/// The worst point as a campaign of one vehicle, flown again as `quadmc simulate` flies it.
+pub struct WorstReplay {
+    /// Its index among the search's points.
+    pub index: usize,
+    /// `worst.toml`.
+    pub text: String,
+    pub name: String,
+    pub provenance: Provenance,
+    pub flights: Vec<TracedFlight>,
+}
+
+/// What a search found.
 pub struct SearchOutcome {
     pub summary: SearchSummary,
     /// The search's points, then the baseline's.
     pub points: Vec<Point>,
-    pub files: Vec<PathBuf>,
+    /// How many of `points` the search evaluated.
+    pub searched: usize,
+    /// The worst point's replay, or why it did not reproduce the search (a defect: the search's
+    /// results are written all the same, the worst point is not).
+    pub worst: Option<Result<WorstReplay, String>>,
 }
 
-/// How a search runs besides the optimiser's settings.
-#[derive(Debug, Clone, Copy)]
-pub struct RunOptions {
-    pub seed: u64,
-    /// Fly the random baseline.
-    pub baseline: bool,
-    /// Draw the figures of the worst point's replay.
-    pub plots: bool,
-    pub quiet: bool,
-    /// The kernel that flies each population and the baseline (every kernel gives the same bits).
-    pub kernel: Kernel,
+impl Study for SearchPlan {
+    type Outcome = SearchOutcome;
+
+    fn folder(&self) -> &Path {
+        &self.folder
+    }
+
+    fn threads(&self) -> usize {
+        self.options.threads
+    }
+
+    fn execute(&self) -> Result<SearchOutcome, PipelineError> {
+        let o = &self.options;
+        let total = self.settings.budget * if o.baseline { 2 } else { 1 };
+        let progress = Progress::counting(Some(total as u64), 1, o.quiet, "simulations");
+        let (mut points, restarts) = self.search_points(&progress);
+        let searched = points.len();
+        if o.baseline {
+            points.extend(self.baseline_points(&progress));
+        }
+        progress.finish();
+        let worst = lowest(&points[..searched]);
+        let summary = self.summary(&points, searched, restarts, worst);
+        let worst = worst.map(|i| self.replay(i, &points[i]));
+        Ok(SearchOutcome {
+            summary,
+            points,
+            searched,
+            worst,
+        })
+    }
+
+    /// `search.parquet`, `convergence.png`, then `worst.toml` and its replay in `worst/`, and the
+    /// campaign's report updated when the search went into its folder. Whatever an earlier search
+    /// left in the folder goes first, so nothing of it can pass for this one's.
+    fn write(&self, outcome: &SearchOutcome) -> Result<Vec<PathBuf>, PipelineError> {
+        let out = &self.folder;
+        for stale in ["search.parquet", "convergence.png", "worst.toml"] {
+            let path = out.join(stale);
+            if path.exists() {
+                std::fs::remove_file(&path).map_err(|e| OutputError::io(&path, e))?;
+            }
+        }
+        let replay = out.join("worst");
+        if replay.is_dir() {
+            std::fs::remove_dir_all(&replay).map_err(|e| OutputError::io(&replay, e))?;
+        }
+        let campaign = &self.campaign;
+        let summary = &outcome.summary;
+        let path = out.join("search.parquet");
+        let mut df = frame(self, &outcome.points).map_err(|e| OutputError::polars(&path, e))?;
+        let json = serde_json::to_string(summary).map_err(|e| OutputError::format(&path, e.to_string()))?;
+        let kv = vec![
+            ("quadmc_campaign".to_string(), campaign.name().to_string()),
+            ("quadmc_controller".to_string(), summary.controller.clone()),
+            (analyses::SUMMARY_KEY.to_string(), json),
+        ];
+        parquet::write(&path, &mut df, &kv)?;
+        let mut files = vec![path];
+        let figure = out.join("convergence.png");
+        let (search_points, random_points) = outcome.points.split_at(outcome.searched);
+        crate::report::search::convergence(
+            &figure,
+            summary,
+            &best_so_far(search_points),
+            &best_so_far(random_points),
+        )?;
+        files.push(figure);
+        if let Some(w) = &outcome.worst {
+            let w = w.as_ref().map_err(|e| PipelineError::Runtime(e.clone()))?;
+            let path = out.join("worst.toml");
+            write_bytes_atomic(&path, w.text.as_bytes())?;
+            files.push(path);
+            files.extend(super::single::write_outputs(
+                &out.join("worst"),
+                &w.name,
+                &w.flights,
+                &w.provenance,
+                self.options.plots,
+            )?);
+        }
+        if let Some(dir) = &self.campaign_report {
+            files.extend(super::folders::add_to_report(dir, campaign)?);
+        }
+        Ok(files)
+    }
 }
 
-/// Runs the search of `plan` and writes its outputs into `out`.
-pub fn search(
-    campaign: &Campaign,
-    plan: &SearchPlan,
-    settings: &SearchSettings,
-    options: RunOptions,
-    out: &Path,
-) -> Result<SearchOutcome, PipelineError> {
-    // A folder searched before: nothing of that search may pass for this one's.
-    for stale in ["search.parquet", "convergence.png", "worst.toml"] {
-        let path = out.join(stale);
-        if path.exists() {
-            std::fs::remove_file(&path).map_err(|e| OutputError::io(&path, e))?;
+impl SearchPlan {
+    /// The search's points, category after category with an equal share of the budget, and the
+    /// restarts it made.
+    fn search_points(&self, progress: &Progress) -> (Vec<Point>, u32) {
+        let (campaign, settings, o) = (&self.campaign, &self.settings, &self.options);
+        let mut points = Vec::new();
+        let mut restarts = 0;
+        let k = self.categories.len();
+        for (j, category) in self.categories.iter().enumerate() {
+            let share = settings.budget / k + usize::from(j < settings.budget % k);
+            let s = SearchSettings {
+                budget: share,
+                ..*settings
+            };
+            let seed = crate::numerics::splitmix64(o.seed ^ crate::numerics::splitmix64(j as u64));
+            let f = |zs: &[Vec<f64>]| {
+                let us: Vec<Vec<f64>> = zs.iter().map(|z| point(self, category, z)).collect();
+                let flown = fly_points(campaign, self.controller, &us, o.kernel, &|| progress.inc());
+                zs.iter()
+                    .zip(us)
+                    .zip(flown)
+                    .map(|((z, u), (case, flight))| (margin_of(campaign, &case, &flight), (z.clone(), u, case, flight)))
+                    .collect()
+            };
+            let r = minimise(f, self.continuous.len(), &s, seed);
+            restarts += r.restarts;
+            for e in r.evaluations {
+                let (z, u, case, flight) = e.data;
+                let mut searched = z.into_iter();
+                let z = (0..u.len())
+                    .map(|k| self.continuous.contains(&k).then(|| searched.next()).flatten())
+                    .collect();
+                points.push(Point {
+                    source: Source::Search(settings.method),
+                    category: category.label.clone(),
+                    restart: Some(e.restart),
+                    generation: Some(e.generation),
+                    campaign_sample: None,
+                    z,
+                    u,
+                    margin: e.value,
+                    case,
+                    flight,
+                });
+            }
         }
+        (points, restarts)
     }
-    let replay = out.join("worst");
-    if replay.is_dir() {
-        std::fs::remove_dir_all(&replay).map_err(|e| OutputError::io(&replay, e))?;
-    }
-    let total = settings.budget * if options.baseline { 2 } else { 1 };
-    let progress = Progress::counting(Some(total as u64), 1, options.quiet, "simulations");
-    let mut points = Vec::with_capacity(total);
-    let mut restarts = 0;
-    let k = plan.categories.len();
-    for (j, category) in plan.categories.iter().enumerate() {
-        let share = settings.budget / k + usize::from(j < settings.budget % k);
-        let s = SearchSettings {
-            budget: share,
-            ..*settings
-        };
-        let seed = crate::numerics::splitmix64(options.seed ^ crate::numerics::splitmix64(j as u64));
-        let f = |zs: &[Vec<f64>]| {
-            let us: Vec<Vec<f64>> = zs.iter().map(|z| point(plan, category, z)).collect();
-            let flown = fly_points(campaign, plan.controller, &us, options.kernel, &|| progress.inc());
-            zs.iter()
-                .zip(us)
-                .zip(flown)
-                .map(|((z, u), (case, flight))| (margin_of(campaign, &case, &flight), (z.clone(), u, case, flight)))
-                .collect()
-        };
-        let r = minimise(f, plan.continuous.len(), &s, seed);
-        restarts += r.restarts;
-        for e in r.evaluations {
-            let (z, u, case, flight) = e.data;
-            let mut searched = z.into_iter();
-            let z = (0..u.len())
-                .map(|k| {
-                    plan.continuous
-                        .contains(&k)
-                        .then(|| searched.next().expect("a coordinate"))
-                })
-                .collect();
-            points.push(Point {
-                search: settings.method.as_str(),
-                category: category.label.clone(),
-                restart: Some(e.restart),
-                generation: Some(e.generation),
-                campaign_sample: None,
-                z,
-                u,
-                margin: e.value,
-                case,
-                flight,
-            });
-        }
-    }
-    let searched = points.len();
-    if options.baseline {
-        let (us, cases): (Vec<Vec<f64>>, Vec<SampledCase>) = (0..settings.budget as u64)
+
+    /// As many plain random draws of the campaign's distribution as the search spent.
+    fn baseline_points(&self, progress: &Progress) -> Vec<Point> {
+        let (campaign, o) = (&self.campaign, &self.options);
+        let (us, cases): (Vec<Vec<f64>>, Vec<SampledCase>) = (0..self.settings.budget as u64)
             .map(|i| {
-                let seed = sample_seed(options.seed, i);
+                let seed = sample_seed(o.seed, i);
                 let u = crate::sampling::random_uniforms(campaign, seed);
                 let mut case = case_at(campaign, &u);
                 (case.index, case.seed) = (i, seed);
                 (u, case)
             })
             .unzip();
-        let flights = fly_cases(campaign, plan.controller, &cases, options.kernel, &|| progress.inc());
-        let baseline: Vec<Point> = us
-            .into_iter()
+        let flights = fly_cases(campaign, self.controller, &cases, o.kernel, &|| progress.inc());
+        us.into_iter()
             .zip(cases)
             .zip(flights)
             .map(|((u, case), flight)| Point {
-                search: "random",
+                source: Source::Random,
                 category: None,
                 restart: None,
                 generation: None,
                 campaign_sample: Some(case.index),
-                z: z_of(plan, &u),
+                z: z_of(self, &u),
                 margin: margin_of(campaign, &case, &flight),
                 u,
                 case,
                 flight,
             })
-            .collect();
-        points.extend(baseline);
+            .collect()
     }
-    progress.finish();
-    let (search_points, random_points) = points.split_at(searched);
-    let worst = lowest(search_points);
-    let name = format!(
-        "{}-worst",
-        &campaign.name()[..campaign.name().len().min(crate::campaign::MAX_NAME_CHARS - 6)]
-    );
-    let mut files = Vec::new();
-    let worst_point = match worst {
-        Some(i) => {
-            let p = &search_points[i];
-            Some(WorstPoint {
-                evaluation: i + 1,
-                margin: p.margin,
-                outcome: analyses::outcome_text(&p.flight),
-                category: p.category.clone(),
-                parameters: crate::sampling::random_values_at(campaign, &p.u),
-                controllers: at_point(campaign, &p.case),
-            })
+
+    /// The summary of a search's points (the first `searched` the search's, the rest the
+    /// baseline's), with the worst point's controllers flown.
+    fn summary(&self, points: &[Point], searched: usize, restarts: u32, worst: Option<usize>) -> SearchSummary {
+        let (campaign, settings, o) = (&self.campaign, &self.settings, &self.options);
+        let (search_points, random_points) = points.split_at(searched);
+        let failures = |ps: &[Point]| ps.iter().filter(|p| p.margin <= 0.0).count();
+        let first = |ps: &[Point]| ps.iter().position(|p| p.margin <= 0.0).map(|i| i + 1);
+        SearchSummary {
+            campaign: campaign.name().to_string(),
+            fingerprint: analyses::fingerprint(campaign),
+            controller: campaign.controller_names()[self.controller].clone(),
+            method: settings.method.as_str().to_string(),
+            budget: settings.budget,
+            radius: settings.radius,
+            sigma0: settings.sigma0,
+            seed: o.seed,
+            categories: self.categories.iter().filter_map(|c| c.label.clone()).collect(),
+            restarts,
+            simulations: searched,
+            failures: failures(search_points),
+            first_failure: first(search_points),
+            worst: worst.map(|i| {
+                let p = &search_points[i];
+                WorstPoint {
+                    evaluation: i + 1,
+                    margin: p.margin,
+                    outcome: analyses::outcome_text(&p.flight),
+                    category: p.category.clone(),
+                    parameters: crate::sampling::random_values_at(campaign, &p.u),
+                    controllers: at_point(campaign, &p.case),
+                }
+            }),
+            random: o.baseline.then(|| RandomBaseline {
+                simulations: random_points.len(),
+                best_margin: lowest(random_points).map(|i| random_points[i].margin),
+                failures: failures(random_points),
+                first_failure: first(random_points),
+            }),
+            kernel: o.kernel.name().to_string(),
+            lanes: o.kernel.lanes(),
         }
-        None => None,
-    };
-    let failures = |ps: &[Point]| ps.iter().filter(|p| p.margin <= 0.0).count();
-    let first = |ps: &[Point]| ps.iter().position(|p| p.margin <= 0.0).map(|i| i + 1);
-    let summary = SearchSummary {
-        campaign: campaign.name().to_string(),
-        fingerprint: analyses::fingerprint(campaign),
-        controller: campaign.controller_names()[plan.controller].clone(),
-        method: settings.method.as_str().to_string(),
-        budget: settings.budget,
-        radius: settings.radius,
-        sigma0: settings.sigma0,
-        seed: options.seed,
-        categories: plan.categories.iter().filter_map(|c| c.label.clone()).collect(),
-        restarts,
-        simulations: searched,
-        failures: failures(search_points),
-        first_failure: first(search_points),
-        worst: worst_point,
-        random: options.baseline.then(|| RandomBaseline {
-            simulations: random_points.len(),
-            best_margin: lowest(random_points).map(|i| random_points[i].margin),
-            failures: failures(random_points),
-            first_failure: first(random_points),
-        }),
-        kernel: options.kernel.name().to_string(),
-        lanes: options.kernel.lanes(),
-    };
-    let path = out.join("search.parquet");
-    let mut df = frame(campaign, plan, &points).map_err(|e| OutputError::polars(&path, e))?;
-    let json = serde_json::to_string(&summary).map_err(|e| OutputError::format(&path, e.to_string()))?;
-    let kv = vec![
-        ("quadmc_campaign".to_string(), campaign.name().to_string()),
-        ("quadmc_controller".to_string(), summary.controller.clone()),
-        (analyses::SUMMARY_KEY.to_string(), json),
-    ];
-    parquet::write(&path, &mut df, &kv)?;
-    files.push(path);
-    let figure = out.join("convergence.png");
-    crate::report::search::convergence(
-        &figure,
-        &summary,
-        &best_so_far(search_points),
-        &best_so_far(random_points),
-    )?;
-    files.push(figure);
-    // Last, so a replay that failed its check leaves the search's results in place.
-    if let Some(i) = worst {
-        let (file, replay) = write_worst(campaign, plan, &search_points[i], &name, out, options.plots)?;
-        files.push(file);
-        files.extend(replay);
     }
-    Ok(SearchOutcome { summary, points, files })
+
+    /// The worst point as a campaign file, flown again under `simulate`: its margin must be the
+    /// search's bit for bit.
+    fn replay(&self, index: usize, p: &Point) -> Result<WorstReplay, String> {
+        let campaign = &self.campaign;
+        let name = format!(
+            "{}-worst",
+            &campaign.name()[..campaign.name().len().min(crate::campaign::MAX_NAME_CHARS - 6)]
+        );
+        let spec = fixed_spec(campaign, &p.u, &name);
+        let controller = &campaign.controller_names()[self.controller];
+        let body = toml::to_string(&spec).map_err(|e| format!("worst.toml: {e}"))?;
+        let text = format!(
+            "# The worst point found by `quadmc search` for controller {controller} on campaign {}: margin {:e}\n# ({}). `quadmc simulate` on this file flies it again bit for bit.\n{body}",
+            campaign.name(),
+            p.margin,
+            analyses::outcome_text(&p.flight),
+        );
+        let file = self.folder.join("worst.toml").display().to_string();
+        let replay =
+            Campaign::parse(&text, &file).map_err(|e| format!("the worst point's campaign does not validate: {e}"))?;
+        let flights = crate::runner::traced::fly_all(&replay, replay.plant(), replay.scenario())
+            .map_err(|e| format!("the worst point's plant: {e}"))?;
+        let replayed = flights[self.controller].margin;
+        if replayed.to_bits() != p.margin.to_bits() {
+            return Err(format!(
+                "the replay of the worst point gives margin {replayed:e}, the search {:e}: a reproducibility defect",
+                p.margin
+            ));
+        }
+        let provenance = Provenance::new(replay.name(), &text, replay.seed());
+        Ok(WorstReplay {
+            index,
+            text,
+            name,
+            provenance,
+            flights,
+        })
+    }
 }
 
 /// The unit-cube point of a category and the searched coordinates z.
@@ -402,46 +551,9 @@ fn at_point(campaign: &Campaign, case: &SampledCase) -> Vec<AtPoint> {
         .collect()
 }
 
-/// Writes `worst.toml` and its replay under `simulate` (`worst/`), and checks that the replay
-/// gives the search's margin bit for bit.
-fn write_worst(
-    campaign: &Campaign,
-    plan: &SearchPlan,
-    p: &Point,
-    name: &str,
-    out: &Path,
-    plots: bool,
-) -> Result<(PathBuf, Vec<PathBuf>), PipelineError> {
-    let spec = fixed_spec(campaign, &p.u, name);
-    let controller = &campaign.controller_names()[plan.controller];
-    let body = toml::to_string(&spec).map_err(|e| PipelineError::Runtime(format!("worst.toml: {e}")))?;
-    let text = format!(
-        "# The worst point found by `quadmc search` for controller {controller} on campaign {}: margin {:e}\n# ({}). `quadmc simulate` on this file flies it again bit for bit.\n{body}",
-        campaign.name(),
-        p.margin,
-        analyses::outcome_text(&p.flight),
-    );
-    let path = out.join("worst.toml");
-    let replay = Campaign::parse(&text, &path.display().to_string())
-        .map_err(|e| PipelineError::Runtime(format!("the worst point's campaign does not validate: {e}")))?;
-    let flights = crate::runner::traced::fly_all(&replay, replay.plant(), replay.scenario())
-        .map_err(|e| PipelineError::Runtime(format!("the worst point's plant: {e}")))?;
-    let replayed = flights[plan.controller].margin;
-    if replayed.to_bits() != p.margin.to_bits() {
-        return Err(PipelineError::Runtime(format!(
-            "the replay of the worst point gives margin {replayed:e}, the search {:e}: a reproducibility defect",
-            p.margin
-        )));
-    }
-    write_bytes_atomic(&path, text.as_bytes())?;
-    let provenance = Provenance::new(replay.name(), &text, replay.seed());
-    let files = super::single::write_outputs(&out.join("worst"), name, &flights, &provenance, plots)?;
-    Ok((path, files))
-}
-
 /// `search.parquet`: one row per evaluated point.
-fn frame(campaign: &Campaign, plan: &SearchPlan, points: &[Point]) -> PolarsResult<DataFrame> {
-    let c = plan.controller;
+fn frame(plan: &SearchPlan, points: &[Point]) -> PolarsResult<DataFrame> {
+    let (campaign, c) = (&plan.campaign, plan.controller);
     let results: Vec<SampleResult> = points
         .iter()
         .map(|p| SampleResult {
@@ -453,7 +565,7 @@ fn frame(campaign: &Campaign, plan: &SearchPlan, points: &[Point]) -> PolarsResu
     let rows =
         crate::results::samples::samples_frame(&campaign.controllers()[c..=c], &results, campaign.requirement())?
             .drop_many(["sample", "seed"]);
-    let search_best = best_so_far(&points[..points.iter().take_while(|p| p.search != "random").count()]);
+    let search_best = best_so_far(&points[..points.iter().take_while(|p| p.source != Source::Random).count()]);
     let random_best = best_so_far(&points[search_best.len()..]);
     let best: Vec<Option<f64>> = search_best
         .iter()
@@ -464,7 +576,7 @@ fn frame(campaign: &Campaign, plan: &SearchPlan, points: &[Point]) -> PolarsResu
     let mut n_search = 0u64;
     let mut n_random = 0u64;
     for p in points {
-        let counter = if p.search == "random" {
+        let counter = if p.source == Source::Random {
             &mut n_random
         } else {
             &mut n_search
@@ -473,7 +585,10 @@ fn frame(campaign: &Campaign, plan: &SearchPlan, points: &[Point]) -> PolarsResu
         evaluation.push(*counter);
     }
     let mut columns = vec![
-        Column::new("search".into(), points.iter().map(|p| p.search).collect::<Vec<_>>()),
+        Column::new(
+            "search".into(),
+            points.iter().map(|p| p.source.as_str()).collect::<Vec<_>>(),
+        ),
         Column::new("evaluation".into(), evaluation),
         Column::new(
             "category".into(),

@@ -1,16 +1,52 @@
-//! The outputs of one vehicle's flights (`simulate`, `rerun`): `timeseries.parquet`,
+//! One vehicle under every controller (`simulate`: the campaign's `[plant]`; `rerun`: one sample
+//! drawn as the campaign draws it) and the outputs of its flights: `timeseries.parquet`,
 //! `metrics.parquet`, `metrics.md` and the figures of the paper.
 
 use std::path::{Path, PathBuf};
 
 use super::PipelineError;
+use crate::campaign::Campaign;
 use crate::report::figures;
 use crate::report::terminal::{TableStyle, metrics_table};
 use crate::results::files::{OutputError, write_bytes_atomic};
 use crate::results::provenance::Provenance;
 use crate::results::{frames, parquet};
-use crate::runner::traced::Flight;
+use crate::runner::traced::{Flight, fly_all};
+use crate::sampling::{SampledCase, draw_case};
 use crate::simulation::flight::{RunResult, TraceRow};
+
+/// The campaign's nominal vehicle (its `[plant]`, nothing sampled) flown under every controller.
+pub fn fly_nominal(campaign: &Campaign) -> Result<Vec<Flight>, PipelineError> {
+    let flights = fly_all(campaign, campaign.plant(), campaign.scenario())
+        .map_err(|e| PipelineError::Input(format!("plant.{e}")))?;
+    for f in flights.iter().filter(|f| f.panic.is_some()) {
+        log::warn!(
+            "controller {} panicked: {}",
+            f.controller,
+            f.panic.as_deref().unwrap_or("")
+        );
+    }
+    Ok(flights)
+}
+
+/// Sample `index` of the campaign, drawn as the campaign draws it, flown under every controller.
+pub fn fly_sample(campaign: &Campaign, index: u64) -> Result<(SampledCase, Vec<Flight>), PipelineError> {
+    if index >= campaign.samples() {
+        return Err(PipelineError::setting(
+            "sample",
+            index,
+            format!("the campaign has samples 0 to {}", campaign.samples() - 1),
+        ));
+    }
+    let case = draw_case(campaign, index);
+    // Such a sample is an `invalid` row of the campaign: say so rather than fail obscurely.
+    let flights = fly_all(campaign, &case.plant, &case.scenario).map_err(|e| {
+        PipelineError::Input(format!(
+            "sample {index} is `invalid` in the campaign: its sampled plant is not a physical vehicle ({e}), so there is nothing to fly"
+        ))
+    })?;
+    Ok((case, flights))
+}
 
 /// Writes the flights' outputs into `dir` (figures when `plots`); returns the files written.
 pub fn write_outputs(

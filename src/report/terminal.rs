@@ -1,11 +1,20 @@
-//! Tables for the terminal and Markdown: the campaign summary per controller, and one vehicle's
-//! metrics per controller.
+//! What the terminal shows of each study's outcome (a campaign run, a shard, a search, an
+//! estimate, judged checks, a validated campaign), and the tables it and Markdown share: the
+//! campaign summary per controller, and one vehicle's metrics per controller.
 
 use comfy_table::{Table, presets};
 
+use crate::campaign::Campaign;
+use crate::campaign::spec::SamplingMethod;
+use crate::checks::CheckReport;
+use crate::checks::export::table::{Style, render};
+use crate::checks::result::Verdict;
+use crate::results::analyses::{EstimateSummary, SearchSummary};
+use crate::results::manifest::RunStats;
 use crate::results::summary::{RateEvent, RateRow, Scope, Summary};
 use crate::results::verdict::verdicts;
 use crate::runner::traced::Flight;
+use crate::sampling::SampledCase;
 use crate::simulation::metrics::{Metric, Outcome};
 
 /// How a table is drawn.
@@ -116,12 +125,12 @@ pub fn metrics_table(flights: &[Flight], style: TableStyle) -> String {
         t.add_row(vec![
             f.controller.clone(),
             outcome,
-            format!("{:.4}", m.rmse[0]),
-            format!("{:.3}", m.rmse[1]),
-            format!("{:.3}", m.rmse[2]),
-            format!("{:.3}", m.rmse[3]),
-            format!("{:.1}%", 100.0 * m.saturation_fraction),
-            format!("{:.3}", m.theta_hat_norm_max),
+            format!("{:.4}", m[Metric::RmseZ]),
+            format!("{:.3}", m[Metric::RmsePhi]),
+            format!("{:.3}", m[Metric::RmseTheta]),
+            format!("{:.3}", m[Metric::RmsePsi]),
+            format!("{:.1}%", 100.0 * m[Metric::SaturationFraction]),
+            format!("{:.3}", m[Metric::ThetaHatNormMax]),
             if m.bounded { "yes" } else { "no" }.to_string(),
             if f.margin.is_nan() {
                 "–".to_string()
@@ -131,4 +140,176 @@ pub fn metrics_table(flights: &[Flight], style: TableStyle) -> String {
         ]);
     }
     t.to_string()
+}
+
+/// A complete campaign run: the summary table with its verdicts and what was flown.
+pub fn campaign_run(campaign: &Campaign, stats: &RunStats, summary: &Summary) -> String {
+    let c = campaign;
+    format!(
+        "{}\n{} samples x {} controllers: {} simulations in {:.1} s, {:.0} simulations/s ({:.0} per thread, {} threads)",
+        summary_table(summary, c.controller_names(), c.baseline()),
+        c.samples(),
+        c.controllers().len(),
+        stats.simulations,
+        stats.simulation_s,
+        stats.simulations_per_s,
+        stats.simulations_per_s_per_thread,
+        stats.threads
+    )
+}
+
+/// One shard of a campaign, flown.
+pub fn shard_run(stats: &RunStats, chunks: &std::ops::Range<u64>, n_chunks: u64, folder: &std::path::Path) -> String {
+    format!(
+        "shard {}: chunks {}..{} of {n_chunks} ({} simulations, {:.0} simulations/s) in {}; combine the shards with `quadmc merge`",
+        stats.shard,
+        chunks.start,
+        chunks.end,
+        stats.simulations,
+        stats.simulations_per_s,
+        folder.display()
+    )
+}
+
+/// How a sequential run ended: every check decided, or the sample cap reached.
+pub fn sequential(decided: bool, samples: u64, cap: u64) -> String {
+    let verdict = if decided {
+        "every check decided"
+    } else {
+        "the sample cap reached"
+    };
+    format!("--until-decided: {verdict} after {samples} of at most {cap} samples")
+}
+
+/// Judged checks: the table, the summary line and why each undecided or failed one is.
+pub fn checks(report: &CheckReport) -> String {
+    let mut out = format!("{}\n{}", render(&report.checks, Style::Terminal), report.summary);
+    for r in report.checks.iter().filter(|r| r.verdict != Verdict::Pass) {
+        out.push_str(&format!("\n  {} [{}]: {}", r.name, r.verdict.as_str(), r.message));
+    }
+    out
+}
+
+/// A validated campaign: what it would run.
+pub fn validated(file: &str, campaign: &Campaign) -> String {
+    let names = campaign.controller_names();
+    let mut shown = names.iter().take(6).cloned().collect::<Vec<_>>().join(", ");
+    if names.len() > 6 {
+        shown.push_str(&format!(", and {} more", names.len() - 6));
+    }
+    let sampling = match campaign.sampling() {
+        SamplingMethod::Random => "random",
+        SamplingMethod::LatinHypercube => "latin_hypercube",
+        SamplingMethod::Sobol => "sobol",
+    };
+    format!(
+        "{file}: valid; {} samples ({sampling}), {} controllers ({shown}), {} checks",
+        campaign.samples(),
+        names.len(),
+        campaign.check_specs().len()
+    )
+}
+
+/// One sample of a campaign: its draw, and its fault when it has one.
+pub fn sample(case: &SampledCase) -> String {
+    let mut out = format!(
+        "sample {} (seed {}): mass {:.4} kg, CoG ({:.4}, {:.4}, {:.4}) m",
+        case.index, case.seed, case.plant.mass, case.plant.x_g, case.plant.y_g, case.plant.z_g
+    );
+    if let Some(f) = &case.fault {
+        out.push_str(&format!(
+            "\nfault at {:.3} s: motors {:?}, effectiveness {:?}",
+            f.t_s, f.motors, f.gamma
+        ));
+    }
+    out
+}
+
+fn margin_text(v: Option<f64>) -> String {
+    v.map(|v| format!("{v:+.4}")).unwrap_or_else(|| "–".into())
+}
+
+fn failures_text(n: usize, first: Option<usize>, of: usize) -> String {
+    match first {
+        Some(i) => format!("{n} failing of {of}, the first at simulation {i}"),
+        None => format!("no failure in {of}"),
+    }
+}
+
+/// A worst-case search: what it flew, the lowest margin and where, every controller there, and
+/// the random baseline beside it. `dimensions`: the continuous coordinates searched.
+pub fn search(s: &SearchSummary, dimensions: usize, worst_file: Option<&std::path::Path>) -> String {
+    let mut lines = vec![format!(
+        "{} search of {} over {}: {} simulations in {dimensions} dimensions{}, {} restarts",
+        s.method,
+        s.controller,
+        s.campaign,
+        s.simulations,
+        if s.categories.is_empty() {
+            String::new()
+        } else {
+            format!(" x {} categories", s.categories.len())
+        },
+        s.restarts
+    )];
+    match &s.worst {
+        Some(w) => {
+            lines.push(format!(
+                "lowest margin {:+.4} at simulation {}: {}{}",
+                w.margin,
+                w.evaluation,
+                w.outcome,
+                w.category.as_ref().map(|c| format!(" ({c})")).unwrap_or_default()
+            ));
+            let at: Vec<String> = w
+                .controllers
+                .iter()
+                .map(|c| format!("{} {} ({})", c.controller, margin_text(c.margin), c.outcome))
+                .collect();
+            lines.push(format!("at that point: {}", at.join("; ")));
+        }
+        None => lines.push("no point had a margin (every vehicle invalid)".into()),
+    }
+    lines.push(format!(
+        "search: {}",
+        failures_text(s.failures, s.first_failure, s.simulations)
+    ));
+    if let Some(b) = &s.random {
+        lines.push(format!(
+            "random samples: lowest margin {}, {}",
+            margin_text(b.best_margin),
+            failures_text(b.failures, b.first_failure, b.simulations)
+        ));
+    }
+    if let Some(worst) = worst_file {
+        lines.push(format!(
+            "the worst point: {} (`quadmc simulate {}` flies it again)",
+            worst.display(),
+            worst.display()
+        ));
+    }
+    lines.join("\n")
+}
+
+/// A rare-event estimate: the probability with its interval, and what it cost.
+pub fn estimate(s: &EstimateSummary, file: &std::path::Path) -> String {
+    format!(
+        "P({} fails) = {:.3e}, {:.0}% interval [{:.3e}, {:.3e}], CoV {:.2} to {:.2}{}\n{} levels of {} samples, {} simulations; every sample in {}",
+        s.controller,
+        s.probability,
+        100.0 * s.confidence,
+        s.interval_low,
+        s.interval_high,
+        s.cov,
+        s.cov_upper,
+        if s.converged {
+            ""
+        } else {
+            " (stopped at --max-levels: an upper estimate)"
+        },
+        s.levels,
+        s.samples_per_level,
+        s.simulations,
+        file.display()
+    )
 }

@@ -4,7 +4,7 @@
 use polars::prelude::*;
 
 use crate::simulation::flight::{RunResult, TraceRow};
-use crate::simulation::metrics::{Limit, METRIC_COLUMNS};
+use crate::simulation::metrics::{Limit, METRICS};
 
 /// Column-wise accumulator of f64 columns; NaN (no value, e.g. no reference model) is a null.
 struct Columns {
@@ -119,21 +119,18 @@ pub fn metrics(rows: &[(&str, &str, &RunResult, f64)]) -> PolarsResult<DataFrame
             rows.iter().map(|r| r.2.outcome.divergence_time_s()).collect::<Vec<_>>(),
         ),
     ];
-    for (j, name) in METRIC_COLUMNS.iter().enumerate() {
-        if *name == "bounded" {
-            columns.push(Column::new(
-                (*name).into(),
-                rows.iter().map(|r| r.2.metrics.bounded).collect::<Vec<_>>(),
-            ));
-        } else {
-            columns.push(Column::new(
-                (*name).into(),
-                rows.iter()
-                    .map(|r| Some(r.2.metrics.values()[j]).filter(|v| !v.is_nan()))
-                    .collect::<Vec<_>>(),
-            ));
-        }
+    for def in &METRICS {
+        columns.push(Column::new(
+            def.column.into(),
+            rows.iter()
+                .map(|r| Some(r.2.metrics[def.metric]).filter(|v| !v.is_nan()))
+                .collect::<Vec<_>>(),
+        ));
     }
+    columns.push(Column::new(
+        "bounded".into(),
+        rows.iter().map(|r| r.2.metrics.bounded).collect::<Vec<_>>(),
+    ));
     for limit in Limit::ALL {
         columns.push(Column::new(
             limit.column().into(),

@@ -15,7 +15,7 @@ use crate::runner::{FlightOutcome, SampleResult};
 use crate::sampling::SampledCase;
 use crate::simulation::flight::RunResult;
 use crate::simulation::margin::{Requirement, margin};
-use crate::simulation::metrics::{Limit, METRIC_COLUMNS};
+use crate::simulation::metrics::{Limit, METRICS};
 
 /// The settings of a controller as output columns (None where they do not apply).
 struct SettingsColumns {
@@ -247,7 +247,7 @@ impl Outcomes {
             reason: Vec::with_capacity(n),
             t_div: Vec::with_capacity(n),
             message: Vec::with_capacity(n),
-            metrics: (0..METRIC_COLUMNS.len()).map(|_| Vec::with_capacity(n)).collect(),
+            metrics: (0..METRICS.len()).map(|_| Vec::with_capacity(n)).collect(),
             bounded: Vec::with_capacity(n),
             limit_use: std::array::from_fn(|_| Vec::with_capacity(n)),
             limit_use_max: Vec::with_capacity(n),
@@ -273,7 +273,7 @@ impl Outcomes {
             result.outcome.divergence_time_s().filter(|t| t.is_finite())
         });
         self.message.push(msg);
-        for (col, v) in self.metrics.iter_mut().zip(result.metrics.values()) {
+        for (col, v) in self.metrics.iter_mut().zip(result.metrics.values) {
             col.push(Some(v).filter(|v| !v.is_nan()));
         }
         self.bounded.push(result.metrics.bounded);
@@ -293,10 +293,8 @@ impl Outcomes {
             Column::new("divergence_time_s".into(), self.t_div),
             Column::new("message".into(), self.message),
         ];
-        for (name, col) in METRIC_COLUMNS.iter().zip(self.metrics) {
-            if *name != "bounded" {
-                columns.push(Column::new((*name).into(), col));
-            }
+        for (def, col) in METRICS.iter().zip(self.metrics) {
+            columns.push(Column::new(def.column.into(), col));
         }
         columns.push(Column::new("bounded".into(), self.bounded));
         for (limit, col) in Limit::ALL.into_iter().zip(self.limit_use) {

@@ -835,20 +835,7 @@ impl RunResult {
                 reason: DivergenceReason::Panic,
                 t_s: f64::NAN,
             },
-            metrics: RunMetrics {
-                rmse: [f64::NAN; 4],
-                max_abs_error: [f64::NAN; 4],
-                rmse_post_fault: [f64::NAN; 4],
-                thrust_cmd_rms_dev_n: f64::NAN,
-                thrust_cmd_variation_n_per_s: f64::NAN,
-                saturation_fraction: f64::NAN,
-                theta_hat_norm_max: f64::NAN,
-                final_window_error_max: f64::NAN,
-                bounded: false,
-                flown_s: f64::NAN,
-                limit_use: [f64::NAN; 4],
-                limit_use_max: f64::NAN,
-            },
+            metrics: RunMetrics::UNKNOWN,
         }
     }
 }

@@ -54,7 +54,7 @@ pub fn margin(run: &RunResult, requirement: &Requirement, duration_s: f64, bound
                 terms.push(1.0 - used);
             }
             if requirement.bounded {
-                terms.push(1.0 - m.final_window_error_max / bound);
+                terms.push(1.0 - m[Metric::FinalWindowErrorMax] / bound);
             }
             for (metric, max) in &requirement.max {
                 terms.push(1.0 - metric.of(m) / max);

@@ -73,36 +73,130 @@ impl Outcome {
     }
 }
 
-/// Metrics of one run. Over the part actually flown when the run diverged.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-pub struct RunMetrics {
-    /// RMSE of [z (m), phi, theta, psi (deg)] over the run.
-    pub rmse: [f64; 4],
-    /// Largest |error| of [z (m), phi, theta, psi (deg)].
-    pub max_abs_error: [f64; 4],
-    /// RMSE from the first fault to the end; NaN when the scenario has no fault or the run ended
+/// How a diverged run counts in a metric when diverged runs count as worse than any completed one.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum WhenDiverged {
+    /// +inf: more is worse (every error, effort and adaptation metric).
+    Infinite,
+    /// The value it reached: the time flown, where less is worse (0 when a panic left none).
+    AsFlown,
+}
+
+/// One metric: its column (snake_case with the unit as suffix), unit, label and how a diverged
+/// run counts in it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct MetricDef {
+    pub metric: Metric,
+    /// Its column in `samples.parquet`, `summary.parquet`, checks and requirements.
+    pub column: &'static str,
+    /// "m", "deg", "N", "N/s", "s", "1" (a fraction or a norm without unit).
+    pub unit: &'static str,
+    /// For axes and tables: "RMSE z".
+    pub label: &'static str,
+    pub when_diverged: WhenDiverged,
+    /// Whether it exists only after a motor fault (a sample without one has no value).
+    pub after_fault: bool,
+}
+
+/// The metric registry: one entry per metric, from which [`Metric`], [`Metric::ALL`],
+/// [`METRICS`] and every column list derive. A metric's value is computed where it accumulates
+/// (`MetricsAccumulator::finish`): adding a metric is an entry here and its accumulation.
+macro_rules! metrics {
+    ($($(#[$doc:meta])* $variant:ident: $column:literal, $unit:literal, $label:literal, $diverged:ident, $after_fault:literal;)*) => {
+        /// A per-run metric with a value: the typed key statistics, checks and reports use.
+        #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
+        pub enum Metric {
+            $($(#[$doc])* $variant,)*
+        }
+
+        impl Metric {
+            /// Every metric, in column order.
+            pub const ALL: [Metric; METRICS.len()] = [$(Metric::$variant,)*];
+        }
+
+        /// Every metric's definition, in column order.
+        pub const METRICS: [MetricDef; [$($column,)*].len()] = [$(MetricDef {
+            metric: Metric::$variant,
+            column: $column,
+            unit: $unit,
+            label: $label,
+            when_diverged: WhenDiverged::$diverged,
+            after_fault: $after_fault,
+        },)*];
+    };
+}
+
+metrics! {
+    /// RMSE of z against the command over the run (m).
+    RmseZ: "rmse_z_m", "m", "RMSE z", Infinite, false;
+    /// RMSE of phi (deg).
+    RmsePhi: "rmse_phi_deg", "deg", "RMSE φ", Infinite, false;
+    /// RMSE of theta (deg).
+    RmseTheta: "rmse_theta_deg", "deg", "RMSE θ", Infinite, false;
+    /// RMSE of psi (deg).
+    RmsePsi: "rmse_psi_deg", "deg", "RMSE ψ", Infinite, false;
+    /// Largest |error| of z (m).
+    MaxAbsErrZ: "max_abs_err_z_m", "m", "max |error| z", Infinite, false;
+    MaxAbsErrPhi: "max_abs_err_phi_deg", "deg", "max |error| φ", Infinite, false;
+    MaxAbsErrTheta: "max_abs_err_theta_deg", "deg", "max |error| θ", Infinite, false;
+    MaxAbsErrPsi: "max_abs_err_psi_deg", "deg", "max |error| ψ", Infinite, false;
+    /// RMSE of z from the first fault to the end (m); none without a fault or when the run ended
     /// before it.
-    pub rmse_post_fault: [f64; 4],
+    RmsePostFaultZ: "rmse_post_fault_z_m", "m", "RMSE z after the fault", Infinite, true;
+    RmsePostFaultPhi: "rmse_post_fault_phi_deg", "deg", "RMSE φ after the fault", Infinite, true;
+    RmsePostFaultTheta: "rmse_post_fault_theta_deg", "deg", "RMSE θ after the fault", Infinite, true;
+    RmsePostFaultPsi: "rmse_post_fault_psi_deg", "deg", "RMSE ψ after the fault", Infinite, true;
     /// RMS over time and motors of the motor thrust command minus the nominal trim (N).
-    pub thrust_cmd_rms_dev_n: f64,
+    ThrustCmdRmsDev: "thrust_cmd_rms_dev_n", "N", "thrust command RMS deviation", Infinite, false;
     /// Mean over time of sum_i |d T_cmd,i / dt| (N/s): how busy the motor commands are (Fig. 6).
-    pub thrust_cmd_variation_n_per_s: f64,
+    ThrustCmdVariation: "thrust_cmd_variation_n_per_s", "N/s", "thrust command variation", Infinite, false;
     /// Fraction of grid points at which any motor command was clipped.
-    pub saturation_fraction: f64,
+    SaturationFraction: "saturation_fraction", "1", "saturated fraction", Infinite, false;
     /// Peak Frobenius norm of Theta_hat (0 for LQR).
-    pub theta_hat_norm_max: f64,
-    /// Largest |[e_z (m), e_phi, e_theta, e_psi (rad)]| over the final window (NaN if not reached).
-    pub final_window_error_max: f64,
+    ThetaHatNormMax: "theta_hat_norm_max", "1", "max ‖Θ̂‖", Infinite, false;
+    /// Largest |[e_z (m), e_phi, e_theta, e_psi (rad)]| over the final window (none if not reached).
+    FinalWindowErrorMax: "final_window_error_max", "1", "final-window error", Infinite, false;
+    /// Simulated time (s): the duration, or the divergence time.
+    FlownS: "flown_s", "s", "time flown", AsFlown, false;
+}
+
+/// Metrics of one run: every [`Metric`]'s value (NaN where it has none), the `bounded` flag and
+/// the use of each divergence limit. Over the part actually flown when the run diverged.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RunMetrics {
+    /// Indexed by [`Metric`] (`metrics[Metric::RmseZ]`).
+    pub values: [f64; METRICS.len()],
     /// Completed and `final_window_error_max <= bound`.
     pub bounded: bool,
-    /// Simulated time (s): the duration, or the divergence time.
-    pub flown_s: f64,
     /// The largest share of each divergence limit ([`Limit`] order) any point of the run used
     /// (1 on the limit; see `simulation::margin`). Recorded as columns beside the margin, not
     /// summarised metrics.
     pub limit_use: [f64; 4],
     /// The largest of `limit_use`.
     pub limit_use_max: f64,
+}
+
+impl RunMetrics {
+    /// Every value unknown: a run with nothing flown (a panic, an invalid vehicle).
+    pub const UNKNOWN: RunMetrics = RunMetrics {
+        values: [f64::NAN; METRICS.len()],
+        bounded: false,
+        limit_use: [f64::NAN; 4],
+        limit_use_max: f64::NAN,
+    };
+}
+
+impl std::ops::Index<Metric> for RunMetrics {
+    type Output = f64;
+    fn index(&self, m: Metric) -> &f64 {
+        &self.values[m as usize]
+    }
+}
+
+impl std::ops::IndexMut<Metric> for RunMetrics {
+    fn index_mut(&mut self, m: Metric) -> &mut f64 {
+        &mut self.values[m as usize]
+    }
 }
 
 /// The divergence limits of `[scenario.limits]`, in the order of [`RunMetrics::limit_use`].
@@ -142,80 +236,7 @@ impl Limit {
     }
 }
 
-/// Column names of [`RunMetrics::values`], snake_case with unit suffixes; the one list every table,
-/// Parquet file and threshold check uses.
-pub const METRIC_COLUMNS: [&str; 19] = [
-    "rmse_z_m",
-    "rmse_phi_deg",
-    "rmse_theta_deg",
-    "rmse_psi_deg",
-    "max_abs_err_z_m",
-    "max_abs_err_phi_deg",
-    "max_abs_err_theta_deg",
-    "max_abs_err_psi_deg",
-    "rmse_post_fault_z_m",
-    "rmse_post_fault_phi_deg",
-    "rmse_post_fault_theta_deg",
-    "rmse_post_fault_psi_deg",
-    "thrust_cmd_rms_dev_n",
-    "thrust_cmd_variation_n_per_s",
-    "saturation_fraction",
-    "theta_hat_norm_max",
-    "final_window_error_max",
-    "flown_s",
-    "bounded",
-];
-
-/// A per-run metric with a value (every column of [`METRIC_COLUMNS`] but the `bounded` flag): the
-/// typed key statistics, checks and reports use.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
-pub enum Metric {
-    RmseZ,
-    RmsePhi,
-    RmseTheta,
-    RmsePsi,
-    MaxAbsErrZ,
-    MaxAbsErrPhi,
-    MaxAbsErrTheta,
-    MaxAbsErrPsi,
-    RmsePostFaultZ,
-    RmsePostFaultPhi,
-    RmsePostFaultTheta,
-    RmsePostFaultPsi,
-    ThrustCmdRmsDev,
-    ThrustCmdVariation,
-    SaturationFraction,
-    ThetaHatNormMax,
-    FinalWindowErrorMax,
-    FlownS,
-}
-
 impl Metric {
-    /// Every metric, in column order.
-    pub const ALL: [Metric; 18] = {
-        use Metric::*;
-        [
-            RmseZ,
-            RmsePhi,
-            RmseTheta,
-            RmsePsi,
-            MaxAbsErrZ,
-            MaxAbsErrPhi,
-            MaxAbsErrTheta,
-            MaxAbsErrPsi,
-            RmsePostFaultZ,
-            RmsePostFaultPhi,
-            RmsePostFaultTheta,
-            RmsePostFaultPsi,
-            ThrustCmdRmsDev,
-            ThrustCmdVariation,
-            SaturationFraction,
-            ThetaHatNormMax,
-            FinalWindowErrorMax,
-            FlownS,
-        ]
-    };
-
     /// The tracking RMSE of [z, phi, theta, psi], with the channel's label and unit.
     pub const RMSE: [(Metric, &'static str, &'static str); 4] = [
         (Metric::RmseZ, "z", "m"),
@@ -224,36 +245,37 @@ impl Metric {
         (Metric::RmsePsi, "ψ", "deg"),
     ];
 
+    /// Its entry in the registry.
+    pub fn def(self) -> &'static MetricDef {
+        &METRICS[self as usize]
+    }
+
     /// Its column in `samples.parquet` and everywhere else (`rmse_z_m`).
     pub fn column(self) -> &'static str {
-        METRIC_COLUMNS[self as usize]
+        self.def().column
     }
 
     pub fn from_column(column: &str) -> Option<Metric> {
-        Metric::ALL.into_iter().find(|m| m.column() == column)
+        METRICS.iter().find(|d| d.column == column).map(|d| d.metric)
     }
 
     /// Its value in a run's metrics.
     pub fn of(self, m: &RunMetrics) -> f64 {
-        m.values()[self as usize]
+        m[self]
     }
 
     /// Whether the metric exists only after a fault (so a sample without one has no value).
     pub fn needs_fault(self) -> bool {
-        matches!(
-            self,
-            Metric::RmsePostFaultZ | Metric::RmsePostFaultPhi | Metric::RmsePostFaultTheta | Metric::RmsePostFaultPsi
-        )
+        self.def().after_fault
     }
 
     /// The value a diverged run counts with when diverged runs count as worse than any completed
-    /// run: +inf for every error, effort and adaptation metric (more is worse); for `flown_s`,
-    /// where less is worse, the time it flew (0 when a panic left none).
+    /// run ([`WhenDiverged`]).
     pub fn worst_if_diverged(self, value: f64) -> f64 {
-        match self {
-            Metric::FlownS if value.is_nan() => 0.0,
-            Metric::FlownS => value,
-            _ => f64::INFINITY,
+        match self.def().when_diverged {
+            WhenDiverged::AsFlown if value.is_nan() => 0.0,
+            WhenDiverged::AsFlown => value,
+            WhenDiverged::Infinite => f64::INFINITY,
         }
     }
 }
@@ -261,36 +283,6 @@ impl Metric {
 impl std::fmt::Display for Metric {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.write_str(self.column())
-    }
-}
-
-impl RunMetrics {
-    /// Values in the order of [`METRIC_COLUMNS`] (`bounded` as 0/1).
-    pub fn values(&self) -> [f64; 19] {
-        let [a, b, c, d] = self.rmse;
-        let [e, f, g, h] = self.max_abs_error;
-        let [i, j, k, l] = self.rmse_post_fault;
-        [
-            a,
-            b,
-            c,
-            d,
-            e,
-            f,
-            g,
-            h,
-            i,
-            j,
-            k,
-            l,
-            self.thrust_cmd_rms_dev_n,
-            self.thrust_cmd_variation_n_per_s,
-            self.saturation_fraction,
-            self.theta_hat_norm_max,
-            self.final_window_error_max,
-            self.flown_s,
-            self.bounded as u8 as f64,
-        ]
     }
 }
 
@@ -371,6 +363,7 @@ impl MetricsAccumulator<f64> {
     }
 
     pub fn finish(&self, outcome: &Outcome) -> RunMetrics {
+        use Metric::*;
         let n = self.count.max(1.0);
         let to_units = |v: Vector4<f64>| [v[0], v[1].to_degrees(), v[2].to_degrees(), v[3].to_degrees()];
         let rmse = to_units((self.sum_sq / n).map(f64::sqrt));
@@ -385,20 +378,32 @@ impl MetricsAccumulator<f64> {
         } else {
             f64::NAN
         };
-        RunMetrics {
-            rmse,
-            max_abs_error: to_units(self.max_abs),
-            rmse_post_fault,
-            thrust_cmd_rms_dev_n: (self.effort_sq / (4.0 * n)).sqrt(),
-            thrust_cmd_variation_n_per_s: if flown_s > 0.0 { self.variation / flown_s } else { 0.0 },
-            saturation_fraction: self.saturated / n,
-            theta_hat_norm_max: self.theta_max,
-            final_window_error_max,
-            bounded: outcome.is_completed() && final_window_error_max <= self.bound,
-            flown_s,
-            limit_use: self.limit_use,
-            limit_use_max: self.limit_use.into_iter().fold(0.0, f64::max),
+        let mut m = RunMetrics::UNKNOWN;
+        for (channels, values) in [
+            ([RmseZ, RmsePhi, RmseTheta, RmsePsi], rmse),
+            (
+                [MaxAbsErrZ, MaxAbsErrPhi, MaxAbsErrTheta, MaxAbsErrPsi],
+                to_units(self.max_abs),
+            ),
+            (
+                [RmsePostFaultZ, RmsePostFaultPhi, RmsePostFaultTheta, RmsePostFaultPsi],
+                rmse_post_fault,
+            ),
+        ] {
+            for (metric, v) in channels.into_iter().zip(values) {
+                m[metric] = v;
+            }
         }
+        m[ThrustCmdRmsDev] = (self.effort_sq / (4.0 * n)).sqrt();
+        m[ThrustCmdVariation] = if flown_s > 0.0 { self.variation / flown_s } else { 0.0 };
+        m[SaturationFraction] = self.saturated / n;
+        m[ThetaHatNormMax] = self.theta_max;
+        m[FinalWindowErrorMax] = final_window_error_max;
+        m[FlownS] = flown_s;
+        m.bounded = outcome.is_completed() && final_window_error_max <= self.bound;
+        m.limit_use = self.limit_use;
+        m.limit_use_max = self.limit_use.into_iter().fold(0.0, f64::max);
+        m
     }
 }
 
@@ -548,11 +553,13 @@ mod tests {
     fn metric_keys_name_the_columns_in_order() {
         for (i, m) in Metric::ALL.iter().enumerate() {
             assert_eq!(*m as usize, i);
+            assert_eq!(METRICS[i].metric, *m);
             assert_eq!(Metric::from_column(m.column()), Some(*m));
+            assert!(m.column().ends_with(&format!("_{}", m.def().unit)) || ["1", "s"].contains(&m.def().unit));
         }
-        assert_eq!(METRIC_COLUMNS.len(), Metric::ALL.len() + 1);
-        assert_eq!(METRIC_COLUMNS[Metric::ALL.len()], "bounded");
         assert_eq!(Metric::FinalWindowErrorMax.column(), "final_window_error_max");
+        assert_eq!(Metric::FlownS.worst_if_diverged(f64::NAN), 0.0);
+        assert_eq!(Metric::RmseZ.worst_if_diverged(0.1), f64::INFINITY);
     }
 
     #[test]
@@ -575,18 +582,21 @@ mod tests {
         }
         let m = acc.finish(&Outcome::Completed);
         let rms = ((0.09 + 0.16 + 0.04 + 0.01) / 5.0f64).sqrt();
-        assert!((m.rmse[0] - rms).abs() < 1e-15);
-        assert!((m.rmse[2] - rms).abs() < 1e-12, "angles are reported in degrees");
-        assert_eq!(m.max_abs_error[0], 0.4);
-        assert!((m.rmse_post_fault[0] - ((0.16 + 0.04 + 0.01) / 3.0f64).sqrt()).abs() < 1e-15);
-        assert!((m.saturation_fraction - 0.2).abs() < 1e-15);
-        assert_eq!(m.theta_hat_norm_max, 4.0);
+        assert!((m[Metric::RmseZ] - rms).abs() < 1e-15);
+        assert!(
+            (m[Metric::RmseTheta] - rms).abs() < 1e-12,
+            "angles are reported in degrees"
+        );
+        assert_eq!(m[Metric::MaxAbsErrZ], 0.4);
+        assert!((m[Metric::RmsePostFaultZ] - ((0.16 + 0.04 + 0.01) / 3.0f64).sqrt()).abs() < 1e-15);
+        assert!((m[Metric::SaturationFraction] - 0.2).abs() < 1e-15);
+        assert_eq!(m[Metric::ThetaHatNormMax], 4.0);
         let window = (0.2f64.powi(2) + 0.2f64.to_radians().powi(2)).sqrt();
-        assert!((m.final_window_error_max - window).abs() < 1e-15);
+        assert!((m[Metric::FinalWindowErrorMax] - window).abs() < 1e-15);
         assert!(m.bounded);
-        assert_eq!(m.flown_s, 2.0);
+        assert_eq!(m[Metric::FlownS], 2.0);
         // variation: |0.3| + |0.1| + |0.2| + |0.1| over 2 s
-        assert!((m.thrust_cmd_variation_n_per_s - 0.7 / 2.0).abs() < 1e-15);
+        assert!((m[Metric::ThrustCmdVariation] - 0.7 / 2.0).abs() < 1e-15);
         assert!(
             !acc.finish(&Outcome::Diverged {
                 reason: DivergenceReason::RateLimit,

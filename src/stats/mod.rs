@@ -11,6 +11,26 @@ pub mod subset;
 
 use statrs::distribution::{Beta, Binomial, ContinuousCDF, DiscreteCDF};
 
+/// A setting of a method outside what it allows: the setting's name (`budget`,
+/// `samples_per_level`), its value and what is allowed.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("{setting} = {value}: {allowed}")]
+pub struct SettingError {
+    pub setting: &'static str,
+    pub value: String,
+    pub allowed: String,
+}
+
+impl SettingError {
+    pub fn new(setting: &'static str, value: impl ToString, allowed: impl Into<String>) -> Self {
+        Self {
+            setting,
+            value: value.to_string(),
+            allowed: allowed.into(),
+        }
+    }
+}
+
 /// A function of one point as a function of a set of points, evaluated in parallel on the
 /// current rayon pool: what [`subset::subset_simulation`] and [`search::minimise`] take.
 pub fn pointwise<T: Send>(f: impl Fn(&[f64]) -> T + Sync) -> impl Fn(&[Vec<f64>]) -> Vec<T> {

@@ -19,6 +19,7 @@
 //! No crate fits: `cmaes` 0.2 pins an older nalgebra, draws with its own RNG inside a closure API
 //! and has no box handling; the others are unmaintained ports.
 
+use super::SettingError;
 use nalgebra::{DMatrix, DVector};
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -74,30 +75,35 @@ impl Default for SearchSettings {
     }
 }
 
-/// Why settings cannot run.
-pub fn check(s: &SearchSettings, dim: usize) -> Result<(), String> {
+/// Why settings cannot run: the setting, its value and what is allowed.
+pub fn check(s: &SearchSettings, dim: usize) -> Result<(), SettingError> {
     if s.budget == 0 {
-        return Err("--budget 0: at least 1 evaluation".into());
+        return Err(SettingError::new("budget", 0, "at least 1 evaluation"));
     }
     if s.budget > 10_000_000 {
-        return Err(format!("--budget {}: at most 10000000", s.budget));
+        return Err(SettingError::new("budget", s.budget, "at most 10000000"));
     }
     if !(s.radius.is_finite() && (0.5..=8.0).contains(&s.radius)) {
-        return Err(format!(
-            "--radius {}: must be in [0.5, 8] standard deviations",
-            s.radius
+        return Err(SettingError::new(
+            "radius",
+            s.radius,
+            "must be in [0.5, 8] standard deviations",
         ));
     }
     if !(s.sigma0.is_finite() && s.sigma0 > 0.0 && s.sigma0 <= 2.0 * s.radius) {
-        return Err(format!("--sigma0 {}: must be in (0, 2 x radius]", s.sigma0));
+        return Err(SettingError::new("sigma0", s.sigma0, "must be in (0, 2 x radius]"));
     }
     if let Some(p) = s.population
         && !(2..=100_000).contains(&p)
     {
-        return Err(format!("--population {p}: must be in [2, 100000]"));
+        return Err(SettingError::new("population", p, "must be in [2, 100000]"));
     }
     if dim == 0 {
-        return Err("nothing to search: no continuous dimension".into());
+        return Err(SettingError::new(
+            "dimensions",
+            0,
+            "nothing to search: no continuous dimension",
+        ));
     }
     Ok(())
 }

@@ -25,6 +25,7 @@
 //! Every chain draws from its own ChaCha8 stream seeded from (seed, level, chain), so a run is
 //! bit-identical whatever the number of threads or however `g` evaluates its points.
 
+use super::SettingError;
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rand_distr::StandardNormal;
@@ -98,23 +99,31 @@ pub struct SubsetResult {
 }
 
 /// Why settings cannot run.
-pub fn check(settings: &SubsetSettings) -> Result<(), String> {
+pub fn check(settings: &SubsetSettings) -> Result<(), SettingError> {
     let s = settings;
     let chains = s.n as f64 * s.p0;
     if !(s.p0 > 0.0 && s.p0 < 1.0) {
-        return Err(format!("p0 = {}: must lie in (0, 1)", s.p0));
+        return Err(SettingError::new("p0", s.p0, "must lie in (0, 1)"));
     }
-    if s.n < 10 || (chains - chains.round()).abs() > 1e-9 || (1.0 / s.p0 - (1.0 / s.p0).round()).abs() > 1e-9 {
-        return Err(format!(
-            "n = {}, p0 = {}: n >= 10, and n p0 and 1 / p0 must be whole numbers",
-            s.n, s.p0
+    if (1.0 / s.p0 - (1.0 / s.p0).round()).abs() > 1e-9 {
+        return Err(SettingError::new(
+            "p0",
+            s.p0,
+            "1 / p0 must be whole (0.5, 0.25, 0.2, 0.1 ...)",
+        ));
+    }
+    if s.n < 10 || (chains - chains.round()).abs() > 1e-9 {
+        return Err(SettingError::new(
+            "samples_per_level",
+            s.n,
+            format!("at least 10, and samples_per_level x p0 (p0 = {}) must be whole", s.p0),
         ));
     }
     if !(s.proposal_sd.is_finite() && s.proposal_sd > 0.0) {
-        return Err(format!("proposal_sd = {}: must be > 0", s.proposal_sd));
+        return Err(SettingError::new("proposal_sd", s.proposal_sd, "must be > 0"));
     }
     if !(s.confidence > 0.0 && s.confidence < 1.0) {
-        return Err(format!("confidence = {}: must lie in (0, 1)", s.confidence));
+        return Err(SettingError::new("confidence", s.confidence, "must lie in (0, 1)"));
     }
     Ok(())
 }
@@ -132,7 +141,7 @@ pub fn subset_simulation<G>(g: G, dim: usize, settings: &SubsetSettings, seed: u
 where
     G: Fn(&[Vec<f64>]) -> Vec<f64>,
 {
-    check(settings)?;
+    check(settings).map_err(|e| e.to_string())?;
     let n = settings.n;
     let chains = (n as f64 * settings.p0).round() as usize;
     let steps = n / chains;

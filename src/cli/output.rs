@@ -1,0 +1,84 @@
+//! What commands print: results on standard output (unless `-q`), messages through `log` on
+//! standard error at the level of `-v`/`-q`, machine-read output whatever the verbosity, and the
+//! worker-thread count every command that flies takes.
+
+use std::io::Write;
+use std::sync::atomic::{AtomicBool, Ordering};
+
+use anyhow::anyhow;
+
+use super::args::Verbosity;
+use super::error::{CliError, input, runtime};
+
+/// Sends log messages to standard error at the level of `-v`/`-q`: warnings as `warning: ...`,
+/// information as is, detail as `debug: ...`.
+pub fn init_logging(verbosity: Verbosity) {
+    let _ = env_logger::Builder::new()
+        .filter_level(verbosity.level())
+        .format(|buf, record| match record.level() {
+            log::Level::Info => writeln!(buf, "{}", record.args()),
+            level => writeln!(
+                buf,
+                "{}: {}",
+                level.as_str().to_lowercase().replace("warn", "warning"),
+                record.args()
+            ),
+        })
+        .target(env_logger::Target::Stderr)
+        .try_init();
+}
+
+/// Whether `-q` asked for nothing but errors and warnings.
+pub fn quiet() -> bool {
+    log::max_level() < log::LevelFilter::Info
+}
+
+/// Prints a command's result on standard output, unless quiet. A closed pipe (`| head`) is the
+/// reader's choice, not an error: the rest is dropped.
+pub fn say(text: impl std::fmt::Display) {
+    static CLOSED: AtomicBool = AtomicBool::new(false);
+    if quiet() || CLOSED.load(Ordering::Relaxed) {
+        return;
+    }
+    if let Err(e) = writeln!(std::io::stdout().lock(), "{text}") {
+        if e.kind() == std::io::ErrorKind::BrokenPipe {
+            CLOSED.store(true, Ordering::Relaxed);
+        } else {
+            log::warn!("cannot write to standard output: {e}");
+        }
+    }
+}
+
+/// Writes a command's machine-read output (a completion script, a plan) to standard output,
+/// whatever the verbosity; a closed pipe (`| head`) is the reader's choice, not an error.
+pub fn emit(bytes: &[u8]) -> Result<(), CliError> {
+    match std::io::stdout().write_all(bytes) {
+        Err(e) if e.kind() != std::io::ErrorKind::BrokenPipe => Err(runtime(e)),
+        _ => Ok(()),
+    }
+}
+
+/// The worker threads asked for (default: all cores), checked.
+pub fn thread_count(asked: Option<usize>) -> Result<usize, CliError> {
+    let cores = std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1);
+    let threads = asked.unwrap_or(cores);
+    // More threads than a few per core only adds memory and switching.
+    let max_threads = 8 * cores;
+    if threads == 0 || threads > max_threads {
+        return Err(input(anyhow!(
+            "--threads {threads}: 1 to {max_threads} (8 per core on this machine's {cores})"
+        )));
+    }
+    Ok(threads)
+}
+
+/// Says the files a study wrote and the campaign report it joined, if any.
+pub fn wrote(files: &[std::path::PathBuf], folder: &std::path::Path) {
+    say(format_args!("wrote {} files to {}", files.len(), folder.display()));
+    if let Some(report) = files
+        .iter()
+        .find(|f| f.ends_with("index.html") && !f.starts_with(folder))
+    {
+        say(format_args!("updated the campaign's report: {}", report.display()));
+    }
+}

@@ -1,0 +1,118 @@
+//! The front door: a campaign file with its `--set` overrides, or the resolved campaign of a
+//! finished folder, read, parsed and validated once (every value, every controller designed, the
+//! campaign's own checks) into an [`Input`]: the campaign and the provenance of what was read.
+//! Every study and command starts from one.
+
+use std::path::Path;
+
+use super::PipelineError;
+use crate::campaign::Campaign;
+use crate::campaign::error::{CampaignError, Invalid};
+use crate::campaign::paths::parse_override;
+use crate::checks::parse::{CheckError, Controllers};
+use crate::results::provenance::Provenance;
+
+/// A validated campaign and where it came from.
+#[derive(Debug, Clone)]
+pub struct Input {
+    pub campaign: Campaign,
+    /// The text its provenance hashes: the file, with each override appended as a comment.
+    pub text: String,
+    pub provenance: Provenance,
+}
+
+impl Input {
+    /// Reads the campaign file at `path`, applies `overrides` (`path=value`, as `--set` gives them)
+    /// and validates the result with its own checks.
+    pub fn load(path: &Path, overrides: &[String]) -> Result<Input, PipelineError> {
+        let mut text = read(path)?;
+        let parsed = overrides
+            .iter()
+            .map(|o| parse_override(o))
+            .collect::<Result<Vec<_>, _>>()
+            .map_err(PipelineError::Input)?;
+        let file = path.display().to_string();
+        let campaign = Campaign::parse_with_overrides(&text, &file, &parsed).map_err(input)?;
+        own_checks(&campaign, &file, &text)?;
+        for o in overrides {
+            text.push_str(&format!("\n# --set {o}"));
+        }
+        let provenance = Provenance::new(campaign.name(), &text, campaign.seed());
+        Ok(Input {
+            campaign,
+            text,
+            provenance,
+        })
+    }
+
+    /// The campaign a campaign folder holds (its resolved `campaign.toml`), validated.
+    pub fn from_folder(dir: &Path) -> Result<Input, PipelineError> {
+        let path = dir.join("campaign.toml");
+        let text = read(&path)?;
+        let file = path.display().to_string();
+        let campaign = Campaign::parse(&text, &file).map_err(input)?;
+        own_checks(&campaign, &file, &text)?;
+        let provenance = Provenance::new(campaign.name(), &text, campaign.seed());
+        Ok(Input {
+            campaign,
+            text,
+            provenance,
+        })
+    }
+
+    /// The campaign of a finished folder, with what `report` and `check` read from it checked far
+    /// enough to know it is intact (the manifest, the Parquet footers), so a corrupt or truncated
+    /// file is an input error naming it, not a failure halfway through writing outputs.
+    pub fn finished_folder(dir: &Path) -> Result<Input, PipelineError> {
+        for f in ["campaign.toml", "manifest.json", "samples.parquet", "summary.parquet"] {
+            if !dir.join(f).is_file() {
+                return Err(PipelineError::Input(format!(
+                    "{} has no {f}: not a finished campaign folder (run or merge the campaign first)",
+                    dir.display()
+                )));
+            }
+        }
+        let input = Self::from_folder(dir)?;
+        crate::results::manifest::Manifest::read(dir).map_err(input_error)?;
+        for f in ["samples.parquet", "summary.parquet"] {
+            crate::results::parquet::read_metadata(&dir.join(f)).map_err(input_error)?;
+        }
+        Ok(input)
+    }
+
+    /// The controllers the campaign's checks may name.
+    pub fn controllers(&self) -> Controllers<'_> {
+        controllers(&self.campaign)
+    }
+}
+
+/// The controllers of a campaign, as checks name them.
+pub fn controllers(campaign: &Campaign) -> Controllers<'_> {
+    Controllers {
+        names: campaign.controller_names(),
+        baseline: campaign.baseline_index(),
+    }
+}
+
+fn read(path: &Path) -> Result<String, PipelineError> {
+    crate::campaign::read_text(path).map_err(|e| PipelineError::Input(format!("cannot read {}: {e}", path.display())))
+}
+
+fn input(e: CampaignError) -> PipelineError {
+    PipelineError::Input(e.to_string())
+}
+
+fn input_error(e: impl std::fmt::Display) -> PipelineError {
+    PipelineError::Input(e.to_string())
+}
+
+/// The campaign's own checks are part of its input: a bad one stops every command before it runs,
+/// located in the campaign file.
+fn own_checks(campaign: &Campaign, file: &str, text: &str) -> Result<(), PipelineError> {
+    crate::checks::parse::validate(campaign.check_specs(), controllers(campaign)).map_err(|e| match e {
+        CheckError::Invalid { path, message } => {
+            input(CampaignError::invalid(file, text, Invalid::new(path, "", message)))
+        }
+        other => input_error(other),
+    })
+}
