@@ -71,8 +71,16 @@ pub struct SampledCase {
     pub plant: VehicleParams,
     pub scenario: Scenario,
     pub fault: Option<SampledFault>,
-    /// Payload mass (kg) and position (m) when the payload model is used.
-    pub payload: Option<[f64; 4]>,
+    /// The payload, when the payload model is used.
+    pub payload: Option<Payload>,
+}
+
+/// A payload the payload model mounted on a sample's vehicle.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Payload {
+    pub mass_kg: f64,
+    /// Its centre in the body frame (m).
+    pub position_m: [f64; 3],
 }
 
 /// Draws sample `index` of a campaign.
@@ -249,7 +257,10 @@ pub fn case_at(campaign: &Campaign, u: &[f64]) -> SampledCase {
     let mut payload = None;
     if let Some(size) = unc.payload_size {
         plant = plant.with_payload(payload_mass, payload_pos, size);
-        payload = Some([payload_mass, payload_pos[0], payload_pos[1], payload_pos[2]]);
+        payload = Some(Payload {
+            mass_kg: payload_mass,
+            position_m: payload_pos,
+        });
     }
     let mut scenario = campaign.scenario().clone();
     scenario.initial = initial;

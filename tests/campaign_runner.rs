@@ -424,7 +424,7 @@ fn unphysical_samples_and_panics_are_rows_not_aborts() {
     let results = quadmc::runner::fly_samples(&c, 0..16, quadmc::simulation::kernel::Kernel::best(), &|| {});
     let invalid = results
         .iter()
-        .filter(|r| matches!(r.flights[0], quadmc::runner::FlightOutcome::Invalid(_)))
+        .filter(|r| r.flights[0].result.outcome == quadmc::simulation::metrics::Outcome::Invalid)
         .count();
     assert!(invalid > 0 && invalid < 16, "{invalid} invalid samples");
     let df = quadmc::results::samples::samples_frame(c.controllers(), &results, c.requirement()).unwrap();

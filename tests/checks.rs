@@ -9,8 +9,9 @@ use quadmc::campaign::spec::check::{CheckSpec, ThresholdsFile};
 use quadmc::checks::judge_specs;
 use quadmc::checks::result::{CheckResult, Verdict};
 use quadmc::results::summary::Summary;
-use quadmc::results::table::{Outcome, SampleTable};
+use quadmc::results::table::SampleTable;
 use quadmc::simulation::metrics::Metric;
+use quadmc::simulation::metrics::{DivergenceReason, Outcome};
 
 /// A constructed table: controllers "lqr" and "mrac", `n` samples, with the given per-sample
 /// outcome (0 completed, 1 diverged) and rmse_z_m values.
@@ -24,7 +25,10 @@ fn table(lqr: &[(u8, f64)], mrac: &[(u8, f64)]) -> SampleTable {
             outcome.push(if rows[s].0 == 0 {
                 Outcome::Completed
             } else {
-                Outcome::Diverged
+                Outcome::Diverged {
+                    reason: DivergenceReason::AttitudeLimit,
+                    t_s: 1.0,
+                }
             });
             value.push(rows[s].1);
             bounded.push(rows[s].0 == 0);
@@ -33,7 +37,6 @@ fn table(lqr: &[(u8, f64)], mrac: &[(u8, f64)]) -> SampleTable {
     SampleTable {
         controllers: vec!["lqr".into(), "mrac".into()],
         n_samples: n,
-        divergence_time: vec![f64::NAN; sample.len()],
         sample,
         controller,
         outcome,

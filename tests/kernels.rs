@@ -4,7 +4,7 @@
 //! AVX-512, as the CPU has them), for the LQR and every adaptive law, diverging runs included.
 
 use quadmc::campaign::Campaign;
-use quadmc::runner::{FlightOutcome, SampleResult, fly_samples};
+use quadmc::runner::{SampleResult, fly_samples};
 use quadmc::simulation::kernel::{self, Kernel, KernelChoice};
 
 fn bundled(name: &str) -> String {
@@ -20,7 +20,7 @@ fn diverged(results: &[SampleResult]) -> usize {
     results
         .iter()
         .flat_map(|r| &r.flights)
-        .filter(|f| matches!(f, FlightOutcome::Flown { result, .. } if !result.outcome.is_completed()))
+        .filter(|f| f.result.outcome.is_diverged())
         .count()
 }
 

@@ -8,7 +8,7 @@ use super::bounds::{self, Looks, Side};
 use super::result::{CheckResult, Common, Verdict, at_least, at_most};
 use crate::campaign::spec::check::{CheckKind, DivergedRuns};
 use crate::results::format;
-use crate::results::table::{Outcome, SampleTable};
+use crate::results::table::SampleTable;
 use crate::simulation::metrics::Metric;
 use crate::stats;
 
@@ -31,7 +31,7 @@ impl PairedEvent {
 
     fn happened(self, t: &SampleTable, row: usize) -> bool {
         match self {
-            PairedEvent::Divergence => t.outcome[row] == Outcome::Diverged,
+            PairedEvent::Divergence => t.outcome[row].is_diverged(),
             PairedEvent::Unbounded => !t.bounded[row],
         }
     }
@@ -196,7 +196,7 @@ fn differences(t: &SampleTable, pairs: &[(usize, usize)], metric: Metric, diverg
         .iter()
         .filter_map(|&(x, b)| {
             let (vx, vb) = (value(x)?, value(b)?);
-            let both_diverged = t.outcome[x] == Outcome::Diverged && t.outcome[b] == Outcome::Diverged;
+            let both_diverged = t.outcome[x].is_diverged() && t.outcome[b].is_diverged();
             Some(if both_diverged { 0.0 } else { vx - vb })
         })
         .filter(|d| !d.is_nan())

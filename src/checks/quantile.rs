@@ -6,7 +6,7 @@ use super::bounds::{self, Looks};
 use super::result::{CheckResult, Common, Verdict, at_most};
 use crate::campaign::spec::check::{CheckKind, DivergedRuns};
 use crate::results::format;
-use crate::results::table::{Outcome, SampleTable};
+use crate::results::table::SampleTable;
 use crate::simulation::metrics::Metric;
 use crate::stats;
 
@@ -37,7 +37,7 @@ impl QuantileCheck {
             at_most(r.low, r.high, bound)
         };
         r.bound_text = format!("<= {}", format::bound(bound));
-        let diverged = t.flown_rows(c).filter(|&i| t.outcome[i] == Outcome::Diverged).count();
+        let diverged = t.flown_rows(c).filter(|&i| t.outcome[i].is_diverged()).count();
         r.message = format!(
             "p{} of {} over {} runs ({} diverged, counted as {}); {}",
             q * 100.0,

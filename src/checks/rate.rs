@@ -7,7 +7,7 @@ use super::result::{CheckResult, Common, Verdict, at_least, at_most};
 use crate::campaign::spec::check::CheckKind;
 use crate::results::format;
 use crate::results::summary::RateEvent;
-use crate::results::table::{Outcome, SampleTable};
+use crate::results::table::SampleTable;
 
 #[derive(Debug, Clone, PartialEq)]
 pub struct RateCheck {
@@ -21,7 +21,7 @@ pub struct RateCheck {
 pub fn count_events(t: &SampleTable, c: usize, event: RateEvent) -> (u64, u64) {
     let flown: Vec<usize> = t.flown_rows(c).collect();
     let k = match event {
-        RateEvent::Divergence => flown.iter().filter(|&&i| t.outcome[i] == Outcome::Diverged).count(),
+        RateEvent::Divergence => flown.iter().filter(|&&i| t.outcome[i].is_diverged()).count(),
         RateEvent::Bounded => flown.iter().filter(|&&i| t.bounded[i]).count(),
     };
     (k as u64, flown.len() as u64)

@@ -21,6 +21,7 @@ use crate::results::provenance::Provenance;
 use crate::results::{envelopes, parquet, samples};
 use crate::runner::{self, fly_samples};
 use crate::simulation::kernel::Kernel;
+use crate::simulation::metrics::{DivergenceReason, Outcome};
 
 /// How a campaign is run.
 #[derive(Debug, Clone)]
@@ -423,16 +424,17 @@ fn timestamp(t: SystemTime) -> String {
 fn trace_unfinished(campaign: &Campaign, results: &[runner::SampleResult]) {
     for r in results {
         for (name, flight) in campaign.controller_names().iter().zip(&r.flights) {
-            match flight {
-                runner::FlightOutcome::Flown { panic: Some(p), .. } => {
-                    log::trace!("sample {} {name}: panicked: {p}", r.case.index)
+            let why = flight.message.as_deref().unwrap_or("");
+            match flight.result.outcome {
+                Outcome::Completed => {}
+                Outcome::Invalid => log::trace!("sample {} {name}: invalid: {why}", r.case.index),
+                Outcome::Diverged {
+                    reason: DivergenceReason::Panic,
+                    ..
+                } => log::trace!("sample {} {name}: panicked: {why}", r.case.index),
+                Outcome::Diverged { reason, t_s } => {
+                    log::trace!("sample {} {name}: diverged at {t_s:.3} s ({reason:?})", r.case.index)
                 }
-                runner::FlightOutcome::Flown { result, .. } => {
-                    if let crate::simulation::metrics::Outcome::Diverged { reason, t_s } = &result.outcome {
-                        log::trace!("sample {} {name}: diverged at {t_s:.3} s ({reason:?})", r.case.index);
-                    }
-                }
-                runner::FlightOutcome::Invalid(why) => log::trace!("sample {} {name}: invalid: {why}", r.case.index),
             }
         }
     }

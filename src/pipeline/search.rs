@@ -33,8 +33,8 @@ use crate::results::analyses::{self, AtPoint, RandomBaseline, SearchSummary, Wor
 use crate::results::files::{OutputError, write_bytes_atomic};
 use crate::results::parquet;
 use crate::results::provenance::Provenance;
-use crate::runner::traced::Flight as TracedFlight;
-use crate::runner::{FlightOutcome as Flight, SampleResult, fly_case, fly_cases, fly_points, margin_of};
+use crate::runner::traced::TracedFlight;
+use crate::runner::{Flight, SampleResult, fly_case, fly_cases, fly_points, margin_of};
 use crate::sampling::{Coordinate, SampledCase, case_at, coordinates, fixed_spec, sample_seed, unit_coordinate};
 use crate::simulation::kernel::Kernel;
 use crate::stats::normal_quantile;
@@ -435,7 +435,7 @@ impl SearchPlan {
                 WorstPoint {
                     evaluation: i + 1,
                     margin: p.margin,
-                    outcome: analyses::outcome_text(&p.flight),
+                    outcome: p.flight.result.outcome,
                     category: p.category.clone(),
                     parameters: crate::sampling::random_values_at(campaign, &p.u),
                     controllers: at_point(campaign, &p.case),
@@ -467,7 +467,7 @@ impl SearchPlan {
             "# The worst point found by `quadmc search` for controller {controller} on campaign {}: margin {:e}\n# ({}). `quadmc simulate` on this file flies it again bit for bit.\n{body}",
             campaign.name(),
             p.margin,
-            analyses::outcome_text(&p.flight),
+            p.flight.result.outcome,
         );
         let file = self.folder.join("worst.toml").display().to_string();
         let replay =
@@ -545,7 +545,7 @@ fn at_point(campaign: &Campaign, case: &SampledCase) -> Vec<AtPoint> {
             AtPoint {
                 controller: campaign.controller_names()[c].clone(),
                 margin: Some(m).filter(|m| !m.is_nan()),
-                outcome: analyses::outcome_text(&flight),
+                outcome: flight.result.outcome,
             }
         })
         .collect()

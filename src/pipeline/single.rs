@@ -11,12 +11,12 @@ use crate::report::terminal::{TableStyle, metrics_table};
 use crate::results::files::{OutputError, write_bytes_atomic};
 use crate::results::provenance::Provenance;
 use crate::results::{frames, parquet};
-use crate::runner::traced::{Flight, fly_all};
+use crate::runner::traced::{TracedFlight, fly_all};
 use crate::sampling::{SampledCase, draw_case};
 use crate::simulation::flight::{RunResult, TraceRow};
 
 /// The campaign's nominal vehicle (its `[plant]`, nothing sampled) flown under every controller.
-pub fn fly_nominal(campaign: &Campaign) -> Result<Vec<Flight>, PipelineError> {
+pub fn fly_nominal(campaign: &Campaign) -> Result<Vec<TracedFlight>, PipelineError> {
     let flights = fly_all(campaign, campaign.plant(), campaign.scenario())
         .map_err(|e| PipelineError::Input(format!("plant.{e}")))?;
     for f in flights.iter().filter(|f| f.panic.is_some()) {
@@ -30,7 +30,7 @@ pub fn fly_nominal(campaign: &Campaign) -> Result<Vec<Flight>, PipelineError> {
 }
 
 /// Sample `index` of the campaign, drawn as the campaign draws it, flown under every controller.
-pub fn fly_sample(campaign: &Campaign, index: u64) -> Result<(SampledCase, Vec<Flight>), PipelineError> {
+pub fn fly_sample(campaign: &Campaign, index: u64) -> Result<(SampledCase, Vec<TracedFlight>), PipelineError> {
     if index >= campaign.samples() {
         return Err(PipelineError::setting(
             "sample",
@@ -52,7 +52,7 @@ pub fn fly_sample(campaign: &Campaign, index: u64) -> Result<(SampledCase, Vec<F
 pub fn write_outputs(
     dir: &Path,
     title: &str,
-    flights: &[Flight],
+    flights: &[TracedFlight],
     provenance: &Provenance,
     plots: bool,
 ) -> Result<Vec<PathBuf>, PipelineError> {

@@ -9,9 +9,10 @@ use nalgebra::DMatrix;
 use statrs::distribution::{ContinuousCDF, StudentsT};
 
 use crate::results::files::OutputError;
-use crate::results::table::{Outcome, SampleTable};
+use crate::results::table::SampleTable;
 use crate::simulation::envelope::{self, Envelope, TIME_POINTS};
 use crate::simulation::metrics::Metric;
+use crate::simulation::metrics::Outcome;
 use crate::stats;
 
 /// A response of the sensitivity analysis: divergence (the 0/1 outcome over flown runs) or a
@@ -186,13 +187,13 @@ pub fn sensitivity(table: &SampleTable) -> Vec<Sensitivity> {
                 Response::Diverged => table.flown_rows(c).collect(),
                 Response::Metric(m) => table
                     .rows(c)
-                    .filter(|&i| table.outcome[i] == Outcome::Completed && table.metric(m)[i].is_finite())
+                    .filter(|&i| table.outcome[i].is_completed() && table.metric(m)[i].is_finite())
                     .collect(),
             };
             let response: Vec<f64> = rows
                 .iter()
                 .map(|&i| match response_kind {
-                    Response::Diverged => (table.outcome[i] == Outcome::Diverged) as u8 as f64,
+                    Response::Diverged => (table.outcome[i].is_diverged()) as u8 as f64,
                     Response::Metric(m) => table.metric(m)[i],
                 })
                 .collect();
@@ -237,7 +238,7 @@ pub fn drivers<'a>(sens: &'a [Sensitivity], controller: &str, response: Response
 pub fn failure_map_parameters(sens: &[Sensitivity], table: &SampleTable) -> Option<(String, String)> {
     let attributable: Vec<&str> = (0..table.controllers.len())
         .filter(|&c| {
-            let diverged = table.rows(c).filter(|&i| table.outcome[i] == Outcome::Diverged).count();
+            let diverged = table.rows(c).filter(|&i| table.outcome[i].is_diverged()).count();
             divergence_attributable(diverged, table.flown_rows(c).count())
         })
         .map(|c| table.controllers[c].as_str())
@@ -283,7 +284,7 @@ pub fn divergence_by_bin(table: &SampleTable, c: usize, param: &[f64], bins: usi
     (0..bins)
         .map(|b| {
             let part = &rows[b * n / bins..(b + 1) * n / bins];
-            let k = part.iter().filter(|&&i| table.outcome[i] == Outcome::Diverged).count() as u64;
+            let k = part.iter().filter(|&&i| table.outcome[i].is_diverged()).count() as u64;
             let centre = part.iter().map(|&i| param[i]).sum::<f64>() / part.len() as f64;
             let (lo, hi) = stats::clopper_pearson(k, part.len() as u64, crate::results::summary::CONFIDENCE);
             (centre, k as f64 / part.len() as f64, lo, hi)
@@ -317,10 +318,7 @@ pub fn convergence(table: &SampleTable, c: usize, metric: Metric, checkpoints: u
             .copied()
             .filter(|&i| table.outcome[i].flown())
             .collect();
-        let k = prefix
-            .iter()
-            .filter(|&&i| table.outcome[i] == Outcome::Diverged)
-            .count() as u64;
+        let k = prefix.iter().filter(|&&i| table.outcome[i].is_diverged()).count() as u64;
         let flown = prefix.len() as u64;
         if flown > 0 {
             let (lo, hi) = stats::clopper_pearson(k, flown, conf);
@@ -341,8 +339,7 @@ pub fn convergence(table: &SampleTable, c: usize, metric: Metric, checkpoints: u
 pub struct WorstSample {
     pub controller: String,
     pub sample: u64,
-    pub outcome: String,
-    pub divergence_time_s: f64,
+    pub outcome: Outcome,
     pub final_window_error_max: f64,
     pub rmse_z_m: f64,
     pub rmse_phi_deg: f64,
@@ -355,8 +352,8 @@ pub fn worst_samples(table: &SampleTable, c: usize, k: usize) -> Vec<WorstSample
     let mut rows: Vec<usize> = table.flown_rows(c).collect();
     rows.sort_by(|&a, &b| {
         let key = |i: usize| {
-            if table.outcome[i] == Outcome::Diverged {
-                (0, table.divergence_time[i])
+            if table.outcome[i].is_diverged() {
+                (0, table.outcome[i].divergence_time_s().unwrap_or(f64::NAN))
             } else {
                 (1, -fw[i])
             }
@@ -369,8 +366,7 @@ pub fn worst_samples(table: &SampleTable, c: usize, k: usize) -> Vec<WorstSample
         .map(|&i| WorstSample {
             controller: table.controllers[c].clone(),
             sample: table.sample[i] as u64,
-            outcome: table.outcome[i].as_str().into(),
-            divergence_time_s: table.divergence_time[i],
+            outcome: table.outcome[i],
             final_window_error_max: fw[i],
             rmse_z_m: table.metric(Metric::RmseZ)[i],
             rmse_phi_deg: table.metric(Metric::RmsePhi)[i],

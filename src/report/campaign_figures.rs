@@ -14,7 +14,6 @@ use crate::model::parameters;
 use crate::results::files::OutputError;
 use crate::results::format::sig3;
 use crate::results::summary::Scope;
-use crate::results::table::Outcome;
 use crate::simulation::metrics::Metric;
 
 /// A written figure, for the HTML report.
@@ -192,10 +191,11 @@ fn paired_scatter(plots: &Path, data: &ReportData, c: usize) -> Result<Figure, O
             let (Some(b), Some(x)) = (base_rows[s], rows[s]) else {
                 continue;
             };
-            match (t.outcome[b], t.outcome[x]) {
-                (Outcome::Completed, Outcome::Completed) => both.push((v[b], v[x])),
-                (Outcome::Completed, Outcome::Diverged) => ctrl_div.push(v[b]),
-                (Outcome::Diverged, Outcome::Completed) => base_div.push(v[x]),
+            let (ob, ox) = (t.outcome[b], t.outcome[x]);
+            match (ob.is_completed(), ox.is_completed()) {
+                (true, true) => both.push((v[b], v[x])),
+                (true, false) if ox.is_diverged() => ctrl_div.push(v[b]),
+                (false, true) if ob.is_diverged() => base_div.push(v[x]),
                 _ => {}
             }
         }
@@ -330,7 +330,7 @@ fn parameters_vs_rmse(
 ) -> Result<Figure, OutputError> {
     let t = &data.table;
     let v = t.metric(metric);
-    let completed = |c: usize| t.rows(c).filter(|&i| t.outcome[i] == Outcome::Completed).take(3000);
+    let completed = |c: usize| t.rows(c).filter(|&i| t.outcome[i].is_completed()).take(3000);
     let y_range = analysis::robust_range((0..t.controllers.len()).flat_map(|c| completed(c).map(|i| v[i])))
         .map(|(lo, hi)| plot::padded(lo, hi));
     let panels: Vec<LinePanel> = t
@@ -340,7 +340,7 @@ fn parameters_vs_rmse(
             let mut points = Vec::new();
             for (c, cname) in t.controllers.iter().enumerate() {
                 let pts: Vec<(f64, f64)> = completed(c).map(|i| (pv[i], v[i])).collect();
-                let diverged = t.rows(c).filter(|&i| t.outcome[i] == Outcome::Diverged).count();
+                let diverged = t.rows(c).filter(|&i| t.outcome[i].is_diverged()).count();
                 let (inside, beyond) = match y_range {
                     Some(y) => split_at_edges(pts, (f64::NEG_INFINITY, f64::INFINITY), y),
                     None => (pts, Vec::new()),
@@ -441,7 +441,7 @@ fn sensitivity(plots: &Path, data: &ReportData, c: usize) -> Result<Figure, Outp
     let cname = &t.controllers[c];
     let k = t.parameters.len();
     let flown = t.flown_rows(c).count();
-    let diverged = t.rows(c).filter(|&i| t.outcome[i] == Outcome::Diverged).count();
+    let diverged = t.rows(c).filter(|&i| t.outcome[i].is_diverged()).count();
     let panels: Vec<BarPanel> = SENSITIVITY_RESPONSES
         .iter()
         .map(|r| {
@@ -547,21 +547,21 @@ fn failure_map(plots: &Path, data: &ReportData) -> Result<Option<Figure>, Output
                         color: RGBColor(44, 160, 44),
                         marker: Marker::Dot,
                         size: 3,
-                        points: pick(&|i| t.outcome[i] == Outcome::Completed && t.bounded[i]),
+                        points: pick(&|i| t.outcome[i].is_completed() && t.bounded[i]),
                     },
                     PointSet {
                         label: "completed, not bounded".into(),
                         color: RGBColor(255, 127, 14),
                         marker: Marker::Dot,
                         size: 3,
-                        points: pick(&|i| t.outcome[i] == Outcome::Completed && !t.bounded[i]),
+                        points: pick(&|i| t.outcome[i].is_completed() && !t.bounded[i]),
                     },
                     PointSet {
                         label: "diverged".into(),
                         color: DIVERGED,
                         marker: Marker::Cross,
                         size: 4,
-                        points: pick(&|i| t.outcome[i] == Outcome::Diverged),
+                        points: pick(&|i| t.outcome[i].is_diverged()),
                     },
                 ],
                 ..Default::default()

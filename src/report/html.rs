@@ -13,7 +13,6 @@ use super::data::ReportData;
 use crate::results::files::{OutputError, write_bytes_atomic};
 use crate::results::format;
 use crate::results::summary::{RateEvent, RateRow, Scope};
-use crate::results::table::Outcome;
 use crate::results::verdict::{ControllerVerdict, format_p, verdicts};
 use crate::simulation::metrics::Metric;
 
@@ -222,7 +221,7 @@ fn sensitivity_rows(data: &ReportData) -> Vec<SensitivityRow> {
     let t = &data.table;
     let attributable = |controller: &str| {
         t.controllers.iter().position(|c| c == controller).is_some_and(|c| {
-            let diverged = t.rows(c).filter(|&i| t.outcome[i] == Outcome::Diverged).count();
+            let diverged = t.rows(c).filter(|&i| t.outcome[i].is_diverged()).count();
             analysis::divergence_attributable(diverged, t.flown_rows(c).count())
         })
     };
@@ -254,7 +253,7 @@ fn drivers(data: &ReportData) -> Vec<Driver> {
         .enumerate()
         .map(|(c, name)| {
             let flown = t.flown_rows(c).count();
-            let diverged = t.rows(c).filter(|&i| t.outcome[i] == Outcome::Diverged).count();
+            let diverged = t.rows(c).filter(|&i| t.outcome[i].is_diverged()).count();
             let d = analysis::drivers(&data.sensitivity, name, Response::Diverged);
             let text = if diverged == 0 {
                 format!("never diverged in {flown} runs.")
@@ -310,11 +309,7 @@ fn worst_rows(data: &ReportData) -> Vec<WorstRow> {
         .map(|w| WorstRow {
             controller: w.controller.clone(),
             sample: w.sample,
-            outcome: if w.outcome == "diverged" {
-                format!("diverged at {:.3} s", w.divergence_time_s)
-            } else {
-                w.outcome.clone()
-            },
+            outcome: w.outcome.to_string(),
             final_window: num(w.final_window_error_max),
             rmse_z: num(w.rmse_z_m),
             rmse_phi: num(w.rmse_phi_deg),
@@ -377,7 +372,7 @@ fn search_rows(data: &ReportData) -> Vec<SearchRow> {
                 outcome: w
                     .map(|w| match &w.category {
                         Some(c) => format!("{} ({c})", w.outcome),
-                        None => w.outcome.clone(),
+                        None => w.outcome.to_string(),
                     })
                     .unwrap_or_default(),
                 failures: failures(s.failures, s.first_failure),

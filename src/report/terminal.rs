@@ -13,7 +13,7 @@ use crate::results::analyses::{EstimateSummary, SearchSummary};
 use crate::results::manifest::RunStats;
 use crate::results::summary::{RateEvent, RateRow, Scope, Summary};
 use crate::results::verdict::verdicts;
-use crate::runner::traced::Flight;
+use crate::runner::traced::TracedFlight;
 use crate::sampling::SampledCase;
 use crate::simulation::metrics::{Metric, Outcome};
 
@@ -100,7 +100,7 @@ fn quantile_text(v: f64) -> String {
 }
 
 /// Renders the per-controller metrics as a table (terminal or Markdown).
-pub fn metrics_table(flights: &[Flight], style: TableStyle) -> String {
+pub fn metrics_table(flights: &[TracedFlight], style: TableStyle) -> String {
     let mut t = table(style);
     t.set_header(vec![
         "controller",
@@ -117,10 +117,8 @@ pub fn metrics_table(flights: &[Flight], style: TableStyle) -> String {
     for f in flights {
         let m = &f.result.metrics;
         let outcome = match f.result.outcome {
-            Outcome::Completed => "completed".to_string(),
-            Outcome::Diverged { reason, t_s } => {
-                format!("diverged: {} at {t_s:.3} s", reason.as_str())
-            }
+            Outcome::Diverged { reason, t_s } => format!("diverged: {} at {t_s:.3} s", reason.as_str()),
+            other => other.as_str().to_string(),
         };
         t.add_row(vec![
             f.controller.clone(),

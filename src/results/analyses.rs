@@ -10,7 +10,7 @@ use serde::{Deserialize, Serialize};
 use super::files::OutputError;
 use super::parquet;
 use crate::campaign::Campaign;
-use crate::runner::FlightOutcome;
+use crate::simulation::metrics::Outcome;
 
 /// Metadata key of the summary.
 pub const SUMMARY_KEY: &str = "quadmc_summary";
@@ -58,26 +58,13 @@ mod float {
     }
 }
 
-/// How a flight ended, in words: `completed`, `diverged at 3.214 s (attitude_limit)`, `invalid`
-/// or `panicked`.
-pub fn outcome_text(flight: &FlightOutcome) -> String {
-    match flight {
-        FlightOutcome::Flown { panic: Some(_), .. } => "panicked".into(),
-        FlightOutcome::Flown { result, .. } => match (result.outcome.divergence_time_s(), result.outcome.reason()) {
-            (Some(t), Some(r)) => format!("diverged at {t:.3} s ({})", r.as_str()),
-            _ => result.outcome.as_str().into(),
-        },
-        FlightOutcome::Invalid(_) => "invalid".into(),
-    }
-}
-
 /// One controller flown at one point.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct AtPoint {
     pub controller: String,
     /// None: no margin (invalid vehicle or panic).
     pub margin: Option<f64>,
-    pub outcome: String,
+    pub outcome: Outcome,
 }
 
 /// The lowest-margin point a search evaluated.
@@ -86,7 +73,7 @@ pub struct WorstPoint {
     /// 1-based: the simulations the search had spent when it evaluated the point.
     pub evaluation: usize,
     pub margin: f64,
-    pub outcome: String,
+    pub outcome: Outcome,
     /// The category of the categorical uncertainties it was searched in.
     pub category: Option<String>,
     /// Each random parameter's value at the point (key, value in the parameter's unit).

@@ -11,9 +11,8 @@ use crate::control::lqr::GainSource;
 use crate::control::mrac::{LvSource, RegressorStructure};
 use crate::model::parameters::{PARAMETERS, Parameter, Target};
 use crate::model::scenario::Scenario;
-use crate::runner::{FlightOutcome, SampleResult};
+use crate::runner::{Flight, SampleResult};
 use crate::sampling::SampledCase;
-use crate::simulation::flight::RunResult;
 use crate::simulation::margin::{Requirement, margin};
 use crate::simulation::metrics::{Limit, METRICS};
 
@@ -105,8 +104,8 @@ fn parameter_values(case: &SampledCase) -> Vec<Option<f64>> {
             Target::FaultTime => first_fault,
             Target::InitialAngle(i) => Some(init.euler[i].to_degrees()),
             Target::InitialRate(i) => Some(init.rates[i].to_degrees()),
-            Target::PayloadMass => case.payload.map(|p| p[0]),
-            Target::PayloadPosition(i) => case.payload.map(|p| p[i + 1]),
+            Target::PayloadMass => case.payload.map(|p| p.mass_kg),
+            Target::PayloadPosition(i) => case.payload.map(|p| p.position_m[i]),
         })
         .collect()
 }
@@ -255,24 +254,13 @@ impl Outcomes {
         }
     }
 
-    fn push(&mut self, flight: &FlightOutcome, requirement: &Requirement, scenario: &Scenario) {
-        let (result, msg, invalid) = match flight {
-            FlightOutcome::Flown { result, panic } => (*result, panic.clone(), false),
-            FlightOutcome::Invalid(m) => (RunResult::panicked(), Some(m.clone()), true),
-        };
-        self.outcome
-            .push(if invalid { "invalid" } else { result.outcome.as_str() });
-        self.reason.push(if invalid {
-            None
-        } else {
-            result.outcome.reason().map(|r| r.as_str())
-        });
-        self.t_div.push(if invalid {
-            None
-        } else {
-            result.outcome.divergence_time_s().filter(|t| t.is_finite())
-        });
-        self.message.push(msg);
+    fn push(&mut self, flight: &Flight, requirement: &Requirement, scenario: &Scenario) {
+        let result = flight.result;
+        self.outcome.push(result.outcome.as_str());
+        self.reason.push(result.outcome.reason().map(|r| r.as_str()));
+        self.t_div
+            .push(result.outcome.divergence_time_s().filter(|t| t.is_finite()));
+        self.message.push(flight.message.clone());
         for (col, v) in self.metrics.iter_mut().zip(result.metrics.values) {
             col.push(Some(v).filter(|v| !v.is_nan()));
         }
@@ -283,7 +271,7 @@ impl Outcomes {
         self.limit_use_max
             .push(Some(result.metrics.limit_use_max).filter(|v| !v.is_nan()));
         let margin = margin(&result, requirement, scenario.duration_s, scenario.boundedness.bound);
-        self.margin.push(Some(margin).filter(|v| !invalid && !v.is_nan()));
+        self.margin.push(Some(margin).filter(|v| !v.is_nan()));
     }
 
     fn into_columns(self) -> Vec<Column> {

@@ -28,7 +28,7 @@ use polars::prelude::*;
 
 use super::columns;
 use super::files::OutputError;
-use super::table::{Outcome, SampleTable};
+use super::table::SampleTable;
 use crate::campaign::spec::check::DivergedRuns;
 use crate::simulation::metrics::Metric;
 use crate::stats;
@@ -641,7 +641,7 @@ fn rates(idx: &SampleTable, base: usize, summary: &mut Summary) {
     let diverged_by_sample = |c: usize| -> Vec<Option<bool>> {
         let mut v = vec![None; idx.n_samples];
         for i in idx.flown_rows(c) {
-            v[idx.sample[i] as usize] = Some(idx.outcome[i] == Outcome::Diverged);
+            v[idx.sample[i] as usize] = Some(idx.outcome[i].is_diverged());
         }
         v
     };
@@ -649,7 +649,7 @@ fn rates(idx: &SampleTable, base: usize, summary: &mut Summary) {
     for (c, name) in idx.controllers.iter().enumerate() {
         let mine: Vec<usize> = idx.flown_rows(c).collect();
         let flown = mine.len() as u64;
-        let diverged = mine.iter().filter(|&&i| idx.outcome[i] == Outcome::Diverged).count() as u64;
+        let diverged = mine.iter().filter(|&&i| idx.outcome[i].is_diverged()).count() as u64;
         let bounded = mine.iter().filter(|&&i| idx.bounded[i]).count() as u64;
         for (event, k) in [(RateEvent::Divergence, diverged), (RateEvent::Bounded, bounded)] {
             let (lo, hi) = stats::clopper_pearson(k, flown, CONFIDENCE);
@@ -718,7 +718,7 @@ fn distributions(idx: &SampleTable, metric: Metric, scope: Scope, summary: &mut 
             // The same in both scopes: in completed_only, the runs left out.
             diverged: idx
                 .rows(c)
-                .filter(|&i| idx.outcome[i] == Outcome::Diverged && idx.value_or_worst(metric, i).is_some())
+                .filter(|&i| idx.outcome[i].is_diverged() && idx.value_or_worst(metric, i).is_some())
                 .count() as u64,
             stats: Stats::of_sorted(&v),
         }));
@@ -734,7 +734,7 @@ fn paired(idx: &SampleTable, base: usize, metric: Metric, scope: Scope, summary:
         let mut v = vec![None; idx.n_samples];
         for i in idx.rows(c) {
             if let Some(x) = scoped_value(idx, metric, scope, i) {
-                v[idx.sample[i] as usize] = Some((x, idx.outcome[i] == Outcome::Diverged));
+                v[idx.sample[i] as usize] = Some((x, idx.outcome[i].is_diverged()));
             }
         }
         v

@@ -1,5 +1,6 @@
-//! Reading `samples.parquet` back compactly and typed: per row the sample index, controller, an
-//! [`Outcome`] and the requested metric and parameter columns, for statistics, reports and checks.
+//! Reading `samples.parquet` back compactly and typed: per row the sample index, controller, its
+//! [`Outcome`] (the flight's own type) and the requested metric and parameter columns, for
+//! statistics, reports and checks.
 
 use std::path::Path;
 
@@ -7,42 +8,7 @@ use polars::prelude::*;
 
 use super::columns;
 use super::files::OutputError;
-use crate::simulation::metrics::Metric;
-
-/// How a row's run ended, as `samples.parquet` records it.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Outcome {
-    /// Flown to the end of the scenario.
-    Completed,
-    /// Stopped at a divergence limit (or by a panic).
-    Diverged,
-    /// Not flown: the sampled parameters are not a physical vehicle.
-    Invalid,
-}
-
-impl Outcome {
-    /// The `outcome` column's value.
-    pub fn from_column(value: Option<&str>) -> Self {
-        match value {
-            Some("completed") => Outcome::Completed,
-            Some("diverged") => Outcome::Diverged,
-            _ => Outcome::Invalid,
-        }
-    }
-
-    /// Whether the run was flown (completed or diverged).
-    pub fn flown(self) -> bool {
-        self != Outcome::Invalid
-    }
-
-    pub fn as_str(self) -> &'static str {
-        match self {
-            Outcome::Completed => "completed",
-            Outcome::Diverged => "diverged",
-            Outcome::Invalid => "invalid",
-        }
-    }
-}
+use crate::simulation::metrics::{Metric, Outcome};
 
 /// Per-row view of a samples table.
 #[derive(Debug, Clone)]
@@ -53,8 +19,8 @@ pub struct SampleTable {
     pub sample: Vec<u32>,
     /// Index into `controllers`.
     pub controller: Vec<u32>,
+    /// How each row's run ended (with the divergence's reason and time).
     pub outcome: Vec<Outcome>,
-    pub divergence_time: Vec<f64>,
     pub bounded: Vec<bool>,
     /// Whether the row's sample has a motor fault (post-fault metrics exist only then).
     pub fault: Vec<bool>,
@@ -78,6 +44,7 @@ impl SampleTable {
             "sample",
             "controller",
             "outcome",
+            "divergence_reason",
             "divergence_time_s",
             "bounded",
             "fault_time_s",
@@ -99,13 +66,15 @@ impl SampleTable {
             .map(|v| v as u32)
             .collect();
         let controller = controller_codes(path, &df, controllers)?;
+        let reasons = columns::opt_strs(&df, "divergence_reason").map_err(perr)?;
+        let times = columns::opt_f64s(&df, "divergence_time_s").map_err(perr)?;
         let outcome = columns::opt_strs(&df, "outcome")
             .map_err(perr)?
             .iter()
-            .map(|v| Outcome::from_column(v.as_deref()))
+            .zip(reasons.iter().zip(times))
+            .map(|(o, (r, t))| Outcome::from_columns(o.as_deref(), r.as_deref(), t))
             .collect();
         let bounded = columns::bools(&df, "bounded").map_err(perr)?;
-        let divergence_time = columns::f64s(&df, "divergence_time_s").map_err(perr)?;
         let fault = columns::opt_f64s(&df, "fault_time_s")
             .map_err(perr)?
             .into_iter()
@@ -131,7 +100,6 @@ impl SampleTable {
             sample,
             controller,
             outcome,
-            divergence_time,
             bounded,
             fault,
             metrics,
@@ -156,8 +124,8 @@ impl SampleTable {
         let v = self.metric(metric)[i];
         match self.outcome[i] {
             Outcome::Completed => Some(v).filter(|v| !v.is_nan()),
-            Outcome::Diverged if metric.needs_fault() && !self.fault[i] => None,
-            Outcome::Diverged => Some(metric.worst_if_diverged(v)),
+            Outcome::Diverged { .. } if metric.needs_fault() && !self.fault[i] => None,
+            Outcome::Diverged { .. } => Some(metric.worst_if_diverged(v)),
             Outcome::Invalid => None,
         }
     }
@@ -165,7 +133,7 @@ impl SampleTable {
     /// Row `i`'s value of `metric` when the run completed (and the metric applies).
     pub fn completed_value(&self, metric: Metric, i: usize) -> Option<f64> {
         let v = self.metric(metric)[i];
-        (self.outcome[i] == Outcome::Completed && !v.is_nan()).then_some(v)
+        (self.outcome[i].is_completed() && !v.is_nan()).then_some(v)
     }
 
     /// Index of a controller by name.

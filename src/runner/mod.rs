@@ -14,50 +14,61 @@ use crate::simulation::envelope::{Envelope, EnvelopeRecorder, FlightBins};
 use crate::simulation::flight::{NoRecorder, RunResult, simulate_catching};
 use crate::simulation::kernel::{self, Kernel};
 
-/// How one controller's flight of one sample ended.
+/// One controller's flight of one sample: its result (outcome and metrics) and, when it
+/// panicked or could not fly, why.
 #[derive(Debug, Clone, PartialEq)]
-// Nearly every flight is `Flown`: boxing it would allocate once per flight to save bytes on rare
-// invalid samples.
-#[allow(clippy::large_enum_variant)]
-pub enum FlightOutcome {
-    /// The simulation ran (to completion or divergence); `panic` holds the message if it panicked.
-    Flown { result: RunResult, panic: Option<String> },
-    /// The sampled parameters do not describe a physical vehicle (e.g. an inertia about the CoG
-    /// that is not positive definite); nothing was flown.
-    Invalid(String),
+pub struct Flight {
+    /// `Outcome::Invalid` (metrics unknown) when the sampled parameters do not describe a
+    /// physical vehicle, e.g. an inertia about the CoG that is not positive definite.
+    pub result: RunResult,
+    /// The panic's message, or why the vehicle is invalid.
+    pub message: Option<String>,
+}
+
+impl Flight {
+    fn flown((result, panic): (RunResult, Option<String>)) -> Self {
+        Flight { result, message: panic }
+    }
+
+    fn invalid(why: String) -> Self {
+        Flight {
+            result: RunResult::invalid(),
+            message: Some(why),
+        }
+    }
 }
 
 /// A sample and every controller's flight of it.
 #[derive(Debug, Clone, PartialEq)]
 pub struct SampleResult {
     pub case: SampledCase,
-    pub flights: Vec<FlightOutcome>,
+    pub flights: Vec<Flight>,
     /// Each flight's tracking errors on the envelope grid (None when nothing was flown).
     pub bins: Vec<Option<Box<FlightBins>>>,
 }
 
 /// The case at point `u` of the campaign's unit cube and controller `controller`'s flight of it:
 /// what a search or a rare-event estimate evaluates.
-pub fn fly_point(campaign: &Campaign, controller: usize, u: &[f64]) -> (SampledCase, FlightOutcome) {
+pub fn fly_point(campaign: &Campaign, controller: usize, u: &[f64]) -> (SampledCase, Flight) {
     let case = crate::sampling::case_at(campaign, u);
     let flight = fly_case(campaign, controller, &case);
     (case, flight)
 }
 
 /// Controller `controller`'s flight of a case.
-pub fn fly_case(campaign: &Campaign, controller: usize, case: &SampledCase) -> FlightOutcome {
+pub fn fly_case(campaign: &Campaign, controller: usize, case: &SampledCase) -> Flight {
     match Plant::new(case.plant) {
         Ok(plant) => {
-            let (result, panic) = simulate_catching(
+            let flown = simulate_catching(
                 &plant,
                 campaign.mixer(),
                 &campaign.controllers()[controller].built,
                 &case.scenario,
                 &mut crate::simulation::flight::NoRecorder,
             );
-            FlightOutcome::Flown { result, panic }
+            Flight::flown(flown)
         }
-        Err(e) => FlightOutcome::Invalid(format!("sampled plant: {e}")),
+        Err(e) => Flight::invalid(format!("sampled plant: {e}")),
     }
 }
 
@@ -71,7 +82,7 @@ pub fn fly_cases(
     cases: &[SampledCase],
     kernel: Kernel,
     progress: &(dyn Fn() + Sync),
-) -> Vec<FlightOutcome> {
+) -> Vec<Flight> {
     if kernel == Kernel::Scalar {
         return cases
             .par_iter()
@@ -99,11 +110,11 @@ pub fn fly_cases(
             plants
                 .into_iter()
                 .map(|p| match p {
-                    Ok(_) => {
-                        let ((result, panic), _) = flown.next().expect("a flight per valid plant");
-                        FlightOutcome::Flown { result, panic }
-                    }
-                    Err(e) => FlightOutcome::Invalid(e),
+                    Ok(_) => match flown.next() {
+                        Some((result, _)) => Flight::flown(result),
+                        None => Flight::invalid("no flight came back for this plant (a defect)".into()),
+                    },
+                    Err(e) => Flight::invalid(e),
                 })
                 .inspect(|_| progress())
                 .collect::<Vec<_>>()
@@ -119,7 +130,7 @@ pub fn fly_points(
     points: &[Vec<f64>],
     kernel: Kernel,
     progress: &(dyn Fn() + Sync),
-) -> Vec<(SampledCase, FlightOutcome)> {
+) -> Vec<(SampledCase, Flight)> {
     let cases: Vec<SampledCase> = points.iter().map(|u| crate::sampling::case_at(campaign, u)).collect();
     let flights = fly_cases(campaign, controller, &cases, kernel, progress);
     cases.into_iter().zip(flights).collect()
@@ -135,14 +146,14 @@ fn batch_size(n: usize, lanes: usize, threads: usize) -> usize {
 
 /// The robustness margin (`simulation::margin`) of a flight of `case`. NaN when the case is not
 /// a physical vehicle or the flight panicked (neither counts as the controller failing).
-pub fn margin_of(campaign: &Campaign, case: &SampledCase, flight: &FlightOutcome) -> f64 {
-    match flight {
-        FlightOutcome::Flown { result, panic: None } => {
-            let s = &case.scenario;
-            crate::simulation::margin::margin(result, campaign.requirement(), s.duration_s, s.boundedness.bound)
-        }
-        _ => f64::NAN,
-    }
+pub fn margin_of(campaign: &Campaign, case: &SampledCase, flight: &Flight) -> f64 {
+    let s = &case.scenario;
+    crate::simulation::margin::margin(
+        &flight.result,
+        campaign.requirement(),
+        s.duration_s,
+        s.boundedness.bound,
+    )
 }
 
 /// The margin of controller `controller` on the case at point `u` of the campaign's unit cube.
@@ -176,15 +187,11 @@ pub fn fly_sample(campaign: &Campaign, index: u64) -> SampleResult {
             .iter()
             .map(|ctrl| {
                 let mut rec = EnvelopeRecorder::new(&case.scenario);
-                let (result, panic) =
-                    simulate_catching(&plant, campaign.mixer(), &ctrl.built, &case.scenario, &mut rec);
-                (FlightOutcome::Flown { result, panic }, Some(Box::new(rec.flight)))
+                let flown = simulate_catching(&plant, campaign.mixer(), &ctrl.built, &case.scenario, &mut rec);
+                (Flight::flown(flown), Some(Box::new(rec.flight)))
             })
             .unzip(),
-        Err(e) => (
-            vec![FlightOutcome::Invalid(format!("sampled plant: {e}")); n],
-            vec![None; n],
-        ),
+        Err(e) => (vec![Flight::invalid(format!("sampled plant: {e}")); n], vec![None; n]),
     };
     SampleResult { case, flights, bins }
 }
@@ -237,14 +244,14 @@ fn fly_batch(campaign: &Campaign, range: std::ops::Range<u64>, kernel: Kernel) -
         .filter_map(|&j| Some((plants[j].as_ref().ok()?, &cases[j].scenario)))
         .collect();
     let n = campaign.controllers().len();
-    let mut flights: Vec<Vec<FlightOutcome>> = (0..cases.len()).map(|_| Vec::with_capacity(n)).collect();
+    let mut flights: Vec<Vec<Flight>> = (0..cases.len()).map(|_| Vec::with_capacity(n)).collect();
     let mut bins: Vec<Vec<Option<Box<FlightBins>>>> = (0..cases.len()).map(|_| Vec::with_capacity(n)).collect();
     for ctrl in campaign.controllers() {
         let flown = kernel::fly_runs(kernel, campaign.mixer(), &ctrl.built, &runs, |j| {
             EnvelopeRecorder::new(runs[j].1)
         });
-        for (&j, ((result, panic), rec)) in valid.iter().zip(flown) {
-            flights[j].push(FlightOutcome::Flown { result, panic });
+        for (&j, (result, rec)) in valid.iter().zip(flown) {
+            flights[j].push(Flight::flown(result));
             bins[j].push(Some(Box::new(rec.flight)));
         }
     }
@@ -256,7 +263,7 @@ fn fly_batch(campaign: &Campaign, range: std::ops::Range<u64>, kernel: Kernel) -
             Ok(_) => SampleResult { case, flights, bins },
             Err(e) => SampleResult {
                 case,
-                flights: vec![FlightOutcome::Invalid(e); n],
+                flights: vec![Flight::invalid(e); n],
                 bins: vec![None; n],
             },
         })

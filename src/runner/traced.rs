@@ -8,8 +8,8 @@ use crate::model::scenario::Scenario;
 use crate::model::vehicle::VehicleParams;
 use crate::simulation::flight::{RunResult, TraceRecorder, TraceRow, simulate_catching};
 
-/// One controller's flight.
-pub struct Flight {
+/// One controller's flight with its time series.
+pub struct TracedFlight {
     pub controller: String,
     pub kind: &'static str,
     pub result: RunResult,
@@ -25,7 +25,7 @@ pub fn fly_all(
     campaign: &Campaign,
     plant_params: &VehicleParams,
     scenario: &Scenario,
-) -> Result<Vec<Flight>, ParamError> {
+) -> Result<Vec<TracedFlight>, ParamError> {
     let plant = Plant::new(*plant_params)?;
     Ok(campaign
         .controllers()
@@ -43,7 +43,7 @@ pub fn fly_all(
                     scenario.boundedness.bound,
                 )
             };
-            Flight {
+            TracedFlight {
                 margin,
                 controller: c.name.clone(),
                 kind: c.settings.kind(),

@@ -828,6 +828,14 @@ pub fn catch_simulation(f: impl FnOnce() -> RunResult) -> (RunResult, Option<Str
 }
 
 impl RunResult {
+    /// The result recorded for a vehicle that could not be flown.
+    pub fn invalid() -> Self {
+        RunResult {
+            outcome: Outcome::Invalid,
+            metrics: RunMetrics::UNKNOWN,
+        }
+    }
+
     /// The result recorded for a run that panicked.
     pub fn panicked() -> Self {
         RunResult {

@@ -42,7 +42,7 @@ pub fn margin(run: &RunResult, requirement: &Requirement, duration_s: f64, bound
     let m = &run.metrics;
     match run.outcome {
         Outcome::Diverged { t_s, .. } if t_s.is_finite() => -(duration_s - t_s).max(0.0) / duration_s,
-        Outcome::Diverged { .. } => f64::NAN,
+        Outcome::Diverged { .. } | Outcome::Invalid => f64::NAN,
         Outcome::Completed => {
             let mut terms: Vec<f64> = Vec::with_capacity(2 + requirement.max.len());
             if !requirement.limits.is_empty() {

@@ -29,6 +29,16 @@ pub enum DivergenceReason {
 }
 
 impl DivergenceReason {
+    pub const ALL: [DivergenceReason; 6] = [
+        DivergenceReason::NonFinite,
+        DivergenceReason::AttitudeLimit,
+        DivergenceReason::AltitudeErrorLimit,
+        DivergenceReason::RateLimit,
+        DivergenceReason::ParameterLimit,
+        DivergenceReason::Panic,
+    ];
+
+    /// Its value in the `divergence_reason` column.
     pub fn as_str(&self) -> &'static str {
         match self {
             DivergenceReason::NonFinite => "non_finite",
@@ -39,36 +49,88 @@ impl DivergenceReason {
             DivergenceReason::Panic => "panic",
         }
     }
+
+    pub fn from_name(name: &str) -> Option<DivergenceReason> {
+        Self::ALL.into_iter().find(|r| r.as_str() == name)
+    }
 }
 
-/// How a run ended.
+/// How a run ended: the one outcome type of a flight, of a row of `samples.parquet` read back,
+/// of a search's points and of the report.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "outcome", rename_all = "snake_case")]
 pub enum Outcome {
+    /// Flown to the end of the scenario.
     Completed,
+    /// Stopped at a divergence limit at `t_s`, or by a panic (`t_s` NaN: when is unknown).
     Diverged { reason: DivergenceReason, t_s: f64 },
+    /// Not flown: the sampled parameters are not a physical vehicle.
+    Invalid,
 }
 
 impl Outcome {
     pub fn is_completed(&self) -> bool {
         matches!(self, Outcome::Completed)
     }
+
+    pub fn is_diverged(&self) -> bool {
+        matches!(self, Outcome::Diverged { .. })
+    }
+
+    /// Whether the run was flown (completed or diverged).
+    pub fn flown(&self) -> bool {
+        !matches!(self, Outcome::Invalid)
+    }
+
+    /// Its value in the `outcome` column.
     pub fn as_str(&self) -> &'static str {
         match self {
             Outcome::Completed => "completed",
             Outcome::Diverged { .. } => "diverged",
+            Outcome::Invalid => "invalid",
         }
     }
+
+    /// The outcome a row of `samples.parquet` records in its `outcome`, `divergence_reason` and
+    /// `divergence_time_s` columns.
+    pub fn from_columns(outcome: Option<&str>, reason: Option<&str>, t_s: Option<f64>) -> Outcome {
+        match outcome {
+            Some("completed") => Outcome::Completed,
+            Some("diverged") => Outcome::Diverged {
+                reason: reason
+                    .and_then(DivergenceReason::from_name)
+                    .unwrap_or(DivergenceReason::Panic),
+                t_s: t_s.unwrap_or(f64::NAN),
+            },
+            _ => Outcome::Invalid,
+        }
+    }
+
     pub fn reason(&self) -> Option<DivergenceReason> {
         match self {
-            Outcome::Completed => None,
             Outcome::Diverged { reason, .. } => Some(*reason),
+            _ => None,
         }
     }
+
     pub fn divergence_time_s(&self) -> Option<f64> {
         match self {
-            Outcome::Completed => None,
             Outcome::Diverged { t_s, .. } => Some(*t_s),
+            _ => None,
+        }
+    }
+}
+
+/// In words: `completed`, `diverged at 3.214 s (attitude_limit)`, `panicked` or `invalid`.
+impl std::fmt::Display for Outcome {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Outcome::Diverged {
+                reason: DivergenceReason::Panic,
+                ..
+            } => f.write_str("panicked"),
+            Outcome::Diverged { reason, t_s } => write!(f, "diverged at {t_s:.3} s ({})", reason.as_str()),
+            other => f.write_str(other.as_str()),
         }
     }
 }
