@@ -78,41 +78,146 @@ fn source_files(src: &Path) -> Vec<SourceFile> {
     out
 }
 
-/// The module paths a file refers to: every `crate::a::b` in code (comments aside) and every
-/// file-level `use super::...` (indented `super::` lines belong to inline modules such as tests).
-fn references(file: &SourceFile) -> Vec<Vec<String>> {
+/// The module paths a file refers to, in every form a path can take in code (comments and string
+/// literals aside): `crate::a::b`; `super::a` (at file level one module up from the file's, inside
+/// an inline module such as `mod tests` one module less, so `use super::*` in a test module is the
+/// file itself); `self::a`; and a bare `a::b` where `a` is a child module of the file's module (a
+/// `mod.rs`'s `use child::X` or `child::f()`). `children` lists the tree's modules.
+fn references(file: &SourceFile, modules: &BTreeSet<Vec<String>>) -> Vec<Vec<String>> {
+    let children: Vec<String> = modules
+        .iter()
+        .filter(|m| m.len() == file.module.len() + 1 && m.starts_with(&file.module))
+        .map(|m| m[m.len() - 1].clone())
+        .collect();
     let mut refs = Vec::new();
+    // Brace depth, and the depths at which inline modules opened.
+    let (mut depth, mut inline): (usize, Vec<usize>) = (0, Vec::new());
     for line in file.text.lines() {
-        let code = line.trim_start();
-        if code.starts_with("//") {
-            continue;
-        }
-        let code = code.split(" //").next().unwrap_or("");
-        let mut rest = code;
-        while let Some(i) = rest.find("crate::") {
-            let preceded = rest[..i].chars().last();
-            let tail = &rest[i + "crate::".len()..];
-            rest = tail;
-            if preceded.is_some_and(|c| c.is_alphanumeric() || c == '_') {
+        let code = code_of(line);
+        let trimmed = code.trim_start();
+        let opens_module = inline_module(trimmed);
+        for (i, _) in code.match_indices("::") {
+            let before = &code[..i];
+            let word: String = before
+                .chars()
+                .rev()
+                .take_while(|c| c.is_alphanumeric() || *c == '_')
+                .collect::<String>()
+                .chars()
+                .rev()
+                .collect();
+            if word.is_empty() {
                 continue;
             }
-            refs.push(segments(tail));
-        }
-        if let Some(mut tail) = line
-            .strip_prefix("use super::")
-            .or(line.strip_prefix("pub use super::"))
-        {
-            // `super` of a file's module, and once more for each further `super::`.
-            let mut up = 1;
-            while let Some(t) = tail.strip_prefix("super::") {
-                (tail, up) = (t, up + 1);
+            let start = i - word.len();
+            // Part of a longer path (`a::b::c` is read at `a`), or a name ending in the word.
+            if code[..start].ends_with("::")
+                || code[..start]
+                    .chars()
+                    .last()
+                    .is_some_and(|c| c.is_alphanumeric() || c == '_')
+            {
+                continue;
             }
-            let mut path = file.module[..file.module.len().saturating_sub(up)].to_vec();
-            path.extend(segments(tail));
-            refs.push(path);
+            let tail = &code[i + 2..];
+            match word.as_str() {
+                "crate" => refs.push(segments(tail)),
+                "super" => {
+                    let mut up: usize = 1;
+                    let mut rest = tail;
+                    while let Some(t) = rest.strip_prefix("super::") {
+                        (rest, up) = (t, up + 1);
+                    }
+                    // Inside an inline module, the first `super` is the file's own module.
+                    let Some(up) = up.checked_sub(inline.len()).filter(|u| *u > 0) else {
+                        continue;
+                    };
+                    let mut path = file.module[..file.module.len().saturating_sub(up)].to_vec();
+                    path.extend(segments(rest));
+                    refs.push(path);
+                }
+                "self" if inline.is_empty() => {
+                    let mut path = file.module.clone();
+                    path.extend(segments(tail));
+                    refs.push(path);
+                }
+                w if inline.is_empty() && children.iter().any(|c| c == w) => {
+                    let mut path = file.module.clone();
+                    path.push(word.clone());
+                    path.extend(segments(tail));
+                    refs.push(path);
+                }
+                _ => {}
+            }
+        }
+        for c in code.chars() {
+            match c {
+                '{' => depth += 1,
+                '}' => {
+                    depth = depth.saturating_sub(1);
+                    if inline.last() == Some(&depth) {
+                        inline.pop();
+                    }
+                }
+                _ => {}
+            }
+        }
+        if opens_module {
+            // The module's own brace was counted above.
+            inline.push(depth - 1);
         }
     }
     refs
+}
+
+/// Whether a line opens an inline module (`mod tests {`, `pub(crate) mod x {`).
+fn inline_module(code: &str) -> bool {
+    let rest = code
+        .strip_prefix("pub ")
+        .or_else(|| code.strip_prefix("pub(crate) "))
+        .unwrap_or(code);
+    rest.strip_prefix("mod ").is_some_and(|r| r.trim_end().ends_with('{'))
+}
+
+/// A line's code: without its `//` comment and with string and character literals blanked, so
+/// neither a doc link nor a message that names a path counts as one.
+fn code_of(line: &str) -> String {
+    let mut out = String::with_capacity(line.len());
+    let mut chars = line.chars().peekable();
+    let mut in_string = false;
+    while let Some(c) = chars.next() {
+        if in_string {
+            match c {
+                '\\' => {
+                    chars.next();
+                }
+                '"' => {
+                    in_string = false;
+                    out.push('"');
+                }
+                _ => out.push(' '),
+            }
+            continue;
+        }
+        match c {
+            '"' => {
+                in_string = true;
+                out.push('"');
+            }
+            '/' if chars.peek() == Some(&'/') => break,
+            // A character literal such as '{' or '"' (not a lifetime 'a).
+            '\'' if matches!(
+                (chars.clone().nth(1), chars.clone().nth(2)),
+                (Some('\''), _) | (_, Some('\''))
+            ) =>
+            {
+                let literal: String = chars.by_ref().take_while(|&c| c != '\'').collect();
+                out.push_str(&" ".repeat(literal.len() + 2));
+            }
+            _ => out.push(c),
+        }
+    }
+    out
 }
 
 /// The path segments at the start of `a::b::{C, D}` or `a::b::C;`: `["a", "b", "C"]`.
@@ -152,7 +257,7 @@ fn violations(files: &[SourceFile], stages: &[Stage]) -> Vec<String> {
             ));
             continue;
         };
-        for target in references(f).iter().filter_map(|r| resolve(r, &modules)) {
+        for target in references(f, &modules).iter().filter_map(|r| resolve(r, &modules)) {
             if target == f.module || target.is_empty() {
                 continue;
             }
@@ -276,7 +381,7 @@ fn src_follows_the_documented_stage_order_without_cycles() {
     let modules: BTreeSet<Vec<String>> = files.iter().map(|f| f.module.clone()).collect();
     let imports_of = |path: &str| -> BTreeSet<String> {
         let f = files.iter().find(|f| f.path == path).unwrap();
-        references(f)
+        references(f, &modules)
             .iter()
             .filter_map(|r| resolve(r, &modules))
             .map(|m| m.join("::"))
@@ -380,4 +485,110 @@ fn the_checker_fails_on_a_cycle_and_on_commands_importing_commands() {
     // A module in no stage is reported.
     let files = vec![file("extra.rs", "")];
     assert!(violations(&files, &stages)[0].contains("in no stage"));
+}
+
+/// The forms of a path the checker reads: an inline `super::` in an item (today's args <->
+/// estimate loop of the old command line), a `mod.rs`'s bare `child::` path, `self::`; and what it
+/// leaves alone: a test module's `use super::*`, paths in comments and in string literals.
+#[test]
+fn the_checker_sees_inline_super_and_child_paths_and_nothing_in_strings() {
+    let stages = documented_stages();
+    // The cycle of the old command line: the arguments named a command's clap struct inline.
+    let files = vec![
+        file("cli/mod.rs", "pub mod args;\npub mod estimate;\n"),
+        file(
+            "cli/args.rs",
+            "pub enum Command {\n    /// Estimate.\n    Estimate(super::estimate::EstimateArgs),\n}\n",
+        ),
+        file(
+            "cli/estimate.rs",
+            "use super::args::CampaignArgs;\npub struct EstimateArgs;\n",
+        ),
+    ];
+    let problems = violations(&files, &stages);
+    assert!(
+        problems
+            .iter()
+            .any(|p| p.contains("import cycle: cli::args -> cli::estimate")),
+        "{problems:?}"
+    );
+    // A mod.rs that uses a child which uses the mod.rs back.
+    let files = vec![
+        file(
+            "checks/mod.rs",
+            "pub mod parse;\nuse parse::Controllers;\npub enum Check {}\n",
+        ),
+        file(
+            "checks/parse.rs",
+            "pub struct Controllers;\nfn f() -> Option<super::Check> { None }\n",
+        ),
+    ];
+    let problems = violations(&files, &stages);
+    assert!(
+        problems
+            .iter()
+            .any(|p| p.contains("import cycle: checks -> checks::parse")),
+        "{problems:?}"
+    );
+    let files = vec![
+        file("checks/mod.rs", "pub mod parse;\nfn f() { self::parse::g(); }\n"),
+        file("checks/parse.rs", "pub fn g() {}\nfn h() { crate::checks::k(); }\n"),
+    ];
+    assert!(
+        violations(&files, &stages).iter().any(|p| p.contains("import cycle")),
+        "self:: is read"
+    );
+    // What is no import: a test module's `use super::*` (the file itself), and paths in comments
+    // and strings.
+    let files = vec![
+        file("model/mod.rs", "pub mod plant;\n"),
+        file(
+            "model/plant.rs",
+            "pub fn f() {}\n#[cfg(test)]\nmod tests {\n    use super::*;\n    use super::super::plant;\n}\nconst S: &str = \"crate::report::x and super::super::cli\"; // crate::cli\nconst C: char = '{';\n",
+        ),
+        file("model/vehicle.rs", "fn v() { let c = '}'; super::plant::f(); }\n"),
+    ];
+    let problems = violations(&files, &stages);
+    assert!(problems.is_empty(), "{problems:?}");
+    let modules: BTreeSet<Vec<String>> = files.iter().map(|f| f.module.clone()).collect();
+    let refs = references(&files[2], &modules);
+    assert_eq!(refs, vec![vec!["model".to_string(), "plant".into(), "f".into()]]);
+}
+
+/// Every `pub mod` a file declares is named in that file's `//!` header, so the header is a true
+/// table of contents of the module.
+#[test]
+fn every_public_module_is_named_in_its_parents_header() {
+    let mut missing = Vec::new();
+    for f in real_tree() {
+        let header: String = f
+            .text
+            .lines()
+            .take_while(|l| l.starts_with("//!") || l.trim().is_empty())
+            .collect::<Vec<_>>()
+            .join("\n");
+        for line in f.text.lines() {
+            let Some(name) = line
+                .trim_start()
+                .strip_prefix("pub mod ")
+                .or_else(|| line.trim_start().strip_prefix("pub(crate) mod "))
+                .and_then(|r| r.strip_suffix(';'))
+            else {
+                continue;
+            };
+            let named = header.match_indices(name).any(|(i, _)| {
+                let before = header[..i].chars().last();
+                let after = header[i + name.len()..].chars().next();
+                !before.is_some_and(|c| c.is_alphanumeric() || c == '_')
+                    && !after.is_some_and(|c| c.is_alphanumeric() || c == '_')
+            });
+            if !named {
+                missing.push(format!(
+                    "src/{}: `pub mod {name}` is not named in its //! header",
+                    f.path
+                ));
+            }
+        }
+    }
+    assert!(missing.is_empty(), "{}", missing.join("\n"));
 }

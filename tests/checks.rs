@@ -6,7 +6,7 @@ use std::path::PathBuf;
 use assert_cmd::Command;
 use predicates::prelude::*;
 use quadmc::campaign::spec::check::{CheckSpec, ThresholdsFile};
-use quadmc::checks::judge_specs;
+use quadmc::checks::parse::judge_specs;
 use quadmc::checks::result::{CheckResult, Verdict};
 use quadmc::results::summary::Summary;
 use quadmc::results::table::SampleTable;

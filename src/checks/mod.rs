@@ -18,8 +18,9 @@
 //! Bounds are one-sided at `confidence` (default 0.95): Pass needs the whole one-sided interval on
 //! the right side of the bound, Fail needs it on the wrong side. A run that looks once uses the
 //! exact fixed-sample bounds above; a run that looks after every chunk (`--until-decided`) uses
-//! confidence sequences, valid at every look ([`bounds`]). The statistics are [`crate::stats`]';
-//! [`export`] turns results into the JSON, JUnit and Markdown files.
+//! confidence sequences, valid at every look ([`bounds`]). What a judged check says is a
+//! [`result::CheckResult`]. The statistics are [`crate::stats`]'; [`export`] turns results into
+//! the JSON, JUnit and Markdown files.
 
 pub mod bounds;
 pub mod export;
@@ -32,11 +33,8 @@ pub mod result;
 
 use serde::{Deserialize, Serialize};
 
-use crate::campaign::spec::check::CheckSpec;
-use crate::results::summary::Summary;
 use crate::results::table::SampleTable;
 pub use bounds::Looks;
-use parse::{CheckError, Controllers};
 use result::{CheckResult, Verdict};
 
 /// A validated check, ready to judge a samples table.
@@ -63,25 +61,6 @@ impl Check {
         result.seconds = start.elapsed().as_secs_f64();
         result
     }
-}
-
-/// Parses specs against the controllers of `table` and judges them on it in one look, with one
-/// reference summary for regression checks (for library use and tests; campaigns go through
-/// [`parse::parse`]).
-pub fn judge_specs(
-    specs: &[CheckSpec],
-    table: &SampleTable,
-    baseline: usize,
-    reference: &Summary,
-) -> Result<Vec<CheckResult>, CheckError> {
-    let controllers = Controllers {
-        names: &table.controllers,
-        baseline,
-    };
-    Ok(parse::parse_against(specs, controllers, reference)?
-        .iter()
-        .map(|c| c.judge(table, Looks::Single))
-        .collect())
 }
 
 /// The metrics a set of checks reads from the samples table.

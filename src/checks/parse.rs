@@ -6,16 +6,19 @@
 use std::path::{Path, PathBuf};
 
 use super::Check;
+use super::bounds::Looks;
 use super::paired::{PairedCheck, PairedEvent, PairedTest as Test};
 use super::quantile::QuantileCheck;
 use super::rate::RateCheck;
 use super::regression::{RegressionCheck, RegressionTarget};
+use super::result::CheckResult;
 use super::result::Common;
 use crate::campaign::spec::check::{
     CheckSpec, DivergedRuns, PairedSpec, PairedTest, QuantileSpec, RateSpec, RegressionSpec,
 };
 use crate::results::parquet;
 use crate::results::summary::{Quantile, RateEvent, Summary};
+use crate::results::table::SampleTable;
 use crate::simulation::metrics::Metric;
 
 /// A check that cannot be judged.
@@ -70,6 +73,25 @@ pub fn parse_against(
     parse_with(specs, controllers, &mut |spec, name, target, controller| {
         reference_value(reference, "reference", spec, name, target, controller)
     })
+}
+
+/// Parses specs against the controllers of `table` and judges them on it in one look, with one
+/// reference summary for regression checks (for library use and tests; campaigns go through
+/// [`parse`] and the pipeline's check plan).
+pub fn judge_specs(
+    specs: &[CheckSpec],
+    table: &SampleTable,
+    baseline: usize,
+    reference: &Summary,
+) -> Result<Vec<CheckResult>, CheckError> {
+    let controllers = Controllers {
+        names: &table.controllers,
+        baseline,
+    };
+    Ok(parse_against(specs, controllers, reference)?
+        .iter()
+        .map(|c| c.judge(table, Looks::Single))
+        .collect())
 }
 
 /// Checks every field of every check without reading references: what a campaign's own checks

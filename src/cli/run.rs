@@ -27,17 +27,6 @@ pub fn run(args: &RunArgs) -> Result<ExitCode, CliError> {
     };
     let checks = args.check.then(|| args.check_options.request());
     let plan = plan(input, settings, checks.as_ref(), &args.output.destination())?;
-    log::debug!(
-        "campaign {}: {} samples x {} controllers, seed {}, {} threads, {} kernel ({} lanes), into {}",
-        plan.campaign.name(),
-        plan.campaign.samples(),
-        plan.campaign.controllers().len(),
-        plan.campaign.seed(),
-        plan.settings.threads,
-        plan.settings.kernel.name(),
-        plan.settings.kernel.lanes(),
-        plan.folder.display()
-    );
     let done = plan.conduct()?;
     let o = &done.outcome;
     if let Some(decided) = o.decided {

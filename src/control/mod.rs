@@ -4,7 +4,9 @@
 //! [`controller::Mixer`] turns into motor thrust commands with the inverse of the nominal allocation.
 //!
 //! - [`controller`]: the contract every controller meets, and the mixer;
-//! - [`lqr`]: LQR with integral action (eq. 13-21), the baseline.
+//! - [`design`]: the linear design model at hover both controllers are designed on (eq. 15);
+//! - [`blocks`]: its matrices stored by channel block for the simulation loop;
+//! - [`lqr`]: LQR with integral action (eq. 13-21), the baseline;
 //! - [`mrac`]: closed-loop reference model MRAC augmenting that LQR (eq. 22-36).
 
 pub mod blocks;

@@ -1,6 +1,6 @@
 //! The inverse trigonometric functions of the Euler angles for several samples at once, bit for
 //! bit equal to `libm`'s (a port of musl, which the scalar kernel calls): the building block a
-//! lane-batched kernel (issue: a lane-batched simulation kernel) needs to keep its results
+//! lane-batched kernel needs to keep its results
 //! identical to the scalar one's. In the scalar kernel `atan`, `asin` and `atan2` take about 16%
 //! of a paired LQR + MRAC campaign's simulation time (perf, motor_faults.toml); left scalar per
 //! lane they would cap a 4-lane kernel at about 2.7x.

@@ -1,7 +1,8 @@
 //! Numerical building blocks with no knowledge of quadrotors: dense linear algebra for the
 //! controller designs ([`linalg`]), fixed-size copies ([`small`]) and the fixed-step RK4
-//! integrator ([`integrator`]), and the number type the simulation is generic over ([`real`]: `f64`
-//! for one sample, one `f64` per SIMD lane for several).
+//! integrator ([`integrator`]), the number type the simulation is generic over ([`real`]: `f64`
+//! for one sample, one `f64` per SIMD lane for several), and the Euler angles' inverse
+//! trigonometry for several samples at once, bit for bit libm's ([`lanes`]).
 
 pub mod integrator;
 pub mod lanes;

@@ -5,7 +5,9 @@
 //! same way. No operation here fuses a multiply and an add.
 //!
 //! Branches of the scalar code that depend on the sample (saturation, projection, divergence
-//! checks) are written as [`Real::select`] on a [`Mask`]; for `f64` the mask is a `bool`.
+//! checks) are written as [`Real::select`] on a [`Mask`]; for `f64` the mask is a `bool`. The
+//! lane types of AVX2 and AVX-512 registers are in [`x86`]; musl's inverse trigonometry stated
+//! with `Real`'s operations, for any lane type, in [`trig`].
 
 use std::fmt::Debug;
 use std::marker::PhantomData;
@@ -15,9 +17,7 @@ use num_traits::{One, Zero};
 
 pub(crate) mod trig;
 #[cfg(target_arch = "x86_64")]
-mod x86;
-#[cfg(target_arch = "x86_64")]
-pub(crate) use x86::{Avx2x4, Avx512x8};
+pub(crate) mod x86;
 
 /// Per-lane truth values.
 pub trait Mask: Copy + Debug + BitAnd<Output = Self> + BitOr<Output = Self> + Not<Output = Self> {

@@ -160,6 +160,17 @@ impl Study for RunPlan {
     /// assembles its data.
     fn execute(&self) -> Result<RunOutcome, PipelineError> {
         let (campaign, settings, out) = (&self.campaign, &self.settings, &self.folder);
+        log::debug!(
+            "campaign {}: {} samples x {} controllers, seed {}, {} threads, {} kernel ({} lanes), into {}",
+            campaign.name(),
+            campaign.samples(),
+            campaign.controllers().len(),
+            campaign.seed(),
+            settings.threads,
+            settings.kernel.name(),
+            settings.kernel.lanes(),
+            out.display()
+        );
         let job = Job {
             store: ChunkStore::new(out),
             campaign,

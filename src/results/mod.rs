@@ -2,7 +2,9 @@
 //! ([`samples`]) and read back typed ([`table`], through the one column reader [`columns`]), the
 //! statistics over it ([`summary`]), envelope and time-series tables ([`envelopes`], [`frames`]),
 //! Parquet with provenance metadata ([`parquet`], [`provenance`]), the [`manifest`], atomic file
-//! writes ([`files`]) and how numbers are written ([`format`](mod@format)). Nothing here simulates or draws.
+//! writes ([`files`]) and the output folder's [`lock`], how numbers are written
+//! ([`format`](mod@format)), the campaign's [`verdict`] in sentences, and what a search or an
+//! estimate found ([`analyses`]). Nothing here simulates or draws.
 
 pub mod analyses;
 pub mod columns;

@@ -190,7 +190,7 @@ fn fly_lanes<C: Controller, R: Recorder>(
 #[cfg(target_arch = "x86_64")]
 mod x86 {
     use super::*;
-    use crate::numerics::real::{Avx2x4, Avx512x8};
+    use crate::numerics::real::x86::{Avx2x4, Avx512x8};
 
     /// # Safety
     /// The CPU must have AVX2.

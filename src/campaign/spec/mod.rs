@@ -1,6 +1,7 @@
 //! The campaign file exactly as written: serde types that mirror the TOML, with defaults and
-//! `deny_unknown_fields` everywhere. Semantic checks and unit conversion happen when a
-//! [`super::Campaign`] is built from it; nothing here interprets values.
+//! `deny_unknown_fields` everywhere: the sections here, `[uncertainty]` in [`uncertainty`] and
+//! the `[[check]]` entries (also of a thresholds file) in [`check`]. Semantic checks and unit
+//! conversion happen when a [`super::Campaign`] is built from it; nothing here interprets values.
 
 pub mod check;
 pub mod uncertainty;
