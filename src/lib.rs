@@ -1,7 +1,7 @@
 //! quadmc: Monte Carlo robustness analysis of quadrotor flight controllers.
 //!
 //! Data flows one way through stages, each importing only earlier ones (`docs/architecture.md`,
-//! enforced by `tests/architecture.rs`):
+//! enforced by `tests/guards/architecture.rs`):
 //! [`numerics`] and [`stats`] -> the physical [`model`] -> [`control`] -> one [`simulation`] ->
 //! the validated [`campaign`] -> [`sampling`] of cases -> the [`runner`] that flies them ->
 //! [`results`] (tables, summary, Parquet) -> threshold [`checks`] -> the [`report`] -> the

@@ -1,22 +1,11 @@
-//! The one integration-test binary (each test binary links polars; one keeps the build small).
+//! The one integration-test binary (each test binary links polars; one keeps the build small),
+//! its tests grouped by level: the model and statistics against references ([`models`]), library
+//! flows ([`flows`]), the binary end to end ([`binary`]), the cluster ([`cluster`]) and guards of
+//! the code ([`guards`]); [`support`] is what they share.
 
-mod architecture;
-mod campaign_files;
-mod campaign_runner;
-mod checks;
-mod cli;
-mod closed_loop;
-mod deploy;
-mod design;
-mod failure_aware;
-mod fuzz;
-mod golden;
-mod hardening;
-mod kernels;
-mod physics;
-mod rare_events;
-mod report;
-mod robust_laws;
-mod search;
-mod sequential;
-mod slurm;
+mod binary;
+mod cluster;
+mod flows;
+mod guards;
+mod models;
+mod support;

@@ -54,7 +54,7 @@ pub fn parse(
         let path = spec.reference.as_ref().map(PathBuf::from);
         let Some(path) = path.as_deref().or(default_reference) else {
             return Err(CheckError::Reference(format!(
-                "regression check {name:?} needs a reference summary: `reference = \"...\"` or --reference"
+                "regression check {name:?} needs a reference summary: `reference = \"...\"` in the check, or a default reference for the checks"
             )));
         };
         let df = parquet::read(path).map_err(|e| CheckError::Reference(format!("reference of check {name:?}: {e}")))?;

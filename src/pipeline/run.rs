@@ -290,7 +290,7 @@ impl Job<'_> {
                     }
                     ChunkState::Foreign(why) => {
                         return Err(PipelineError::Input(format!(
-                            "{} does not belong to this run ({why}): run without --resume to start over",
+                            "{} does not belong to this run ({why}): start over without resuming",
                             path.display()
                         )));
                     }

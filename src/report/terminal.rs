@@ -303,7 +303,7 @@ pub fn estimate(s: &EstimateSummary, file: &std::path::Path) -> String {
         if s.converged {
             ""
         } else {
-            " (stopped at --max-levels: an upper estimate)"
+            " (stopped at the level cap, max_levels: an upper estimate)"
         },
         s.levels,
         s.samples_per_level,

@@ -19,7 +19,7 @@ pub const LOCK_FILE: &str = ".quadmc.lock";
 #[derive(Debug, thiserror::Error)]
 pub enum LockError {
     /// Another process holds it (an input error: choose another folder or wait).
-    #[error("{} is in use by another quadmc ({holder}): wait for it to finish or write elsewhere (--out)", dir.display())]
+    #[error("{} is in use by another quadmc ({holder}): wait for it to finish or write into another folder", dir.display())]
     Held { dir: PathBuf, holder: String },
     #[error(transparent)]
     Io(#[from] OutputError),

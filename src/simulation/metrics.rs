@@ -617,7 +617,17 @@ mod tests {
             assert_eq!(*m as usize, i);
             assert_eq!(METRICS[i].metric, *m);
             assert_eq!(Metric::from_column(m.column()), Some(*m));
-            assert!(m.column().ends_with(&format!("_{}", m.def().unit)) || ["1", "s"].contains(&m.def().unit));
+            // The column carries its unit as a suffix (none for fractions and norms).
+            let suffix = match m.def().unit {
+                "m" => "_m",
+                "deg" => "_deg",
+                "N" => "_n",
+                "N/s" => "_n_per_s",
+                "s" => "_s",
+                "1" => "",
+                other => panic!("{m}: unit {other} has no column suffix"),
+            };
+            assert!(m.column().ends_with(suffix), "{m}");
         }
         assert_eq!(Metric::FinalWindowErrorMax.column(), "final_window_error_max");
         assert_eq!(Metric::FlownS.worst_if_diverged(f64::NAN), 0.0);

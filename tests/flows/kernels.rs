@@ -3,13 +3,10 @@
 //! the sample lands in and whichever instruction set runs (the portable fallback, AVX2,
 //! AVX-512, as the CPU has them), for the LQR and every adaptive law, diverging runs included.
 
+use crate::support::bundled_text;
 use quadmc::campaign::Campaign;
 use quadmc::runner::{SampleResult, fly_samples};
 use quadmc::simulation::kernel::{self, Kernel, KernelChoice};
-
-fn bundled(name: &str) -> String {
-    std::fs::read_to_string(format!("{}/campaigns/{name}.toml", env!("CARGO_MANIFEST_DIR"))).unwrap()
-}
 
 /// Every f64 of a sample's results, as bits (Debug prints each f64 exactly; NaN as `NaN`).
 fn bits(results: &[SampleResult]) -> Vec<String> {
@@ -53,7 +50,7 @@ fn same_bits_on_every_kernel(campaign: &Campaign, range: std::ops::Range<u64>) -
 /// in most samples, so lanes are refilled mid-batch; 150 samples span two batches and a part.
 #[test]
 fn default_campaign_with_diverging_runs_gives_the_scalar_bits() {
-    let c = Campaign::parse(&bundled("payload_robustness"), "payload_robustness.toml").unwrap();
+    let c = Campaign::parse(&bundled_text("payload_robustness"), "payload_robustness.toml").unwrap();
     let r = same_bits_on_every_kernel(&c, 0..150);
     let d = diverged(&r);
     assert!(
@@ -66,7 +63,7 @@ fn default_campaign_with_diverging_runs_gives_the_scalar_bits() {
 /// mid-campaign puts samples into other lanes than a run from 0 does.
 #[test]
 fn motor_faults_give_the_scalar_bits_in_any_lane() {
-    let c = Campaign::parse(&bundled("motor_faults"), "motor_faults.toml").unwrap();
+    let c = Campaign::parse(&bundled_text("motor_faults"), "motor_faults.toml").unwrap();
     let whole = bits(&same_bits_on_every_kernel(&c, 0..72));
     let shifted = bits(&fly_samples(&c, 5..72, Kernel::best(), &|| {}));
     assert_eq!(whole[5..], shifted[..]);
@@ -76,7 +73,7 @@ fn motor_faults_give_the_scalar_bits_in_any_lane() {
 /// hedging under saturation, the open-loop reference model) at five gains, and a dense regressor.
 #[test]
 fn every_adaptive_law_gives_the_scalar_bits() {
-    let text = bundled("adaptive_law_study").replace("samples = 500", "samples = 500\n")
+    let text = bundled_text("adaptive_law_study").replace("samples = 500", "samples = 500\n")
         + "\n[[controller]]\nname = \"dense\"\ntype = \"mrac\"\nregressor = \"dense\"\ngamma = 10.0\nprojection = { theta_max = 3.0 }\n";
     let c = Campaign::parse(&text, "adaptive_law_study.toml").unwrap();
     let r = same_bits_on_every_kernel(&c, 0..3);

@@ -5,16 +5,8 @@
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
 
-use assert_cmd::Command;
+use crate::support::{quadmc, smoke};
 use predicates::prelude::*;
-
-fn quadmc() -> Command {
-    Command::cargo_bin("quadmc").unwrap()
-}
-
-fn smoke() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("campaigns/smoke.toml")
-}
 
 /// Runs the smoke campaign into `out` with extra arguments; it must succeed.
 fn run_smoke(out: &std::path::Path, extra: &[&str]) {

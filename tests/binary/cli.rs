@@ -1,11 +1,7 @@
 //! The command line through the real binary: help, the simulate command's outputs, exit codes.
 
-use assert_cmd::Command;
+use crate::support::quadmc;
 use predicates::prelude::*;
-
-fn quadmc() -> Command {
-    Command::cargo_bin("quadmc").unwrap()
-}
 
 const SMALL: &str = r#"
 [campaign]

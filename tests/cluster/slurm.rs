@@ -372,8 +372,8 @@ fn chunk_times(shard: &Path) -> Vec<(PathBuf, SystemTime)> {
 fn assert_merge_equals(merged: &Path, single: &Path) {
     for file in ["samples.parquet", "summary.parquet"] {
         let (a, b) = (
-            crate::campaign_runner::frame(&merged.join(file)),
-            crate::campaign_runner::frame(&single.join(file)),
+            crate::support::frame(&merged.join(file)),
+            crate::support::frame(&single.join(file)),
         );
         assert!(
             a.equals_missing(&b),
@@ -385,7 +385,7 @@ fn assert_merge_equals(merged: &Path, single: &Path) {
         std::fs::read(single.join("samples.parquet")).unwrap(),
         "samples.parquet: the Slurm merge's bytes differ from the single run"
     );
-    let rows = crate::campaign_runner::frame(&single.join("samples.parquet")).height();
+    let rows = crate::support::frame(&single.join("samples.parquet")).height();
     say!(
         "merged samples.parquet and summary.parquet equal the single run's ({rows} rows; samples.parquet byte for byte)"
     );

@@ -17,7 +17,7 @@ const REPO: &str = env!("CARGO_MANIFEST_DIR");
 const QUADMC: &str = env!("CARGO_BIN_EXE_quadmc");
 
 fn smoke() -> String {
-    format!("{REPO}/campaigns/smoke.toml")
+    crate::support::bundled("smoke.toml")
 }
 
 #[test]

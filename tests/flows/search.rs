@@ -6,6 +6,7 @@
 
 use std::path::Path;
 
+use crate::support::{bundled, quadmc};
 use polars::prelude::*;
 use quadmc::campaign::Campaign;
 use quadmc::pipeline::Study;
@@ -14,14 +15,6 @@ use quadmc::pipeline::input::Input;
 use quadmc::pipeline::search::{SearchOptions, SearchOutcome, SearchPlan, Source, plan};
 use quadmc::simulation::kernel::Kernel;
 use quadmc::stats::search::{Method, SearchSettings};
-
-fn bundled(file: &str) -> String {
-    format!("{}/campaigns/{file}", env!("CARGO_MANIFEST_DIR"))
-}
-
-fn quadmc() -> assert_cmd::Command {
-    assert_cmd::Command::cargo_bin("quadmc").unwrap()
-}
 
 fn f64s(df: &DataFrame, name: &str) -> Vec<Option<f64>> {
     df.column(name)

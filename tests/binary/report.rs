@@ -4,15 +4,7 @@
 
 use std::path::{Path, PathBuf};
 
-use assert_cmd::Command;
-
-fn quadmc() -> Command {
-    Command::cargo_bin("quadmc").unwrap()
-}
-
-fn smoke() -> PathBuf {
-    PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/campaigns/smoke.toml"))
-}
+use crate::support::{quadmc, smoke};
 
 fn run_campaign(file: &Path, out: &Path, extra: &[&str]) {
     let mut args: Vec<String> = vec![

@@ -3,7 +3,7 @@
 
 use std::path::PathBuf;
 
-use assert_cmd::Command;
+use crate::support::{quadmc, smoke};
 use predicates::prelude::*;
 use quadmc::campaign::spec::check::{CheckSpec, ThresholdsFile};
 use quadmc::checks::parse::judge_specs;
@@ -365,14 +365,6 @@ fn checks_are_parsed_with_their_field_paths() {
         validate(&c("pid"), controllers),
         Err(CheckError::Invalid { path, .. }) if path == "check[0].controller"
     ));
-}
-
-fn quadmc() -> Command {
-    Command::cargo_bin("quadmc").unwrap()
-}
-
-fn smoke() -> PathBuf {
-    PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/campaigns/smoke.toml"))
 }
 
 #[test]

@@ -2,6 +2,7 @@
 //! exactly, without flights: the linear limit state g(u) = beta - sum(u) / sqrt(d) in d standard
 //! normal dimensions fails with probability Phi(-beta) whatever d.
 
+use crate::support::{bundled, quadmc};
 use quadmc::stats::subset::{SubsetSettings, subset_simulation};
 use quadmc::stats::{normal_cdf, pointwise};
 
@@ -202,14 +203,6 @@ fn an_unknown_metric_in_the_requirement_is_an_input_error_naming_it() {
             .code(2)
             .stderr(predicates::str::contains(want));
     }
-}
-
-fn quadmc() -> assert_cmd::Command {
-    assert_cmd::Command::cargo_bin("quadmc").unwrap()
-}
-
-fn bundled(file: &str) -> String {
-    format!("{}/campaigns/{file}", env!("CARGO_MANIFEST_DIR"))
 }
 
 #[test]

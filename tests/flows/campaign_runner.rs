@@ -1,11 +1,11 @@
 //! The campaign runner through the real binary and the library: determinism across threads and
 //! shards, merge, rerun, resume after kill -9, outputs readable by polars, bad input rejected.
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::Stdio;
 use std::time::{Duration, Instant};
 
-use assert_cmd::Command;
+use crate::support::{frame, quadmc, run_campaign, smoke};
 use polars::prelude::*;
 use predicates::prelude::*;
 use quadmc::campaign::Campaign;
@@ -13,30 +13,9 @@ use quadmc::campaign::spec::SamplingMethod;
 use quadmc::results::parquet;
 use quadmc::sampling::draw_case;
 
-fn quadmc() -> Command {
-    Command::cargo_bin("quadmc").unwrap()
-}
-
-fn smoke() -> PathBuf {
-    PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/campaigns/smoke.toml"))
-}
-
 /// Runs `quadmc run` on the smoke campaign with extra arguments into `out`.
 fn run(out: &Path, extra: &[&str]) {
-    let mut args: Vec<String> = vec![
-        "run".into(),
-        smoke().display().to_string(),
-        "--out".into(),
-        out.display().to_string(),
-        "--quiet".into(),
-    ];
-    args.extend(extra.iter().map(|s| s.to_string()));
-    quadmc().args(&args).assert().success();
-}
-
-/// A Parquet file as a frame: merged and single runs are compared with `equals_missing`.
-pub(crate) fn frame(path: &Path) -> DataFrame {
-    parquet::read(path).unwrap()
+    run_campaign(&smoke(), out, extra);
 }
 
 #[test]

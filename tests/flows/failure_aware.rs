@@ -6,7 +6,7 @@
 use std::path::{Path, PathBuf};
 use std::sync::OnceLock;
 
-use assert_cmd::Command;
+use crate::support::quadmc;
 use polars::prelude::*;
 use quadmc::results::parquet;
 use quadmc::results::summary::{RateEvent, Scope, Summary};
@@ -14,10 +14,6 @@ use quadmc::simulation::metrics::Metric;
 
 const FRAGILE: &str = "mrac_paper";
 const BASELINE: &str = "lqr";
-
-fn quadmc() -> Command {
-    Command::cargo_bin("quadmc").unwrap()
-}
 
 fn campaign() -> PathBuf {
     PathBuf::from(concat!(

@@ -355,7 +355,7 @@ fn visit<'a>(
 }
 
 fn documented_stages() -> Vec<Stage> {
-    stages(include_str!("../docs/architecture.md"))
+    stages(include_str!("../../docs/architecture.md"))
 }
 
 fn real_tree() -> Vec<SourceFile> {

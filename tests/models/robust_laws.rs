@@ -16,7 +16,7 @@ use quadmc::model::vehicle::VehicleParams;
 use quadmc::numerics::integrator::rk4_step;
 use quadmc::simulation::metrics::Metric;
 
-use crate::closed_loop::Pair;
+use crate::models::closed_loop::Pair;
 use quadmc::simulation::flight::{NoRecorder, RunResult, simulate_built};
 use quadmc::simulation::metrics::Outcome;
 

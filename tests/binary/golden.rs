@@ -12,20 +12,12 @@
 //! golden` and say in the commit why the numbers moved.
 
 use std::collections::BTreeMap;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
-use assert_cmd::Command;
+use crate::support::{quadmc, repo};
 use polars_io::SerReader;
 use polars_io::parquet::read::ParquetReader;
 use sha2::{Digest, Sha256};
-
-fn quadmc() -> Command {
-    Command::cargo_bin("quadmc").unwrap()
-}
-
-fn repo(path: &str) -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join(path)
-}
 
 /// Metadata keys that identify the build, not the results.
 const BUILD_KEYS: [&str; 2] = ["quadmc_version", "quadmc_git_revision"];

@@ -1,0 +1,9 @@
+//! Library flows on real campaigns: campaign files, the runner and its kernels, searches, rare-event estimates, failure-aware statistics and checks.
+
+mod campaign_files;
+mod campaign_runner;
+mod checks;
+mod failure_aware;
+mod kernels;
+mod rare_events;
+mod search;

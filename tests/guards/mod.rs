@@ -1,0 +1,3 @@
+//! Guards of the code itself: the layering of src/.
+
+mod architecture;

@@ -1,0 +1,7 @@
+//! The model and the statistics against known solutions and independent references (SciPy): the design, the physics, the closed loop, the adaptive laws, the confidence sequences.
+
+pub(crate) mod closed_loop;
+mod design;
+mod physics;
+mod robust_laws;
+mod sequential;
