@@ -90,7 +90,8 @@ pub fn solve_care(
     rhs.view_mut((0, 0), (n, n))
         .copy_from(&(-(w.view((0, 0), (n, n)) + &eye)));
     rhs.view_mut((n, 0), (n, n)).copy_from(&(-w.view((n, 0), (n, n))));
-    let svd = lhs.svd(true, true);
+    let svd = nalgebra::SVD::try_new(lhs, true, true, f64::EPSILON, max_iterations(2 * n))
+        .ok_or(LinalgError::NoConvergence("SVD of the CARE subspace"))?;
     let p0 = svd
         .solve(&rhs, 1e-14)
         .map_err(|_| LinalgError::Singular("CARE subspace"))?;
@@ -172,17 +173,35 @@ fn symmetrize(x: &DMatrix<f64>) -> DMatrix<f64> {
     (x + x.transpose()) * 0.5
 }
 
-/// Eigenvalues of a real square matrix, as (real, imaginary) pairs sorted by real part then
-/// imaginary part.
-pub fn eigenvalues(a: &DMatrix<f64>) -> Vec<(f64, f64)> {
-    let mut ev: Vec<(f64, f64)> = a.clone().complex_eigenvalues().iter().map(|c| (c.re, c.im)).collect();
-    ev.sort_by(|x, y| x.0.total_cmp(&y.0).then(x.1.total_cmp(&y.1)));
-    ev
+/// The iteration budget of a QR-type decomposition of an n x n (or 2n x n) matrix: LAPACK's 30
+/// per eigenvalue, at least 300. nalgebra's own methods iterate without a cap, and its Schur
+/// iteration can cycle without converging on ordinary design matrices (an MRAC with nu = 0.013
+/// ran for minutes); capped, a design always ends in bounded time.
+fn max_iterations(n: usize) -> usize {
+    30 * n.max(10)
 }
 
-/// True when every eigenvalue of `a` has a negative real part.
+/// Eigenvalues of a real square matrix, as (real, imaginary) pairs sorted by real part then
+/// imaginary part; an error when the Schur iteration does not converge within its budget.
+pub fn eigenvalues(a: &DMatrix<f64>) -> Result<Vec<(f64, f64)>, LinalgError> {
+    let schur = nalgebra::Schur::try_new(a.clone(), f64::EPSILON, max_iterations(a.nrows()))
+        .ok_or(LinalgError::NoConvergence("Schur eigenvalue"))?;
+    let mut ev: Vec<(f64, f64)> = schur.complex_eigenvalues().iter().map(|c| (c.re, c.im)).collect();
+    ev.sort_by(|x, y| x.0.total_cmp(&y.0).then(x.1.total_cmp(&y.1)));
+    Ok(ev)
+}
+
+/// True when every eigenvalue of `a` has a negative real part. From the eigenvalues when their
+/// iteration converges; otherwise by Lyapunov's theorem, which needs no iteration: `a` is Hurwitz
+/// exactly when a^T X + X a = -I has a positive definite solution X.
 pub fn is_hurwitz(a: &DMatrix<f64>) -> bool {
-    eigenvalues(a).iter().all(|&(re, _)| re < 0.0)
+    match eigenvalues(a) {
+        Ok(ev) => ev.iter().all(|&(re, _)| re < 0.0),
+        Err(_) => {
+            let n = a.nrows();
+            solve_lyapunov(a, &DMatrix::identity(n, n)).is_ok_and(|x| x.cholesky().is_some())
+        }
+    }
 }
 
 #[cfg(test)]

@@ -104,7 +104,7 @@ fn care_residual_is_near_machine_precision_and_the_closed_loop_matches_scipy() {
     assert!(res < 1e-10, "CARE residual {res:e}");
     assert!((&p - matrix(&r["lqr"]["P"])).amax() < 1e-8);
     let k = d.lqr_gain(&w).unwrap();
-    let ev = linalg::eigenvalues(&dyn_of(&d.a_ref(&k)));
+    let ev = linalg::eigenvalues(&dyn_of(&d.a_ref(&k))).unwrap();
     assert_same_spectrum(&ev, &eigen_reference(&r["lqr"]["A_cl_eigenvalues"]), 1e-7);
 }
 
@@ -138,7 +138,7 @@ fn observer_gain_l_v_of_eq24_matches_scipy_and_p_tilde_satisfies_eq31() {
     assert!(id.amax() < 1e-8, "eq. 31 residual {:e}", id.amax());
     assert!((dyn_of(&obs.p_tilde) - matrix(&r["lv_computed"]["P_tilde"])).amax() < 1e-8);
     assert_same_spectrum(
-        &linalg::eigenvalues(&dyn_of(&a_v)),
+        &linalg::eigenvalues(&dyn_of(&a_v)).unwrap(),
         &eigen_reference(&r["lv_computed"]["A_v_eigenvalues"]),
         1e-7,
     );
@@ -173,10 +173,57 @@ fn the_printed_gains_give_the_reference_closed_loop_and_observer() {
     assert!((dyn_of(&kp) - matrix(&r["lqr_paper"]["K"])).amax() == 0.0);
     let a_ref = d.a_ref(&kp);
     assert_same_spectrum(
-        &linalg::eigenvalues(&dyn_of(&a_ref)),
+        &linalg::eigenvalues(&dyn_of(&a_ref)).unwrap(),
         &eigen_reference(&r["lqr_paper"]["A_cl_eigenvalues"]),
         1e-7,
     );
     let obs = observer_design(&a_ref, 0.1, 0.0, 0.0).unwrap();
     assert!((dyn_of(&obs.l_v) - matrix(&r["lqr_paper"]["lv"]["L_v"])).amax() < 1e-8);
+}
+
+/// Every design ends in bounded time for ordinary settings: a dense scan of the MRAC's nu, q0 and
+/// r0 and of the LQR weights. nalgebra's uncapped Schur iteration cycled for minutes on nu = 0.013
+/// and 0.005; the capped iteration with its Lyapunov fallback designs each of these in about a
+/// millisecond. The bound (1 s a design) is far above that, so the test guards against a hang, not
+/// against a slow machine.
+#[test]
+fn every_design_of_a_dense_scan_of_settings_ends_in_bounded_time() {
+    use quadmc::control::ControllerSettings;
+    use quadmc::control::lqr::LqrSettings;
+    let nominal = VehicleParams::paper_nominal();
+    let log_scan = |lo: f64, hi: f64, n: usize| (0..n).map(move |i| lo * (hi / lo).powf(i as f64 / (n - 1) as f64));
+    let mut settings: Vec<ControllerSettings> = Vec::new();
+    for nu in log_scan(1e-4, 10.0, 400).chain([0.005, 0.013]) {
+        settings.push(ControllerSettings::Mrac(MracSettings {
+            nu,
+            ..Default::default()
+        }));
+    }
+    for (q0, r0) in log_scan(1e-3, 1e3, 40).zip(log_scan(1e3, 1e-3, 40)) {
+        settings.push(ControllerSettings::Mrac(MracSettings {
+            q0,
+            r0,
+            ..Default::default()
+        }));
+    }
+    for scale in log_scan(1e-3, 1e3, 60) {
+        let mut weights = LqrWeights::default();
+        weights.q_integral.iter_mut().for_each(|q| *q *= scale);
+        weights.r.iter_mut().for_each(|r| *r /= scale.sqrt());
+        settings.push(ControllerSettings::Lqr(LqrSettings {
+            weights,
+            ..Default::default()
+        }));
+    }
+    let mut slowest = (0.0, String::new());
+    for s in &settings {
+        let t = std::time::Instant::now();
+        // A design may be refused (no stabilising solution); it must not hang.
+        let _ = s.build(&nominal);
+        let dt = t.elapsed().as_secs_f64();
+        if dt > slowest.0 {
+            slowest = (dt, format!("{s:?}"));
+        }
+    }
+    assert!(slowest.0 < 1.0, "{:.3} s for {}", slowest.0, slowest.1);
 }
