@@ -90,7 +90,8 @@ pub fn solve_care(
     rhs.view_mut((0, 0), (n, n))
         .copy_from(&(-(w.view((0, 0), (n, n)) + &eye)));
     rhs.view_mut((n, 0), (n, n)).copy_from(&(-w.view((n, 0), (n, n))));
-    let svd = nalgebra::SVD::try_new(lhs, true, true, f64::EPSILON, max_iterations(2 * n))
+    // nalgebra's `svd` with its tolerance (5 eps), and an iteration cap it does not have.
+    let svd = nalgebra::SVD::try_new(lhs, true, true, 5.0 * f64::EPSILON, max_iterations(2 * n))
         .ok_or(LinalgError::NoConvergence("SVD of the CARE subspace"))?;
     let p0 = svd
         .solve(&rhs, 1e-14)

@@ -67,10 +67,17 @@ pub fn add_to_report(dir: &Path, campaign: &Campaign) -> Result<Option<PathBuf>,
         return Ok(None);
     }
     let fingerprint = crate::results::analyses::fingerprint;
-    let theirs = super::input::Input::from_folder(dir)
-        .map(|i| fingerprint(&i.campaign))
-        .ok();
-    if theirs != Some(fingerprint(campaign)) {
+    let theirs = match super::input::Input::from_folder(dir) {
+        Ok(input) => fingerprint(&input.campaign),
+        Err(e) => {
+            log::warn!(
+                "{}: its campaign.toml cannot be read, so the report was not updated: {e}",
+                dir.display()
+            );
+            return Ok(None);
+        }
+    };
+    if theirs != fingerprint(campaign) {
         log::warn!(
             "{} holds a report of another model of the campaign (different parameters or overrides): not added to it",
             dir.display()

@@ -90,8 +90,8 @@ pub struct Conducted<O> {
 }
 
 /// The shape of every study, implemented by its plan: everything the study needs was validated
-/// when the plan was made, so executing it can fail only for reasons of the machine (an output
-/// that cannot be written, a reproducibility defect).
+/// when the plan was made, so executing it fails only for what shows only then (an output that
+/// cannot be written, a chunk of another run found at resume, a reproducibility defect).
 pub trait Study {
     /// What the study found: values, for the terminal and for `write`.
     type Outcome;
@@ -102,9 +102,10 @@ pub trait Study {
     /// Worker threads of its simulations (and of drawing its figures).
     fn threads(&self) -> usize;
 
-    /// Flies what the plan says and computes the outcome. A campaign run keeps its rows in its
-    /// folder's chunk store as it flies them (they do not fit in memory, and `--resume` keeps
-    /// them); every other study writes nothing here.
+    /// Flies what the plan says and computes the outcome. A campaign run and a merge keep their
+    /// rows in the folder, which they do not fit in memory otherwise: the run its chunk store as
+    /// it flies (which `--resume` keeps), both `samples.parquet` assembled from the chunks. Every
+    /// other study writes nothing here.
     fn execute(&self) -> Result<Self::Outcome, PipelineError>;
 
     /// Writes the outcome's files into [`Study::folder`]; returns them.

@@ -126,7 +126,7 @@ fn sequential_campaign(campaign: &Campaign, settings: &RunSettings) -> Result<Ca
     };
     if let Some((key, name)) = design {
         return Err(PipelineError::Input(format!(
-            "campaign.sampling = \"{key}\": a sequential run (until decided) needs independent samples, allowed: \"random\" (the first samples of a {name} design are not independent draws, so bounds that hold at every look would not hold)"
+            "campaign.sampling = \"{key}\": a sequential run (until decided) needs independent samples, allowed: \"random\" (the first samples of a {name} design are not independent draws, so bounds that hold at every look would not hold); set campaign.sampling = \"random\""
         )));
     }
     let max = crate::campaign::MAX_SAMPLES;

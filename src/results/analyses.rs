@@ -58,12 +58,74 @@ mod float {
     }
 }
 
+/// An outcome kept as its words (`completed`, `diverged at 3.214 s (attitude_limit)`,
+/// `panicked`, `invalid`), as files of earlier versions hold it: JSON has no NaN for a panic's
+/// unknown time, and the words are what the report shows.
+mod outcome_text {
+    use serde::{Deserialize, Deserializer, Serializer};
+
+    use crate::simulation::metrics::{DivergenceReason, Outcome};
+
+    pub fn serialize<S: Serializer>(o: &Outcome, s: S) -> Result<S::Ok, S::Error> {
+        s.collect_str(o)
+    }
+
+    pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<Outcome, D::Error> {
+        let text = String::deserialize(d)?;
+        parse(&text).ok_or_else(|| serde::de::Error::custom(format!("not an outcome: {text:?}")))
+    }
+
+    /// The outcome its words say (the time as written, to the millisecond).
+    pub fn parse(text: &str) -> Option<Outcome> {
+        match text {
+            "completed" => return Some(Outcome::Completed),
+            "invalid" => return Some(Outcome::Invalid),
+            "panicked" => {
+                return Some(Outcome::Diverged {
+                    reason: DivergenceReason::Panic,
+                    t_s: f64::NAN,
+                });
+            }
+            _ => {}
+        }
+        let rest = text.strip_prefix("diverged at ")?;
+        let (t, reason) = rest.split_once(" s (")?;
+        Some(Outcome::Diverged {
+            reason: DivergenceReason::from_name(reason.strip_suffix(')')?)?,
+            t_s: t.parse().ok()?,
+        })
+    }
+
+    #[cfg(test)]
+    mod tests {
+        use super::*;
+
+        #[test]
+        fn every_outcome_reads_back_from_its_words() {
+            for o in [
+                Outcome::Completed,
+                Outcome::Invalid,
+                Outcome::Diverged {
+                    reason: DivergenceReason::AttitudeLimit,
+                    t_s: 3.25,
+                },
+            ] {
+                assert_eq!(parse(&o.to_string()), Some(o));
+            }
+            let panicked = parse("panicked").unwrap();
+            assert_eq!(panicked.reason(), Some(DivergenceReason::Panic));
+            assert_eq!(parse("diverged"), None);
+        }
+    }
+}
+
 /// One controller flown at one point.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct AtPoint {
     pub controller: String,
     /// None: no margin (invalid vehicle or panic).
     pub margin: Option<f64>,
+    #[serde(with = "outcome_text")]
     pub outcome: Outcome,
 }
 
@@ -73,6 +135,7 @@ pub struct WorstPoint {
     /// 1-based: the simulations the search had spent when it evaluated the point.
     pub evaluation: usize,
     pub margin: f64,
+    #[serde(with = "outcome_text")]
     pub outcome: Outcome,
     /// The category of the categorical uncertainties it was searched in.
     pub category: Option<String>,

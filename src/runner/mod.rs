@@ -110,10 +110,8 @@ pub fn fly_cases(
             plants
                 .into_iter()
                 .map(|p| match p {
-                    Ok(_) => match flown.next() {
-                        Some((result, _)) => Flight::flown(result),
-                        None => Flight::invalid("no flight came back for this plant (a defect)".into()),
-                    },
+                    // fly_runs returns one result per run, in order.
+                    Ok(_) => Flight::flown(flown.next().expect("a flight per valid plant").0),
                     Err(e) => Flight::invalid(e),
                 })
                 .inspect(|_| progress())

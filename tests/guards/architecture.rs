@@ -92,8 +92,8 @@ fn references(file: &SourceFile, modules: &BTreeSet<Vec<String>>) -> Vec<Vec<Str
     let mut refs = Vec::new();
     // Brace depth, and the depths at which inline modules opened.
     let (mut depth, mut inline): (usize, Vec<usize>) = (0, Vec::new());
-    for line in file.text.lines() {
-        let code = code_of(line);
+    for code in statements(&code_of(&file.text)) {
+        let code = code.as_str();
         let trimmed = code.trim_start();
         let opens_module = inline_module(trimmed);
         for (i, _) in code.match_indices("::") {
@@ -121,7 +121,7 @@ fn references(file: &SourceFile, modules: &BTreeSet<Vec<String>>) -> Vec<Vec<Str
             }
             let tail = &code[i + 2..];
             match word.as_str() {
-                "crate" => refs.push(segments(tail)),
+                "crate" => refs.extend(paths(tail)),
                 "super" => {
                     let mut up: usize = 1;
                     let mut rest = tail;
@@ -132,20 +132,15 @@ fn references(file: &SourceFile, modules: &BTreeSet<Vec<String>>) -> Vec<Vec<Str
                     let Some(up) = up.checked_sub(inline.len()).filter(|u| *u > 0) else {
                         continue;
                     };
-                    let mut path = file.module[..file.module.len().saturating_sub(up)].to_vec();
-                    path.extend(segments(rest));
-                    refs.push(path);
+                    let base = &file.module[..file.module.len().saturating_sub(up)];
+                    refs.extend(paths(rest).into_iter().map(|p| [base.to_vec(), p].concat()));
                 }
                 "self" if inline.is_empty() => {
-                    let mut path = file.module.clone();
-                    path.extend(segments(tail));
-                    refs.push(path);
+                    refs.extend(paths(tail).into_iter().map(|p| [file.module.clone(), p].concat()));
                 }
                 w if inline.is_empty() && children.iter().any(|c| c == w) => {
-                    let mut path = file.module.clone();
-                    path.push(word.clone());
-                    path.extend(segments(tail));
-                    refs.push(path);
+                    let base = [file.module.clone(), vec![word.clone()]].concat();
+                    refs.extend(paths(tail).into_iter().map(|p| [base.clone(), p].concat()));
                 }
                 _ => {}
             }
@@ -170,54 +165,161 @@ fn references(file: &SourceFile, modules: &BTreeSet<Vec<String>>) -> Vec<Vec<Str
     refs
 }
 
-/// Whether a line opens an inline module (`mod tests {`, `pub(crate) mod x {`).
+/// Whether a line opens an inline module (`mod tests {`, `pub(crate) mod x {`, `#[cfg(test)] mod
+/// tests {`).
 fn inline_module(code: &str) -> bool {
-    let rest = code
-        .strip_prefix("pub ")
-        .or_else(|| code.strip_prefix("pub(crate) "))
-        .unwrap_or(code);
+    let mut rest = code.trim_start();
+    while rest.starts_with("#[") {
+        let Some(end) = rest.find(']') else {
+            return false;
+        };
+        rest = rest[end + 1..].trim_start();
+    }
+    if let Some(r) = rest.strip_prefix("pub") {
+        rest = r.trim_start();
+        if rest.starts_with('(') {
+            let Some(end) = rest.find(')') else {
+                return false;
+            };
+            rest = rest[end + 1..].trim_start();
+        }
+    }
     rest.strip_prefix("mod ").is_some_and(|r| r.trim_end().ends_with('{'))
 }
 
-/// A line's code: without its `//` comment and with string and character literals blanked, so
-/// neither a doc link nor a message that names a path counts as one.
-fn code_of(line: &str) -> String {
-    let mut out = String::with_capacity(line.len());
-    let mut chars = line.chars().peekable();
-    let mut in_string = false;
-    while let Some(c) = chars.next() {
-        if in_string {
-            match c {
-                '\\' => {
-                    chars.next();
+/// A file's code: comments (`//`, `/* */`) and string, raw-string and character literals blanked
+/// (newlines kept, so lines stay lines), so neither a doc link nor a message that names a path
+/// counts as one.
+fn code_of(text: &str) -> String {
+    let chars: Vec<char> = text.chars().collect();
+    let mut out = String::with_capacity(text.len());
+    let blank = |c: char| if c == '\n' { '\n' } else { ' ' };
+    let mut i = 0;
+    while i < chars.len() {
+        let c = chars[i];
+        let next = chars.get(i + 1).copied();
+        if c == '/' && next == Some('/') {
+            while i < chars.len() && chars[i] != '\n' {
+                i += 1;
+            }
+        } else if c == '/' && next == Some('*') {
+            i += 2;
+            while i < chars.len() && !(chars[i] == '*' && chars.get(i + 1) == Some(&'/')) {
+                out.push(blank(chars[i]));
+                i += 1;
+            }
+            i += 2;
+        } else if c == 'r' && (next == Some('"') || next == Some('#')) && !prev_is_ident(&chars, i) {
+            // r"..." or r#"..."#: the closing quote followed by as many #.
+            let mut j = i + 1;
+            let mut hashes = 0;
+            while chars.get(j) == Some(&'#') {
+                hashes += 1;
+                j += 1;
+            }
+            if chars.get(j) != Some(&'"') {
+                out.push(c);
+                i += 1;
+                continue;
+            }
+            out.push('"');
+            j += 1;
+            while j < chars.len() && !(chars[j] == '"' && (0..hashes).all(|h| chars.get(j + 1 + h) == Some(&'#'))) {
+                out.push(blank(chars[j]));
+                j += 1;
+            }
+            out.push('"');
+            i = j + 1 + hashes;
+        } else if c == '"' {
+            out.push('"');
+            i += 1;
+            while i < chars.len() && chars[i] != '"' {
+                if chars[i] == '\\' {
+                    out.push(' ');
+                    i += 1;
                 }
-                '"' => {
-                    in_string = false;
-                    out.push('"');
+                if i < chars.len() {
+                    out.push(blank(chars[i]));
                 }
-                _ => out.push(' '),
+                i += 1;
             }
-            continue;
-        }
-        match c {
-            '"' => {
-                in_string = true;
-                out.push('"');
-            }
-            '/' if chars.peek() == Some(&'/') => break,
-            // A character literal such as '{' or '"' (not a lifetime 'a).
-            '\'' if matches!(
-                (chars.clone().nth(1), chars.clone().nth(2)),
-                (Some('\''), _) | (_, Some('\''))
-            ) =>
-            {
-                let literal: String = chars.by_ref().take_while(|&c| c != '\'').collect();
-                out.push_str(&" ".repeat(literal.len() + 2));
-            }
-            _ => out.push(c),
+            out.push('"');
+            i += 1;
+        } else if c == '\''
+            && (chars.get(i + 2) == Some(&'\'')
+                || (next == Some('\\') && chars[i + 1..].iter().take(12).any(|&c| c == '\'')))
+        {
+            // A character literal ('{', '\'', '\u{7f}'), not a lifetime ('a).
+            let end = chars[i + 2..]
+                .iter()
+                .position(|&c| c == '\'')
+                .map_or(chars.len(), |p| i + 2 + p + 1);
+            out.push_str(&" ".repeat(end - i));
+            i = end;
+        } else {
+            out.push(c);
+            i += 1;
         }
     }
     out
+}
+
+fn prev_is_ident(chars: &[char], i: usize) -> bool {
+    i > 0 && (chars[i - 1].is_alphanumeric() || chars[i - 1] == '_')
+}
+
+/// The code's lines, with each `use` item that spans lines (`use a::{\n b,\n c\n};`) joined into
+/// one, so its group is read whole.
+fn statements(code: &str) -> Vec<String> {
+    let mut out: Vec<String> = Vec::new();
+    let mut open = false;
+    for line in code.lines() {
+        if open {
+            let last = out.last_mut().expect("an open use item");
+            last.push(' ');
+            last.push_str(line.trim());
+        } else {
+            out.push(line.to_string());
+        }
+        let t = out.last().map(|l| l.trim_start().to_string()).unwrap_or_default();
+        open = (t.starts_with("use ") || t.starts_with("pub use ") || t.starts_with("pub(crate) use "))
+            && !t.trim_end().ends_with(';');
+    }
+    out
+}
+
+/// The paths a path's tail names: `a::b::C` one, `a::{b, c::D}` one per item of the group
+/// (nested groups too).
+fn paths(tail: &str) -> Vec<Vec<String>> {
+    let head = segments(tail);
+    let rest = tail.split("::").skip(head.len()).collect::<Vec<_>>().join("::");
+    let rest = rest.trim_start();
+    let Some(group) = rest.strip_prefix('{') else {
+        return vec![head];
+    };
+    // The group's items, split at top-level commas.
+    let (mut items, mut depth, mut item) = (Vec::new(), 0usize, String::new());
+    for c in group.chars() {
+        match c {
+            '{' => depth += 1,
+            '}' if depth == 0 => break,
+            '}' => depth -= 1,
+            ',' if depth == 0 => {
+                items.push(std::mem::take(&mut item));
+                continue;
+            }
+            _ => {}
+        }
+        item.push(c);
+    }
+    items.push(item);
+    items
+        .iter()
+        .map(|i| i.trim())
+        .filter(|i| !i.is_empty() && *i != "self")
+        .flat_map(|i| paths(i).into_iter().map(|p| [head.clone(), p].concat()))
+        .chain(std::iter::once(head.clone()))
+        .collect()
 }
 
 /// The path segments at the start of `a::b::{C, D}` or `a::b::C;`: `["a", "b", "C"]`.
@@ -553,6 +655,25 @@ fn the_checker_sees_inline_super_and_child_paths_and_nothing_in_strings() {
     let modules: BTreeSet<Vec<String>> = files.iter().map(|f| f.module.clone()).collect();
     let refs = references(&files[2], &modules);
     assert_eq!(refs, vec![vec!["model".to_string(), "plant".into(), "f".into()]]);
+    // Groups, also over several lines, are read item by item; raw strings, block comments and a
+    // one-line `#[cfg(test)] mod tests {` hide nothing and add nothing.
+    let files = vec![
+        file("results/mod.rs", "pub mod envelopes;\npub mod parquet;\n"),
+        file(
+            "results/envelopes.rs",
+            "use super::{\n    files,\n    parquet::{self, write},\n};\n",
+        ),
+        file(
+            "results/parquet.rs",
+            "/* crate::report */ const R: &str = r#\"crate::cli \"quoted\"\"#;\n#[cfg(test)] mod tests { use super::*; }\nfn g() { crate::results::envelopes::h(); }\n",
+        ),
+    ];
+    let problems = violations(&files, &stages);
+    assert_eq!(
+        problems,
+        vec!["import cycle: results::envelopes -> results::parquet".to_string()],
+        "{problems:?}"
+    );
 }
 
 /// Every `pub mod` a file declares is named in that file's `//!` header, so the header is a true
