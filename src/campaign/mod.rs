@@ -130,7 +130,7 @@ impl Campaign {
         section.design_samples = (design_samples != samples).then_some(design_samples);
         (c.design_samples, c.warnings) = check_sample_counts(section)?;
         c.samples = samples;
-        c.trace_samples = section.trace_samples.clone();
+        c.trace_samples.retain(|&i| i < samples);
         Ok(c)
     }
 
@@ -274,12 +274,13 @@ impl TryFrom<CampaignSpec> for Campaign {
         let controllers = controllers::from_spec(&spec)?;
         let uncertainty = Uncertainty::from_spec(&spec.uncertainty, &scenario, &spec.plant)?;
         let (design_samples, warnings) = check_sample_counts(c)?;
+        let trace_samples = check_traces(c, &spec.scenario, &scenario, controllers.len())?;
         let names: Vec<String> = controllers.iter().map(|n| n.name.clone()).collect();
         let baseline = baseline_of(c, &controllers)?;
         Ok(Self {
             samples: c.samples,
             design_samples,
-            trace_samples: c.trace_samples.clone(),
+            trace_samples,
             baseline,
             uncertainty,
             warnings,
@@ -484,6 +485,58 @@ fn check_sample_counts(c: &CampaignSection) -> Result<(u64, Vec<String>), Invali
         ));
     }
     Ok((design_samples, warnings))
+}
+
+/// Most points (grid points recorded, times controllers) the time series of one traced vehicle
+/// may hold: `simulate`, `rerun` and each traced or worst sample of a run keep a vehicle's full
+/// time series in memory (416 bytes a point), so about 0.8 GB.
+pub const MAX_TRACE_POINTS: u64 = 2_000_000;
+
+/// Most points the time series of all of `campaign.trace_samples` may hold together (they are
+/// written as one table): about 3.3 GB.
+pub const MAX_TRACE_POINTS_TOTAL: u64 = 8_000_000;
+
+/// The campaign's trace samples, each once and in the order given, with the memory their time
+/// series take checked against [`MAX_TRACE_POINTS`] and [`MAX_TRACE_POINTS_TOTAL`] before anything
+/// flies.
+fn check_traces(
+    c: &CampaignSection,
+    spec: &spec::ScenarioSpec,
+    scenario: &Scenario,
+    controllers: usize,
+) -> Result<Vec<u64>, Invalid> {
+    let rows = (scenario.steps() / spec.record_every + 1) as u64;
+    let points = rows.saturating_mul(controllers as u64);
+    if points > MAX_TRACE_POINTS {
+        // The smallest stride whose rows (steps / stride + 1 each) fit.
+        let per_controller = (MAX_TRACE_POINTS / controllers.max(1) as u64).saturating_sub(1).max(1);
+        let every = (scenario.steps() as u64).div_ceil(per_controller);
+        return Err(Invalid::new(
+            "scenario.record_every",
+            spec.record_every,
+            format!(
+                "a traced vehicle records {rows} points for each of {controllers} controllers, more than {MAX_TRACE_POINTS} in all (its time series are held in memory): record every {every}th point or more, shorten scenario.duration_s or fly fewer controllers"
+            ),
+        ));
+    }
+    let mut unique: Vec<u64> = Vec::with_capacity(c.trace_samples.len().min(1024));
+    let mut seen = std::collections::BTreeSet::new();
+    for &s in &c.trace_samples {
+        if seen.insert(s) {
+            unique.push(s);
+        }
+    }
+    if (unique.len() as u64).saturating_mul(points) > MAX_TRACE_POINTS_TOTAL {
+        return Err(Invalid::new(
+            "campaign.trace_samples",
+            format!("{} samples", unique.len()),
+            format!(
+                "at most {} distinct samples at {points} recorded points each ({MAX_TRACE_POINTS_TOTAL} in all, held in memory together): list fewer or raise scenario.record_every",
+                MAX_TRACE_POINTS_TOTAL / points.max(1)
+            ),
+        ));
+    }
+    Ok(unique)
 }
 
 /// The baseline controller: the one named, or the first LQR, or the first controller.

@@ -520,3 +520,55 @@ fn quiet_and_verbose_set_the_log_level_and_a_closed_stdout_is_not_a_panic() {
         assert!(matches!(o.status.code(), Some(0 | 1)), "{args:?}: {stderr}");
     }
 }
+
+/// `quadmc <args>` under an 8 GiB address-space limit: its exit code, stderr and wall time.
+fn under_8_gib(args: &[&str]) -> (Option<i32>, String, Duration) {
+    let bin = assert_cmd::cargo::cargo_bin("quadmc");
+    let quoted: Vec<String> = args.iter().map(|a| format!("'{a}'")).collect();
+    let script = format!("ulimit -v 8388608; exec '{}' {}", bin.display(), quoted.join(" "));
+    let t = Instant::now();
+    let out = std::process::Command::new("sh").args(["-c", &script]).output().unwrap();
+    (out.status.code(), String::from_utf8_lossy(&out.stderr).into_owned(), t.elapsed())
+}
+
+/// What a user can set that would exhaust memory is refused before anything is allocated, with
+/// the setting to change: a traced flight of 10^7 recorded steps (what `simulate`, `rerun` and a
+/// run's worst samples hold in memory), and more trace samples than fit; a list that names one
+/// sample 20 000 times traces it once.
+#[test]
+fn settings_that_would_exhaust_memory_are_refused_at_once_with_the_setting_named() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("sim");
+    let scenario1 = crate::support::bundled("paper_scenario1.toml");
+    let (code, stderr, took) = under_8_gib(&[
+        "simulate",
+        &scenario1,
+        "--set",
+        "scenario.duration_s=10000",
+        "--set",
+        "scenario.record_every=1",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(code, Some(2), "{stderr}");
+    assert!(stderr.contains("scenario.record_every = 1") && stderr.contains("record every 11th point"), "{stderr}");
+    assert!(took < Duration::from_secs(5), "{took:?}");
+    assert!(!out.exists(), "nothing is created");
+    let many = dir.path().join("many.toml");
+    let list = |n: u64| (0..n).map(|i| i.to_string()).collect::<Vec<_>>().join(",");
+    let text = |list: String| {
+        format!(
+            "[campaign]\nname = \"tr\"\nsamples = 20000\ntrace_samples = [{list}]\n[uncertainty]\nmass = {{ dist = \"uniform\", low = 1.8, high = 2.0 }}\n[[controller]]\nname = \"lqr\"\ntype = \"lqr\"\n"
+        )
+    };
+    std::fs::write(&many, text(list(5000))).unwrap();
+    let (code, stderr, took) = under_8_gib(&["validate", many.to_str().unwrap()]);
+    assert_eq!(code, Some(2), "{stderr}");
+    assert!(stderr.contains("campaign.trace_samples = 5000 samples"), "{stderr}");
+    assert!(took < Duration::from_secs(5), "{took:?}");
+    std::fs::write(&many, text(vec!["0"; 20_000].join(","))).unwrap();
+    let (code, stderr, _) = under_8_gib(&["validate", many.to_str().unwrap()]);
+    assert_eq!(code, Some(0), "{stderr}");
+    let c = quadmc::campaign::Campaign::load(&many).unwrap();
+    assert_eq!(c.trace_samples(), [0]);
+}
