@@ -203,6 +203,9 @@ pub struct MergeArgs {
     /// Worker threads (default: all cores).
     #[arg(long, value_name = "N")]
     pub threads: Option<usize>,
+    /// Write into a non-empty folder quadmc did not write before (its other files are left alone).
+    #[arg(long)]
+    pub force: bool,
 }
 
 /// Where outputs go.
@@ -214,6 +217,9 @@ pub struct OutputArgs {
     /// Write exactly into this folder instead of <reports>/<campaign name>/...
     #[arg(long, value_name = "DIR")]
     pub out: Option<PathBuf>,
+    /// Write into a non-empty folder quadmc did not write before (its other files are left alone).
+    #[arg(long)]
+    pub force: bool,
 }
 
 impl OutputArgs {
@@ -323,6 +329,9 @@ pub struct SearchArgs {
     /// Output folder (default: <reports>/<campaign name>/search-<controller>/).
     #[arg(long, value_name = "DIR")]
     pub out: Option<PathBuf>,
+    /// Write into a non-empty folder quadmc did not write before (its other files are left alone).
+    #[arg(long)]
+    pub force: bool,
     /// Root folder of reports.
     #[arg(long, default_value = "reports", value_name = "DIR")]
     pub reports: PathBuf,
@@ -374,6 +383,9 @@ pub struct EstimateArgs {
     /// Output folder (default: <reports>/<campaign name>/estimate-<controller>/).
     #[arg(long, value_name = "DIR")]
     pub out: Option<PathBuf>,
+    /// Write into a non-empty folder quadmc did not write before (its other files are left alone).
+    #[arg(long)]
+    pub force: bool,
     /// Root folder of reports.
     #[arg(long, default_value = "reports", value_name = "DIR")]
     pub reports: PathBuf,

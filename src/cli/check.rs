@@ -16,9 +16,10 @@ use crate::results::lock::FolderLock;
 
 pub fn run(args: &CheckArgs) -> Result<ExitCode, CliError> {
     let dir = &args.dir;
+    // Before reading, so a folder another quadmc is writing says so; creates nothing.
+    let _lock = FolderLock::existing(dir).map_err(crate::pipeline::PipelineError::from)?;
     let input = Input::finished_folder(dir)?;
     let mut plan = CheckPlan::new(&input.campaign, &args.options.request())?;
-    let _lock = FolderLock::acquire(dir).map_err(crate::pipeline::PipelineError::from)?;
     plan.looks = folder_looks(dir);
     let report = judge(dir, &input.campaign, &plan)?;
     write_outputs(dir, input.campaign.name(), &report, &plan)?;

@@ -21,6 +21,7 @@ pub fn run(args: &EstimateArgs) -> Result<ExitCode, CliError> {
         kernel: args.kernel.select(),
         threads: thread_count(args.threads)?,
         quiet: quiet(),
+        force: args.force,
     };
     let plan = plan(input, args.settings(), options, &args.destination())?;
     let done = plan.conduct()?;

@@ -14,7 +14,7 @@ use crate::report::terminal::summary_table;
 
 pub fn run(args: &MergeArgs) -> Result<ExitCode, CliError> {
     let destination = Destination::new(&args.reports, args.out.as_deref());
-    let plan = plan(&args.dirs, &destination, thread_count(args.threads)?)?;
+    let plan = plan(&args.dirs, &destination, thread_count(args.threads)?, args.force)?;
     let done = plan.conduct()?;
     let c = &plan.campaign;
     say(summary_table(&done.outcome.summary, c.controller_names(), c.baseline()));

@@ -16,8 +16,8 @@ pub fn run(args: &ReportArgs) -> Result<ExitCode, CliError> {
     if !dir.is_dir() {
         return Err(input(anyhow!("{} is not a folder", dir.display())));
     }
-    // First, so a folder a run is still writing says so.
-    let _lock = FolderLock::acquire(dir).map_err(crate::pipeline::PipelineError::from)?;
+    // First, so a folder a run is still writing says so; creates nothing.
+    let _lock = FolderLock::existing(dir).map_err(crate::pipeline::PipelineError::from)?;
     Input::finished_folder(dir)?;
     let checks = crate::pipeline::checks::read_report(dir);
     let files = crate::report::build_campaign_report(dir, checks.as_ref())?;

@@ -15,10 +15,11 @@ pub fn run(args: &RerunArgs) -> Result<ExitCode, CliError> {
     let input = Input::load(&args.campaign.campaign, &args.campaign.overrides)?;
     let c = &input.campaign;
     let (case, flights) = single::fly_sample(c, args.sample)?;
+    let subfolder = format!("rerun/sample-{}", args.sample);
     let dir = args
         .output
         .destination()
-        .study(c, &format!("rerun/sample-{}", args.sample));
+        .study_checked(c, &subfolder, args.output.force)?;
     let title = format!("{} sample {}", c.name(), args.sample);
     let files = single::write_outputs(&dir, &title, &flights, &input.provenance, !args.no_plots)?;
     say(terminal::sample(&case));

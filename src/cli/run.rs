@@ -24,6 +24,7 @@ pub fn run(args: &RunArgs) -> Result<ExitCode, CliError> {
         max_samples: args.max_samples,
         quiet: quiet(),
         kernel: args.kernel.select(),
+        force: args.output.force,
     };
     let checks = args.check.then(|| args.check_options.request());
     let plan = plan(input, settings, checks.as_ref(), &args.output.destination())?;

@@ -25,6 +25,7 @@ pub fn run(args: &SearchArgs) -> Result<ExitCode, CliError> {
         quiet: quiet(),
         kernel: args.kernel.select(),
         threads: thread_count(args.threads)?,
+        force: args.force,
     };
     let plan = plan(input, args.settings(), options, &args.destination())?;
     let done = plan.conduct()?;

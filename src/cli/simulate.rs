@@ -11,7 +11,10 @@ use crate::report::terminal::{TableStyle, metrics_table};
 
 pub fn run(args: &SimulateArgs) -> Result<ExitCode, CliError> {
     let input = Input::load(&args.campaign.campaign, &args.campaign.overrides)?;
-    let dir = args.output.destination().study(&input.campaign, "simulate");
+    let dir = args
+        .output
+        .destination()
+        .study_checked(&input.campaign, "simulate", args.output.force)?;
     let flights = single::fly_nominal(&input.campaign)?;
     let c = &input.campaign;
     let files = single::write_outputs(&dir, c.name(), &flights, &input.provenance, !args.no_plots)?;

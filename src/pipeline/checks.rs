@@ -107,6 +107,15 @@ pub fn judge(dir: &Path, campaign: &Campaign, plan: &CheckPlan) -> Result<CheckR
     Ok(CheckReport::new(results, plan.fail_on_inconclusive))
 }
 
+/// Where `write_outputs` writes: `checks.json`, the JUnit and the Markdown file.
+pub fn output_files(dir: &Path, plan: &CheckPlan) -> [PathBuf; 3] {
+    [
+        dir.join("checks.json"),
+        plan.junit.clone().unwrap_or_else(|| dir.join("checks.junit.xml")),
+        plan.markdown.clone().unwrap_or_else(|| dir.join("checks.md")),
+    ]
+}
+
 /// Writes `checks.json`, the JUnit and Markdown files; returns the files written.
 pub fn write_outputs(
     dir: &Path,
@@ -114,13 +123,11 @@ pub fn write_outputs(
     report: &CheckReport,
     plan: &CheckPlan,
 ) -> Result<Vec<PathBuf>, PipelineError> {
-    let json_path = dir.join("checks.json");
+    let [json_path, junit_path, md_path] = output_files(dir, plan);
     write_bytes_atomic(&json_path, &json::to_bytes(report))?;
-    let junit_path = plan.junit.clone().unwrap_or_else(|| dir.join("checks.junit.xml"));
     let xml = junit::to_bytes(campaign, report).map_err(|e| PipelineError::Runtime(e.to_string()))?;
     write_bytes_atomic(&junit_path, &xml)?;
     let md = markdown::to_bytes(campaign, report);
-    let md_path = plan.markdown.clone().unwrap_or_else(|| dir.join("checks.md"));
     write_bytes_atomic(&md_path, &md)?;
     if let Some(step) = std::env::var_os("GITHUB_STEP_SUMMARY") {
         let step = PathBuf::from(step);

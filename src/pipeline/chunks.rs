@@ -199,8 +199,20 @@ impl ChunkStore {
     }
 
     pub fn remove_derived_outputs(&self) -> Result<(), PipelineError> {
+        // Only what an earlier run wrote, as its manifest lists it: a file of the same name that
+        // quadmc did not write (a folder written into with force) stays.
+        let Ok(manifest) = crate::results::manifest::Manifest::read(&self.dir) else {
+            return Ok(());
+        };
+        // A complete run of an earlier version wrote its report (and so `sensitivity.parquet`)
+        // without listing it.
+        let listed = |f: &str| {
+            manifest.outputs.iter().any(|o| o == f)
+                || (f == "sensitivity.parquet" && manifest.outputs.iter().any(|o| o == "index.html"))
+        };
         DERIVED_OUTPUTS
             .iter()
+            .filter(|f| listed(f))
             .try_for_each(|f| remove_if_exists(&self.dir.join(f)))
     }
 

@@ -37,6 +37,8 @@ pub struct EstimateOptions {
     pub threads: usize,
     /// No spinner on stderr.
     pub quiet: bool,
+    /// Write into a non-empty folder quadmc did not write before.
+    pub force: bool,
 }
 
 /// An estimate ready to run: every setting checked.
@@ -76,7 +78,7 @@ pub fn plan(
     crate::stats::subset::check(&settings)?;
     let subfolder = super::folders::study_subfolder("estimate", &options.controller);
     Ok(EstimatePlan {
-        folder: destination.study(&campaign, &subfolder),
+        folder: destination.study_checked(&campaign, &subfolder, options.force)?,
         campaign_report: destination.campaign_report(&campaign),
         campaign,
         controller,

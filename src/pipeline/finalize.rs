@@ -97,7 +97,16 @@ pub fn write_outputs(
         .filter_map(|f| f.file_name().map(|n| n.to_string_lossy().to_string()))
         .collect();
     manifest.outputs.push("index.html".into());
+    manifest.outputs.push("sensitivity.parquet".into());
     manifest.outputs.push("plots/".into());
+    if let Some(plan) = checks {
+        manifest.outputs.extend(
+            checks::output_files(dir, plan)
+                .iter()
+                .filter(|f| f.parent() == Some(dir))
+                .filter_map(|f| f.file_name().map(|n| n.to_string_lossy().to_string())),
+        );
+    }
     manifest.write(dir)?;
     files.extend(crate::report::build_campaign_report(dir, assembled.checks.as_ref())?);
     if let (Some(plan), Some(report)) = (checks, &assembled.checks) {

@@ -5,6 +5,7 @@
 
 use std::path::{Path, PathBuf};
 
+use super::PipelineError;
 use crate::campaign::Campaign;
 use crate::results::files::OutputError;
 use crate::results::lock::FolderLock;
@@ -25,6 +26,20 @@ impl Destination {
             Some(out) => Destination::Exactly(out.to_path_buf()),
             None => Destination::Reports(reports.to_path_buf()),
         }
+    }
+
+    /// The campaign's folder, checked to be one quadmc may write ([`may_write`]).
+    pub fn campaign_checked(&self, campaign: &Campaign, force: bool) -> Result<PathBuf, PipelineError> {
+        let dir = self.campaign(campaign);
+        may_write(&dir, force)?;
+        Ok(dir)
+    }
+
+    /// A study's folder, checked to be one quadmc may write ([`may_write`]).
+    pub fn study_checked(&self, campaign: &Campaign, subfolder: &str, force: bool) -> Result<PathBuf, PipelineError> {
+        let dir = self.study(campaign, subfolder);
+        may_write(&dir, force)?;
+        Ok(dir)
     }
 
     /// The folder of a whole campaign (`run`, `merge`).
@@ -51,6 +66,26 @@ impl Destination {
             Destination::Exactly(_) => None,
         }
     }
+}
+
+/// Whether quadmc may write into `dir`: it does not exist or is empty, or quadmc wrote there before
+/// (it holds quadmc's lock file), or the user forces it. A non-empty folder without the lock file
+/// is someone else's (a website's folder, a symlinked report folder): writing there would
+/// overwrite files quadmc does not own, so it is refused before anything is created.
+pub fn may_write(dir: &Path, force: bool) -> Result<(), PipelineError> {
+    let mut entries = match std::fs::read_dir(dir) {
+        Ok(entries) => entries,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(()),
+        Err(e) => return Err(PipelineError::Input(format!("cannot read {}: {e}", dir.display()))),
+    };
+    if force || entries.next().is_none() || dir.join(crate::results::lock::LOCK_FILE).is_file() {
+        return Ok(());
+    }
+    Err(PipelineError::Input(format!(
+        "{} is not empty and holds no quadmc output (no {}): quadmc writes only into a new or empty folder or one it wrote before; choose another folder, or force writing into this one (files quadmc does not write are left alone)",
+        dir.display(),
+        crate::results::lock::LOCK_FILE
+    )))
 }
 
 /// The subfolder of a study of one controller: `search-mrac`, with every character a folder name

@@ -75,9 +75,34 @@ impl Input {
         let input = Self::from_folder(dir)?;
         crate::results::manifest::Manifest::read(dir).map_err(input_error)?;
         for f in ["samples.parquet", "summary.parquet"] {
-            crate::results::parquet::read_metadata(&dir.join(f)).map_err(input_error)?;
+            let path = dir.join(f);
+            let kv = crate::results::parquet::read_metadata(&path).map_err(input_error)?;
+            input.matches_provenance(&path, &kv)?;
         }
         Ok(input)
+    }
+
+    /// Whether a file's provenance (its Parquet metadata) is of this campaign: the same name and
+    /// master seed. A `campaign.toml` edited after the run would otherwise make `check` and
+    /// `report` judge and describe other vehicles than the rows (a `rerun` of a sample would fly
+    /// another one).
+    fn matches_provenance(&self, path: &Path, kv: &[(String, String)]) -> Result<(), PipelineError> {
+        let c = &self.campaign;
+        let value = |key: &str| kv.iter().find(|(k, _)| k == key).map(|(_, v)| v.as_str());
+        for (key, field, ours) in [
+            ("quadmc_master_seed", "campaign.seed", c.seed().to_string()),
+            ("quadmc_campaign_name", "campaign.name", c.name().to_string()),
+        ] {
+            if let Some(theirs) = value(key)
+                && theirs != ours
+            {
+                return Err(PipelineError::Input(format!(
+                    "{field} = {ours} in the folder's campaign.toml, but {} was written with {theirs}: the campaign.toml was changed after the run; restore it or run the campaign again",
+                    path.display()
+                )));
+            }
+        }
+        Ok(())
     }
 
     /// The controllers the campaign's checks may name.

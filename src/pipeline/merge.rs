@@ -11,6 +11,7 @@ use super::input::Input;
 use super::{PipelineError, Study};
 use crate::campaign::Campaign;
 use crate::results::files::write_bytes_atomic;
+use crate::results::lock::FolderLock;
 use crate::results::manifest::Manifest;
 use crate::results::provenance::Provenance;
 
@@ -28,14 +29,26 @@ pub struct MergePlan {
     pub shards: usize,
     pub folder: PathBuf,
     pub threads: usize,
+    /// Each shard folder's lock, held until the merge ends: no run can write a shard meanwhile.
+    _shard_locks: Vec<FolderLock>,
 }
 
 /// The merge of the shards in `dirs` (each written by `run --shard K/N`) into `destination`, or
 /// why they cannot be merged: of different campaigns, a chunk twice, or chunks missing.
-pub fn plan(dirs: &[PathBuf], destination: &Destination, threads: usize) -> Result<MergePlan, PipelineError> {
+pub fn plan(
+    dirs: &[PathBuf],
+    destination: &Destination,
+    threads: usize,
+    force: bool,
+) -> Result<MergePlan, PipelineError> {
     let first = dirs
         .first()
         .ok_or_else(|| PipelineError::Input("no shard folders to merge".into()))?;
+    // Before reading them: a shard another quadmc is running in is refused.
+    let mut shard_locks = Vec::new();
+    for dir in dirs {
+        shard_locks.extend(FolderLock::existing(dir)?);
+    }
     let Input { campaign, text, .. } = Input::from_folder(first)?;
     let manifests = read_manifests(dirs)?;
     let provenance = manifests[0].provenance.clone();
@@ -58,10 +71,20 @@ pub fn plan(dirs: &[PathBuf], destination: &Destination, threads: usize) -> Resu
             "the shards miss chunks {missing:?} of 0..{n_chunks}: run the missing shards first"
         )));
     }
+    if provenance.master_seed != campaign.seed() || provenance.campaign_name != campaign.name() {
+        return Err(PipelineError::Input(format!(
+            "{}: campaign.seed = {} and campaign.name = {} in campaign.toml, but its manifest ran seed {} of {}: the campaign.toml was changed after the run",
+            first.display(),
+            campaign.seed(),
+            campaign.name(),
+            provenance.master_seed,
+            provenance.campaign_name
+        )));
+    }
     let mut manifest = manifests[0].clone();
     manifest.runs = manifests.iter().flat_map(|m| m.runs.clone()).collect();
     Ok(MergePlan {
-        folder: destination.campaign(&campaign),
+        folder: destination.campaign_checked(&campaign, force)?,
         campaign,
         text,
         provenance,
@@ -69,6 +92,7 @@ pub fn plan(dirs: &[PathBuf], destination: &Destination, threads: usize) -> Resu
         chunks: chunks.into_values().collect(),
         shards: dirs.len(),
         threads,
+        _shard_locks: shard_locks,
     })
 }
 

@@ -38,6 +38,8 @@ pub struct RunSettings {
     pub quiet: bool,
     /// The simulation kernel (every kernel gives the same bits).
     pub kernel: Kernel,
+    /// Write into a non-empty folder quadmc did not write before.
+    pub force: bool,
 }
 
 /// A campaign run ready to fly: the campaign as it will be flown, where, and the checks.
@@ -77,7 +79,7 @@ pub fn plan(
         provenance,
         ..
     } = input;
-    let folder = destination.campaign(&campaign);
+    let folder = destination.campaign_checked(&campaign, settings.force)?;
     let mut checks = checks.map(|request| CheckPlan::new(&campaign, request)).transpose()?;
     if settings.until_decided {
         let Some(plan) = checks.as_mut() else {

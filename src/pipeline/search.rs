@@ -67,6 +67,8 @@ pub struct SearchOptions {
     /// The kernel that flies each population and the baseline (every kernel gives the same bits).
     pub kernel: Kernel,
     pub threads: usize,
+    /// Write into a non-empty folder quadmc did not write before.
+    pub force: bool,
 }
 
 /// A search ready to fly: the controller, the coordinates, which of them are searched and the
@@ -133,7 +135,7 @@ pub fn plan(
     }
     let subfolder = super::folders::study_subfolder("search", &options.controller);
     Ok(SearchPlan {
-        folder: destination.study(&campaign, &subfolder),
+        folder: destination.study_checked(&campaign, &subfolder, options.force)?,
         campaign_report: destination.campaign_report(&campaign),
         campaign,
         controller,

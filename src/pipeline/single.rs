@@ -56,6 +56,8 @@ pub fn write_outputs(
     provenance: &Provenance,
     plots: bool,
 ) -> Result<Vec<PathBuf>, PipelineError> {
+    // Taken so the folder is quadmc's (and no two commands write it at once).
+    let _lock = crate::results::lock::FolderLock::acquire(dir)?;
     let runs: Vec<(&str, &[TraceRow])> = flights
         .iter()
         .map(|f| (f.controller.as_str(), f.trace.as_slice()))

@@ -35,14 +35,32 @@ impl FolderLock {
     /// Creates `dir` if needed and locks it, without waiting.
     pub fn acquire(dir: &Path) -> Result<Self, LockError> {
         std::fs::create_dir_all(dir).map_err(|e| OutputError::io(dir, e))?;
+        Self::lock(dir, true).map(|l| l.expect("created"))
+    }
+
+    /// Locks a folder quadmc wrote before (it holds the lock file), creating nothing: None when
+    /// there is no lock file, so a reader can take the folder before reading it and a folder
+    /// that is not quadmc's stays as it was.
+    pub fn existing(dir: &Path) -> Result<Option<Self>, LockError> {
+        if !dir.join(LOCK_FILE).is_file() {
+            return Ok(None);
+        }
+        Self::lock(dir, false)
+    }
+
+    fn lock(dir: &Path, create: bool) -> Result<Option<Self>, LockError> {
         let path = dir.join(LOCK_FILE);
-        let mut file = OpenOptions::new()
+        let mut file = match OpenOptions::new()
             .read(true)
             .write(true)
-            .create(true)
+            .create(create)
             .truncate(false)
             .open(&path)
-            .map_err(|e| OutputError::io(&path, e))?;
+        {
+            Ok(f) => f,
+            Err(e) if !create && e.kind() == std::io::ErrorKind::NotFound => return Ok(None),
+            Err(e) => return Err(OutputError::io(&path, e).into()),
+        };
         match file.try_lock() {
             Ok(()) => {}
             Err(TryLockError::WouldBlock) => {
@@ -72,7 +90,7 @@ impl FolderLock {
             .and_then(|_| file.flush())
             .map_err(|e| OutputError::io(&path, e))?;
         log::debug!("locked {}", dir.display());
-        Ok(Self { _file: file })
+        Ok(Some(Self { _file: file }))
     }
 }
 

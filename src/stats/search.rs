@@ -75,13 +75,23 @@ impl Default for SearchSettings {
     }
 }
 
+/// Most evaluations a search may spend: its points are kept in memory (about 2 kB each with the
+/// caller's vehicle and flight), and a baseline flies as many again, so about 4 GB at most.
+pub const MAX_BUDGET: usize = 1_000_000;
+
 /// Why settings cannot run: the setting, its value and what is allowed.
 pub fn check(s: &SearchSettings, dim: usize) -> Result<(), SettingError> {
     if s.budget == 0 {
         return Err(SettingError::new("budget", 0, "at least 1 evaluation"));
     }
-    if s.budget > 10_000_000 {
-        return Err(SettingError::new("budget", s.budget, "at most 10000000"));
+    if s.budget > MAX_BUDGET {
+        return Err(SettingError::new(
+            "budget",
+            s.budget,
+            format!(
+                "at most {MAX_BUDGET} (every evaluated point, with its vehicle and flight, is kept for the search's table: about 2 kB each, twice with the random baseline)"
+            ),
+        ));
     }
     if !(s.radius.is_finite() && (0.5..=8.0).contains(&s.radius)) {
         return Err(SettingError::new(

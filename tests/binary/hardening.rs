@@ -528,7 +528,11 @@ fn under_8_gib(args: &[&str]) -> (Option<i32>, String, Duration) {
     let script = format!("ulimit -v 8388608; exec '{}' {}", bin.display(), quoted.join(" "));
     let t = Instant::now();
     let out = std::process::Command::new("sh").args(["-c", &script]).output().unwrap();
-    (out.status.code(), String::from_utf8_lossy(&out.stderr).into_owned(), t.elapsed())
+    (
+        out.status.code(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+        t.elapsed(),
+    )
 }
 
 /// What a user can set that would exhaust memory is refused before anything is allocated, with
@@ -551,7 +555,10 @@ fn settings_that_would_exhaust_memory_are_refused_at_once_with_the_setting_named
         out.to_str().unwrap(),
     ]);
     assert_eq!(code, Some(2), "{stderr}");
-    assert!(stderr.contains("scenario.record_every = 1") && stderr.contains("record every 11th point"), "{stderr}");
+    assert!(
+        stderr.contains("scenario.record_every = 1") && stderr.contains("record every 11th point"),
+        "{stderr}"
+    );
     assert!(took < Duration::from_secs(5), "{took:?}");
     assert!(!out.exists(), "nothing is created");
     let many = dir.path().join("many.toml");
@@ -571,4 +578,122 @@ fn settings_that_would_exhaust_memory_are_refused_at_once_with_the_setting_named
     assert_eq!(code, Some(0), "{stderr}");
     let c = quadmc::campaign::Campaign::load(&many).unwrap();
     assert_eq!(c.trace_samples(), [0]);
+}
+
+/// A non-empty folder quadmc did not write (no lock file) is refused before anything is created;
+/// forced, quadmc writes its outputs there and deletes nothing it did not write, also on a second
+/// run; an output folder that was quadmc's is written again as before.
+#[test]
+fn a_folder_quadmc_does_not_own_is_refused_unless_forced_and_its_files_are_left_alone() {
+    let dir = tempfile::tempdir().unwrap();
+    let site = dir.path().join("site");
+    std::fs::create_dir(&site).unwrap();
+    std::fs::write(site.join("about.html"), "a website").unwrap();
+    std::fs::write(site.join("checks.md"), "not quadmc's").unwrap();
+    let small = ["--set", "campaign.samples=16"];
+    quadmc()
+        .args([
+            "run",
+            smoke().to_str().unwrap(),
+            "--out",
+            site.to_str().unwrap(),
+            "--quiet",
+        ])
+        .args(small)
+        .assert()
+        .code(2)
+        .stderr(predicate::str::contains("holds no quadmc output"));
+    let mut names: Vec<_> = std::fs::read_dir(&site)
+        .unwrap()
+        .map(|e| e.unwrap().file_name())
+        .collect();
+    names.sort();
+    assert_eq!(names, ["about.html", "checks.md"], "a refusal creates nothing");
+    for _ in 0..2 {
+        run_smoke(&site, &[small[0], small[1], "--force"]);
+        assert_eq!(std::fs::read_to_string(site.join("about.html")).unwrap(), "a website");
+        assert_eq!(std::fs::read_to_string(site.join("checks.md")).unwrap(), "not quadmc's");
+        assert!(site.join("samples.parquet").is_file());
+    }
+    // Its own folder: written again without being forced, stale derived outputs replaced.
+    let own = dir.path().join("own");
+    run_smoke(&own, &[small[0], small[1], "--check"]);
+    assert!(own.join("checks.json").is_file());
+    run_smoke(&own, &[small[0], small[1]]);
+    assert!(
+        !own.join("checks.json").exists(),
+        "a run without checks leaves no earlier verdicts"
+    );
+}
+
+/// `check` and `report` refuse a folder whose campaign.toml was edited after the run (the report
+/// would offer reruns of other vehicles than its rows), and both take the folder's lock before
+/// reading: a folder another quadmc holds is "in use", not "incomplete"; a refused `report`
+/// creates nothing.
+#[test]
+fn a_tampered_campaign_and_a_folder_in_use_are_refused_before_anything_is_read() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("r");
+    run_smoke(&out, &["--set", "campaign.samples=16"]);
+    let held = quadmc::results::lock::FolderLock::acquire(&out).unwrap();
+    for command in ["check", "report"] {
+        quadmc()
+            .args([command, out.to_str().unwrap()])
+            .assert()
+            .code(2)
+            .stderr(predicate::str::contains("in use by another quadmc"));
+    }
+    drop(held);
+    let toml = out.join("campaign.toml");
+    let text = std::fs::read_to_string(&toml).unwrap();
+    std::fs::write(&toml, text.replace("seed = 7", "seed = 8")).unwrap();
+    for command in ["check", "report"] {
+        quadmc()
+            .args([command, out.to_str().unwrap()])
+            .assert()
+            .code(2)
+            .stderr(predicate::str::contains("campaign.seed = 8").and(predicate::str::contains("written with 7")));
+    }
+    let empty = dir.path().join("empty");
+    std::fs::create_dir(&empty).unwrap();
+    quadmc().args(["report", empty.to_str().unwrap()]).assert().code(2);
+    assert_eq!(
+        std::fs::read_dir(&empty).unwrap().count(),
+        0,
+        "a refused report creates nothing"
+    );
+}
+
+/// A search budget beyond what its kept points fit in is refused at once, with the option
+/// named; a shard folder another quadmc holds is refused by `merge` before it reads it.
+#[test]
+fn a_search_budget_beyond_memory_and_a_shard_in_use_are_refused_at_once() {
+    let dir = tempfile::tempdir().unwrap();
+    let rare = crate::support::bundled("rare_failures.toml");
+    let out = dir.path().join("s");
+    let (code, stderr, took) = under_8_gib(&[
+        "search",
+        &rare,
+        "--controller",
+        "mrac",
+        "--budget",
+        "10000000",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(code, Some(2), "{stderr}");
+    assert!(stderr.contains("--budget 10000000: at most 1000000"), "{stderr}");
+    assert!(took < Duration::from_secs(5), "{took:?}");
+    assert!(!out.exists());
+    let shard = dir.path().join("shard-0");
+    run_smoke(&shard, &["--set", "campaign.samples=32", "--shard", "0/2"]);
+    let held = quadmc::results::lock::FolderLock::acquire(&shard).unwrap();
+    quadmc()
+        .args(["merge", shard.to_str().unwrap(), "--out"])
+        .arg(dir.path().join("merged"))
+        .assert()
+        .code(2)
+        .stderr(predicate::str::contains("in use by another quadmc"));
+    drop(held);
+    assert!(!dir.path().join("merged").exists(), "a refused merge creates nothing");
 }

@@ -323,6 +323,7 @@ fn an_estimate_is_identical_for_every_kernel() {
                 kernel,
                 threads: 2,
                 quiet: true,
+                force: false,
             };
             let destination = Destination::Exactly(dir.path().to_path_buf());
             let done = plan(input.clone(), settings, options, &destination)

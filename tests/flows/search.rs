@@ -52,6 +52,7 @@ fn options(controller: &str, seed: u64, baseline: bool) -> SearchOptions {
         quiet: true,
         kernel: Kernel::best(),
         threads: 2,
+        force: false,
     }
 }
 
