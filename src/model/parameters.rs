@@ -377,7 +377,9 @@ impl VehicleParams {
                 ),
             });
         }
-        // Triangle inequalities of a physical inertia tensor (about the CoG).
+        // Triangle inequalities of a physical inertia tensor (about the CoG). The symmetric QR
+        // iteration with Wilkinson shifts converges for every symmetric matrix (a few sweeps for
+        // a 3 x 3), so this needs no iteration cap.
         let ev = i_g.symmetric_eigenvalues();
         let (a, b, c) = (ev[0], ev[1], ev[2]);
         if a + b < c * (1.0 - 1e-12) || a + c < b * (1.0 - 1e-12) || b + c < a * (1.0 - 1e-12) {

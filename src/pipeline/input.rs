@@ -73,7 +73,15 @@ impl Input {
             }
         }
         let input = Self::from_folder(dir)?;
-        crate::results::manifest::Manifest::read(dir).map_err(input_error)?;
+        let manifest = crate::results::manifest::Manifest::read(dir).map_err(input_error)?;
+        if !manifest.fingerprint.is_empty()
+            && manifest.fingerprint != crate::results::analyses::fingerprint(&input.campaign)
+        {
+            return Err(PipelineError::Input(format!(
+                "{}: campaign.toml describes another model than the one its run flew (a parameter, controller, uncertainty or scenario value was changed after the run); restore it or run the campaign again",
+                dir.display()
+            )));
+        }
         for f in ["samples.parquet", "summary.parquet"] {
             let path = dir.join(f);
             let kv = crate::results::parquet::read_metadata(&path).map_err(input_error)?;

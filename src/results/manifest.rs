@@ -49,6 +49,11 @@ pub struct Manifest {
     /// One entry per run (several after a merge of shards or a resume).
     pub runs: Vec<RunStats>,
     pub outputs: Vec<String>,
+    /// The model flown ([`super::analyses::fingerprint`]: every value a flight depends on), so a
+    /// folder whose `campaign.toml` was changed after the run can be told; empty in manifests
+    /// of earlier versions.
+    #[serde(default)]
+    pub fingerprint: String,
 }
 
 impl Manifest {
@@ -63,6 +68,7 @@ impl Manifest {
             baseline: campaign.baseline().to_string(),
             runs,
             outputs: Vec::new(),
+            fingerprint: super::analyses::fingerprint(campaign),
         }
     }
 

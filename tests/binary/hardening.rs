@@ -654,6 +654,13 @@ fn a_tampered_campaign_and_a_folder_in_use_are_refused_before_anything_is_read()
             .code(2)
             .stderr(predicate::str::contains("campaign.seed = 8").and(predicate::str::contains("written with 7")));
     }
+    // A model value changed after the run (same seed and name) is told by the run's fingerprint.
+    std::fs::write(&toml, text.replace("gamma = 0.1", "gamma = 0.2")).unwrap();
+    quadmc()
+        .args(["check", out.to_str().unwrap()])
+        .assert()
+        .code(2)
+        .stderr(predicate::str::contains("describes another model"));
     let empty = dir.path().join("empty");
     std::fs::create_dir(&empty).unwrap();
     quadmc().args(["report", empty.to_str().unwrap()]).assert().code(2);

@@ -181,8 +181,8 @@ fn the_printed_gains_give_the_reference_closed_loop_and_observer() {
     assert!((dyn_of(&obs.l_v) - matrix(&r["lqr_paper"]["lv"]["L_v"])).amax() < 1e-8);
 }
 
-/// Every design ends in bounded time for ordinary settings: a dense scan of the MRAC's nu, q0 and
-/// r0 and of the LQR weights. nalgebra's uncapped Schur iteration cycled for minutes on nu = 0.013
+/// Every design ends in bounded time for ordinary settings: a dense scan of the MRAC's nu, gamma,
+/// q0 and r0 and of the LQR weights. nalgebra's uncapped Schur iteration cycled for minutes on nu = 0.013
 /// and 0.005; the capped iteration with its Lyapunov fallback designs each of these in about a
 /// millisecond. The bound (1 s a design) is far above that, so the test guards against a hang, not
 /// against a slow machine.
@@ -196,6 +196,12 @@ fn every_design_of_a_dense_scan_of_settings_ends_in_bounded_time() {
     for nu in log_scan(1e-4, 10.0, 400).chain([0.005, 0.013]) {
         settings.push(ControllerSettings::Mrac(MracSettings {
             nu,
+            ..Default::default()
+        }));
+    }
+    for gamma in log_scan(1e-3, 1e3, 40) {
+        settings.push(ControllerSettings::Mrac(MracSettings {
+            gamma,
             ..Default::default()
         }));
     }
