@@ -71,9 +71,13 @@ pub fn plan(
             "the shards miss chunks {missing:?} of 0..{n_chunks}: run the missing shards first"
         )));
     }
-    if provenance.master_seed != campaign.seed() || provenance.campaign_name != campaign.name() {
+    let fingerprint = &manifests[0].fingerprint;
+    if provenance.master_seed != campaign.seed()
+        || provenance.campaign_name != campaign.name()
+        || (!fingerprint.is_empty() && *fingerprint != crate::results::analyses::fingerprint(&campaign))
+    {
         return Err(PipelineError::Input(format!(
-            "{}: campaign.seed = {} and campaign.name = {} in campaign.toml, but its manifest ran seed {} of {}: the campaign.toml was changed after the run",
+            "{}: campaign.toml (seed {}, name {}) is not the campaign its manifest ran (seed {} of {}, or another model): the campaign.toml was changed after the run",
             first.display(),
             campaign.seed(),
             campaign.name(),
