@@ -282,6 +282,20 @@ impl From<KernelArg> for crate::simulation::kernel::KernelChoice {
     }
 }
 
+/// What every study of one controller (`search`, `estimate`) takes besides its own settings.
+#[derive(Debug, Clone, Args)]
+pub struct StudyArgs {
+    /// Worker threads (default: all cores).
+    #[arg(long, value_name = "N")]
+    pub threads: Option<usize>,
+    /// Write into a non-empty folder quadmc did not write before (its other files are left alone).
+    #[arg(long)]
+    pub force: bool,
+    /// Root folder of reports.
+    #[arg(long, default_value = "reports", value_name = "DIR")]
+    pub reports: PathBuf,
+}
+
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
 pub enum MethodArg {
     /// CMA-ES with IPOP restarts.
@@ -321,20 +335,13 @@ pub struct SearchArgs {
     /// Skip the figures of the worst point's replay.
     #[arg(long)]
     pub no_plots: bool,
-    /// Worker threads (default: all cores).
-    #[arg(long, value_name = "N")]
-    pub threads: Option<usize>,
     #[command(flatten)]
     pub kernel: KernelArgs,
     /// Output folder (default: <reports>/<campaign name>/search-<controller>/).
     #[arg(long, value_name = "DIR")]
     pub out: Option<PathBuf>,
-    /// Write into a non-empty folder quadmc did not write before (its other files are left alone).
-    #[arg(long)]
-    pub force: bool,
-    /// Root folder of reports.
-    #[arg(long, default_value = "reports", value_name = "DIR")]
-    pub reports: PathBuf,
+    #[command(flatten)]
+    pub study: StudyArgs,
 }
 
 impl SearchArgs {
@@ -352,7 +359,7 @@ impl SearchArgs {
     }
 
     pub fn destination(&self) -> Destination {
-        Destination::new(&self.reports, self.out.as_deref())
+        Destination::new(&self.study.reports, self.out.as_deref())
     }
 }
 
@@ -375,20 +382,13 @@ pub struct EstimateArgs {
     /// Seed of the chains (default: the campaign's seed).
     #[arg(long, value_name = "N")]
     pub seed: Option<u64>,
-    /// Worker threads (default: all cores).
-    #[arg(long, value_name = "N")]
-    pub threads: Option<usize>,
     #[command(flatten)]
     pub kernel: KernelArgs,
     /// Output folder (default: <reports>/<campaign name>/estimate-<controller>/).
     #[arg(long, value_name = "DIR")]
     pub out: Option<PathBuf>,
-    /// Write into a non-empty folder quadmc did not write before (its other files are left alone).
-    #[arg(long)]
-    pub force: bool,
-    /// Root folder of reports.
-    #[arg(long, default_value = "reports", value_name = "DIR")]
-    pub reports: PathBuf,
+    #[command(flatten)]
+    pub study: StudyArgs,
 }
 
 impl EstimateArgs {
@@ -402,7 +402,7 @@ impl EstimateArgs {
     }
 
     pub fn destination(&self) -> Destination {
-        Destination::new(&self.reports, self.out.as_deref())
+        Destination::new(&self.study.reports, self.out.as_deref())
     }
 }
 

@@ -19,9 +19,9 @@ pub fn run(args: &EstimateArgs) -> Result<ExitCode, CliError> {
         controller: args.controller.clone(),
         seed: args.seed.unwrap_or(input.campaign.seed()),
         kernel: args.kernel.select(),
-        threads: thread_count(args.threads)?,
+        threads: thread_count(args.study.threads)?,
         quiet: quiet(),
-        force: args.force,
+        force: args.study.force,
     };
     let plan = plan(input, args.settings(), options, &args.destination())?;
     let done = plan.conduct()?;

@@ -24,8 +24,8 @@ pub fn run(args: &SearchArgs) -> Result<ExitCode, CliError> {
         plots: !args.no_plots,
         quiet: quiet(),
         kernel: args.kernel.select(),
-        threads: thread_count(args.threads)?,
-        force: args.force,
+        threads: thread_count(args.study.threads)?,
+        force: args.study.force,
     };
     let plan = plan(input, args.settings(), options, &args.destination())?;
     let done = plan.conduct()?;
