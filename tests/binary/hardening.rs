@@ -10,17 +10,7 @@ use predicates::prelude::*;
 
 /// Runs the smoke campaign into `out` with extra arguments; it must succeed.
 fn run_smoke(out: &std::path::Path, extra: &[&str]) {
-    quadmc()
-        .args([
-            "run",
-            smoke().to_str().unwrap(),
-            "--out",
-            out.to_str().unwrap(),
-            "--quiet",
-        ])
-        .args(extra)
-        .assert()
-        .success();
+    crate::support::run_campaign(&smoke(), out, extra);
 }
 
 /// Runs the smoke campaign with overrides into `reports` under a fresh folder; the folder.
