@@ -3,11 +3,13 @@
 //! on a paired rate difference, the sample counts that would decide a bound, and the
 //! linear-interpolation sample quantile (Hyndman-Fan type 7, the default of NumPy and polars).
 //! Distribution functions come from statrs. [`confseq`] holds the anytime-valid bounds of the
-//! sequential mode, [`search`] the worst-case optimisers (CMA-ES, cross-entropy) and [`subset`]
-//! subset simulation for rare failure probabilities.
+//! sequential mode, [`search`] the worst-case optimisers (CMA-ES, cross-entropy), [`subset`]
+//! subset simulation for rare failure probabilities and [`sobol`] variance-based sensitivity
+//! indices.
 
 pub mod confseq;
 pub mod search;
+pub mod sobol;
 pub mod subset;
 
 use statrs::distribution::{Beta, Binomial, ContinuousCDF, DiscreteCDF};
