@@ -49,6 +49,15 @@ pub struct Campaign {
     controllers: Vec<NamedController>,
     names: Vec<String>,
     mixer: Mixer,
+    sensitivity_groups: Vec<CoordinateGroup>,
+}
+
+/// A group of sampled coordinates that `quadmc sensitivity` gives one index.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CoordinateGroup {
+    pub name: String,
+    /// Its dimensions of the unit cube, ascending.
+    pub coordinates: Vec<usize>,
 }
 
 /// Largest input text file (a campaign, a thresholds file) read: campaign files are a few KB, and
@@ -229,6 +238,11 @@ impl Campaign {
         self.baseline
     }
 
+    /// The groups of sampled coordinates a Sobol' sensitivity study gives one index each.
+    pub fn sensitivity_groups(&self) -> &[CoordinateGroup] {
+        &self.sensitivity_groups
+    }
+
     /// The `[[check]]` entries as written; the checks stage validates and judges them.
     pub fn check_specs(&self) -> &[CheckSpec] {
         &self.spec.checks
@@ -277,7 +291,9 @@ impl TryFrom<CampaignSpec> for Campaign {
         let trace_samples = check_traces(c, &spec.scenario, &scenario, controllers.len())?;
         let names: Vec<String> = controllers.iter().map(|n| n.name.clone()).collect();
         let baseline = baseline_of(c, &controllers)?;
+        let sensitivity_groups = sensitivity_groups(&spec.sensitivity, &uncertainty.coordinate_names())?;
         Ok(Self {
+            sensitivity_groups,
             samples: c.samples,
             design_samples,
             trace_samples,
@@ -407,6 +423,80 @@ fn requirement(spec: &spec::RequirementSpec) -> Result<Requirement, Invalid> {
         bounded: spec.bounded,
         max,
     })
+}
+
+/// Longest name of a sensitivity group.
+pub const MAX_GROUP_CHARS: usize = 64;
+
+/// `[sensitivity]` groups as dimensions: the named groups in name order, each listing sampled
+/// coordinates at most once over all groups, then every coordinate in no group as a group of its
+/// own (named by its key), in dimension order.
+fn sensitivity_groups(spec: &spec::SensitivitySpec, names: &[String]) -> Result<Vec<CoordinateGroup>, Invalid> {
+    let mut taken: Vec<Option<String>> = vec![None; names.len()];
+    let mut groups = Vec::new();
+    for (name, members) in &spec.groups {
+        let path = format!("sensitivity.groups.{name}");
+        let safe = name.chars().all(|ch| ch.is_ascii_alphanumeric() || "-_.".contains(ch));
+        if name.is_empty() || name.len() > MAX_GROUP_CHARS || !safe {
+            return Err(Invalid::new(
+                &path,
+                format!("{name:?}"),
+                format!("a group name is 1 to {MAX_GROUP_CHARS} letters, digits, '-', '_' or '.'"),
+            ));
+        }
+        if names.iter().any(|n| n == name) && members.as_slice() != [name.clone()] {
+            return Err(Invalid::new(
+                &path,
+                format!("{name:?}"),
+                "a group cannot take the name of a sampled coordinate",
+            ));
+        }
+        if members.is_empty() {
+            return Err(Invalid::new(
+                &path,
+                "[]",
+                "a group lists at least one sampled coordinate",
+            ));
+        }
+        let mut coordinates = Vec::new();
+        for (i, member) in members.iter().enumerate() {
+            let path = format!("{path}[{i}]");
+            let Some(d) = names.iter().position(|n| n == member) else {
+                return Err(Invalid::new(
+                    &path,
+                    format!("{member:?}"),
+                    if names.is_empty() {
+                        "the campaign samples no coordinate: [uncertainty] has no random parameter".to_string()
+                    } else {
+                        format!("a sampled coordinate: one of {}", names.join(", "))
+                    },
+                ));
+            };
+            if let Some(other) = &taken[d] {
+                return Err(Invalid::new(
+                    &path,
+                    format!("{member:?}"),
+                    format!("already in group {other}: a coordinate belongs to one group"),
+                ));
+            }
+            taken[d] = Some(name.clone());
+            coordinates.push(d);
+        }
+        coordinates.sort_unstable();
+        groups.push(CoordinateGroup {
+            name: name.clone(),
+            coordinates,
+        });
+    }
+    for (d, name) in names.iter().enumerate() {
+        if taken[d].is_none() {
+            groups.push(CoordinateGroup {
+                name: name.clone(),
+                coordinates: vec![d],
+            });
+        }
+    }
+    Ok(groups)
 }
 
 /// Longest campaign name: it becomes a folder name.

@@ -60,6 +60,21 @@ impl Uncertainty {
             + self.fault_motors.as_ref().is_some_and(|(sets, _)| sets.len() > 1) as usize
     }
 
+    /// The name of each dimension, in order: each random parameter's key, then `fault_motors`
+    /// when the failing motors are chosen.
+    pub fn coordinate_names(&self) -> Vec<String> {
+        let mut names: Vec<String> = self
+            .parameters
+            .iter()
+            .filter(|p| p.distribution.is_random())
+            .map(|p| p.def.key.to_string())
+            .collect();
+        if self.fault_motors.as_ref().is_some_and(|(sets, _)| sets.len() > 1) {
+            names.push("fault_motors".into());
+        }
+        names
+    }
+
     /// Whether the campaign samples a motor fault (which then replaces `[scenario].faults`).
     pub fn samples_fault(&self) -> bool {
         self.fault_motors.is_some()

@@ -68,6 +68,10 @@ pub enum Command {
     /// Estimate the probability that a controller fails (robustness margin <= 0) over the
     /// campaign's uncertainty by subset simulation; writes estimate.parquet.
     Estimate(EstimateArgs),
+    /// Variance-based sensitivity: Sobol' first-order and total indices of every controller's
+    /// margin, failure and metrics over the campaign's sampled coordinates (or the groups of
+    /// [sensitivity]); writes sensitivity_indices.parquet, the flights and a figure.
+    Sensitivity(SensitivityArgs),
     /// Search the campaign's uncertainty set for the point where a controller's robustness
     /// margin is lowest (CMA-ES), beside random sampling with as many simulations; writes
     /// search.parquet and the worst point as a campaign file.
@@ -282,7 +286,7 @@ impl From<KernelArg> for crate::simulation::kernel::KernelChoice {
     }
 }
 
-/// What every study of one controller (`search`, `estimate`) takes besides its own settings.
+/// What every study over a campaign (`search`, `estimate`, `sensitivity`) takes besides its own settings.
 #[derive(Debug, Clone, Args)]
 pub struct StudyArgs {
     /// Worker threads (default: all cores).
@@ -401,6 +405,40 @@ impl EstimateArgs {
         }
     }
 
+    pub fn destination(&self) -> Destination {
+        Destination::new(&self.study.reports, self.out.as_deref())
+    }
+}
+
+#[derive(Debug, Args)]
+#[command(
+    after_help = "Flies N (d + 2) points per controller, d the number of inputs (groups of [sensitivity], or one per sampled coordinate): N rows each of the base matrices A and B (two scramblings of a Sobol' sequence) and of A with each input's coordinates from B."
+)]
+pub struct SensitivityArgs {
+    #[command(flatten)]
+    pub campaign: CampaignArgs,
+    /// Rows N of the base matrices (a power of two from 4 to 65536).
+    #[arg(long, default_value_t = 1024, value_name = "N")]
+    pub samples: usize,
+    /// Bootstrap resamples of the 95% intervals.
+    #[arg(long, default_value_t = 1000, value_name = "N")]
+    pub bootstrap: usize,
+    /// Seed of the design's scrambling and of the bootstrap (default: the campaign's seed).
+    #[arg(long, value_name = "N")]
+    pub seed: Option<u64>,
+    /// Keep the chunks an interrupted study of the same design finished.
+    #[arg(long)]
+    pub resume: bool,
+    #[command(flatten)]
+    pub kernel: KernelArgs,
+    /// Output folder (default: <reports>/<campaign name>/sobol/).
+    #[arg(long, value_name = "DIR")]
+    pub out: Option<PathBuf>,
+    #[command(flatten)]
+    pub study: StudyArgs,
+}
+
+impl SensitivityArgs {
     pub fn destination(&self) -> Destination {
         Destination::new(&self.study.reports, self.out.as_deref())
     }

@@ -1,7 +1,7 @@
 //! The command line: clap types ([`args`]), what commands print ([`output`]), errors and their
 //! exit codes ([`error`]), and one short recipe per subcommand over the library's pipeline
-//! ([`run`], [`merge`], [`check`], [`report`], [`search`], [`estimate`], [`simulate`], [`rerun`],
-//! [`validate`], [`plan`]). Commands never import each other. Exit codes: 0 success, 1 a check
+//! ([`run`], [`merge`], [`check`], [`report`], [`search`], [`estimate`], [`sensitivity`],
+//! [`simulate`], [`rerun`], [`validate`], [`plan`]). Commands never import each other. Exit codes: 0 success, 1 a check
 //! failed (or was inconclusive when told to fail), 2 bad input, 3 an output could not be written.
 
 pub mod args;
@@ -15,6 +15,7 @@ pub mod report;
 pub mod rerun;
 pub mod run;
 pub mod search;
+pub mod sensitivity;
 pub mod simulate;
 pub mod validate;
 
@@ -36,6 +37,7 @@ pub fn run(cli: Cli) -> Result<ExitCode, CliError> {
         Command::Validate(args) => validate::run(&args),
         Command::Estimate(args) => estimate::run(&args),
         Command::Search(args) => search::run(&args),
+        Command::Sensitivity(args) => sensitivity::run(&args),
         Command::Plan(args) => plan::run(&args),
         Command::Completions(args) => {
             use clap::CommandFactory;

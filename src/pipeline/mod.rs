@@ -8,7 +8,8 @@
 //!
 //! The studies: a campaign [`run`] (its [`chunks`] store, resume and shards, [`progress`], the
 //! outputs of a complete set of chunks in [`finalize`], with its judged [`checks`]), the [`merge`]
-//! of shards, the worst-case [`search`] and the rare-event [`estimate`]; [`single`] writes the
+//! of shards, the worst-case [`search`], the rare-event [`estimate`] and the Sobol'
+//! [`sensitivity`] study; [`single`] writes the
 //! outputs of one vehicle's flights (`simulate`, `rerun`), and [`folders`] names the folders
 //! studies write to and adds a study to a campaign folder's report. The commands of
 //! [`crate::cli`] are short recipes over these.
@@ -23,6 +24,7 @@ pub mod merge;
 pub mod progress;
 pub mod run;
 pub mod search;
+pub mod sensitivity;
 pub mod single;
 
 use std::path::{Path, PathBuf};
@@ -102,10 +104,11 @@ pub trait Study {
     /// Worker threads of its simulations (and of drawing its figures).
     fn threads(&self) -> usize;
 
-    /// Flies what the plan says and computes the outcome. A campaign run and a merge keep their
-    /// rows in the folder, which they do not fit in memory otherwise: the run its chunk store as
-    /// it flies (which `--resume` keeps), both `samples.parquet` assembled from the chunks. Every
-    /// other study writes nothing here.
+    /// Flies what the plan says and computes the outcome. A campaign run, a merge and a
+    /// sensitivity study keep their rows in the folder, which they do not fit in memory
+    /// otherwise: the run and the sensitivity study their chunk files as they fly (which
+    /// `--resume` keeps), the run and the merge `samples.parquet` assembled from the chunks.
+    /// Every other study writes nothing here.
     fn execute(&self) -> Result<Self::Outcome, PipelineError>;
 
     /// Writes the outcome's files into [`Study::folder`]; returns them.

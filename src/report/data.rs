@@ -8,7 +8,7 @@ use polars::prelude::*;
 use super::analysis::{self, Convergence, Sensitivity, WorstSample};
 use crate::campaign::Campaign;
 use crate::checks::CheckReport;
-use crate::results::analyses::{self, EstimateSummary, SearchSummary};
+use crate::results::analyses::{self, EstimateSummary, SearchSummary, SensitivitySummary};
 use crate::results::columns;
 use crate::results::files::OutputError;
 use crate::results::manifest::Manifest;
@@ -48,6 +48,8 @@ pub struct ReportData {
     /// Worst-case searches (`search-*/`) and rare-event estimates (`estimate-*/`) of the campaign.
     pub searches: Vec<(PathBuf, SearchSummary)>,
     pub estimates: Vec<(PathBuf, EstimateSummary)>,
+    /// Sobol' sensitivity studies (`sobol*/`) of the campaign.
+    pub sobol: Vec<(PathBuf, SensitivitySummary)>,
 }
 
 impl ReportData {
@@ -101,9 +103,15 @@ impl ReportData {
                 .into_iter()
                 .filter(|(_, e)| e.fingerprint == own)
                 .collect();
+        let sobol: Vec<(PathBuf, SensitivitySummary)> =
+            analyses::find::<SensitivitySummary>(dir, "sobol", "sensitivity_indices.parquet")
+                .into_iter()
+                .filter(|(_, e)| e.fingerprint == own)
+                .collect();
         Ok(Self {
             searches,
             estimates,
+            sobol,
             dir: dir.to_path_buf(),
             campaign,
             campaign_toml,

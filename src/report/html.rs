@@ -414,6 +414,92 @@ fn search_rows(data: &ReportData) -> Vec<SearchRow> {
         .collect()
 }
 
+#[derive(Serialize)]
+struct SobolStudy {
+    heading: String,
+    rows: Vec<SobolRow>,
+    figure: String,
+}
+
+#[derive(Serialize)]
+struct SobolRow {
+    controller: String,
+    failed: String,
+    response: String,
+    top: String,
+    s1_sum: String,
+}
+
+/// Each Sobol' study found in the campaign folder: per controller and response (margin,
+/// failure) the inputs of largest total index, and its figure.
+fn sobol_studies(data: &ReportData) -> Vec<SobolStudy> {
+    let interval = |v: Option<f64>, lo: Option<f64>, hi: Option<f64>| match (v, lo, hi) {
+        (Some(v), Some(lo), Some(hi)) => format!("{v:.2} [{lo:.2}, {hi:.2}]"),
+        _ => "–".into(),
+    };
+    data.sobol
+        .iter()
+        .map(|(dir, s)| {
+            let mut rows = Vec::new();
+            for f in &s.flights {
+                for (response, label) in crate::report::sobol::RESPONSES {
+                    let mut of: Vec<&crate::results::analyses::SobolIndex> = s
+                        .indices
+                        .iter()
+                        .filter(|x| x.controller == f.controller && x.response == response)
+                        .collect();
+                    of.sort_by(|a, b| {
+                        b.st.unwrap_or(f64::NEG_INFINITY)
+                            .total_cmp(&a.st.unwrap_or(f64::NEG_INFINITY))
+                    });
+                    let status = of.first().and_then(|x| x.status.clone());
+                    rows.push(SobolRow {
+                        controller: f.controller.clone(),
+                        failed: format!("{} / {}", f.failed, f.flights),
+                        response: label.to_string(),
+                        top: match status {
+                            Some(why) => format!("no indices: {why}"),
+                            None => of
+                                .iter()
+                                .take(3)
+                                .map(|x| {
+                                    format!(
+                                        "{}: ST {}, S1 {}",
+                                        x.input,
+                                        interval(x.st, x.st_low, x.st_high),
+                                        interval(x.s1, x.s1_low, x.s1_high)
+                                    )
+                                })
+                                .collect::<Vec<_>>()
+                                .join("; "),
+                        },
+                        s1_sum: of
+                            .first()
+                            .map_or("–".into(), |x| interval(x.s1_sum, x.s1_sum_low, x.s1_sum_high)),
+                    });
+                }
+            }
+            let bytes = std::fs::read(dir.join("sobol.png")).unwrap_or_default();
+            SobolStudy {
+                heading: format!(
+                    "N = {} rows, {} inputs, {} simulations, seed {}, {:.0}% intervals from {} bootstrap resamples",
+                    s.rows,
+                    s.groups.len(),
+                    s.simulations,
+                    s.seed,
+                    100.0 * s.confidence,
+                    s.bootstrap
+                ),
+                rows,
+                figure: format!(
+                    "data:image/png;base64,{}",
+                    base64::engine::general_purpose::STANDARD.encode(bytes)
+                ),
+            }
+        })
+        .collect()
+}
+
 /// One row per rare-event estimate found in the campaign folder.
 fn estimate_rows(data: &ReportData) -> Vec<EstimateRow> {
     data.estimates
@@ -468,6 +554,7 @@ pub fn render(data: &ReportData, figures: &[Figure]) -> Result<String, String> {
         worst: Vec<WorstRow>,
         searches: Vec<SearchRow>,
         estimates: Vec<EstimateRow>,
+        sobol: Vec<SobolStudy>,
         provenance: &'a crate::results::provenance::Provenance,
         runs: &'a [crate::results::manifest::RunStats],
         campaign_toml: &'a str,
@@ -495,6 +582,7 @@ pub fn render(data: &ReportData, figures: &[Figure]) -> Result<String, String> {
         worst: worst_rows(data),
         searches: search_rows(data),
         estimates: estimate_rows(data),
+        sobol: sobol_studies(data),
         provenance: &data.manifest.provenance,
         runs: &data.manifest.runs,
         campaign_toml: &data.campaign_toml,

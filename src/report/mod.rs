@@ -1,7 +1,8 @@
 //! Reports, drawn from result tables only (the reports know nothing of integrators): for one
 //! vehicle the [`figures`] of `simulate` and `rerun`; for a campaign the [`data`] of a folder,
 //! [`analysis`] (every statistic, computed once), the PNG [`campaign_figures`] drawn with [`plot`],
-//! the searches and estimates of its subfolders ([`search`]), and [`html`] (`index.html`, one
+//! the searches and estimates of its subfolders ([`search`]) and its Sobol' sensitivity study
+//! ([`sobol`]), and [`html`] (`index.html`, one
 //! self-contained file); [`terminal`]: what the terminal shows of each study's outcome.
 //! [`build_campaign_report`] rebuilds everything from a campaign folder.
 
@@ -12,6 +13,7 @@ pub mod figures;
 pub mod html;
 pub mod plot;
 pub mod search;
+pub mod sobol;
 pub mod terminal;
 
 use std::path::{Path, PathBuf};

@@ -916,6 +916,186 @@ fn draw_hbar_panel(
     Ok(())
 }
 
+/// One panel of index bars with intervals: per category (top down) one slot per series, each
+/// slot a light bar to its second value over a dark bar to its first, each with its interval.
+#[derive(Debug, Clone, Default)]
+pub struct IndexPanel {
+    pub title: String,
+    pub x_label: String,
+    pub categories: Vec<String>,
+    /// (label, colour) of each series.
+    pub series: Vec<(String, RGBColor)>,
+    /// `values[category][series]`: [(first, low, high), (second, low, high)], NaN where none.
+    pub values: Vec<Vec<[(f64, f64, f64); 2]>>,
+    /// Said in the panel instead of bars when no series has values.
+    pub note: Option<String>,
+}
+
+/// A column of index panels over `x_range`, each as tall as its categories need.
+pub fn index_grid(path: &Path, title: &str, panels: &[IndexPanel], x_range: (f64, f64)) -> Result<(), OutputError> {
+    let heights: Vec<u32> = panels
+        .iter()
+        .map(|p| {
+            let empty = !p
+                .values
+                .iter()
+                .flatten()
+                .any(|v| v[0].0.is_finite() || v[1].0.is_finite());
+            if empty {
+                160
+            } else {
+                150 + (p.categories.len() * p.series.len().max(1)) as u32 * 22
+            }
+        })
+        .collect();
+    let size = (1000, 60 + heights.iter().sum::<u32>());
+    draw_png(path, size, |root| {
+        let (top, mut body) = root.split_vertically(60);
+        top.titled(title, ("sans-serif", 30).into_font().style(FontStyle::Bold))
+            .map_err(|e| e.to_string())?;
+        for (panel, h) in panels.iter().zip(&heights) {
+            let (area, rest) = body.split_vertically(*h);
+            draw_index_panel(&area, panel, x_range)?;
+            body = rest;
+        }
+        Ok(())
+    })
+}
+
+fn draw_index_panel(
+    area: &DrawingArea<BitMapBackend<'_>, plotters::coord::Shift>,
+    panel: &IndexPanel,
+    (x0, x1): (f64, f64),
+) -> Result<(), String> {
+    let has_values = panel
+        .values
+        .iter()
+        .flatten()
+        .any(|v| v[0].0.is_finite() || v[1].0.is_finite());
+    if panel.categories.is_empty() || !has_values {
+        return draw_note(area, &panel.title, panel.note.as_deref().unwrap_or("nothing to show"));
+    }
+    let n = panel.categories.len();
+    let longest = panel.categories.iter().map(|c| c.chars().count()).max().unwrap_or(4);
+    let mut chart = ChartBuilder::on(area)
+        .margin(14)
+        .caption(&panel.title, ("sans-serif", 24))
+        .x_label_area_size(44)
+        .y_label_area_size((longest as u32 * 10 + 20).clamp(60, 260))
+        .build_cartesian_2d(x0..x1, 0f64..n as f64)
+        .map_err(|e| e.to_string())?;
+    let labels: Vec<String> = panel.categories.iter().rev().cloned().collect();
+    chart
+        .configure_mesh()
+        .disable_y_mesh()
+        .y_labels(n * 2 + 1)
+        .y_label_formatter(&|v| {
+            let i = v.floor() as usize;
+            if (v - v.floor() - 0.5).abs() < 0.26 && i < labels.len() {
+                labels[i].clone()
+            } else {
+                String::new()
+            }
+        })
+        .x_desc(&panel.x_label)
+        .x_label_formatter(&|v| tick_label(*v, x1 - x0))
+        .axis_desc_style(("sans-serif", 18))
+        .label_style(("sans-serif", 16))
+        .light_line_style(RGBColor(235, 235, 235))
+        .draw()
+        .map_err(|e| e.to_string())?;
+    let e = |e: DrawingAreaErrorKind<_>| e.to_string();
+    chart
+        .draw_series(std::iter::once(PathElement::new(
+            vec![(0.0, 0.0), (0.0, n as f64)],
+            BLACK.stroke_width(1),
+        )))
+        .map_err(e)?;
+    let slots = panel.series.len().max(1);
+    let slot = 0.8 / slots as f64;
+    for (c, row) in panel.values.iter().enumerate() {
+        let base = (n - 1 - c) as f64 + 0.1;
+        for (s, v) in row.iter().enumerate() {
+            let color = panel.series.get(s).map_or(BLACK, |x| x.1);
+            let light = RGBColor(
+                (color.0 as u16 * 2 / 5 + 153) as u8,
+                (color.1 as u16 * 2 / 5 + 153) as u8,
+                (color.2 as u16 * 2 / 5 + 153) as u8,
+            );
+            // The slots of a category from the top down, in series order.
+            let y = base + (slots - 1 - s) as f64 * slot;
+            let (outer, inner) = ((y + 0.06 * slot, y + 0.94 * slot), (y + 0.3 * slot, y + 0.7 * slot));
+            // The second value's interval runs in its light band beside the dark bar, the first's
+            // through the dark bar, so the two never overlap.
+            for (k, ((value, lo, hi), (ya, yb), fill, whisker, ym)) in [
+                (v[1], outer, light, RGBColor(90, 90, 90), y + 0.17 * slot),
+                (v[0], inner, color, BLACK, y + 0.5 * slot),
+            ]
+            .into_iter()
+            .enumerate()
+            {
+                if !value.is_finite() {
+                    if k == 1 {
+                        chart
+                            .draw_series(std::iter::once(Text::new(
+                                "n/a".to_string(),
+                                (0.01 * (x1 - x0), (ya + yb) / 2.0),
+                                ("sans-serif", 13).into_font().color(&RGBColor(90, 90, 90)).pos(
+                                    plotters::style::text_anchor::Pos::new(
+                                        plotters::style::text_anchor::HPos::Left,
+                                        plotters::style::text_anchor::VPos::Center,
+                                    ),
+                                ),
+                            )))
+                            .map_err(e)?;
+                    }
+                    continue;
+                }
+                let clamp = |x: f64| x.clamp(x0, x1);
+                chart
+                    .draw_series(std::iter::once(Rectangle::new(
+                        [(0.0, ya), (clamp(value), yb)],
+                        fill.filled(),
+                    )))
+                    .map_err(e)?;
+                if lo.is_finite() && hi.is_finite() {
+                    let tick = 0.1 * slot;
+                    chart
+                        .draw_series([
+                            PathElement::new(vec![(clamp(lo), ym), (clamp(hi), ym)], whisker.stroke_width(2)),
+                            PathElement::new(
+                                vec![(clamp(lo), ym - tick), (clamp(lo), ym + tick)],
+                                whisker.stroke_width(2),
+                            ),
+                            PathElement::new(
+                                vec![(clamp(hi), ym - tick), (clamp(hi), ym + tick)],
+                                whisker.stroke_width(2),
+                            ),
+                        ])
+                        .map_err(e)?;
+                }
+            }
+        }
+    }
+    for (label, color) in &panel.series {
+        let color = *color;
+        chart
+            .draw_series(std::iter::empty::<Rectangle<(f64, f64)>>())
+            .map_err(e)?
+            .label(label.clone())
+            .legend(move |(x, y)| Rectangle::new([(x, y - 6), (x + 16, y + 6)], color.filled()));
+    }
+    chart
+        .configure_series_labels()
+        .position(SeriesLabelPosition::LowerRight)
+        .background_style(WHITE.mix(0.85))
+        .border_style(RGBColor(180, 180, 180))
+        .label_font(("sans-serif", 16))
+        .draw()
+        .map_err(e)?;
+    Ok(())
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

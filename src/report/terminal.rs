@@ -9,7 +9,7 @@ use crate::campaign::spec::SamplingMethod;
 use crate::checks::CheckReport;
 use crate::checks::export::table::{Style, render};
 use crate::checks::result::Verdict;
-use crate::results::analyses::{EstimateSummary, SearchSummary};
+use crate::results::analyses::{EstimateSummary, SearchSummary, SobolIndex};
 use crate::results::manifest::RunStats;
 use crate::results::summary::{RateEvent, RateRow, Scope, Summary};
 use crate::results::verdict::verdicts;
@@ -309,5 +309,83 @@ pub fn estimate(s: &EstimateSummary, file: &std::path::Path) -> String {
         s.samples_per_level,
         s.simulations,
         file.display()
+    )
+}
+
+/// A sensitivity study: its design and cost, then per controller and response (margin, failure)
+/// the inputs of largest total index, with the sum of first-order indices.
+pub fn sensitivity(o: &crate::pipeline::sensitivity::SensitivityOutcome, folder: &std::path::Path) -> String {
+    let s = &o.summary;
+    let interval = |v: Option<f64>, lo: Option<f64>, hi: Option<f64>| match (v, lo, hi) {
+        (Some(v), Some(lo), Some(hi)) => format!("{v:.2} [{lo:.2}, {hi:.2}]"),
+        _ => "–".into(),
+    };
+    let mut t = table(TableStyle::Terminal);
+    t.set_header(vec![
+        "controller",
+        "failed / flights",
+        "response",
+        "largest total indices ST [95%] (first-order S1)",
+        "sum of S1",
+    ]);
+    for f in &s.flights {
+        for (response, _) in crate::report::sobol::RESPONSES {
+            let mut rows: Vec<&SobolIndex> = s
+                .indices
+                .iter()
+                .filter(|x| x.controller == f.controller && x.response == response)
+                .collect();
+            let status = rows.first().and_then(|x| x.status.clone());
+            rows.sort_by(|a, b| {
+                b.st.unwrap_or(f64::NEG_INFINITY)
+                    .total_cmp(&a.st.unwrap_or(f64::NEG_INFINITY))
+            });
+            let top = match &status {
+                Some(why) => format!("no indices: {why}"),
+                None => rows
+                    .iter()
+                    .take(3)
+                    .map(|x| {
+                        format!(
+                            "{} {} (S1 {})",
+                            x.input,
+                            interval(x.st, x.st_low, x.st_high),
+                            x.s1.map_or("–".into(), |v| format!("{v:.2}"))
+                        )
+                    })
+                    .collect::<Vec<_>>()
+                    .join("\n"),
+            };
+            let sum = rows
+                .first()
+                .map_or("–".into(), |x| interval(x.s1_sum, x.s1_sum_low, x.s1_sum_high));
+            t.add_row(vec![
+                f.controller.clone(),
+                format!("{} / {}", f.failed, f.flights),
+                response.to_string(),
+                top,
+                sum,
+            ]);
+        }
+    }
+    format!(
+        "Sobol' indices over N = {} rows and {} inputs: {} simulations ({} kernel); seed {}, {:.0}% bootstrap intervals of {} resamples{}\n{t}\nEvery response's indices in {}",
+        s.rows,
+        s.groups.len(),
+        s.simulations,
+        s.kernel,
+        s.seed,
+        100.0 * s.confidence,
+        s.bootstrap,
+        if o.kept_chunks > 0 {
+            format!(
+                "; {} of {} chunks kept from before",
+                o.kept_chunks,
+                o.kept_chunks + o.flown_chunks
+            )
+        } else {
+            String::new()
+        },
+        folder.join("sensitivity_indices.parquet").display()
     )
 }

@@ -1,7 +1,8 @@
-//! What a worst-case search (`search.parquet`) or a rare-event estimate (`estimate.parquet`)
-//! found, in a few numbers: kept as JSON in the file's metadata (`quadmc_summary`), so the
-//! campaign report and the terminal read the same facts the command printed. Both live in a
-//! subfolder of the campaign's folder (`search-<controller>/`, `estimate-<controller>/`).
+//! What a worst-case search (`search.parquet`), a rare-event estimate (`estimate.parquet`) or a
+//! Sobol' sensitivity study (`sensitivity_indices.parquet`) found, in a few numbers: kept as JSON
+//! in the file's metadata (`quadmc_summary`), so the campaign report and the terminal read the
+//! same facts the command printed. Each lives in a subfolder of the campaign's folder
+//! (`search-<controller>/`, `estimate-<controller>/`, `sobol/`).
 
 use std::path::{Path, PathBuf};
 
@@ -17,7 +18,7 @@ pub const SUMMARY_KEY: &str = "quadmc_summary";
 
 /// SHA-256 of what a flight of the campaign depends on: the resolved campaign without what only
 /// says which samples a run draws and how it stores them (`[campaign]` samples, seed, sampling,
-/// chunks, traces, description) and without its checks. A search or an estimate belongs in a
+/// chunks, traces, description) and without its checks and sensitivity groups. A search or an estimate belongs in a
 /// campaign folder's report when their fingerprints agree (e.g. a report of 2 000 samples and a
 /// search over the same model), and not when an override changed the model.
 pub fn fingerprint(campaign: &Campaign) -> String {
@@ -26,6 +27,7 @@ pub fn fingerprint(campaign: &Campaign) -> String {
     (c.description, c.seed, c.samples, c.chunk_size) = (String::new(), 0, 1, 1);
     (c.sampling, c.design_samples, c.trace_samples) = (Default::default(), None, Vec::new());
     spec.checks = Vec::new();
+    spec.sensitivity = Default::default();
     let text = toml::to_string(&spec).expect("a campaign spec always serialises");
     super::provenance::sha256_hex(text.as_bytes())
 }
@@ -215,6 +217,67 @@ pub struct EstimateSummary {
     pub kernel: String,
     #[serde(default)]
     pub lanes: usize,
+}
+
+/// One Sobol' index row: a controller's response and one input (a group of sampled coordinates).
+/// The numbers are None when the response has no indices, and `status` says why.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SobolIndex {
+    pub controller: String,
+    /// `margin`, `failure`, or a metric's column.
+    pub response: String,
+    /// The group's name.
+    pub input: String,
+    pub s1: Option<f64>,
+    pub s1_low: Option<f64>,
+    pub s1_high: Option<f64>,
+    pub st: Option<f64>,
+    pub st_low: Option<f64>,
+    pub st_high: Option<f64>,
+    /// The sum of the response's first-order indices, and its interval.
+    pub s1_sum: Option<f64>,
+    pub s1_sum_low: Option<f64>,
+    pub s1_sum_high: Option<f64>,
+    /// Mean and variance of the response over A and B.
+    pub mean: Option<f64>,
+    pub variance: Option<f64>,
+    /// Why there are no indices (None: they were computed).
+    pub status: Option<String>,
+}
+
+/// How one controller's flights of a sensitivity study ended.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct StudyFlights {
+    pub controller: String,
+    pub flights: usize,
+    pub diverged: usize,
+    /// Margin <= 0: diverged or the requirement broken.
+    pub failed: usize,
+    /// No margin: an invalid vehicle or a panic.
+    pub no_margin: usize,
+}
+
+/// What a Sobol' sensitivity study found (`sensitivity_indices.parquet`): its design and the
+/// indices of margin and failure (every response's are in the file's rows).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SensitivitySummary {
+    pub campaign: String,
+    /// [`fingerprint`] of the campaign.
+    pub fingerprint: String,
+    /// Rows N of the base matrices.
+    pub rows: usize,
+    /// Each input: its name and its coordinates.
+    pub groups: Vec<(String, Vec<String>)>,
+    pub seed: u64,
+    pub bootstrap: usize,
+    pub confidence: f64,
+    /// Flights in all, N (d + 2) per controller.
+    pub simulations: usize,
+    pub flights: Vec<StudyFlights>,
+    pub kernel: String,
+    pub lanes: usize,
+    /// The rows of `margin` and `failure`.
+    pub indices: Vec<SobolIndex>,
 }
 
 /// Reads the summary kept in a file's metadata.

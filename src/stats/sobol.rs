@@ -23,12 +23,18 @@ use crate::numerics::splitmix64;
 pub const MAX_ROWS: usize = 1 << 16;
 /// Most coordinates of the base matrices: the dimensions of `sobol_burley`.
 pub const MAX_COORDINATES: usize = 256;
+/// Fewest events (and non-events) an indicator response needs among the 2N flights of A and B:
+/// with fewer its variance, which the indices divide by, rests on a handful of flights, and the
+/// bootstrap cannot say how uncertain that is.
+pub const MIN_EVENTS: usize = 10;
+
 /// Fewest and most bootstrap resamples.
 pub const BOOTSTRAP_RANGE: (usize, usize) = (100, 100_000);
 
 /// Checks a design's size: N a power of two from 4 to [`MAX_ROWS`] (Sobol' points are balanced
-/// for powers of two), at least one coordinate and at most [`MAX_COORDINATES`].
-pub fn check(rows: usize, coordinates: usize, bootstrap: usize) -> Result<(), SettingError> {
+/// for powers of two), and the bootstrap's resamples. The coordinates (1 to [`MAX_COORDINATES`])
+/// are the caller's to check: they are not a setting but the campaign's.
+pub fn check(rows: usize, bootstrap: usize) -> Result<(), SettingError> {
     if !rows.is_power_of_two() || !(4..=MAX_ROWS).contains(&rows) {
         return Err(SettingError::new(
             "samples",
@@ -36,16 +42,13 @@ pub fn check(rows: usize, coordinates: usize, bootstrap: usize) -> Result<(), Se
             format!("a power of two from 4 to {MAX_ROWS} (the rows N of the base matrices A and B)"),
         ));
     }
-    if coordinates == 0 || coordinates > MAX_COORDINATES {
-        return Err(SettingError::new(
-            "coordinates",
-            coordinates,
-            format!("1 to {MAX_COORDINATES} sampled coordinates"),
-        ));
-    }
     let (lo, hi) = BOOTSTRAP_RANGE;
     if !(lo..=hi).contains(&bootstrap) {
-        return Err(SettingError::new("bootstrap", bootstrap, format!("{lo} to {hi} resamples")));
+        return Err(SettingError::new(
+            "bootstrap",
+            bootstrap,
+            format!("{lo} to {hi} resamples"),
+        ));
     }
     Ok(())
 }
@@ -145,6 +148,11 @@ pub enum NoIndices {
     Constant,
     #[error("{0} of the values are not finite numbers")]
     NotFinite(usize),
+    /// An indicator with fewer than [`MIN_EVENTS`] events or non-events among A and B.
+    #[error(
+        "{events} of the {flights} flights of A and B are events: too few to apportion (at least {MIN_EVENTS} of each needed)"
+    )]
+    TooFewEvents { events: usize, flights: usize },
 }
 
 /// Settings of the intervals.
@@ -155,27 +163,33 @@ pub struct Bootstrap {
     pub seed: u64,
 }
 
-/// S1, ST and their sums for the rows `rows` of normalised responses.
-fn estimate(y: &PickFreeze, rows: &mut dyn Iterator<Item = usize>) -> (Vec<f64>, Vec<f64>) {
+/// S1 and ST for the rows `rows` (with repeats) of normalised responses; NaN when the rows' A and
+/// B hold one value (no variance to apportion).
+fn estimate(y: &PickFreeze, rows: &[usize]) -> (Vec<f64>, Vec<f64>) {
     let g = y.ab.len();
-    let (mut n, mut sum, mut sum_sq) = (0usize, 0.0, 0.0);
-    let mut first = vec![0.0; g];
-    let mut total = vec![0.0; g];
-    for r in rows {
-        let (a, b) = (y.a[r], y.b[r]);
-        n += 1;
-        sum += a + b;
-        sum_sq += a * a + b * b;
-        for i in 0..g {
-            let ab = y.ab[i][r];
-            first[i] += b * (ab - a);
-            total[i] += (a - ab) * (a - ab);
-        }
+    let n = rows.len() as f64;
+    let m = rows.iter().map(|&r| y.a[r] + y.b[r]).sum::<f64>() / (2.0 * n);
+    let var = rows
+        .iter()
+        .map(|&r| (y.a[r] - m) * (y.a[r] - m) + (y.b[r] - m) * (y.b[r] - m))
+        .sum::<f64>()
+        / (2.0 * n);
+    if var <= 0.0 {
+        return (vec![f64::NAN; g], vec![f64::NAN; g]);
     }
-    let m = sum / (2 * n) as f64;
-    let var = sum_sq / (2 * n) as f64 - m * m;
-    let s1 = first.iter().map(|v| v / n as f64 / var).collect();
-    let st = total.iter().map(|v| 0.5 * v / n as f64 / var).collect();
+    let s1 = (0..g)
+        .map(|i| rows.iter().map(|&r| y.b[r] * (y.ab[i][r] - y.a[r])).sum::<f64>() / n / var)
+        .collect();
+    let st = (0..g)
+        .map(|i| {
+            0.5 * rows
+                .iter()
+                .map(|&r| (y.a[r] - y.ab[i][r]) * (y.a[r] - y.ab[i][r]))
+                .sum::<f64>()
+                / n
+                / var
+        })
+        .collect();
     (s1, st)
 }
 
@@ -214,24 +228,23 @@ pub fn indices(y: &PickFreeze, bootstrap: Bootstrap) -> Result<Indices, NoIndice
         ab: y.ab.iter().map(scale).collect(),
     };
     let n = z.rows();
-    let var = variance(&z.a, &z.b);
     let g = z.ab.len();
-    let s1: Vec<f64> = (0..g)
-        .map(|i| z.b.iter().zip(&z.ab[i]).zip(&z.a).map(|((b, ab), a)| b * (ab - a)).sum::<f64>() / n as f64 / var)
-        .collect();
-    let st: Vec<f64> = (0..g)
-        .map(|i| 0.5 * z.a.iter().zip(&z.ab[i]).map(|(a, ab)| (a - ab) * (a - ab)).sum::<f64>() / n as f64 / var)
-        .collect();
+    let (s1, st) = estimate(&z, &(0..n).collect::<Vec<usize>>());
     let resampled: Vec<(Vec<f64>, Vec<f64>)> = (0..bootstrap.resamples)
         .into_par_iter()
         .map(|r| {
             let mut rng = ChaCha8Rng::seed_from_u64(splitmix64(bootstrap.seed ^ splitmix64(r as u64)));
-            estimate(&z, &mut (0..n).map(|_| rng.random_range(0..n)))
+            let rows: Vec<usize> = (0..n).map(|_| rng.random_range(0..n)).collect();
+            estimate(&z, &rows)
         })
         .collect();
     let interval = |values: Vec<f64>| percentile_interval(values, bootstrap.confidence);
-    let s1_interval = (0..g).map(|i| interval(resampled.iter().map(|r| r.0[i]).collect())).collect();
-    let st_interval = (0..g).map(|i| interval(resampled.iter().map(|r| r.1[i]).collect())).collect();
+    let s1_interval = (0..g)
+        .map(|i| interval(resampled.iter().map(|r| r.0[i]).collect()))
+        .collect();
+    let st_interval = (0..g)
+        .map(|i| interval(resampled.iter().map(|r| r.1[i]).collect()))
+        .collect();
     let s1_sum_interval = interval(resampled.iter().map(|r| r.0.iter().sum()).collect());
     Ok(Indices {
         s1_sum: s1.iter().sum(),
@@ -245,8 +258,21 @@ pub fn indices(y: &PickFreeze, bootstrap: Bootstrap) -> Result<Indices, NoIndice
     })
 }
 
-/// The central `confidence` interval of bootstrap estimates (a resample whose variance was 0
-/// gives NaN and is left out).
+/// The indices of an indicator response (1 for an event, 0 otherwise), when A and B hold at least
+/// [`MIN_EVENTS`] events and as many non-events.
+pub fn indicator_indices(y: &PickFreeze, bootstrap: Bootstrap) -> Result<Indices, NoIndices> {
+    let flights = 2 * y.rows();
+    let events = y.a.iter().chain(&y.b).filter(|&&v| v == 1.0).count();
+    let finite = y.a.iter().chain(&y.b).all(|v| v.is_finite());
+    if finite && events > 0 && events < flights && (events < MIN_EVENTS || flights - events < MIN_EVENTS) {
+        return Err(NoIndices::TooFewEvents { events, flights });
+    }
+    indices(y, bootstrap)
+}
+
+/// The central `confidence` interval of bootstrap estimates (a resample whose A and B hold one
+/// value gives NaN and is left out: with the events a caller requires of a rare indicator, see
+/// `MIN_EVENTS`, such a resample has a probability below e^-10).
 fn percentile_interval(mut values: Vec<f64>, confidence: f64) -> (f64, f64) {
     values.retain(|v| v.is_finite());
     if values.is_empty() {
@@ -281,7 +307,10 @@ pub mod analytic {
 
     /// The Sobol' G function.
     pub fn g_function(u: &[f64], a: &[f64]) -> f64 {
-        u.iter().zip(a).map(|(u, a)| ((4.0 * u - 2.0).abs() + a) / (1.0 + a)).product()
+        u.iter()
+            .zip(a)
+            .map(|(u, a)| ((4.0 * u - 2.0).abs() + a) / (1.0 + a))
+            .product()
     }
 
     /// Its first-order and total indices.
@@ -339,8 +368,18 @@ mod tests {
         let got = indices(&responses(&f, 1 << 14, 3, 1), BOOT).unwrap();
         let (s1, st) = ishigami_indices(7.0, 0.1);
         for i in 0..3 {
-            assert!((got.s1[i] - s1[i]).abs() < 0.01, "Ishigami S1_{i}: {} vs {}", got.s1[i], s1[i]);
-            assert!((got.st[i] - st[i]).abs() < 0.01, "Ishigami ST_{i}: {} vs {}", got.st[i], st[i]);
+            assert!(
+                (got.s1[i] - s1[i]).abs() < 0.01,
+                "Ishigami S1_{i}: {} vs {}",
+                got.s1[i],
+                s1[i]
+            );
+            assert!(
+                (got.st[i] - st[i]).abs() < 0.01,
+                "Ishigami ST_{i}: {} vs {}",
+                got.st[i],
+                st[i]
+            );
         }
         let f = |u: &[f64]| g_function(u, &G_A);
         let got = indices(&responses(&f, 1 << 14, 8, 1), BOOT).unwrap();
@@ -355,7 +394,13 @@ mod tests {
     /// least 93% of them (the least coverage over the indices is asserted).
     #[test]
     fn the_intervals_cover_the_truth() {
-        let cases: [(&str, usize, Box<dyn Fn(&[f64]) -> f64 + Sync>, (Vec<f64>, Vec<f64>)); 2] = [
+        type Case = (
+            &'static str,
+            usize,
+            Box<dyn Fn(&[f64]) -> f64 + Sync>,
+            (Vec<f64>, Vec<f64>),
+        );
+        let cases: [Case; 2] = [
             ("Ishigami", 3, Box::new(|u: &[f64]| ishigami(u, 7.0, 0.1)), {
                 let (a, b) = ishigami_indices(7.0, 0.1);
                 (a.to_vec(), b.to_vec())
@@ -397,10 +442,7 @@ mod tests {
         let y = responses(&f, 256, 3, 3);
         let one = rayon::ThreadPoolBuilder::new().num_threads(1).build().unwrap();
         let three = rayon::ThreadPoolBuilder::new().num_threads(3).build().unwrap();
-        assert_eq!(
-            one.install(|| indices(&y, BOOT)),
-            three.install(|| indices(&y, BOOT))
-        );
+        assert_eq!(one.install(|| indices(&y, BOOT)), three.install(|| indices(&y, BOOT)));
     }
 
     #[test]
@@ -414,6 +456,16 @@ mod tests {
         let mut z = y.clone();
         z.ab[0][3] = f64::NAN;
         assert_eq!(indices(&z, BOOT), Err(NoIndices::NotFinite(1)));
+        // Three events among 16 flights of A and B: too few.
+        let mut rare = y.clone();
+        (rare.a[0], rare.b[1], rare.b[5]) = (0.0, 0.0, 0.0);
+        assert_eq!(
+            indicator_indices(&rare, BOOT),
+            Err(NoIndices::TooFewEvents {
+                events: 13,
+                flights: 16
+            })
+        );
     }
 
     #[test]
@@ -423,6 +475,6 @@ mod tests {
         assert_eq!(point(&a, &b, Block::AB(0), &groups), vec![0.7, 0.2, 0.9]);
         assert_eq!(point(&a, &b, Block::AB(1), &groups), vec![0.1, 0.8, 0.3]);
         assert_eq!(Block::of_row(2), vec![Block::A, Block::AB(0), Block::AB(1), Block::B]);
-        assert!(check(1000, 3, 1000).is_err() && check(1024, 3, 1000).is_ok() && check(1024, 0, 1000).is_err());
+        assert!(check(1000, 1000).is_err() && check(1024, 1000).is_ok() && check(1024, 10).is_err());
     }
 }

@@ -1,4 +1,4 @@
-//! Library flows on real campaigns: campaign files, the runner and its kernels, searches, rare-event estimates, failure-aware statistics and checks.
+//! Library flows on real campaigns: campaign files, the runner and its kernels, searches, rare-event estimates, Sobol' sensitivity studies, failure-aware statistics and checks.
 
 mod campaign_files;
 mod campaign_runner;
@@ -7,3 +7,4 @@ mod failure_aware;
 mod kernels;
 mod rare_events;
 mod search;
+mod sensitivity;

@@ -54,7 +54,10 @@ fn indices_agree_with_salib_on_the_same_matrices() {
             seed: 1,
         };
         let got = sobol::indices(&PickFreeze::from_rows(&y, groups.len()), boot).unwrap();
-        for (what, ours, theirs) in [("S1", &got.s1, numbers(&case["s1"])), ("ST", &got.st, numbers(&case["st"]))] {
+        for (what, ours, theirs) in [
+            ("S1", &got.s1, numbers(&case["s1"])),
+            ("ST", &got.st, numbers(&case["st"])),
+        ] {
             assert_eq!(ours.len(), theirs.len());
             for (i, (o, t)) in ours.iter().zip(&theirs).enumerate() {
                 assert!((o - t).abs() <= 1e-12, "{name} {what}[{i}]: {o} vs SALib {t}");

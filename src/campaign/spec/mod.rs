@@ -39,6 +39,25 @@ pub struct CampaignSpec {
     /// Threshold checks (`[[check]]`), judged by `quadmc check` and `quadmc run --check`.
     #[serde(default, rename = "check", skip_serializing_if = "Vec::is_empty")]
     pub checks: Vec<CheckSpec>,
+    /// How `quadmc sensitivity` groups the sampled coordinates (`[sensitivity]`).
+    #[serde(default, skip_serializing_if = "SensitivitySpec::is_empty")]
+    pub sensitivity: SensitivitySpec,
+}
+
+/// `[sensitivity]`
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SensitivitySpec {
+    /// Named groups of sampled coordinates (`payload = ["payload.mass", "payload.x"]`), one Sobol'
+    /// index per group; a coordinate in no group is a group of its own.
+    #[serde(default)]
+    pub groups: std::collections::BTreeMap<String, Vec<String>>,
+}
+
+impl SensitivitySpec {
+    pub fn is_empty(&self) -> bool {
+        self.groups.is_empty()
+    }
 }
 
 /// `[campaign]`

@@ -1,0 +1,103 @@
+//! The figure of a Sobol' sensitivity study (`sobol.png`, drawn by `quadmc sensitivity`, embedded
+//! by the campaign report): first-order and total indices of margin and failure with their
+//! intervals, the controllers side by side for each input.
+
+use std::path::Path;
+
+use super::plot::{self, IndexPanel};
+use crate::results::analyses::{SensitivitySummary, SobolIndex};
+use crate::results::files::OutputError;
+
+/// The responses the figure shows, with their panel titles.
+pub const RESPONSES: [(&str, &str); 2] = [
+    ("margin", "robustness margin"),
+    ("failure", "failure (diverged or requirement broken)"),
+];
+
+/// The inputs in the order the figure and the report list them: by the largest total index any
+/// controller has on either response, largest first.
+pub fn ranked_inputs(s: &SensitivitySummary) -> Vec<String> {
+    let mut inputs: Vec<(String, f64)> = s
+        .groups
+        .iter()
+        .map(|(g, _)| {
+            let top = s
+                .indices
+                .iter()
+                .filter(|x| x.input == *g)
+                .filter_map(|x| x.st)
+                .fold(f64::NEG_INFINITY, f64::max);
+            (g.clone(), top)
+        })
+        .collect();
+    // Stable: inputs without indices keep the order of the groups.
+    inputs.sort_by(|a, b| b.1.total_cmp(&a.1));
+    inputs.into_iter().map(|(g, _)| g).collect()
+}
+
+fn find<'a>(s: &'a SensitivitySummary, controller: &str, response: &str, input: &str) -> Option<&'a SobolIndex> {
+    s.indices
+        .iter()
+        .find(|x| x.controller == controller && x.response == response && x.input == input)
+}
+
+/// `sobol.png`: one panel per response.
+pub fn figure(path: &Path, s: &SensitivitySummary) -> Result<(), OutputError> {
+    let inputs = ranked_inputs(s);
+    let nan = f64::NAN;
+    let panels: Vec<IndexPanel> = RESPONSES
+        .iter()
+        .map(|(response, title)| {
+            let series: Vec<(String, plotters::style::RGBColor)> = s
+                .flights
+                .iter()
+                .enumerate()
+                .map(|(i, f)| {
+                    let status = find(s, &f.controller, response, &inputs[0]).and_then(|x| x.status.clone());
+                    let label = match status {
+                        Some(_) => format!("{}: no indices (see the table)", f.controller),
+                        None => format!("{} ({} of {} flights failed)", f.controller, f.failed, f.flights),
+                    };
+                    (label, plot::color(i))
+                })
+                .collect();
+            let values = inputs
+                .iter()
+                .map(|input| {
+                    s.flights
+                        .iter()
+                        .map(|f| match find(s, &f.controller, response, input) {
+                            Some(x) => [
+                                (x.s1.unwrap_or(nan), x.s1_low.unwrap_or(nan), x.s1_high.unwrap_or(nan)),
+                                (x.st.unwrap_or(nan), x.st_low.unwrap_or(nan), x.st_high.unwrap_or(nan)),
+                            ],
+                            None => [(nan, nan, nan); 2],
+                        })
+                        .collect()
+                })
+                .collect();
+            let note = s
+                .indices
+                .iter()
+                .find(|x| x.response == *response)
+                .and_then(|x| x.status.clone());
+            IndexPanel {
+                title: format!("{title}: N = {}", s.rows),
+                x_label: format!(
+                    "Sobol' index (dark: first-order S1, light: total ST; lines: {:.0}% bootstrap intervals)",
+                    100.0 * s.confidence
+                ),
+                categories: inputs.clone(),
+                series,
+                values,
+                note,
+            }
+        })
+        .collect();
+    plot::index_grid(
+        path,
+        &format!("Variance-based sensitivity on {}", s.campaign),
+        &panels,
+        (-0.1, 1.05),
+    )
+}
