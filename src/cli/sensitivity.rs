@@ -27,7 +27,13 @@ pub fn run(args: &SensitivityArgs) -> Result<ExitCode, CliError> {
     };
     let plan = plan(input, options, &args.destination())?;
     let done = plan.conduct()?;
-    say(terminal::sensitivity(&done.outcome, &plan.folder));
+    let o = &done.outcome;
+    say(terminal::sensitivity(
+        &o.summary,
+        o.kept_chunks,
+        o.kept_chunks + o.flown_chunks,
+        &plan.folder,
+    ));
     wrote(&done.files, &plan.folder);
     Ok(ExitCode::SUCCESS)
 }

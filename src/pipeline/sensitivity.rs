@@ -391,14 +391,15 @@ fn block_of(j: usize, per_row: usize, groups: &[crate::campaign::CoordinateGroup
 fn why_none(response: &str, e: &NoIndices, flights: usize) -> String {
     match (response, e) {
         ("failure", NoIndices::Constant) => {
-            format!("the same on all {flights} flights (no failure, or every flight failed): nothing to apportion")
+            format!("the same on all {flights} flights (no failure, or all failed): nothing to apportion")
         }
         (_, NoIndices::Constant) => format!("the same on all {flights} flights: nothing to apportion"),
         ("margin" | "failure", NoIndices::NotFinite(k)) => format!(
             "{k} of {flights} flights have no margin (an invalid vehicle or a panic, see sensitivity_points.parquet): the indices need a value on every flight"
         ),
         (_, NoIndices::TooFewEvents { events, flights }) => format!(
-            "{events} of the {flights} flights of A and B failed: too few to apportion (at least {} failures and as many flights that did not fail); see margin",
+            "{events} of the {flights} flights of A and B failed: too few to apportion ({} failures and {} that did not fail needed); see margin",
+            sobol::MIN_EVENTS,
             sobol::MIN_EVENTS
         ),
         (_, NoIndices::NotFinite(k)) => format!(

@@ -146,6 +146,17 @@ fn draw_png(
     size: (u32, u32),
     draw: impl FnOnce(&DrawingArea<BitMapBackend<'_>, plotters::coord::Shift>) -> Result<(), String>,
 ) -> Result<(), OutputError> {
+    draw_png_as(path, size, false, draw)
+}
+
+/// Draws into memory and writes a PNG atomically: 8-bit palette, or RGB when `true_colour` (a
+/// figure whose small areas of colour a 256-colour palette would shift to another hue).
+fn draw_png_as(
+    path: &Path,
+    size: (u32, u32),
+    true_colour: bool,
+    draw: impl FnOnce(&DrawingArea<BitMapBackend<'_>, plotters::coord::Shift>) -> Result<(), String>,
+) -> Result<(), OutputError> {
     register_fonts();
     let mut rgb = vec![0u8; size.0 as usize * size.1 as usize * 3];
     {
@@ -156,7 +167,12 @@ fn draw_png(
             .and_then(|_| root.present().map_err(|e| e.to_string()))
             .map_err(|message| OutputError::format(path, message))?;
     }
-    let bytes = palette_png(&rgb, size).map_err(|e| OutputError::format(path, e.to_string()))?;
+    let encoded = if true_colour {
+        rgb_png(&rgb, size)
+    } else {
+        palette_png(&rgb, size)
+    };
+    let bytes = encoded.map_err(|e| OutputError::format(path, e.to_string()))?;
     crate::results::files::write_bytes_atomic(path, &bytes)
 }
 
@@ -187,6 +203,21 @@ fn palette_png(rgb: &[u8], (w, h): (u32, u32)) -> Result<Vec<u8>, png::EncodingE
         encoder.set_filter(png::FilterType::NoFilter);
         let mut writer = encoder.write_header()?;
         writer.write_image_data(&indices)?;
+    }
+    Ok(out)
+}
+
+/// An RGB image as a true-colour PNG.
+fn rgb_png(rgb: &[u8], (w, h): (u32, u32)) -> Result<Vec<u8>, png::EncodingError> {
+    let mut out = Vec::new();
+    {
+        let mut encoder = png::Encoder::new(&mut out, w, h);
+        encoder.set_color(png::ColorType::Rgb);
+        encoder.set_depth(png::BitDepth::Eight);
+        encoder.set_compression(png::Compression::Best);
+        encoder.set_filter(png::FilterType::Sub);
+        let mut writer = encoder.write_header()?;
+        writer.write_image_data(rgb)?;
     }
     Ok(out)
 }
@@ -798,6 +829,26 @@ pub fn hbar_grid(
     })
 }
 
+/// The lines of `text` wrapped at words to at most `width` characters (a longer word stands alone).
+fn wrap(text: &str, width: usize) -> Vec<String> {
+    let width = width.max(20);
+    let mut lines = Vec::new();
+    for paragraph in text.lines() {
+        let mut line = String::new();
+        for word in paragraph.split(' ') {
+            if !line.is_empty() && line.chars().count() + 1 + word.chars().count() > width {
+                lines.push(std::mem::take(&mut line));
+            }
+            if !line.is_empty() {
+                line.push(' ');
+            }
+            line.push_str(word);
+        }
+        lines.push(line);
+    }
+    lines
+}
+
 /// A panel that says why it has nothing to draw.
 fn draw_note(
     area: &DrawingArea<BitMapBackend<'_>, plotters::coord::Shift>,
@@ -817,18 +868,25 @@ fn draw_note(
             )),
     ))
     .map_err(|e| e.to_string())?;
-    area.draw(&Text::new(
-        note.to_string(),
-        (w as i32 / 2, h as i32 / 2),
-        ("sans-serif", 19)
-            .into_font()
-            .color(&RGBColor(90, 90, 90))
-            .pos(plotters::style::text_anchor::Pos::new(
-                plotters::style::text_anchor::HPos::Center,
-                plotters::style::text_anchor::VPos::Center,
-            )),
-    ))
-    .map_err(|e| e.to_string())
+    // One line per line of the note, wrapped at words to the panel's width, centred as a block
+    // below the title.
+    let lines = wrap(note, w as usize / 10);
+    let top = (h as i32 / 2 - 13 * (lines.len() as i32 - 1)).max(64);
+    for (i, line) in lines.iter().enumerate() {
+        area.draw(&Text::new(
+            line.clone(),
+            (w as i32 / 2, top + 26 * i as i32),
+            ("sans-serif", 19)
+                .into_font()
+                .color(&RGBColor(90, 90, 90))
+                .pos(plotters::style::text_anchor::Pos::new(
+                    plotters::style::text_anchor::HPos::Center,
+                    plotters::style::text_anchor::VPos::Center,
+                )),
+        ))
+        .map_err(|e| e.to_string())?;
+    }
+    Ok(())
 }
 
 fn draw_hbar_panel(
@@ -942,14 +1000,15 @@ pub fn index_grid(path: &Path, title: &str, panels: &[IndexPanel], x_range: (f64
                 .flatten()
                 .any(|v| v[0].0.is_finite() || v[1].0.is_finite());
             if empty {
-                160
+                90 + 26 * wrap(p.note.as_deref().unwrap_or(""), 100).len() as u32
             } else {
                 150 + (p.categories.len() * p.series.len().max(1)) as u32 * 22
             }
         })
         .collect();
     let size = (1000, 60 + heights.iter().sum::<u32>());
-    draw_png(path, size, |root| {
+    // Small bars in every controller's colour: a palette would turn some into another hue.
+    draw_png_as(path, size, true, |root| {
         let (top, mut body) = root.split_vertically(60);
         top.titled(title, ("sans-serif", 30).into_font().style(FontStyle::Bold))
             .map_err(|e| e.to_string())?;
@@ -977,7 +1036,10 @@ fn draw_index_panel(
     }
     let n = panel.categories.len();
     let longest = panel.categories.iter().map(|c| c.chars().count()).max().unwrap_or(4);
-    let mut chart = ChartBuilder::on(area)
+    // The legend in a strip of its own, so it never covers a bar.
+    let (w, _) = area.dim_in_pixel();
+    let (area, legend) = area.split_horizontally(w.saturating_sub(300));
+    let mut chart = ChartBuilder::on(&area)
         .margin(14)
         .caption(&panel.title, ("sans-serif", 24))
         .x_label_area_size(44)
@@ -1077,22 +1139,23 @@ fn draw_index_panel(
             }
         }
     }
-    for (label, color) in &panel.series {
-        let color = *color;
-        chart
-            .draw_series(std::iter::empty::<Rectangle<(f64, f64)>>())
-            .map_err(e)?
-            .label(label.clone())
-            .legend(move |(x, y)| Rectangle::new([(x, y - 6), (x + 16, y + 6)], color.filled()));
+    for (i, (label, color)) in panel.series.iter().enumerate() {
+        let y = 70 + 44 * i as i32;
+        legend
+            .draw(&Rectangle::new([(6, y - 8), (24, y + 8)], color.filled()))
+            .map_err(e)?;
+        // The label's controller on one line, what follows its first space on the next.
+        let (head, tail) = label.split_once(' ').unwrap_or((label.as_str(), ""));
+        for (k, text) in [head, tail].into_iter().enumerate() {
+            legend
+                .draw(&Text::new(
+                    text.to_string(),
+                    (32, y - 8 + 18 * k as i32),
+                    ("sans-serif", 16).into_font().color(&BLACK),
+                ))
+                .map_err(e)?;
+        }
     }
-    chart
-        .configure_series_labels()
-        .position(SeriesLabelPosition::LowerRight)
-        .background_style(WHITE.mix(0.85))
-        .border_style(RGBColor(180, 180, 180))
-        .label_font(("sans-serif", 16))
-        .draw()
-        .map_err(e)?;
     Ok(())
 }
 

@@ -76,11 +76,16 @@ pub fn figure(path: &Path, s: &SensitivitySummary) -> Result<(), OutputError> {
                         .collect()
                 })
                 .collect();
+            // Why each controller has no indices of this response, one line each.
             let note = s
-                .indices
+                .flights
                 .iter()
-                .find(|x| x.response == *response)
-                .and_then(|x| x.status.clone());
+                .filter_map(|f| {
+                    let why = find(s, &f.controller, response, &inputs[0])?.status.clone()?;
+                    Some(format!("{}: {why}", f.controller))
+                })
+                .collect::<Vec<_>>()
+                .join("\n");
             IndexPanel {
                 title: format!("{title}: N = {}", s.rows),
                 x_label: format!(
@@ -90,7 +95,7 @@ pub fn figure(path: &Path, s: &SensitivitySummary) -> Result<(), OutputError> {
                 categories: inputs.clone(),
                 series,
                 values,
-                note,
+                note: Some(note),
             }
         })
         .collect();

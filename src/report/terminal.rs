@@ -9,7 +9,7 @@ use crate::campaign::spec::SamplingMethod;
 use crate::checks::CheckReport;
 use crate::checks::export::table::{Style, render};
 use crate::checks::result::Verdict;
-use crate::results::analyses::{EstimateSummary, SearchSummary, SobolIndex};
+use crate::results::analyses::{EstimateSummary, SearchSummary, SensitivitySummary, SobolIndex};
 use crate::results::manifest::RunStats;
 use crate::results::summary::{RateEvent, RateRow, Scope, Summary};
 use crate::results::verdict::verdicts;
@@ -312,10 +312,10 @@ pub fn estimate(s: &EstimateSummary, file: &std::path::Path) -> String {
     )
 }
 
-/// A sensitivity study: its design and cost, then per controller and response (margin, failure)
-/// the inputs of largest total index, with the sum of first-order indices.
-pub fn sensitivity(o: &crate::pipeline::sensitivity::SensitivityOutcome, folder: &std::path::Path) -> String {
-    let s = &o.summary;
+/// A sensitivity study: its design and cost (with the chunks of `chunks` kept from an earlier
+/// run), then per controller and response (margin, failure) the inputs of largest total index,
+/// with the sum of first-order indices.
+pub fn sensitivity(s: &SensitivitySummary, kept: usize, chunks: usize, folder: &std::path::Path) -> String {
     let interval = |v: Option<f64>, lo: Option<f64>, hi: Option<f64>| match (v, lo, hi) {
         (Some(v), Some(lo), Some(hi)) => format!("{v:.2} [{lo:.2}, {hi:.2}]"),
         _ => "–".into(),
@@ -377,12 +377,8 @@ pub fn sensitivity(o: &crate::pipeline::sensitivity::SensitivityOutcome, folder:
         s.seed,
         100.0 * s.confidence,
         s.bootstrap,
-        if o.kept_chunks > 0 {
-            format!(
-                "; {} of {} chunks kept from before",
-                o.kept_chunks,
-                o.kept_chunks + o.flown_chunks
-            )
+        if kept > 0 {
+            format!("; {kept} of {chunks} chunks kept from before")
         } else {
             String::new()
         },
