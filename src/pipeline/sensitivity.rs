@@ -35,6 +35,14 @@ pub const CONFIDENCE: f64 = 0.95;
 /// The study's folder under the campaign's.
 pub const SUBFOLDER: &str = "sobol";
 
+/// The chunks' folder in the study's: not `chunks/`, so a study written into a campaign folder
+/// (`--out`) never touches the run's chunks.
+pub const CHUNK_FOLDER: &str = "sobol_chunks";
+
+/// Most flights of a study, all controllers together: its responses are held in memory
+/// (about 160 bytes per flight) while the indices are computed.
+pub const MAX_FLIGHTS: usize = 10_000_000;
+
 /// How a sensitivity study runs.
 #[derive(Debug, Clone)]
 pub struct SensitivityOptions {
@@ -108,6 +116,18 @@ pub fn plan(
         .iter()
         .map(|g| g.coordinates.clone())
         .collect();
+    let flights = options.rows * (groups.len() + 2) * campaign.controllers().len();
+    if flights > MAX_FLIGHTS {
+        return Err(PipelineError::setting(
+            "samples",
+            options.rows,
+            format!(
+                "N (d + 2) flights for each of {} controllers with d = {} inputs: {flights} flights, at most {MAX_FLIGHTS} (their responses are held in memory); lower N or group the coordinates",
+                campaign.controllers().len(),
+                groups.len()
+            ),
+        ));
+    }
     let chunk_rows = (campaign.chunk_size() as usize / (groups.len() + 2)).clamp(1, options.rows);
     Ok(SensitivityPlan {
         folder: destination.study_checked(&campaign, SUBFOLDER, options.force)?,
@@ -126,7 +146,7 @@ impl SensitivityPlan {
     }
 
     fn chunk_file(&self, c: usize) -> PathBuf {
-        self.folder.join("chunks").join(super::chunks::chunk_name(c as u64))
+        self.folder.join(CHUNK_FOLDER).join(super::chunks::chunk_name(c as u64))
     }
 
     /// Points per base row: A, one A_B per group, B.
@@ -143,6 +163,7 @@ impl SensitivityPlan {
             ("quadmc_sobol_seed".to_string(), self.options.seed.to_string()),
             ("quadmc_sobol_groups".to_string(), groups.join(";")),
             ("quadmc_sobol_chunk".to_string(), format!("{c} of {}", self.chunks())),
+            ("quadmc_sobol_chunk_rows".to_string(), self.chunk_rows.to_string()),
         ]);
         kv
     }
@@ -266,6 +287,15 @@ impl SensitivityPlan {
             let mut wanted = names.clone();
             wanted.push("outcome");
             let df = columns::read(&path, &wanted, None)?;
+            let rows = ((c + 1) * self.chunk_rows).min(self.options.rows) - c * self.chunk_rows;
+            if df.height() != rows * self.per_row() * n {
+                return Err(PipelineError::Input(format!(
+                    "{} holds {} rows, not the {} of its {rows} base rows: damaged outside quadmc; run again without --resume",
+                    path.display(),
+                    df.height(),
+                    rows * self.per_row() * n
+                )));
+            }
             for (i, o) in columns::strs(&df, "outcome").map_err(bad)?.iter().enumerate() {
                 diverged[i % n].push(o == "diverged");
             }
@@ -326,7 +356,11 @@ impl SensitivityPlan {
                 let status = computed
                     .as_ref()
                     .err()
-                    .map(|e| why_none(response, e, responses[c][r].1.len()));
+                    .map(|e| why_none(response, e, responses[c][r].1.len(), self.per_row()));
+                let warning = computed
+                    .is_ok()
+                    .then(|| caution(&responses[c], self.options.rows, self.per_row()))
+                    .flatten();
                 self.campaign
                     .sensitivity_groups()
                     .iter()
@@ -349,6 +383,7 @@ impl SensitivityPlan {
                             mean: got.map(|x| x.mean),
                             variance: got.map(|x| x.variance),
                             status: status.clone(),
+                            caution: warning.clone(),
                         }
                     })
                     .collect::<Vec<_>>()
@@ -387,21 +422,52 @@ fn block_of(j: usize, per_row: usize, groups: &[crate::campaign::CoordinateGroup
     }
 }
 
+/// A warning for indices computed on a response whose variance rests on a few failed flights:
+/// failures among A and B that are more than none and fewer than `MIN_EVENTS`.
+fn caution(responses: &Responses, rows: usize, per_row: usize) -> Option<String> {
+    let failure = &responses.iter().find(|(name, _)| name == "failure")?.1;
+    let in_a_and_b = (0..rows)
+        .flat_map(|r| [r * per_row, r * per_row + per_row - 1])
+        .filter(|&k| failure[k] == 1.0)
+        .count();
+    (in_a_and_b > 0 && in_a_and_b < sobol::MIN_EVENTS).then(|| {
+        format!(
+            "{in_a_and_b} of the {} flights of A and B failed, and those few carry much of the variance: the indices and intervals rest on them; see quadmc search and estimate for the failures",
+            2 * rows
+        )
+    })
+}
+
 /// Why a response has no indices, in the table's words.
-fn why_none(response: &str, e: &NoIndices, flights: usize) -> String {
+fn why_none(response: &str, e: &NoIndices, flights: usize, per_row: usize) -> String {
     match (response, e) {
         ("failure", NoIndices::Constant) => {
-            format!("the same on all {flights} flights (no failure, or all failed): nothing to apportion")
+            format!(
+                "the same on all {} flights of A and B (no failure, or all failed): nothing to apportion",
+                2 * flights / per_row
+            )
         }
-        (_, NoIndices::Constant) => format!("the same on all {flights} flights: nothing to apportion"),
+        (_, NoIndices::Constant) => format!(
+            "the same on all {} flights of A and B: nothing to apportion",
+            2 * flights / per_row
+        ),
         ("margin" | "failure", NoIndices::NotFinite(k)) => format!(
             "{k} of {flights} flights have no margin (an invalid vehicle or a panic, see sensitivity_points.parquet): the indices need a value on every flight"
         ),
-        (_, NoIndices::TooFewEvents { events, flights }) => format!(
-            "{events} of the {flights} flights of A and B failed: too few to apportion ({} failures and {} that did not fail needed); see margin",
-            sobol::MIN_EVENTS,
-            sobol::MIN_EVENTS
-        ),
+        (_, NoIndices::TooFewEvents { events, flights }) => {
+            let minority = if *events < sobol::MIN_EVENTS {
+                format!("only {events} of the {flights} flights of A and B failed")
+            } else {
+                format!(
+                    "only {} of the {flights} flights of A and B did not fail",
+                    flights - events
+                )
+            };
+            format!(
+                "{minority}: too few to apportion ({} of each needed); see margin",
+                sobol::MIN_EVENTS
+            )
+        }
         (_, NoIndices::NotFinite(k)) => format!(
             "undefined on {k} of {flights} flights (diverged, whose value is not comparable, or nothing to measure, e.g. no fault): not computed on the rest, which would condition on completing; see margin and failure, which count every flight"
         ),
@@ -422,7 +488,7 @@ impl Study for SensitivityPlan {
     /// Flies the chunks not kept from an earlier run of the same study into `chunks/`, then
     /// computes the indices from all of them.
     fn execute(&self) -> Result<SensitivityOutcome, PipelineError> {
-        let chunk_dir = self.folder.join("chunks");
+        let chunk_dir = self.folder.join(CHUNK_FOLDER);
         std::fs::create_dir_all(&chunk_dir).map_err(|e| OutputError::io(&chunk_dir, e))?;
         super::chunks::ChunkStore::new(&self.folder).remove_temporary_files()?;
         let mut todo = Vec::new();
@@ -561,6 +627,10 @@ fn indices_frame(rows: &[SobolIndex], s: &SensitivitySummary) -> PolarsResult<Da
         Column::new(
             "status".into(),
             rows.iter().map(|r| r.status.clone()).collect::<Vec<_>>(),
+        ),
+        Column::new(
+            "caution".into(),
+            rows.iter().map(|r| r.caution.clone()).collect::<Vec<_>>(),
         ),
     ])
 }

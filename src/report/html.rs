@@ -453,6 +453,7 @@ fn sobol_studies(data: &ReportData) -> Vec<SobolStudy> {
                             .total_cmp(&a.st.unwrap_or(f64::NEG_INFINITY))
                     });
                     let status = of.first().and_then(|x| x.status.clone());
+                    let caution = of.first().and_then(|x| x.caution.clone());
                     rows.push(SobolRow {
                         controller: f.controller.clone(),
                         failed: format!("{} / {}", f.failed, f.flights),
@@ -471,7 +472,8 @@ fn sobol_studies(data: &ReportData) -> Vec<SobolStudy> {
                                     )
                                 })
                                 .collect::<Vec<_>>()
-                                .join("; "),
+                                .join("; ")
+                                + &caution.map(|c| format!(". Caution: {c}")).unwrap_or_default(),
                         },
                         s1_sum: of
                             .first()
@@ -480,11 +482,18 @@ fn sobol_studies(data: &ReportData) -> Vec<SobolStudy> {
                 }
             }
             let bytes = std::fs::read(dir.join("sobol.png")).unwrap_or_default();
+            let grouped = s.groups.iter().any(|(_, c)| c.len() > 1);
             SobolStudy {
                 heading: format!(
-                    "N = {} rows, {} inputs, {} simulations, seed {}, {:.0}% intervals from {} bootstrap resamples",
+                    "{}/: N = {} rows, {} inputs ({}), {} simulations, seed {}, {:.0}% intervals from {} bootstrap resamples",
+                    dir.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default(),
                     s.rows,
                     s.groups.len(),
+                    if grouped {
+                        "groups of the sampled coordinates"
+                    } else {
+                        "the sampled coordinates"
+                    },
                     s.simulations,
                     s.seed,
                     100.0 * s.confidence,

@@ -999,10 +999,13 @@ pub fn index_grid(path: &Path, title: &str, panels: &[IndexPanel], x_range: (f64
                 .iter()
                 .flatten()
                 .any(|v| v[0].0.is_finite() || v[1].0.is_finite());
+            let note = 26 * wrap(p.note.as_deref().unwrap_or(""), 100).len() as u32;
             if empty {
-                90 + 26 * wrap(p.note.as_deref().unwrap_or(""), 100).len() as u32
+                90 + note
             } else {
-                150 + (p.categories.len() * p.series.len().max(1)) as u32 * 22
+                // Room for the bars, for the legend beside them, and for the note below.
+                let bars = 150 + (p.categories.len() * p.series.len().max(1)) as u32 * 22;
+                bars.max(110 + 44 * p.series.len() as u32) + note
             }
         })
         .collect();
@@ -1034,6 +1037,20 @@ fn draw_index_panel(
     if panel.categories.is_empty() || !has_values {
         return draw_note(area, &panel.title, panel.note.as_deref().unwrap_or("nothing to show"));
     }
+    // A note (e.g. why some series have no values) in lines below the chart.
+    let note_lines = panel.note.as_deref().map(|n| wrap(n, 100)).unwrap_or_default();
+    let (_, h) = area.dim_in_pixel();
+    let (area, below) = area.split_vertically(h.saturating_sub(26 * note_lines.len() as u32));
+    for (i, line) in note_lines.iter().enumerate() {
+        below
+            .draw(&Text::new(
+                line.clone(),
+                (20, 4 + 26 * i as i32),
+                ("sans-serif", 17).into_font().color(&RGBColor(90, 90, 90)),
+            ))
+            .map_err(|e| e.to_string())?;
+    }
+    let area = &area;
     let n = panel.categories.len();
     let longest = panel.categories.iter().map(|c| c.chars().count()).max().unwrap_or(4);
     // The legend in a strip of its own, so it never covers a bar.
@@ -1120,6 +1137,17 @@ fn draw_index_panel(
                         fill.filled(),
                     )))
                     .map_err(e)?;
+                // A bar beyond the axis ends in an arrowhead at its edge.
+                if value > x1 || value < x0 {
+                    let (edge, back) = if value > x1 { (x1, -0.012) } else { (x0, 0.012) };
+                    let back = back * (x1 - x0);
+                    chart
+                        .draw_series(std::iter::once(Polygon::new(
+                            vec![(edge, (ya + yb) / 2.0), (edge + back, ya), (edge + back, yb)],
+                            whisker.filled(),
+                        )))
+                        .map_err(e)?;
+                }
                 if lo.is_finite() && hi.is_finite() {
                     let tick = 0.1 * slot;
                     chart
@@ -1135,6 +1163,22 @@ fn draw_index_panel(
                             ),
                         ])
                         .map_err(e)?;
+                    // An interval beyond the axis ends in an open arrowhead at the edge.
+                    for (end, edge, back) in [(hi, x1, -0.015), (lo, x0, 0.015)] {
+                        if (back < 0.0 && end > edge) || (back > 0.0 && end < edge) {
+                            let back = back * (x1 - x0);
+                            chart
+                                .draw_series(std::iter::once(PathElement::new(
+                                    vec![
+                                        (edge + back, ym - 2.0 * tick),
+                                        (edge, ym),
+                                        (edge + back, ym + 2.0 * tick),
+                                    ],
+                                    whisker.stroke_width(2),
+                                )))
+                                .map_err(e)?;
+                        }
+                    }
                 }
             }
         }

@@ -55,7 +55,7 @@ pub fn figure(path: &Path, s: &SensitivitySummary) -> Result<(), OutputError> {
                 .map(|(i, f)| {
                     let status = find(s, &f.controller, response, &inputs[0]).and_then(|x| x.status.clone());
                     let label = match status {
-                        Some(_) => format!("{}: no indices (see the table)", f.controller),
+                        Some(_) => format!("{} no indices (below)", f.controller),
                         None => format!("{} ({} of {} flights failed)", f.controller, f.failed, f.flights),
                     };
                     (label, plot::color(i))
@@ -76,12 +76,14 @@ pub fn figure(path: &Path, s: &SensitivitySummary) -> Result<(), OutputError> {
                         .collect()
                 })
                 .collect();
-            // Why each controller has no indices of this response, one line each.
+            // Why each controller has no indices of this response, or why its indices need care,
+            // one line each.
             let note = s
                 .flights
                 .iter()
                 .filter_map(|f| {
-                    let why = find(s, &f.controller, response, &inputs[0])?.status.clone()?;
+                    let x = find(s, &f.controller, response, &inputs[0])?;
+                    let why = x.status.clone().or_else(|| x.caution.clone())?;
                     Some(format!("{}: {why}", f.controller))
                 })
                 .collect::<Vec<_>>()
@@ -95,14 +97,23 @@ pub fn figure(path: &Path, s: &SensitivitySummary) -> Result<(), OutputError> {
                 categories: inputs.clone(),
                 series,
                 values,
-                note: Some(note),
+                note: (!note.is_empty()).then_some(note),
             }
         })
         .collect();
+    // The axis spans [0, 1] and what the estimates and intervals reach beyond it, up to [-0.5, 2]
+    // (farther ends are drawn as arrowheads at the edge).
+    let reach = s
+        .indices
+        .iter()
+        .flat_map(|x| [x.s1, x.s1_low, x.s1_high, x.st, x.st_low, x.st_high])
+        .flatten();
+    let (lo, hi) = reach.fold((0.0f64, 1.0f64), |(lo, hi), v| (lo.min(v), hi.max(v)));
+    let x_range = (lo.max(-0.5) - 0.05, hi.min(2.0) + 0.05);
     plot::index_grid(
         path,
         &format!("Variance-based sensitivity on {}", s.campaign),
         &panels,
-        (-0.1, 1.05),
+        x_range,
     )
 }

@@ -336,25 +336,28 @@ pub fn sensitivity(s: &SensitivitySummary, kept: usize, chunks: usize, folder: &
                 .filter(|x| x.controller == f.controller && x.response == response)
                 .collect();
             let status = rows.first().and_then(|x| x.status.clone());
+            let caution = rows.first().and_then(|x| x.caution.clone());
             rows.sort_by(|a, b| {
                 b.st.unwrap_or(f64::NEG_INFINITY)
                     .total_cmp(&a.st.unwrap_or(f64::NEG_INFINITY))
             });
             let top = match &status {
                 Some(why) => format!("no indices: {why}"),
-                None => rows
-                    .iter()
-                    .take(3)
-                    .map(|x| {
-                        format!(
-                            "{} {} (S1 {})",
-                            x.input,
-                            interval(x.st, x.st_low, x.st_high),
-                            x.s1.map_or("–".into(), |v| format!("{v:.2}"))
-                        )
-                    })
-                    .collect::<Vec<_>>()
-                    .join("\n"),
+                None => {
+                    rows.iter()
+                        .take(3)
+                        .map(|x| {
+                            format!(
+                                "{} {} (S1 {})",
+                                x.input,
+                                interval(x.st, x.st_low, x.st_high),
+                                x.s1.map_or("–".into(), |v| format!("{v:.2}"))
+                            )
+                        })
+                        .collect::<Vec<_>>()
+                        .join("\n")
+                        + &caution.map(|c| format!("\ncaution: {c}")).unwrap_or_default()
+                }
             };
             let sum = rows
                 .first()

@@ -243,6 +243,9 @@ pub struct SobolIndex {
     pub variance: Option<f64>,
     /// Why there are no indices (None: they were computed).
     pub status: Option<String>,
+    /// Why computed indices should be read with care (few failures carrying the variance).
+    #[serde(default)]
+    pub caution: Option<String>,
 }
 
 /// How one controller's flights of a sensitivity study ended.

@@ -174,7 +174,9 @@ fn estimate(y: &PickFreeze, rows: &[usize]) -> (Vec<f64>, Vec<f64>) {
         .map(|&r| (y.a[r] - m) * (y.a[r] - m) + (y.b[r] - m) * (y.b[r] - m))
         .sum::<f64>()
         / (2.0 * n);
-    if var <= 0.0 {
+    // The responses have unit variance over the design: a resample whose A and B hold one value
+    // has a variance of rounding error, not 0.
+    if var <= 1e-12 {
         return (vec![f64::NAN; g], vec![f64::NAN; g]);
     }
     let s1 = (0..g)
@@ -215,7 +217,7 @@ pub fn indices(y: &PickFreeze, bootstrap: Bootstrap) -> Result<Indices, NoIndice
     // A response that takes one value on A and B explains nothing (and 0/0 on the A_B).
     let lo = y.a.iter().chain(&y.b).copied().fold(f64::INFINITY, f64::min);
     let hi = y.a.iter().chain(&y.b).copied().fold(f64::NEG_INFINITY, f64::max);
-    if hi - lo <= f64::EPSILON {
+    if hi - lo <= 1e-12 * hi.abs().max(lo.abs()) {
         return Err(NoIndices::Constant);
     }
     let count = all().count() as f64;
@@ -270,12 +272,14 @@ pub fn indicator_indices(y: &PickFreeze, bootstrap: Bootstrap) -> Result<Indices
     indices(y, bootstrap)
 }
 
-/// The central `confidence` interval of bootstrap estimates (a resample whose A and B hold one
-/// value gives NaN and is left out: with the events a caller requires of a rare indicator, see
-/// `MIN_EVENTS`, such a resample has a probability below e^-10).
+/// The central `confidence` interval of bootstrap estimates. A resample whose A and B hold one
+/// value gives NaN and is left out; when more than 1% of them do, the interval is unknown (NaN):
+/// leaving them out would narrow it. (With the `MIN_EVENTS` a caller requires of an indicator,
+/// on m >= 5 distinct rows, such a resample has a probability of about e^-m.)
 fn percentile_interval(mut values: Vec<f64>, confidence: f64) -> (f64, f64) {
+    let all = values.len();
     values.retain(|v| v.is_finite());
-    if values.is_empty() {
+    if values.is_empty() || 100 * (all - values.len()) > all {
         return (f64::NAN, f64::NAN);
     }
     values.sort_by(f64::total_cmp);

@@ -43,7 +43,7 @@ fn the_same_bits_on_any_thread_count_and_kernel_and_after_a_resume() {
     let points = frame(&one.join("sensitivity_points.parquet"));
     assert_eq!(points.height(), 8 * (6 + 2) * 2);
     // A chunk lost (an interrupted study) is flown again by --resume; the others are kept.
-    std::fs::remove_file(one.join("chunks").join("chunk-000001.parquet")).unwrap();
+    std::fs::remove_file(one.join("sobol_chunks").join("chunk-000001.parquet")).unwrap();
     let resumed = study(&smoke(), &one, &["--resume", "--threads", "2"]).success();
     let text = String::from_utf8(resumed.get_output().stdout.clone()).unwrap();
     assert!(text.contains("chunks kept from before"), "{text}");
@@ -117,7 +117,7 @@ fn failures_and_metrics_undefined_on_diverged_flights_are_said_not_conditioned()
                 && status[k]
                     .as_deref()
                     .unwrap_or_default()
-                    .contains("the same on all 32 flights")
+                    .contains("the same on all 16 flights of A and B")
         );
         let k = row("lqr", "rmse_z_m", g);
         assert!(status[k].is_none() && s1[k].is_some());

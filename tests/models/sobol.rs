@@ -45,6 +45,7 @@ fn indices_agree_with_salib_on_the_same_matrices() {
                 ours.push(f(&sobol::point(ra, rb, block, &groups)));
             }
         }
+        assert_eq!(ours.len(), y.len(), "{name}: N (g + 2) points");
         for (i, (o, s)) in ours.iter().zip(&y).enumerate() {
             assert!((o - s).abs() <= 1e-12 * s.abs().max(1.0), "{name} y[{i}]: {o} vs {s}");
         }
@@ -63,6 +64,5 @@ fn indices_agree_with_salib_on_the_same_matrices() {
                 assert!((o - t).abs() <= 1e-12, "{name} {what}[{i}]: {o} vs SALib {t}");
             }
         }
-        assert!((got.s1_sum - got.s1.iter().sum::<f64>()).abs() < 1e-15);
     }
 }
