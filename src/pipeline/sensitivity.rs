@@ -235,6 +235,12 @@ impl SensitivityPlan {
         let path = self.chunk_file(c);
         let mut df = self.points_frame(&results).map_err(|e| OutputError::polars(&path, e))?;
         parquet::write(&path, &mut df, &self.chunk_metadata(c))?;
+        log::debug!(
+            "chunk {c} of {}: {} flights written to {}",
+            self.chunks(),
+            df.height(),
+            path.display()
+        );
         Ok(())
     }
 
@@ -494,7 +500,7 @@ impl Study for SensitivityPlan {
         let mut todo = Vec::new();
         for c in 0..self.chunks() {
             match (self.options.resume, self.chunk_state(c)) {
-                (true, Some(Ok(()))) => {}
+                (true, Some(Ok(()))) => log::debug!("chunk {c}: kept from the interrupted study"),
                 (true, Some(Err(why))) => {
                     return Err(PipelineError::Input(format!(
                         "cannot resume: {why}; run again without --resume to start over"

@@ -99,24 +99,49 @@ pub struct SubsetResult {
 }
 
 /// Why settings cannot run.
+/// Most samples per level.
+pub const MAX_SAMPLES_PER_LEVEL: usize = 1_000_000;
+/// Most levels after the first.
+pub const MAX_LEVELS: usize = 100;
+
 pub fn check(settings: &SubsetSettings) -> Result<(), SettingError> {
     let s = settings;
     let chains = s.n as f64 * s.p0;
     if !(s.p0 > 0.0 && s.p0 < 1.0) {
         return Err(SettingError::new("p0", s.p0, "must lie in (0, 1)"));
     }
-    if (1.0 / s.p0 - (1.0 / s.p0).round()).abs() > 1e-9 {
+    // 1 / p0 whole and at least 2: p0 = 0.5, 0.25, 0.2, 0.1, ... (a p0 within rounding of 1 would
+    // keep every sample as a seed and leave none to move).
+    if (1.0 / s.p0 - (1.0 / s.p0).round()).abs() > 1e-9 || (1.0 / s.p0).round() < 2.0 {
         return Err(SettingError::new(
             "p0",
             s.p0,
-            "1 / p0 must be whole (0.5, 0.25, 0.2, 0.1 ...)",
+            "1 / p0 must be whole and at least 2 (0.5, 0.25, 0.2, 0.1 ...)",
         ));
     }
-    if s.n < 10 || (chains - chains.round()).abs() > 1e-9 {
+    if s.n > MAX_SAMPLES_PER_LEVEL {
         return Err(SettingError::new(
             "samples_per_level",
             s.n,
-            format!("at least 10, and samples_per_level x p0 (p0 = {}) must be whole", s.p0),
+            format!("at most {MAX_SAMPLES_PER_LEVEL} (a level's points and margins are held in memory)"),
+        ));
+    }
+    // Whole chains, and at least one: N p0 rounding to 0 would leave no chain to continue.
+    if s.n < 10 || (chains - chains.round()).abs() > 1e-9 || chains.round() < 1.0 {
+        return Err(SettingError::new(
+            "samples_per_level",
+            s.n,
+            format!(
+                "at least 10, and samples_per_level x p0 (p0 = {}) must be a whole number of chains, at least 1",
+                s.p0
+            ),
+        ));
+    }
+    if s.max_levels > MAX_LEVELS {
+        return Err(SettingError::new(
+            "max_levels",
+            s.max_levels,
+            format!("at most {MAX_LEVELS} (p0^{MAX_LEVELS} is below any probability a flight test could mean)"),
         ));
     }
     if !(s.proposal_sd.is_finite() && s.proposal_sd > 0.0) {

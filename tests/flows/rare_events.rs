@@ -219,6 +219,24 @@ fn estimate_inputs_are_checked_before_anything_flies() {
             vec!["--controller", "mrac", "--samples-per-level", "0"],
             "--samples-per-level 0: at least 10",
         ),
+        // N p0 rounding to no chain (p0 = 2^-40), p0 within rounding of 1, a level that cannot
+        // be held, more levels than any probability needs.
+        (
+            vec!["--controller", "mrac", "--p0", "9.094947017729282e-13"],
+            "--samples-per-level 1000: at least 10, and samples_per_level x p0",
+        ),
+        (
+            vec!["--controller", "mrac", "--p0", "0.99999999999"],
+            "--p0 0.99999999999: 1 / p0 must be whole and at least 2",
+        ),
+        (
+            vec!["--controller", "mrac", "--samples-per-level", "18446744073709551615"],
+            "--samples-per-level 18446744073709551615: at most 1000000",
+        ),
+        (
+            vec!["--controller", "mrac", "--max-levels", "1000000"],
+            "--max-levels 1000000: at most 100",
+        ),
     ] {
         quadmc()
             .args(["estimate", &bundled("smoke.toml"), "--out", out.to_str().unwrap()])
