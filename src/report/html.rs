@@ -433,51 +433,36 @@ struct SobolRow {
 /// Each Sobol' study found in the campaign folder: per controller and response (margin,
 /// failure) the inputs of largest total index, and its figure.
 fn sobol_studies(data: &ReportData) -> Vec<SobolStudy> {
-    let interval = |v: Option<f64>, lo: Option<f64>, hi: Option<f64>| match (v, lo, hi) {
-        (Some(v), Some(lo), Some(hi)) => format!("{v:.2} [{lo:.2}, {hi:.2}]"),
-        _ => "–".into(),
-    };
+    use crate::report::sobol::{RESPONSES, ranked, with_interval};
     data.sobol
         .iter()
         .map(|(dir, s)| {
             let mut rows = Vec::new();
             for f in &s.flights {
-                for (response, label) in crate::report::sobol::RESPONSES {
-                    let mut of: Vec<&crate::results::analyses::SobolIndex> = s
-                        .indices
-                        .iter()
-                        .filter(|x| x.controller == f.controller && x.response == response)
-                        .collect();
-                    of.sort_by(|a, b| {
-                        b.st.unwrap_or(f64::NEG_INFINITY)
-                            .total_cmp(&a.st.unwrap_or(f64::NEG_INFINITY))
-                    });
-                    let status = of.first().and_then(|x| x.status.clone());
-                    let caution = of.first().and_then(|x| x.caution.clone());
+                for (response, label) in RESPONSES {
+                    let r = ranked(s, &f.controller, response);
+                    let top = match &r.status {
+                        Some(why) => format!("no indices: {why}"),
+                        None => {
+                            r.inputs
+                                .iter()
+                                .take(3)
+                                .map(|x| {
+                                    let st = with_interval(x.st, x.st_low, x.st_high);
+                                    let s1 = with_interval(x.s1, x.s1_low, x.s1_high);
+                                    format!("{}: ST {st}, S1 {s1}", x.input)
+                                })
+                                .collect::<Vec<_>>()
+                                .join("; ")
+                                + &r.caution.map(|c| format!(". Caution: {c}")).unwrap_or_default()
+                        }
+                    };
                     rows.push(SobolRow {
                         controller: f.controller.clone(),
                         failed: format!("{} / {}", f.failed, f.flights),
                         response: label.to_string(),
-                        top: match status {
-                            Some(why) => format!("no indices: {why}"),
-                            None => of
-                                .iter()
-                                .take(3)
-                                .map(|x| {
-                                    format!(
-                                        "{}: ST {}, S1 {}",
-                                        x.input,
-                                        interval(x.st, x.st_low, x.st_high),
-                                        interval(x.s1, x.s1_low, x.s1_high)
-                                    )
-                                })
-                                .collect::<Vec<_>>()
-                                .join("; ")
-                                + &caution.map(|c| format!(". Caution: {c}")).unwrap_or_default(),
-                        },
-                        s1_sum: of
-                            .first()
-                            .map_or("–".into(), |x| interval(x.s1_sum, x.s1_sum_low, x.s1_sum_high)),
+                        top,
+                        s1_sum: r.s1_sum,
                     });
                 }
             }

@@ -35,6 +35,46 @@ pub fn ranked_inputs(s: &SensitivitySummary) -> Vec<String> {
     inputs.into_iter().map(|(g, _)| g).collect()
 }
 
+/// An index with its interval, `0.73 [0.67, 0.80]`, or a dash.
+pub fn with_interval(v: Option<f64>, lo: Option<f64>, hi: Option<f64>) -> String {
+    match (v, lo, hi) {
+        (Some(v), Some(lo), Some(hi)) => format!("{v:.2} [{lo:.2}, {hi:.2}]"),
+        _ => "–".into(),
+    }
+}
+
+/// What the terminal and the report say of one controller's response.
+pub struct Ranked<'a> {
+    /// Why it has no indices.
+    pub status: Option<String>,
+    /// Why its indices need care.
+    pub caution: Option<String>,
+    /// Its inputs, largest total index first.
+    pub inputs: Vec<&'a SobolIndex>,
+    /// The sum of its first-order indices with its interval.
+    pub s1_sum: String,
+}
+
+/// The inputs of `controller`'s `response`, largest total index first.
+pub fn ranked<'a>(s: &'a SensitivitySummary, controller: &str, response: &str) -> Ranked<'a> {
+    let mut inputs: Vec<&SobolIndex> = s
+        .indices
+        .iter()
+        .filter(|x| x.controller == controller && x.response == response)
+        .collect();
+    inputs.sort_by(|a, b| {
+        b.st.unwrap_or(f64::NEG_INFINITY)
+            .total_cmp(&a.st.unwrap_or(f64::NEG_INFINITY))
+    });
+    let first = inputs.first();
+    Ranked {
+        status: first.and_then(|x| x.status.clone()),
+        caution: first.and_then(|x| x.caution.clone()),
+        s1_sum: first.map_or("–".into(), |x| with_interval(x.s1_sum, x.s1_sum_low, x.s1_sum_high)),
+        inputs,
+    }
+}
+
 fn find<'a>(s: &'a SensitivitySummary, controller: &str, response: &str, input: &str) -> Option<&'a SobolIndex> {
     s.indices
         .iter()

@@ -9,7 +9,7 @@ use crate::campaign::spec::SamplingMethod;
 use crate::checks::CheckReport;
 use crate::checks::export::table::{Style, render};
 use crate::checks::result::Verdict;
-use crate::results::analyses::{EstimateSummary, SearchSummary, SensitivitySummary, SobolIndex};
+use crate::results::analyses::{EstimateSummary, SearchSummary, SensitivitySummary};
 use crate::results::manifest::RunStats;
 use crate::results::summary::{RateEvent, RateRow, Scope, Summary};
 use crate::results::verdict::verdicts;
@@ -316,10 +316,7 @@ pub fn estimate(s: &EstimateSummary, file: &std::path::Path) -> String {
 /// run), then per controller and response (margin, failure) the inputs of largest total index,
 /// with the sum of first-order indices.
 pub fn sensitivity(s: &SensitivitySummary, kept: usize, chunks: usize, folder: &std::path::Path) -> String {
-    let interval = |v: Option<f64>, lo: Option<f64>, hi: Option<f64>| match (v, lo, hi) {
-        (Some(v), Some(lo), Some(hi)) => format!("{v:.2} [{lo:.2}, {hi:.2}]"),
-        _ => "–".into(),
-    };
+    use crate::report::sobol::{RESPONSES, ranked, with_interval};
     let mut t = table(TableStyle::Terminal);
     t.set_header(vec![
         "controller",
@@ -329,45 +326,29 @@ pub fn sensitivity(s: &SensitivitySummary, kept: usize, chunks: usize, folder: &
         "sum of S1",
     ]);
     for f in &s.flights {
-        for (response, _) in crate::report::sobol::RESPONSES {
-            let mut rows: Vec<&SobolIndex> = s
-                .indices
-                .iter()
-                .filter(|x| x.controller == f.controller && x.response == response)
-                .collect();
-            let status = rows.first().and_then(|x| x.status.clone());
-            let caution = rows.first().and_then(|x| x.caution.clone());
-            rows.sort_by(|a, b| {
-                b.st.unwrap_or(f64::NEG_INFINITY)
-                    .total_cmp(&a.st.unwrap_or(f64::NEG_INFINITY))
-            });
-            let top = match &status {
+        for (response, _) in RESPONSES {
+            let r = ranked(s, &f.controller, response);
+            let top = match &r.status {
                 Some(why) => format!("no indices: {why}"),
                 None => {
-                    rows.iter()
+                    r.inputs
+                        .iter()
                         .take(3)
                         .map(|x| {
-                            format!(
-                                "{} {} (S1 {})",
-                                x.input,
-                                interval(x.st, x.st_low, x.st_high),
-                                x.s1.map_or("–".into(), |v| format!("{v:.2}"))
-                            )
+                            let s1 = x.s1.map_or("–".into(), |v| format!("{v:.2}"));
+                            format!("{} {} (S1 {s1})", x.input, with_interval(x.st, x.st_low, x.st_high))
                         })
                         .collect::<Vec<_>>()
                         .join("\n")
-                        + &caution.map(|c| format!("\ncaution: {c}")).unwrap_or_default()
+                        + &r.caution.map(|c| format!("\ncaution: {c}")).unwrap_or_default()
                 }
             };
-            let sum = rows
-                .first()
-                .map_or("–".into(), |x| interval(x.s1_sum, x.s1_sum_low, x.s1_sum_high));
             t.add_row(vec![
                 f.controller.clone(),
                 format!("{} / {}", f.failed, f.flights),
                 response.to_string(),
                 top,
-                sum,
+                r.s1_sum,
             ]);
         }
     }
