@@ -411,6 +411,7 @@ mod tests {
             }),
             ("G", 8, Box::new(|u: &[f64]| g_function(u, &G_A)), g_indices(&G_A)),
         ];
+        let mut least = usize::MAX;
         for (name, k, f, (s1, st)) in &cases {
             let reps = 200;
             let covered: Vec<(Vec<bool>, Vec<bool>)> = (0..reps)
@@ -431,6 +432,7 @@ mod tests {
                         .iter()
                         .filter(|c| if pick == 0 { c.0[i] } else { c.1[i] })
                         .count();
+                    least = least.min(n);
                     assert!(
                         n as f64 >= 0.93 * reps as f64,
                         "{name} {what}_{i}: covered in {n} of {reps}"
@@ -438,6 +440,7 @@ mod tests {
                 }
             }
         }
+        eprintln!("least coverage of a 95% interval over Ishigami's 3 and G's 8 indices: {least} of 200");
     }
 
     #[test]
