@@ -200,12 +200,30 @@ pub fn validated(file: &str, campaign: &Campaign) -> String {
         SamplingMethod::LatinHypercube => "latin_hypercube",
         SamplingMethod::Sobol => "sobol",
     };
-    format!(
+    let mut out = format!(
         "{file}: valid; {} samples ({sampling}), {} controllers ({shown}), {} checks",
         campaign.samples(),
         names.len(),
         campaign.check_specs().len()
-    )
+    );
+    // The inputs a sensitivity study would give indices, when groups change them.
+    let groups = campaign.sensitivity_groups();
+    if groups.iter().any(|g| g.coordinates.len() > 1) {
+        let coordinates = campaign.uncertainty().coordinate_names();
+        let inputs: Vec<String> = groups
+            .iter()
+            .map(|g| {
+                let members: Vec<&str> = g.coordinates.iter().map(|&d| coordinates[d].as_str()).collect();
+                if members == [g.name.as_str()] {
+                    g.name.clone()
+                } else {
+                    format!("{} ({})", g.name, members.join(" + "))
+                }
+            })
+            .collect();
+        out.push_str(&format!("\nsensitivity inputs: {}", inputs.join(", ")));
+    }
+    out
 }
 
 /// One sample of a campaign: its draw, and its fault when it has one.

@@ -165,6 +165,21 @@ fn bad_settings_and_groups_are_refused_before_anything_flies() {
 }
 
 #[test]
+fn validate_names_the_inputs_the_groups_make() {
+    let out = quadmc()
+        .arg("validate")
+        .arg(smoke())
+        .args(["--set", r#"sensitivity.groups.fault=["gamma_1","fault_time"]"#])
+        .assert()
+        .success();
+    let text = String::from_utf8(out.get_output().stdout.clone()).unwrap();
+    assert!(
+        text.contains("sensitivity inputs: fault (gamma_1 + fault_time), mass, x_g, y_g, k_f_w"),
+        "{text}"
+    );
+}
+
+#[test]
 fn the_campaign_report_shows_the_study() {
     let reports = tmp("reports");
     let campaign_dir = reports.join("smoke");
