@@ -849,6 +849,54 @@ fn wrap(text: &str, width: usize) -> Vec<String> {
     lines
 }
 
+/// A chart of categories down the y axis (the first at the top) over the x range `(x0, x1)`,
+/// its mesh and a line at x = 0 drawn: what horizontal bar panels draw on.
+fn category_chart<'a, 'b>(
+    area: &'a DrawingArea<BitMapBackend<'b>, plotters::coord::Shift>,
+    title: &str,
+    categories: &[String],
+    x_label: &str,
+    (x0, x1): (f64, f64),
+    desc_size: u32,
+) -> Result<Chart<'a, 'b>, String> {
+    let n = categories.len();
+    let longest = categories.iter().map(|c| c.chars().count()).max().unwrap_or(4);
+    let mut chart = ChartBuilder::on(area)
+        .margin(14)
+        .caption(title, ("sans-serif", 24))
+        .x_label_area_size(44)
+        .y_label_area_size((longest as u32 * 10 + 20).clamp(60, 260))
+        .build_cartesian_2d(x0..x1, 0f64..n as f64)
+        .map_err(|e| e.to_string())?;
+    let labels: Vec<&String> = categories.iter().rev().collect();
+    chart
+        .configure_mesh()
+        .disable_y_mesh()
+        .y_labels(n * 2 + 1)
+        .y_label_formatter(&|v| {
+            let i = v.floor() as usize;
+            if (v - v.floor() - 0.5).abs() < 0.26 && i < labels.len() {
+                labels[i].clone()
+            } else {
+                String::new()
+            }
+        })
+        .x_desc(x_label)
+        .x_label_formatter(&|v| tick_label(*v, x1 - x0))
+        .axis_desc_style(("sans-serif", desc_size))
+        .label_style(("sans-serif", 16))
+        .light_line_style(RGBColor(235, 235, 235))
+        .draw()
+        .map_err(|e| e.to_string())?;
+    chart
+        .draw_series(std::iter::once(PathElement::new(
+            vec![(0.0, 0.0), (0.0, n as f64)],
+            BLACK.stroke_width(1),
+        )))
+        .map_err(|e| e.to_string())?;
+    Ok(chart)
+}
+
 /// A panel that says why it has nothing to draw.
 fn draw_note(
     area: &DrawingArea<BitMapBackend<'_>, plotters::coord::Shift>,
@@ -868,9 +916,10 @@ fn draw_note(
             )),
     ))
     .map_err(|e| e.to_string())?;
-    // One line per line of the note, wrapped at words to the panel's width, centred as a block
+    // One line per line of the note, wrapped at words to the panel's width (about 8 px a
+    // character at this size), centred as a block
     // below the title.
-    let lines = wrap(note, w as usize / 10);
+    let lines = wrap(note, w as usize / 8);
     let top = (h as i32 / 2 - 13 * (lines.len() as i32 - 1)).max(64);
     for (i, line) in lines.iter().enumerate() {
         area.draw(&Text::new(
@@ -897,42 +946,8 @@ fn draw_hbar_panel(
     if panel.bars.is_empty() {
         return draw_note(area, &panel.title, panel.note.as_deref().unwrap_or("nothing to show"));
     }
-    let n = panel.bars.len();
-    let longest = panel.bars.iter().map(|b| b.0.chars().count()).max().unwrap_or(4);
-    let mut chart = ChartBuilder::on(area)
-        .margin(14)
-        .caption(&panel.title, ("sans-serif", 24))
-        .x_label_area_size(44)
-        .y_label_area_size((longest as u32 * 10 + 20).clamp(60, 260))
-        .build_cartesian_2d(x0..x1, 0f64..n as f64)
-        .map_err(|e| e.to_string())?;
-    // Categories from the top down.
-    let labels: Vec<String> = panel.bars.iter().rev().map(|b| b.0.clone()).collect();
-    chart
-        .configure_mesh()
-        .disable_y_mesh()
-        .y_labels(n * 2 + 1)
-        .y_label_formatter(&|v| {
-            let i = v.floor() as usize;
-            if (v - v.floor() - 0.5).abs() < 0.26 && i < labels.len() {
-                labels[i].clone()
-            } else {
-                String::new()
-            }
-        })
-        .x_desc(&panel.y_label)
-        .x_label_formatter(&|v| tick_label(*v, x1 - x0))
-        .axis_desc_style(("sans-serif", 20))
-        .label_style(("sans-serif", 16))
-        .light_line_style(RGBColor(235, 235, 235))
-        .draw()
-        .map_err(|e| e.to_string())?;
-    chart
-        .draw_series(std::iter::once(PathElement::new(
-            vec![(0.0, 0.0), (0.0, n as f64)],
-            BLACK.stroke_width(1),
-        )))
-        .map_err(|e| e.to_string())?;
+    let labels: Vec<String> = panel.bars.iter().map(|b| b.0.clone()).collect();
+    let mut chart = category_chart(area, &panel.title, &labels, &panel.y_label, (x0, x1), 20)?;
     for (i, (_, v, c)) in panel.bars.iter().rev().enumerate() {
         let (y0, y1) = (i as f64 + 0.2, i as f64 + 0.8);
         let text_anchor = |h| {
@@ -1052,44 +1067,11 @@ fn draw_index_panel(
     }
     let area = &area;
     let n = panel.categories.len();
-    let longest = panel.categories.iter().map(|c| c.chars().count()).max().unwrap_or(4);
     // The legend in a strip of its own, so it never covers a bar.
     let (w, _) = area.dim_in_pixel();
     let (area, legend) = area.split_horizontally(w.saturating_sub(300));
-    let mut chart = ChartBuilder::on(&area)
-        .margin(14)
-        .caption(&panel.title, ("sans-serif", 24))
-        .x_label_area_size(44)
-        .y_label_area_size((longest as u32 * 10 + 20).clamp(60, 260))
-        .build_cartesian_2d(x0..x1, 0f64..n as f64)
-        .map_err(|e| e.to_string())?;
-    let labels: Vec<String> = panel.categories.iter().rev().cloned().collect();
-    chart
-        .configure_mesh()
-        .disable_y_mesh()
-        .y_labels(n * 2 + 1)
-        .y_label_formatter(&|v| {
-            let i = v.floor() as usize;
-            if (v - v.floor() - 0.5).abs() < 0.26 && i < labels.len() {
-                labels[i].clone()
-            } else {
-                String::new()
-            }
-        })
-        .x_desc(&panel.x_label)
-        .x_label_formatter(&|v| tick_label(*v, x1 - x0))
-        .axis_desc_style(("sans-serif", 18))
-        .label_style(("sans-serif", 16))
-        .light_line_style(RGBColor(235, 235, 235))
-        .draw()
-        .map_err(|e| e.to_string())?;
+    let mut chart = category_chart(&area, &panel.title, &panel.categories, &panel.x_label, (x0, x1), 18)?;
     let e = |e: DrawingAreaErrorKind<_>| e.to_string();
-    chart
-        .draw_series(std::iter::once(PathElement::new(
-            vec![(0.0, 0.0), (0.0, n as f64)],
-            BLACK.stroke_width(1),
-        )))
-        .map_err(e)?;
     let slots = panel.series.len().max(1);
     let slot = 0.8 / slots as f64;
     for (c, row) in panel.values.iter().enumerate() {
