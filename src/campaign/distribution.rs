@@ -299,6 +299,13 @@ pub fn choice_cumulative(path: &str, n: usize, weights: &[f64]) -> Result<Vec<f6
         ));
     }
     let total: f64 = w.iter().sum();
+    if total.is_infinite() {
+        return Err(Invalid::new(
+            format!("{path}.weights"),
+            format!("{w:?}"),
+            "weights must sum to a finite number (they are normalised): scale them down",
+        ));
+    }
     if total.is_nan() || total <= 0.0 {
         return Err(Invalid::new(
             format!("{path}.weights"),

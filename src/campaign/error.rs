@@ -41,7 +41,7 @@ impl Invalid {
     pub fn new(path: impl Into<String>, value: impl ToString, allowed: impl Into<String>) -> Self {
         Self {
             path: path.into(),
-            value: value.to_string(),
+            value: crate::numerics::shown(value),
             allowed: allowed.into(),
         }
     }

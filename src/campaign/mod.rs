@@ -279,6 +279,20 @@ impl TryFrom<CampaignSpec> for Campaign {
                 "the design model has healthy motors: all 1",
             ));
         }
+        // The LQR is designed at hover: rotors that cannot hold it leave no trim to linearise at.
+        let (lift, weight) = (
+            MOTORS as f64 * spec.design.max_thrust(),
+            spec.design.mass * spec.design.gravity,
+        );
+        if lift <= weight || lift.is_nan() {
+            return Err(Invalid::new(
+                "design.max_rotor_speed",
+                spec.design.max_rotor_speed,
+                format!(
+                    "the design's rotors cannot hover: 4 k_t w_max^2 = {lift:.4} N must exceed m g = {weight:.4} N (raise max_rotor_speed or k_t, or lower the mass)",
+                ),
+            ));
+        }
         let scenario = scenario::from_spec(
             &spec.scenario,
             &spec.plant,
@@ -287,7 +301,14 @@ impl TryFrom<CampaignSpec> for Campaign {
         let requirement = requirement(&spec.scenario.requirement)?;
         let controllers = controllers::from_spec(&spec)?;
         let uncertainty = Uncertainty::from_spec(&spec.uncertainty, &scenario, &spec.plant)?;
-        let (design_samples, warnings) = check_sample_counts(c)?;
+        let (design_samples, mut warnings) = check_sample_counts(c)?;
+        let plant_lift = spec.plant.max_thrust() * spec.plant.gamma.iter().sum::<f64>();
+        if plant_lift <= spec.plant.mass * spec.plant.gravity || plant_lift.is_nan() {
+            warnings.push(format!(
+                "the plant's rotors cannot hover (sum of gamma_i k_t w_max^2 = {plant_lift:.4} N against m g = {:.4} N): every run will saturate and fall",
+                spec.plant.mass * spec.plant.gravity
+            ));
+        }
         let trace_samples = check_traces(c, &spec.scenario, &scenario, controllers.len())?;
         let names: Vec<String> = controllers.iter().map(|n| n.name.clone()).collect();
         let baseline = baseline_of(c, &controllers)?;

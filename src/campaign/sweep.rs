@@ -84,6 +84,8 @@ pub fn expand(p: &str, c: &ControllerSpec) -> Result<Vec<(String, ControllerSett
 fn sweep_label(v: &toml::Value) -> String {
     match v {
         toml::Value::String(s) => s.clone(),
+        // TOML writes a float in full (`1e300` as 301 digits): the name would be unreadable.
+        toml::Value::Float(_) => crate::numerics::shown(v.to_string()),
         other => other.to_string(),
     }
 }

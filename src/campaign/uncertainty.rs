@@ -36,6 +36,7 @@ impl Uncertainty {
             params.extend(payload_parameters(spec, payload, plant)?);
             payload_size = Some(payload.size);
         }
+        check_cog_within_arms(&params, plant)?;
         let fault_motors = match &spec.fault_motors {
             Some(fm) => Some(fault_motor_sets(spec, fm)?),
             None => None,
@@ -226,6 +227,56 @@ fn payload_parameters(
     Ok(params)
 }
 
+/// Every vehicle the uncertainty can give has its centre of gravity inside the rotor arms, as
+/// [`VehicleParams::validate`] requires of each sample: a sampled `x_g`, `y_g` or `z_g` must be
+/// bounded inside (-l, l), and the payload's heaviest mass at its farthest position must keep the
+/// combined CoG there (it moves monotonically in both, so the corners of the box are the extremes).
+/// Otherwise some (or every) sample would be an invalid vehicle instead of a flight.
+fn check_cog_within_arms(params: &[UncertainParam], plant: &VehicleParams) -> Result<(), Invalid> {
+    let support = |key: &str| {
+        params
+            .iter()
+            .find(|p| p.def.key == key)
+            .map(|p| p.distribution.support())
+    };
+    let arm = support("arm_length").map_or(plant.arm_length, |(lo, _)| lo.min(plant.arm_length));
+    let nominal = [plant.x_g, plant.y_g, plant.z_g];
+    let payload_mass = support("payload.mass");
+    for (axis, key) in ["x_g", "y_g", "z_g"].into_iter().enumerate() {
+        if let Some((lo, hi)) = support(key)
+            && !(lo > -arm && hi < arm)
+        {
+            return Err(Invalid::new(
+                format!("uncertainty.{key}"),
+                format!("[{lo}, {hi}]"),
+                format!(
+                    "the centre of gravity must stay inside the rotor arms, |{key}| < arm_length = {arm} m: bound the distribution within (-{arm}, {arm})"
+                ),
+            ));
+        }
+        let position = format!("payload.{}", ["x", "y", "z"][axis]);
+        if let (Some((m_lo, m_hi)), Some((p_lo, p_hi))) = (payload_mass, support(&position)) {
+            let m = plant.mass;
+            let worst = [m_lo, m_hi]
+                .into_iter()
+                .flat_map(|m_p| [p_lo, p_hi].map(|r_p| (m_p, r_p, (m * nominal[axis] + m_p * r_p) / (m + m_p))))
+                .max_by(|a, b| a.2.abs().total_cmp(&b.2.abs()))
+                .expect("four corners");
+            if worst.2.abs() >= arm || worst.2.is_nan() {
+                return Err(Invalid::new(
+                    format!("uncertainty.{position}"),
+                    format!("[{p_lo}, {p_hi}]"),
+                    format!(
+                        "a payload of {} kg at {} m puts the vehicle's centre of gravity at {key} = {:.4} m, outside the rotor arms (arm_length = {arm} m): bound the payload's mass or position so that |{key}| < {arm} m",
+                        worst.0, worst.1, worst.2
+                    ),
+                ));
+            }
+        }
+    }
+    Ok(())
+}
+
 /// `[uncertainty.fault_motors]`: the sets and their cumulative probabilities; every motor that can
 /// fail needs its effectiveness after the fault.
 fn fault_motor_sets(spec: &UncertaintySpec, fm: &FaultMotorsSpec) -> Result<(Vec<Vec<usize>>, Vec<f64>), Invalid> {
@@ -262,6 +313,13 @@ fn fault_motor_sets(spec: &UncertaintySpec, fm: &FaultMotorsSpec) -> Result<(Vec
                 ));
             }
         }
+    }
+    if fm.sets.iter().all(Vec::is_empty) {
+        return Err(Invalid::new(
+            "uncertainty.fault_motors.sets",
+            format!("{:?}", fm.sets),
+            "every set is empty, so no motor would ever fail: list the motors that can fail (an empty set beside them is the chance of no fault), or remove [uncertainty.fault_motors]",
+        ));
     }
     let cumulative = choice_cumulative("uncertainty.fault_motors", fm.sets.len(), &fm.weights)?;
     Ok((fm.sets.clone(), cumulative))

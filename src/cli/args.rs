@@ -154,12 +154,12 @@ pub struct RunArgs {
     #[command(flatten)]
     pub output: OutputArgs,
     /// Worker threads (default: all cores).
-    #[arg(long, value_name = "N")]
+    #[arg(long, value_name = "N", value_parser = count, allow_negative_numbers = true)]
     pub threads: Option<usize>,
     #[command(flatten)]
     pub kernel: KernelArgs,
     /// Run only shard K of N (0-based): a disjoint range of chunks; combine shards with `quadmc merge`.
-    #[arg(long, value_name = "K/N")]
+    #[arg(long, value_name = "K/N", allow_hyphen_values = true)]
     pub shard: Option<Shard>,
     /// Keep the chunks an interrupted run already finished and run only the rest.
     #[arg(long)]
@@ -173,7 +173,7 @@ pub struct RunArgs {
     #[arg(long, requires = "check")]
     pub until_decided: bool,
     /// Sample cap of --until-decided (default 16 times campaign.samples).
-    #[arg(long, value_name = "N", requires = "until_decided")]
+    #[arg(long, value_name = "N", requires = "until_decided", value_parser = whole, allow_negative_numbers = true)]
     pub max_samples: Option<u64>,
     #[command(flatten)]
     pub check_options: CheckOptions,
@@ -184,7 +184,7 @@ pub struct RerunArgs {
     #[command(flatten)]
     pub campaign: CampaignArgs,
     /// The sample to fly (0-based).
-    #[arg(long, value_name = "N")]
+    #[arg(long, value_name = "N", value_parser = whole, allow_negative_numbers = true)]
     pub sample: u64,
     #[command(flatten)]
     pub output: OutputArgs,
@@ -205,7 +205,7 @@ pub struct MergeArgs {
     #[arg(long, default_value = "reports", value_name = "DIR")]
     pub reports: PathBuf,
     /// Worker threads (default: all cores).
-    #[arg(long, value_name = "N")]
+    #[arg(long, value_name = "N", value_parser = count, allow_negative_numbers = true)]
     pub threads: Option<usize>,
     /// Write into a non-empty folder quadmc did not write before (its other files are left alone).
     #[arg(long)]
@@ -290,7 +290,7 @@ impl From<KernelArg> for crate::simulation::kernel::KernelChoice {
 #[derive(Debug, Clone, Args)]
 pub struct StudyArgs {
     /// Worker threads (default: all cores).
-    #[arg(long, value_name = "N")]
+    #[arg(long, value_name = "N", value_parser = count, allow_negative_numbers = true)]
     pub threads: Option<usize>,
     /// Write into a non-empty folder quadmc did not write before (its other files are left alone).
     #[arg(long)]
@@ -316,22 +316,22 @@ pub struct SearchArgs {
     #[arg(long, value_name = "NAME")]
     pub controller: String,
     /// Simulations the search spends (the random baseline spends as many again).
-    #[arg(long, default_value_t = 1000, value_name = "N")]
+    #[arg(long, default_value_t = 1000, value_name = "N", value_parser = count, allow_negative_numbers = true)]
     pub budget: usize,
     #[arg(long, value_enum, default_value_t = MethodArg::Cmaes)]
     pub method: MethodArg,
     /// Half-width of the searched box in standard deviations of each parameter's normal score
     /// (3: from the 0.13% to the 99.87% quantile of every distribution).
-    #[arg(long, default_value_t = 3.0, value_name = "R")]
+    #[arg(long, default_value_t = 3.0, value_name = "R", value_parser = number, allow_hyphen_values = true)]
     pub radius: f64,
     /// Initial step size in the same units (1: the first population is a draw of the campaign).
-    #[arg(long, default_value_t = 1.0, value_name = "S")]
+    #[arg(long, default_value_t = 1.0, value_name = "S", value_parser = number, allow_hyphen_values = true)]
     pub sigma0: f64,
     /// Population of the first run (default 4 + 3 ln d for CMA-ES, max(20, 2d) for cross-entropy).
-    #[arg(long, value_name = "N")]
+    #[arg(long, value_name = "N", value_parser = count, allow_negative_numbers = true)]
     pub population: Option<usize>,
     /// Seed of the search (default: the campaign's seed).
-    #[arg(long, value_name = "N")]
+    #[arg(long, value_name = "N", value_parser = whole, allow_negative_numbers = true)]
     pub seed: Option<u64>,
     /// Skip the random baseline (the convergence figure then shows the search alone).
     #[arg(long)]
@@ -375,16 +375,16 @@ pub struct EstimateArgs {
     #[arg(long, value_name = "NAME")]
     pub controller: String,
     /// Samples per level (N; N p0 must be whole).
-    #[arg(long, default_value_t = 1000, value_name = "N")]
+    #[arg(long, default_value_t = 1000, value_name = "N", value_parser = count, allow_negative_numbers = true)]
     pub samples_per_level: usize,
     /// Conditional probability of each intermediate level (1 / p0 must be whole).
-    #[arg(long, default_value_t = 0.1, value_name = "P")]
+    #[arg(long, default_value_t = 0.1, value_name = "P", value_parser = number, allow_hyphen_values = true)]
     pub p0: f64,
     /// Levels after the first at most.
-    #[arg(long, default_value_t = 12, value_name = "N")]
+    #[arg(long, default_value_t = 12, value_name = "N", value_parser = count, allow_negative_numbers = true)]
     pub max_levels: usize,
     /// Seed of the chains (default: the campaign's seed).
-    #[arg(long, value_name = "N")]
+    #[arg(long, value_name = "N", value_parser = whole, allow_negative_numbers = true)]
     pub seed: Option<u64>,
     #[command(flatten)]
     pub kernel: KernelArgs,
@@ -418,13 +418,13 @@ pub struct SensitivityArgs {
     #[command(flatten)]
     pub campaign: CampaignArgs,
     /// Rows N of the base matrices (a power of two from 4 to 65536).
-    #[arg(long, default_value_t = 1024, value_name = "N")]
+    #[arg(long, default_value_t = 1024, value_name = "N", value_parser = count, allow_negative_numbers = true)]
     pub samples: usize,
     /// Bootstrap resamples of the 95% intervals.
-    #[arg(long, default_value_t = 1000, value_name = "N")]
+    #[arg(long, default_value_t = 1000, value_name = "N", value_parser = count, allow_negative_numbers = true)]
     pub bootstrap: usize,
     /// Seed of the design's scrambling and of the bootstrap (default: the campaign's seed).
-    #[arg(long, value_name = "N")]
+    #[arg(long, value_name = "N", value_parser = whole, allow_negative_numbers = true)]
     pub seed: Option<u64>,
     /// Keep the chunks an interrupted study of the same design finished.
     #[arg(long)]
@@ -461,6 +461,26 @@ pub struct PlanArgs {
     #[command(flatten)]
     pub campaign: CampaignArgs,
     /// The number of shards (1 to the chunk count; default: the chunk count).
-    #[arg(long, value_name = "N")]
+    #[arg(long, value_name = "N", value_parser = whole, allow_negative_numbers = true)]
     pub shards: Option<u64>,
+}
+
+/// A whole-number option (a sample index, a seed, a sample count): says what is allowed where
+/// Rust's parser says "invalid digit found in string". The command checks the range of its use.
+fn whole(s: &str) -> Result<u64, String> {
+    s.parse::<u64>().map_err(|e| match e.kind() {
+        std::num::IntErrorKind::PosOverflow => format!("must be a whole number at most {}", u64::MAX),
+        _ => "must be a whole number >= 0".to_string(),
+    })
+}
+
+/// A count option (threads, evaluations, samples per level): as [`whole`], in `usize`.
+fn count(s: &str) -> Result<usize, String> {
+    whole(s).and_then(|v| usize::try_from(v).map_err(|_| format!("must be a whole number at most {}", usize::MAX)))
+}
+
+/// A real-valued option: its range is the command's to check (and to say), NaN and infinities
+/// included.
+fn number(s: &str) -> Result<f64, String> {
+    s.parse::<f64>().map_err(|_| "must be a number".to_string())
 }

@@ -11,6 +11,7 @@ use super::error::CliError;
 use super::output::say;
 use crate::pipeline::checks::{CheckPlan, folder_looks, judge, write_outputs};
 use crate::pipeline::input::Input;
+use crate::report::data::ReportData;
 use crate::report::terminal;
 use crate::results::lock::FolderLock;
 
@@ -22,9 +23,15 @@ pub fn run(args: &CheckArgs) -> Result<ExitCode, CliError> {
     let mut plan = CheckPlan::new(&input.campaign, &args.options.request())?;
     plan.looks = folder_looks(dir);
     let report = judge(dir, &input.campaign, &plan)?;
+    // The report's data is read before anything is written: a damaged input is exit 2 with the
+    // folder as it was, not exit 3 after the verdicts.
+    let data = match dir.join("index.html").exists() {
+        true => Some(ReportData::load(dir, Some(&report)).map_err(super::error::input)?),
+        false => None,
+    };
     write_outputs(dir, input.campaign.name(), &report, &plan)?;
-    if dir.join("index.html").exists() {
-        crate::report::rebuild_html(dir, Some(&report))?;
+    if let Some(data) = data {
+        crate::report::rewrite_html(dir, &data)?;
     }
     say(terminal::checks(&report));
     Ok(if report.failed() {

@@ -24,7 +24,9 @@ pub fn init_logging(verbosity: Verbosity) {
                 record.args()
             ),
         })
-        .target(env_logger::Target::Stderr)
+        // A pipe target, not `Stderr`: env_logger prints to `Stderr` with `eprint!`, which panics
+        // when standard error is a closed pipe (`2>&1 | head -1`); a pipe's write errors are dropped.
+        .target(env_logger::Target::Pipe(Box::new(std::io::stderr())))
         .try_init();
 }
 

@@ -9,6 +9,7 @@ use super::args::ReportArgs;
 use super::error::{CliError, input};
 use super::output::say;
 use crate::pipeline::input::Input;
+use crate::report::data::ReportData;
 use crate::results::lock::FolderLock;
 
 pub fn run(args: &ReportArgs) -> Result<ExitCode, CliError> {
@@ -19,8 +20,10 @@ pub fn run(args: &ReportArgs) -> Result<ExitCode, CliError> {
     // First, so a folder a run is still writing says so; creates nothing.
     let _lock = FolderLock::existing(dir).map_err(crate::pipeline::PipelineError::from)?;
     Input::finished_folder(dir)?;
-    let checks = crate::pipeline::checks::read_report(dir);
-    let files = crate::report::build_campaign_report(dir, checks.as_ref())?;
+    let checks = crate::pipeline::checks::read_report(dir)?;
+    // Reading is the folder's inputs (a damaged one is exit 2), drawing and writing the outputs.
+    let data = ReportData::load(dir, checks.as_ref()).map_err(input)?;
+    let files = crate::report::build_report(dir, &data)?;
     say(format_args!(
         "wrote {} files; open {}",
         files.len(),

@@ -18,3 +18,29 @@ pub fn splitmix64(x: u64) -> u64 {
     z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
     z ^ (z >> 31)
 }
+
+/// A value as an error message quotes it: as `Display` writes it, except a number whose full
+/// decimal form is longer than 24 characters (`1e308` has 309 digits), shown as `{:e}` writes it.
+pub fn shown(value: impl ToString) -> String {
+    let text = value.to_string();
+    match text.parse::<f64>() {
+        Ok(v) if text.len() > 24 => format!("{v:e}"),
+        _ => text,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn long_numbers_in_messages_are_shown_in_scientific_notation() {
+        assert_eq!(super::shown(1e308), "1e308");
+        assert_eq!(super::shown(-1.5e-300), "-1.5e-300");
+        assert_eq!(super::shown(f64::NAN), "NaN");
+        assert_eq!(super::shown(0.25), "0.25");
+        assert_eq!(super::shown(u64::MAX), "18446744073709551615");
+        assert_eq!(
+            super::shown("a string longer than twenty-four characters"),
+            "a string longer than twenty-four characters"
+        );
+    }
+}

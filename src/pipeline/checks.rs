@@ -149,9 +149,28 @@ pub fn folder_looks(dir: &Path) -> Looks {
     if sequential { Looks::Sequential } else { Looks::Single }
 }
 
-/// The judged checks of a finished folder (`checks.json`), when there are any.
-pub fn read_report(dir: &Path) -> Option<CheckReport> {
-    std::fs::read(dir.join("checks.json"))
-        .ok()
-        .and_then(|b| json::from_bytes(&b).ok())
+/// The judged checks of a finished folder (`checks.json`), when there are any; a damaged file,
+/// or one the manifest lists that is gone, is refused (a report would otherwise drop the
+/// verdicts silently).
+pub fn read_report(dir: &Path) -> Result<Option<CheckReport>, PipelineError> {
+    let path = dir.join("checks.json");
+    let again = "judge the checks again with quadmc check";
+    match std::fs::read(&path) {
+        Ok(bytes) => json::from_bytes(&bytes)
+            .map(Some)
+            .map_err(|e| PipelineError::Input(format!("{}: not judged checks ({e}); {again}", path.display()))),
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => {
+            let listed = crate::results::manifest::Manifest::read(dir)
+                .is_ok_and(|m| m.outputs.iter().any(|o| o == "checks.json"));
+            if listed {
+                Err(PipelineError::Input(format!(
+                    "{}: missing, though the checks were judged (manifest.json lists it); {again}",
+                    path.display()
+                )))
+            } else {
+                Ok(None)
+            }
+        }
+        Err(e) => Err(PipelineError::Input(format!("cannot read {}: {e}", path.display()))),
+    }
 }

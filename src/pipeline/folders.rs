@@ -123,6 +123,12 @@ pub fn add_to_report(dir: &Path, campaign: &Campaign) -> Result<Option<PathBuf>,
         log::warn!("{} is in use: its report was not updated", dir.display());
         return Ok(None);
     };
-    let checks = super::checks::read_report(dir);
+    let checks = match super::checks::read_report(dir) {
+        Ok(checks) => checks,
+        Err(e) => {
+            log::warn!("{e}: its report was not updated");
+            return Ok(None);
+        }
+    };
     crate::report::rebuild_html(dir, checks.as_ref()).map(Some)
 }

@@ -87,6 +87,29 @@ impl Input {
             let kv = crate::results::parquet::read_metadata(&path).map_err(input_error)?;
             input.matches_provenance(&path, &kv)?;
         }
+        // A summary of another schema is a damaged input, not a failure to write.
+        let path = dir.join("summary.parquet");
+        crate::results::parquet::read(&path)
+            .and_then(|df| {
+                crate::results::summary::Summary::from_frame(&df).map_err(|e| {
+                    crate::results::files::OutputError::format(&path, format!("not a quadmc summary: {e}"))
+                })
+            })
+            .map_err(input_error)?;
+        // The run's other outputs the report reads: a damaged one, or one its manifest lists that
+        // is gone, is refused (a report without it would hide part of the results silently).
+        for f in ["envelopes.parquet", "worst.parquet"] {
+            let path = dir.join(f);
+            if path.is_file() {
+                let kv = crate::results::parquet::read_metadata(&path).map_err(|e| damaged(&path, e))?;
+                input.matches_provenance(&path, &kv)?;
+            } else if manifest.outputs.iter().any(|o| o == f) {
+                return Err(PipelineError::Input(format!(
+                    "{}: missing, though the run wrote it (manifest.json lists it); {REWRITE}",
+                    path.display()
+                )));
+            }
+        }
         Ok(input)
     }
 
@@ -148,4 +171,13 @@ fn own_checks(campaign: &Campaign, file: &str, text: &str) -> Result<(), Pipelin
         }
         other => input_error(other),
     })
+}
+
+/// How a finished folder's damaged or missing output is written again.
+const REWRITE: &str =
+    "run the campaign again into this folder with --resume (its chunks are kept, so nothing flies again)";
+
+/// A run's output that cannot be read.
+fn damaged(path: &Path, e: impl std::fmt::Display) -> PipelineError {
+    PipelineError::Input(format!("{e} ({} is damaged); {REWRITE}", path.display()))
 }

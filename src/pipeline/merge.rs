@@ -44,12 +44,33 @@ pub fn plan(
     let first = dirs
         .first()
         .ok_or_else(|| PipelineError::Input("no shard folders to merge".into()))?;
+    // One folder twice would lock itself ("in use by another quadmc") or count its chunks twice.
+    let same = |a: &Path, b: &Path| match (a.canonicalize(), b.canonicalize()) {
+        (Ok(a), Ok(b)) => a == b,
+        _ => a == b,
+    };
+    for (i, dir) in dirs.iter().enumerate() {
+        if let Some(earlier) = dirs[..i].iter().find(|d| same(d, dir)) {
+            return Err(PipelineError::Input(format!(
+                "{} is given twice (also as {}): list each shard folder once",
+                dir.display(),
+                earlier.display()
+            )));
+        }
+    }
     // Before reading them: a shard another quadmc is running in is refused.
     let mut shard_locks = Vec::new();
     for dir in dirs {
         shard_locks.extend(FolderLock::existing(dir)?);
     }
     let Input { campaign, text, .. } = Input::from_folder(first)?;
+    let folder = destination.campaign(&campaign);
+    if let Some(shard) = dirs.iter().find(|d| same(d, &folder)) {
+        return Err(PipelineError::Input(format!(
+            "{}: the merged folder cannot be one of the shards it merges (give another --out)",
+            shard.display()
+        )));
+    }
     let manifests = read_manifests(dirs)?;
     let provenance = manifests[0].provenance.clone();
     let mut chunks: BTreeMap<u64, PathBuf> = BTreeMap::new();

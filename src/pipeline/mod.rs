@@ -60,7 +60,7 @@ impl PipelineError {
     pub fn setting(setting: &'static str, value: impl ToString, allowed: impl Into<String>) -> Self {
         PipelineError::Setting {
             setting,
-            value: value.to_string(),
+            value: crate::numerics::shown(value),
             allowed: allowed.into(),
         }
     }
@@ -79,7 +79,7 @@ impl From<crate::stats::SettingError> for PipelineError {
 impl From<LockError> for PipelineError {
     fn from(e: LockError) -> Self {
         match e {
-            LockError::Held { .. } => PipelineError::Input(e.to_string()),
+            LockError::Held { .. } | LockError::Symlink { .. } => PipelineError::Input(e.to_string()),
             LockError::Io(e) => PipelineError::Output(e),
         }
     }

@@ -74,12 +74,12 @@ impl Progress {
                 match self.total {
                     Some(total) => {
                         let eta = (total - g.1) as f64 / rate.max(1e-9);
-                        eprintln!(
+                        line(format_args!(
                             "quadmc: {}/{total} {}, {sims:.0} simulations/s, ETA {eta:.0} s",
                             g.1, self.unit
-                        );
+                        ));
                     }
-                    None => eprintln!("quadmc: {} {}, {sims:.0} simulations/s", g.1, self.unit),
+                    None => line(format_args!("quadmc: {} {}, {sims:.0} simulations/s", g.1, self.unit)),
                 }
                 g.0 = Instant::now();
             }
@@ -91,4 +91,10 @@ impl Progress {
             bar.finish_and_clear();
         }
     }
+}
+
+/// A progress line on standard error; a closed pipe (`2>&1 | head`) drops it (eprintln! would panic).
+fn line(text: std::fmt::Arguments) {
+    use std::io::Write;
+    let _ = writeln!(std::io::stderr(), "{text}");
 }

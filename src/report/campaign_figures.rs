@@ -34,9 +34,16 @@ impl Figure {
     }
 }
 
-/// A file-name-safe form of a controller name (sweeps put `[`, `=` and `,` in names).
+/// Longest [`file_safe`] name: with a prefix and `.png` it stays far below the 255 bytes a file
+/// name may have.
+pub const MAX_FILE_SAFE_CHARS: usize = 64;
+
+/// A file-name-safe form of a controller name (sweeps put `[`, `=` and `,` in names), at most
+/// [`MAX_FILE_SAFE_CHARS`] characters: a longer one keeps its first 47 and ends in `-` and 16 hex
+/// digits of the full name's SHA-256, so two names never share a file.
 pub fn file_safe(name: &str) -> String {
-    name.chars()
+    let safe: String = name
+        .chars()
         .map(|c| {
             if c.is_ascii_alphanumeric() || "-_.".contains(c) {
                 c
@@ -44,7 +51,14 @@ pub fn file_safe(name: &str) -> String {
                 '_'
             }
         })
-        .collect()
+        .collect();
+    if safe.len() <= MAX_FILE_SAFE_CHARS {
+        return safe;
+    }
+    use sha2::Digest;
+    let digest = sha2::Sha256::digest(name.as_bytes());
+    let hex: String = digest[..8].iter().map(|b| format!("{b:02x}")).collect();
+    format!("{}-{hex}", &safe[..MAX_FILE_SAFE_CHARS - 17])
 }
 
 /// Axis label of a parameter column (`mass_kg` -> `mass (kg)`), from the parameter registry.
@@ -795,4 +809,21 @@ fn running(
         });
     }
     (series, bands)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::{MAX_FILE_SAFE_CHARS, file_safe};
+
+    #[test]
+    fn file_names_from_controller_names_are_safe_bounded_and_distinct() {
+        assert_eq!(file_safe("mrac[gamma=0.1,nu=2]"), "mrac_gamma_0.1_nu_2_");
+        let long = |end: &str| format!("mrac[gamma=0.1,q0={}{end}]", "1".repeat(300));
+        let (a, b) = (file_safe(&long("0")), file_safe(&long("1")));
+        assert_eq!(a.len(), MAX_FILE_SAFE_CHARS);
+        assert_eq!(b.len(), MAX_FILE_SAFE_CHARS);
+        assert_ne!(a, b, "two long names that differ only at the end get two files");
+        assert!(a.starts_with("mrac_gamma_0.1_q0_111"), "{a}");
+        assert!(a.chars().all(|c| c.is_ascii_alphanumeric() || "-_.".contains(c)));
+    }
 }

@@ -74,20 +74,38 @@ impl ReportData {
             &crate::results::samples::sampled_columns(&campaign),
         )?;
         let sensitivity = analysis::sensitivity(&table);
-        let envelopes = match parquet::read(&dir.join("envelopes.parquet")) {
-            Ok(df) => {
-                let (envelopes, times) =
-                    crate::results::envelopes::from_frame(&df, &names).map_err(|e| OutputError::polars(dir, e))?;
+        // Optional outputs of the run (a campaign may record neither): absent is none, but one
+        // that is there must be what it says, or the report would drop its part silently.
+        let envelopes_path = dir.join("envelopes.parquet");
+        let envelopes = match envelopes_path.is_file() {
+            true => {
+                let df = parquet::read(&envelopes_path)?;
+                let (envelopes, times) = crate::results::envelopes::from_frame(&df, &names)
+                    .map_err(|e| OutputError::polars(&envelopes_path, e))?;
                 Some(EnvelopeData {
                     envelopes,
                     times,
                     commands: analysis::envelope_commands(campaign.scenario()),
                 })
             }
-            Err(_) => None,
+            false => None,
         };
         let worst = analysis::worst_over_all(&samples, &names, 5)?;
-        let worst_traces = parquet::read(&dir.join("worst.parquet")).ok();
+        let worst_path = dir.join("worst.parquet");
+        let worst_traces = match worst_path.is_file() {
+            true => {
+                let df = parquet::read(&worst_path)?;
+                let columns = ["sample", "controller", "t_s", "z_m", "phi_deg", "theta_deg", "psi_deg"];
+                if let Some(c) = columns.iter().find(|c| df.column(c).is_err()) {
+                    return Err(OutputError::format(
+                        &worst_path,
+                        format!("not a table of traced samples: no column {c}"),
+                    ));
+                }
+                Some(df)
+            }
+            false => None,
+        };
         let convergence = (0..names.len())
             .map(|c| analysis::convergence(&table, c, Metric::RmseZ, 40))
             .collect();

@@ -26,25 +26,50 @@ use data::ReportData;
 /// Draws every figure and writes `index.html` into a campaign folder, with the verdicts of its
 /// checks when they were judged; returns the files written.
 pub fn build_campaign_report(dir: &Path, checks: Option<&CheckReport>) -> Result<Vec<PathBuf>, OutputError> {
-    let data = ReportData::load(dir, checks)?;
-    let sensitivity = write_sensitivity(dir, &data)?;
-    let figures = campaign_figures::campaign_figures(dir, &data)?;
+    build_report(dir, &ReportData::load(dir, checks)?)
+}
+
+/// [`build_campaign_report`] of data already loaded (a command that tells a damaged input from a
+/// failure to write loads first).
+pub fn build_report(dir: &Path, data: &ReportData) -> Result<Vec<PathBuf>, OutputError> {
+    let sensitivity = write_sensitivity(dir, data)?;
+    let figures = campaign_figures::campaign_figures(dir, data)?;
     let list = serde_json::to_string_pretty(&figures).map_err(|e| OutputError::format(dir, e.to_string()))?;
     crate::results::files::write_bytes_atomic(&dir.join("plots").join("figures.json"), list.as_bytes())?;
     let mut files: Vec<PathBuf> = figures.iter().map(|f| dir.join(&f.file)).collect();
     files.push(sensitivity);
-    files.push(html::write_report(dir, &data, &figures)?);
+    files.push(html::write_report(dir, data, &figures)?);
     Ok(files)
 }
 
-/// Writes `index.html` again with the figures already drawn (e.g. after checks ran).
+/// Writes `index.html` again with the figures already drawn (e.g. after checks ran). A figure
+/// list that cannot be read, or that names a figure that is gone, is drawn again from the data,
+/// with a line saying so.
 pub fn rebuild_html(dir: &Path, checks: Option<&CheckReport>) -> Result<PathBuf, OutputError> {
+    rewrite_html(dir, &ReportData::load(dir, checks)?)
+}
+
+/// [`rebuild_html`] of data already loaded.
+pub fn rewrite_html(dir: &Path, data: &ReportData) -> Result<PathBuf, OutputError> {
     let list_path = dir.join("plots").join("figures.json");
-    let list = std::fs::read_to_string(&list_path).map_err(|e| OutputError::io(&list_path, e))?;
-    let figures: Vec<Figure> =
-        serde_json::from_str(&list).map_err(|e| OutputError::format(&list_path, e.to_string()))?;
-    let data = ReportData::load(dir, checks)?;
-    html::write_report(dir, &data, &figures)
+    let listed = std::fs::read_to_string(&list_path)
+        .map_err(|e| e.to_string())
+        .and_then(|list| serde_json::from_str::<Vec<Figure>>(&list).map_err(|e| e.to_string()))
+        .and_then(|figures| match figures.iter().find(|f| !dir.join(&f.file).is_file()) {
+            Some(gone) => Err(format!("{} is gone", gone.file)),
+            None => Ok(figures),
+        });
+    match listed {
+        Ok(figures) => html::write_report(dir, data, &figures),
+        Err(why) => {
+            log::warn!(
+                "{} cannot be used ({why}): drawing the figures again",
+                list_path.display()
+            );
+            let files = build_report(dir, data)?;
+            Ok(files.last().expect("index.html").clone())
+        }
+    }
 }
 
 /// `sensitivity.parquet`: the numbers behind the sensitivity figures, one row per controller,

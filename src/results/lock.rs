@@ -21,6 +21,10 @@ pub enum LockError {
     /// Another process holds it (an input error: choose another folder or wait).
     #[error("{} is in use by another quadmc ({holder}): wait for it to finish or write into another folder", dir.display())]
     Held { dir: PathBuf, holder: String },
+    /// A symbolic link where quadmc would write (an input error: quadmc never makes one, so it was
+    /// placed there, and writing through it would change files elsewhere).
+    #[error("{} is a symbolic link: quadmc writes only into real folders and files, never through a link (remove it, or give the folder it points to)", path.display())]
+    Symlink { path: PathBuf },
     #[error(transparent)]
     Io(#[from] OutputError),
 }
@@ -34,6 +38,7 @@ pub struct FolderLock {
 impl FolderLock {
     /// Creates `dir` if needed and locks it, without waiting.
     pub fn acquire(dir: &Path) -> Result<Self, LockError> {
+        refuse_symlinks(dir)?;
         std::fs::create_dir_all(dir).map_err(|e| OutputError::io(dir, e))?;
         Self::lock(dir, true).map(|l| l.expect("created"))
     }
@@ -42,6 +47,7 @@ impl FolderLock {
     /// there is no lock file, so a reader can take the folder before reading it and a folder
     /// that is not quadmc's stays as it was.
     pub fn existing(dir: &Path) -> Result<Option<Self>, LockError> {
+        refuse_symlinks(dir)?;
         if !dir.join(LOCK_FILE).is_file() {
             return Ok(None);
         }
@@ -50,13 +56,13 @@ impl FolderLock {
 
     fn lock(dir: &Path, create: bool) -> Result<Option<Self>, LockError> {
         let path = dir.join(LOCK_FILE);
-        let mut file = match OpenOptions::new()
-            .read(true)
-            .write(true)
-            .create(create)
-            .truncate(false)
-            .open(&path)
-        {
+        let mut options = OpenOptions::new();
+        options.read(true).write(true).create(create).truncate(false);
+        // A link planted at the lock's name between the check and here is not followed either.
+        #[cfg(unix)]
+        std::os::unix::fs::OpenOptionsExt::custom_flags(&mut options, libc::O_NOFOLLOW);
+        let mut file = match options.open(&path) {
+            Err(e) if ELOOP.is_some() && e.raw_os_error() == ELOOP => return Err(LockError::Symlink { path }),
             Ok(f) => f,
             Err(e) if !create && e.kind() == std::io::ErrorKind::NotFound => return Ok(None),
             Err(e) => return Err(OutputError::io(&path, e).into()),
@@ -92,6 +98,37 @@ impl FolderLock {
         log::debug!("locked {}", dir.display());
         Ok(Some(Self { _file: file }))
     }
+}
+
+/// The error `open` gives for a link under `O_NOFOLLOW`.
+#[cfg(unix)]
+const ELOOP: Option<i32> = Some(libc::ELOOP);
+#[cfg(not(unix))]
+const ELOOP: Option<i32> = None;
+
+/// Refuses `dir` if it, or anything inside it, is a symbolic link. quadmc never makes one, so a
+/// link in a folder it writes was placed there; following it would write (or remove stale
+/// outputs) in another folder. Links above `dir` (a reports root on another disk) are the
+/// user's layout and are followed.
+pub fn refuse_symlinks(dir: &Path) -> Result<(), LockError> {
+    let mut pending = vec![dir.to_path_buf()];
+    while let Some(path) = pending.pop() {
+        let meta = match std::fs::symlink_metadata(&path) {
+            Ok(m) => m,
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => continue,
+            Err(e) => return Err(OutputError::io(&path, e).into()),
+        };
+        if meta.file_type().is_symlink() {
+            return Err(LockError::Symlink { path });
+        }
+        if meta.is_dir() {
+            let entries = std::fs::read_dir(&path).map_err(|e| OutputError::io(&path, e))?;
+            for entry in entries {
+                pending.push(entry.map_err(|e| OutputError::io(&path, e))?.path());
+            }
+        }
+    }
+    Ok(())
 }
 
 #[cfg(test)]

@@ -28,7 +28,7 @@ impl SettingError {
     pub fn new(setting: &'static str, value: impl ToString, allowed: impl Into<String>) -> Self {
         Self {
             setting,
-            value: value.to_string(),
+            value: crate::numerics::shown(value),
             allowed: allowed.into(),
         }
     }

@@ -127,13 +127,23 @@ pub fn check(settings: &SubsetSettings) -> Result<(), SettingError> {
         ));
     }
     // Whole chains, and at least one: N p0 rounding to 0 would leave no chain to continue.
+    if s.n >= 10 && chains.round() < 1.0 {
+        return Err(SettingError::new(
+            "p0",
+            s.p0,
+            format!(
+                "at least 1 / samples_per_level = {} (samples_per_level x p0 is the number of chains, at least 1)",
+                1.0 / s.n as f64
+            ),
+        ));
+    }
     if s.n < 10 || (chains - chains.round()).abs() > 1e-9 || chains.round() < 1.0 {
         return Err(SettingError::new(
             "samples_per_level",
             s.n,
             format!(
                 "at least 10, and samples_per_level x p0 (p0 = {}) must be a whole number of chains, at least 1",
-                s.p0
+                crate::numerics::shown(s.p0)
             ),
         ));
     }

@@ -270,3 +270,86 @@ fn yaw_outside_plus_minus_ninety_degrees_is_rejected() {
     ));
     assert!(e.contains("uncertainty.psi0") && e.contains("(-90, 90)"), "{e}");
 }
+
+/// Each campaign here flew before (exit 0) with every sample, or some, an invalid vehicle or a
+/// vehicle the design cannot describe; each is now refused with the field and the reason.
+#[test]
+fn vehicles_that_cannot_exist_or_hover_and_degenerate_choices_are_rejected() {
+    let e = invalid_message(&with(
+        "[uncertainty]\nx_g = { dist = \"uniform\", low = 0.3, high = 0.4 }\n",
+    ));
+    assert!(
+        e.contains("uncertainty.x_g = [0.3, 0.4]") && e.contains("inside the rotor arms"),
+        "{e}"
+    );
+    // Partly beyond the arm: some samples would be invalid vehicles.
+    let e = invalid_message(&with(
+        "[uncertainty]\ny_g = { dist = \"uniform\", low = 0.2, high = 0.3 }\n",
+    ));
+    assert!(e.contains("uncertainty.y_g = [0.2, 0.3]"), "{e}");
+    // Unbounded: no arm holds every draw.
+    let e = invalid_message(&with(
+        "[uncertainty]\nz_g = { dist = \"normal\", mean = 0.0, sd = 0.01 }\n",
+    ));
+    assert!(
+        e.contains("uncertainty.z_g = [-inf, inf]") && e.contains("bound the distribution"),
+        "{e}"
+    );
+    // Inside the arm (the sampled arm's shortest length counts).
+    parse(&with(
+        "[uncertainty]\nx_g = { dist = \"uniform\", low = -0.2, high = 0.2 }\n",
+    ))
+    .unwrap();
+    let e = invalid_message(&with(
+        "[uncertainty]\nx_g = { dist = \"uniform\", low = -0.2, high = 0.2 }\narm_length = { dist = \"uniform\", low = 0.15, high = 0.3 }\n",
+    ));
+    assert!(e.contains("arm_length = 0.15 m"), "{e}");
+    // A heavy payload far out moves the combined CoG (m r_G + m_p r_p) / (m + m_p) past the arm:
+    // 1.5 kg at 0.5 m on the 1.95 kg plant (x_G = 0.025 m) puts it at 0.23 m (inside), 3 kg at 0.31 m.
+    let payload = |mass_hi: f64| {
+        with(&format!(
+            "[uncertainty.payload]\nmass = {{ dist = \"uniform\", low = 0.1, high = {mass_hi} }}\nx = {{ dist = \"uniform\", low = 0.4, high = 0.5 }}\ny = {{ dist = \"fixed\", value = 0.0 }}\nz = {{ dist = \"fixed\", value = 0.0 }}\nsize = [0.1, 0.1, 0.1]\n"
+        ))
+    };
+    let plant = quadmc::model::vehicle::VehicleParams::paper_true();
+    assert!((plant.mass * plant.x_g + 1.5 * 0.5) / (plant.mass + 1.5) < plant.arm_length);
+    parse(&payload(1.5)).unwrap();
+    let e = invalid_message(&payload(3.0));
+    assert!(
+        e.contains("uncertainty.payload.x = [0.4, 0.5]") && e.contains("a payload of 3 kg at 0.5 m"),
+        "{e}"
+    );
+    // A design that cannot hover has no trim for the LQR.
+    let e = invalid_message(&with("[design]\nmax_rotor_speed = 100.0\n"));
+    assert!(
+        e.contains("design.max_rotor_speed = 100") && e.contains("cannot hover"),
+        "{e}"
+    );
+    // A plant that cannot hover is a vehicle to test, with a warning.
+    let c = parse(&with("[plant]\nmax_rotor_speed = 100.0\n")).unwrap();
+    assert!(
+        c.warnings().iter().any(|w| w.contains("plant's rotors cannot hover")),
+        "{:?}",
+        c.warnings()
+    );
+    assert!(parse(MINIMAL).unwrap().warnings().is_empty());
+    // Weights that sum to infinity normalise to nothing.
+    let e = invalid_message(&with(
+        "[uncertainty]\nk_f_w = { dist = \"choice\", values = [0.0, 0.1], weights = [1e308, 1e308] }\n",
+    ));
+    assert!(e.contains("uncertainty.k_f_w.weights") && e.contains("finite"), "{e}");
+    // Fault sets that are all empty never fail a motor.
+    let faults = |sets: &str| {
+        with(&format!(
+            "[uncertainty]\ngamma_1 = {{ dist = \"uniform\", low = 0.5, high = 1.0 }}\nfault_time = {{ dist = \"uniform\", low = 5.0, high = 15.0 }}\n[uncertainty.fault_motors]\nsets = {sets}\n"
+        ))
+    };
+    for sets in ["[[]]", "[[], []]"] {
+        let e = invalid_message(&faults(sets));
+        assert!(
+            e.contains("uncertainty.fault_motors.sets") && e.contains("every set is empty"),
+            "{e}"
+        );
+    }
+    parse(&faults("[[], [1]]")).unwrap();
+}

@@ -223,7 +223,7 @@ fn estimate_inputs_are_checked_before_anything_flies() {
         // be held, more levels than any probability needs.
         (
             vec!["--controller", "mrac", "--p0", "9.094947017729282e-13"],
-            "--samples-per-level 1000: at least 10, and samples_per_level x p0",
+            "--p0 9.094947017729282e-13: at least 1 / samples_per_level = 0.001",
         ),
         (
             vec!["--controller", "mrac", "--p0", "0.99999999999"],
