@@ -67,11 +67,12 @@ pub const MAX_INPUT_BYTES: u64 = 4 << 20;
 /// Reads an input text file of at most [`MAX_INPUT_BYTES`].
 pub fn read_text(path: &Path) -> std::io::Result<String> {
     use std::io::Read;
-    let mut text = String::new();
+    let mut bytes = Vec::new();
     std::fs::File::open(path)?
         .take(MAX_INPUT_BYTES + 1)
-        .read_to_string(&mut text)?;
-    if text.len() as u64 > MAX_INPUT_BYTES {
+        .read_to_end(&mut bytes)?;
+    // The size first: the cut of a larger file can fall inside a UTF-8 character.
+    if bytes.len() as u64 > MAX_INPUT_BYTES {
         return Err(std::io::Error::new(
             std::io::ErrorKind::InvalidData,
             format!(
@@ -80,7 +81,15 @@ pub fn read_text(path: &Path) -> std::io::Result<String> {
             ),
         ));
     }
-    Ok(text)
+    String::from_utf8(bytes).map_err(|e| {
+        std::io::Error::new(
+            std::io::ErrorKind::InvalidData,
+            format!(
+                "not UTF-8 text (byte {}): not a campaign or thresholds file",
+                e.utf8_error().valid_up_to()
+            ),
+        )
+    })
 }
 
 impl Campaign {
@@ -337,7 +346,12 @@ fn parse_spec(text: &str, file: &str, overrides: &[(String, toml::Value)]) -> Re
         file: file.into(),
         message: e.to_string().trim_end().to_string(),
     };
-    let original = toml::Value::Table(text.parse::<toml::Table>().map_err(parse_error)?);
+    // A syntax error: where, and the field being written there (toml names only the line).
+    let syntax_error = |e: toml::de::Error| {
+        let (file, message) = error::located(file, text, &e);
+        CampaignError::Parse { file, message }
+    };
+    let original = toml::Value::Table(text.parse::<toml::Table>().map_err(syntax_error)?);
     if overrides.is_empty() {
         return toml::from_str(text).map_err(|e| field_error(file, text, &original, &[]).unwrap_or(parse_error(e)));
     }
@@ -388,7 +402,7 @@ fn field_error(
             location: String::new(),
             path,
             value: String::new(),
-            allowed: format!("--set {p}={value}: {message}"),
+            allowed: format!("--set {p}={value}: {}", error::plain(&message)),
         },
         None => CampaignError::Invalid {
             file: file.into(),
@@ -397,7 +411,7 @@ fn field_error(
                 .unwrap_or_default(),
             path,
             value: String::new(),
-            allowed: message,
+            allowed: error::plain(&message),
         },
     })
 }

@@ -51,8 +51,10 @@ impl CheckPlan {
             Some(path) => {
                 let text = crate::campaign::read_text(path)
                     .map_err(|e| PipelineError::Input(format!("cannot read {}: {e}", path.display())))?;
-                let file: ThresholdsFile = toml::from_str(&text)
-                    .map_err(|e| PipelineError::Input(format!("{}: {}", path.display(), e.to_string().trim_end())))?;
+                let file: ThresholdsFile = toml::from_str(&text).map_err(|e| {
+                    let (at, message) = crate::campaign::error::located(&path.display().to_string(), &text, &e);
+                    PipelineError::Input(format!("{at}: {message}"))
+                })?;
                 file.checks
             }
             None => campaign.check_specs().to_vec(),

@@ -458,3 +458,83 @@ fn a_damaged_or_missing_output_the_report_reads_is_refused_naming_it_and_derived
         );
     }
 }
+
+#[test]
+fn messages_name_the_file_line_and_field_and_say_what_a_count_allows() {
+    let dir = tempfile::tempdir().unwrap();
+    let smoke_text = std::fs::read_to_string(smoke()).unwrap();
+    let cases = [
+        // A syntax error: the file, line and column, and the field being written.
+        (
+            smoke_text.replace("samples = 64", "samples = "),
+            "c.toml:9:11: campaign.samples: ",
+        ),
+        (
+            smoke_text.replace("gamma = 0.1", "gamma = 0..1"),
+            "c.toml:29:11: controller[1].gamma: invalid fraction",
+        ),
+        // A negative count.
+        (
+            smoke_text.replace("samples = 64", "samples = -5"),
+            "expected u64 (a whole number >= 0)",
+        ),
+        // Larger than 4 MiB with the cut inside a two-byte character: the size, not the encoding.
+        (format!("# {}", "é".repeat(2 << 20)), "larger than 4 MiB"),
+    ];
+    for (text, want) in cases {
+        std::fs::write(dir.path().join("c.toml"), &text).unwrap();
+        let (code, stderr) = in_dir(dir.path(), &["validate", "c.toml"]);
+        assert_eq!(code, Some(2), "{stderr}");
+        assert!(stderr.contains(want), "want {want:?}: {stderr}");
+    }
+    std::fs::write(dir.path().join("c.toml"), b"[campaign]\nname = \"\xff\"\n").unwrap();
+    let (code, stderr) = in_dir(dir.path(), &["validate", "c.toml"]);
+    assert_eq!(code, Some(2), "{stderr}");
+    assert!(stderr.contains("not UTF-8 text (byte 19)"), "{stderr}");
+    // A thresholds file's syntax error too.
+    std::fs::write(dir.path().join("t.toml"), "[[check]]\nkind = \"rate\"\nmax = \n").unwrap();
+    let (code, stderr) = in_dir(
+        dir.path(),
+        &[
+            "run",
+            smoke().to_str().unwrap(),
+            "--check",
+            "--thresholds",
+            "t.toml",
+            "--out",
+            "r",
+        ],
+    );
+    assert_eq!(code, Some(2), "{stderr}");
+    assert!(stderr.contains("t.toml:3:7: check[0].max: "), "{stderr}");
+    assert!(!dir.path().join("r").exists());
+}
+
+/// A setting of 1e300 is valid (the MRAC then diverges at once): its name is written short and
+/// the figure files named after it fit in a file name, so the run ends with its outputs, not
+/// with exit 3 after flying.
+#[test]
+fn huge_sweep_values_give_short_controller_names_and_file_names_that_fit() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("r");
+    let text = std::fs::read_to_string(smoke()).unwrap();
+    let without_checks = text.split("# Threshold checks").next().unwrap();
+    let campaign = dir.path().join("c.toml");
+    std::fs::write(&campaign, without_checks).unwrap();
+    crate::support::run_campaign(
+        &campaign,
+        &out,
+        &[
+            "--set",
+            "campaign.samples=16",
+            "--set",
+            "controller[1].sweep={gamma=[0.1, 1e300]}",
+        ],
+    );
+    let names: Vec<String> = std::fs::read_dir(out.join("plots"))
+        .unwrap()
+        .map(|e| e.unwrap().file_name().into_string().unwrap())
+        .collect();
+    assert!(names.iter().any(|n| n == "paired_mrac_gamma_1e300_.png"), "{names:?}");
+    assert!(names.iter().all(|n| n.len() <= 100), "{names:?}");
+}
