@@ -26,7 +26,8 @@ pub fn from_spec(spec: &CampaignSpec) -> Result<Vec<NamedController>, Invalid> {
             "at least one [[controller]] is needed",
         ));
     }
-    let mut out: Vec<NamedController> = Vec::new();
+    let mut names = std::collections::HashSet::new();
+    let mut expanded: Vec<(String, String, ControllerSettings)> = Vec::new();
     for (i, c) in spec.controllers.iter().enumerate() {
         let p = format!("controller[{i}]");
         if c.name.is_empty()
@@ -42,7 +43,7 @@ pub fn from_spec(spec: &CampaignSpec) -> Result<Vec<NamedController>, Invalid> {
             ));
         }
         for (name, settings) in sweep::expand(&p, c)? {
-            if out.iter().any(|o| o.name == name) {
+            if !names.insert(name.clone()) {
                 return Err(Invalid::new(
                     format!("{p}.name"),
                     format!("{name:?}"),
@@ -50,6 +51,15 @@ pub fn from_spec(spec: &CampaignSpec) -> Result<Vec<NamedController>, Invalid> {
                 ));
             }
             validate_controller(&p, &settings)?;
+            expanded.push((p.clone(), name, settings));
+        }
+    }
+    // Designs are independent and cost milliseconds each (a Lyapunov solve per MRAC): a sweep of
+    // 1 000 designs them on every core. The first error in file order is the one reported.
+    use rayon::prelude::*;
+    let built: Vec<Result<NamedController, Invalid>> = expanded
+        .into_par_iter()
+        .map(|(p, name, settings)| {
             // A controller that cannot be designed (no stabilising Riccati solution) is an input error.
             let built = settings.build(&spec.design).map_err(|e| {
                 Invalid::new(
@@ -58,10 +68,10 @@ pub fn from_spec(spec: &CampaignSpec) -> Result<Vec<NamedController>, Invalid> {
                     format!("cannot be designed on the design model: {e}"),
                 )
             })?;
-            out.push(NamedController { name, settings, built });
-        }
-    }
-    Ok(out)
+            Ok(NamedController { name, settings, built })
+        })
+        .collect();
+    built.into_iter().collect()
 }
 
 fn validate_controller(p: &str, s: &ControllerSettings) -> Result<(), Invalid> {

@@ -134,8 +134,8 @@ fn children(v: &toml::Value) -> Vec<Step> {
     }
 }
 
-/// `root` without the item at `path` followed by `last`.
-fn without(root: &toml::Value, path: &[Step], last: &Step) -> toml::Value {
+/// `root` with `edit` applied to the item at `path`.
+fn edited(root: &toml::Value, path: &[Step], edit: impl FnOnce(&mut toml::Value)) -> toml::Value {
     let mut out = root.clone();
     let mut cur = &mut out;
     for step in path {
@@ -145,7 +145,13 @@ fn without(root: &toml::Value, path: &[Step], last: &Step) -> toml::Value {
             _ => unreachable!("path exists"),
         };
     }
-    match (cur, last) {
+    edit(cur);
+    out
+}
+
+/// `root` without the item at `path` followed by `last`.
+fn without(root: &toml::Value, path: &[Step], last: &Step) -> toml::Value {
+    edited(root, path, |cur| match (cur, last) {
         (toml::Value::Table(t), Step::Key(k)) => {
             t.remove(k);
         }
@@ -153,8 +159,16 @@ fn without(root: &toml::Value, path: &[Step], last: &Step) -> toml::Value {
             a.remove(*i);
         }
         _ => unreachable!("child exists"),
-    }
-    out
+    })
+}
+
+/// `root` with the list at `path` cut to its first `len` entries.
+fn truncated(root: &toml::Value, path: &[Step], len: usize) -> toml::Value {
+    edited(root, path, |cur| {
+        if let toml::Value::Array(a) = cur {
+            a.truncate(len);
+        }
+    })
 }
 
 /// Whether serde's description of an unexpected value (`string "8"`, `integer `-5``, `sequence`)
@@ -180,7 +194,8 @@ fn describes(message: &str, v: &toml::Value) -> bool {
 ///
 /// Found by removal: a table or list holds the fault if removing it changes the error (removing
 /// a valid sibling does not, since serde reports a bad entry as it meets it, before any missing
-/// field). Inside the innermost such item, the field is the one the message names (a missing or
+/// field); in a list, the bad entry is found by bisecting on the list's length, so a list of n
+/// entries costs about log2 n deserialisations. Inside the innermost such item, the field is the one the message names (a missing or
 /// unknown key) or whose value the message describes (an unknown variant, an invalid type or value).
 pub fn culprit(root: &toml::Value, error_of: impl Fn(&toml::Value) -> Option<String>) -> Option<String> {
     let e0 = error_of(root)?;
@@ -192,13 +207,42 @@ pub fn culprit(root: &toml::Value, error_of: impl Fn(&toml::Value) -> Option<Str
     let missing = named("missing field `");
     let unknown = named("unknown field `");
     let changes = |path: &[Step], step: &Step| error_of(&without(root, path, step)).as_deref() != Some(e0.as_str());
+    let is_container = |v: &toml::Value| matches!(v, toml::Value::Table(_) | toml::Value::Array(_));
     let mut path: Vec<Step> = Vec::new();
     let mut node = root;
     loop {
-        let container = children(node).into_iter().find(|step| {
-            let v = child(node, step).expect("listed child");
-            matches!(v, toml::Value::Table(_) | toml::Value::Array(_)) && changes(&path, step)
-        });
+        if let toml::Value::Array(items) = node {
+            // serde reports the first bad entry of a list, so the error stays e0 exactly when the
+            // list keeps that entry: bisect on the list's length (log n deserialisations where
+            // removing each entry in turn took n).
+            let keeps = |len: usize| error_of(&truncated(root, &path, len)).as_deref() == Some(e0.as_str());
+            if items.is_empty() || keeps(0) {
+                break;
+            }
+            let (mut lo, mut hi) = (0, items.len());
+            while hi - lo > 1 {
+                let mid = lo + (hi - lo) / 2;
+                if keeps(mid) {
+                    hi = mid;
+                } else {
+                    lo = mid;
+                }
+            }
+            let item = &items[hi - 1];
+            if is_container(item) {
+                node = item;
+                path.push(Step::Index(hi - 1));
+                continue;
+            }
+            if missing.is_none() && unknown.is_none() && describes(&e0, item) {
+                path.push(Step::Index(hi - 1));
+                return Some(render(&path));
+            }
+            break;
+        }
+        let container = children(node)
+            .into_iter()
+            .find(|step| is_container(child(node, step).expect("listed child")) && changes(&path, step));
         match container {
             Some(step) => {
                 node = child(node, &step).expect("listed child");
@@ -213,7 +257,7 @@ pub fn culprit(root: &toml::Value, error_of: impl Fn(&toml::Value) -> Option<Str
         path.push(Step::Key(field));
     } else if let Some(step) = children(node).into_iter().find(|step| {
         let v = child(node, step).expect("listed child");
-        !matches!(v, toml::Value::Table(_) | toml::Value::Array(_)) && describes(&e0, v) && changes(&path, step)
+        node.is_table() && !is_container(v) && describes(&e0, v) && changes(&path, step)
     }) {
         path.push(step);
     }
@@ -283,6 +327,36 @@ gamma = 0.1
         for (from, to, want) in cases {
             let text = BASE.replacen(from, to, 1);
             assert_eq!(path_of(&text).as_deref(), Some(want), "{to}");
+        }
+    }
+
+    /// A bad entry at the end of a long list is found in a few dozen deserialisations, not one
+    /// per entry (5 000 command steps took 23 s when each was removed in turn).
+    #[test]
+    fn a_bad_entry_of_a_long_list_costs_logarithmically_many_deserialisations() {
+        let n = 5_000;
+        for bad in [0, 1, n / 2, n - 1] {
+            let mut text = BASE.to_string();
+            for i in 0..n {
+                let t = if i == bad {
+                    "\"late\"".to_string()
+                } else {
+                    format!("{}", i as f64 * 1e-3)
+                };
+                text.push_str(&format!("\n[[scenario.commands]]\nt_s = {t}\n"));
+            }
+            let doc = toml::Value::Table(text.parse::<toml::Table>().unwrap());
+            let calls = std::cell::Cell::new(0);
+            let path = culprit(&doc, |v| {
+                calls.set(calls.get() + 1);
+                v.clone()
+                    .try_into::<CampaignSpec>()
+                    .err()
+                    .map(|e| e.message().to_string())
+            });
+            assert_eq!(path, Some(format!("scenario.commands[{bad}].t_s")));
+            // Root and [scenario] keys scanned once each, then about log2(5 000) = 13 cuts.
+            assert!(calls.get() <= 40, "{} deserialisations for entry {bad}", calls.get());
         }
     }
 }

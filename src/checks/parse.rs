@@ -109,7 +109,8 @@ fn parse_with(
     controllers: Controllers,
     reference: &mut ReadReference,
 ) -> Result<Vec<Check>, CheckError> {
-    let mut names: Vec<String> = Vec::with_capacity(specs.len());
+    // Name to index: a hash look-up keeps 32 000 checks linear.
+    let mut names: std::collections::HashMap<String, usize> = std::collections::HashMap::with_capacity(specs.len());
     let mut checks = Vec::with_capacity(specs.len());
     for (i, spec) in specs.iter().enumerate() {
         let s = spec.shared();
@@ -140,7 +141,7 @@ fn parse_with(
             Problem::Field(m) => field(f, m),
             Problem::Reference(e) => e,
         })?;
-        names.push(name);
+        names.insert(name, i);
         checks.push(check);
     }
     Ok(checks)
@@ -338,14 +339,14 @@ fn controller_index(controllers: Controllers, name: &str) -> Result<usize, Strin
 
 /// A check's name is printable, of reasonable length and unique: it is the test-case name CI
 /// shows, and XML cannot carry most control characters at all.
-fn check_name(name: &str, earlier: &[String]) -> Result<(), String> {
+fn check_name(name: &str, earlier: &std::collections::HashMap<String, usize>) -> Result<(), String> {
     let chars = name.chars().count();
     if name.trim().is_empty() || chars > MAX_NAME_CHARS || name.chars().any(char::is_control) {
         return Err(format!(
             "{name:?} must have 1 to {MAX_NAME_CHARS} characters, not all blank, and no control characters (newline, tab ...)"
         ));
     }
-    if let Some(j) = earlier.iter().position(|e| e == name) {
+    if let Some(j) = earlier.get(name) {
         return Err(format!(
             "{name:?} is also the name of check[{j}]; give each check its own name"
         ));

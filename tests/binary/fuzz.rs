@@ -1,6 +1,7 @@
 //! Mutated campaign files never crash or hang the tool: a few hundred mutants of the bundled
 //! campaigns (fixed seed), each validated by `quadmc validate`, must end with exit 0 (valid) or 2
-//! (an input error), never a panic (101), a signal or a hang.
+//! (an input error), never a panic (101), a signal or a hang; and a valid mutant flies: a few of
+//! them, run with 4 samples, end with exit 0 and their outputs, or exit 2 with nothing written.
 
 use std::path::PathBuf;
 use std::time::Duration;
@@ -9,6 +10,9 @@ use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
 const MUTANTS: usize = 500;
+
+/// Valid mutants flown (each draws its report: seconds apiece).
+const FLOWN: usize = 8;
 
 /// Values that have broken parsers and validators before.
 const HOSTILE: [&str; 20] = [
@@ -111,6 +115,7 @@ fn mutated_campaign_files_end_in_exit_0_or_2_never_a_panic_or_a_hang() {
     let dir = tempfile::tempdir().unwrap();
     let mut rng = ChaCha8Rng::seed_from_u64(14);
     let (mut valid, mut invalid) = (0, 0);
+    let mut to_fly: Vec<(usize, PathBuf, String)> = Vec::new();
     for m in 0..MUTANTS {
         let text = mutate(&sources[m % sources.len()], &mut rng);
         let file = dir.path().join(format!("mutant-{m}.toml"));
@@ -123,7 +128,13 @@ fn mutated_campaign_files_end_in_exit_0_or_2_never_a_panic_or_a_hang() {
             .output()
             .unwrap();
         match out.status.code() {
-            Some(0) => valid += 1,
+            Some(0) => {
+                valid += 1;
+                // One per source in turn, so every bundled campaign's mutants fly.
+                if to_fly.len() < FLOWN && m % sources.len() == to_fly.len() % sources.len() {
+                    to_fly.push((m, file.clone(), text.clone()));
+                }
+            }
             Some(2) => {
                 invalid += 1;
                 let stderr = String::from_utf8_lossy(&out.stderr);
@@ -136,6 +147,39 @@ fn mutated_campaign_files_end_in_exit_0_or_2_never_a_panic_or_a_hang() {
         }
     }
     println!("{MUTANTS} mutants: {valid} valid (exit 0), {invalid} input errors (exit 2), no panic, no hang");
+    let mut flew = 0;
+    for (m, file, text) in &to_fly {
+        let out = dir.path().join(format!("run-{m}"));
+        let o = assert_cmd::Command::cargo_bin("quadmc")
+            .unwrap()
+            .args(["run", file.to_str().unwrap(), "--quiet", "--out", out.to_str().unwrap()])
+            .args(["--set", "campaign.samples=4", "--set", "campaign.chunk_size=4"])
+            .args(["--set", "campaign.trace_samples=[0]"])
+            .timeout(Duration::from_secs(180))
+            .output()
+            .unwrap();
+        let stderr = String::from_utf8_lossy(&o.stderr);
+        match o.status.code() {
+            Some(0) => {
+                flew += 1;
+                for f in ["samples.parquet", "summary.parquet", "manifest.json", "index.html"] {
+                    assert!(out.join(f).is_file(), "mutant {m} flew without {f}:\n{text}");
+                }
+            }
+            // An override can make a valid mutant invalid (4 samples below its trace samples).
+            Some(2) => assert!(!out.exists(), "mutant {m} was refused after writing:\n{stderr}\n{text}"),
+            other => panic!("mutant {m} flew to {other:?}:\n{stderr}\n--- mutant ---\n{text}"),
+        }
+    }
+    println!(
+        "{} valid mutants flown with 4 samples: {flew} with their outputs, the rest refused before writing",
+        to_fly.len()
+    );
+    assert!(
+        to_fly.len() == FLOWN && flew >= FLOWN / 2,
+        "{flew} of {} flew",
+        to_fly.len()
+    );
     // The mutations reach both sides: a fuzzer whose mutants all fail to parse tests nothing.
     assert!(
         valid >= MUTANTS / 10 && invalid >= MUTANTS / 3,
