@@ -176,21 +176,61 @@ fn draw_png_as(
     crate::results::files::write_bytes_atomic(path, &bytes)
 }
 
-/// An RGB image as an 8-bit palette PNG: colours reduced to 256 by NeuQuant (a plot has a few
-/// colours and their anti-aliased blends, which a palette keeps legible at a quarter the size).
+/// An RGB image as an 8-bit palette PNG. A plot has few colours: background, grid, text, a
+/// colour per series and their anti-aliased blends. At most 256 of them: the palette is exact.
+/// More: the 256 that cover most pixels are kept exactly and every other colour is drawn as the
+/// nearest of them (a blend pixel shifts by a shade, a series colour never changes). Counted and
+/// mapped once per distinct colour, in a fixed order, so the bytes depend on the pixels alone.
 fn palette_png(rgb: &[u8], (w, h): (u32, u32)) -> Result<Vec<u8>, png::EncodingError> {
-    let rgba: Vec<u8> = rgb.chunks_exact(3).flat_map(|p| [p[0], p[1], p[2], 255]).collect();
-    let quant = color_quant::NeuQuant::new(10, 256, &rgba);
-    let palette: Vec<u8> = quant.color_map_rgb();
-    // Most pixels share a few colours (background, grid, lines): look each colour up once.
-    let mut cache: std::collections::HashMap<[u8; 3], u8> = std::collections::HashMap::new();
-    let indices: Vec<u8> = rgb
-        .chunks_exact(3)
+    let pixels = || rgb.chunks_exact(3).map(|p| u32::from_be_bytes([0, p[0], p[1], p[2]]));
+    // Runs of one colour are most of a plot: look a colour up only where it changes.
+    let mut counts: std::collections::HashMap<u32, u64> = std::collections::HashMap::new();
+    let mut run: Option<(u32, u64)> = None;
+    for p in pixels() {
+        match &mut run {
+            Some((c, n)) if *c == p => *n += 1,
+            _ => {
+                if let Some((c, n)) = run {
+                    *counts.entry(c).or_default() += n;
+                }
+                run = Some((p, 1));
+            }
+        }
+    }
+    if let Some((c, n)) = run {
+        *counts.entry(c).or_default() += n;
+    }
+    let mut by_count: Vec<(u32, u64)> = counts.into_iter().collect();
+    by_count.sort_unstable_by(|a, b| b.1.cmp(&a.1).then(a.0.cmp(&b.0)));
+    let kept = by_count.len().min(256);
+    let channels = |c: u32| [(c >> 16) as u8, (c >> 8) as u8, c as u8];
+    let mut index: std::collections::HashMap<u32, u8> = by_count
+        .iter()
+        .enumerate()
+        .map(|(i, &(c, _))| (c, i.min(255) as u8))
+        .collect();
+    for &(c, _) in &by_count[kept..] {
+        let [r, g, b] = channels(c);
+        let nearest = by_count[..kept]
+            .iter()
+            .enumerate()
+            .min_by_key(|(_, (k, _))| {
+                let [kr, kg, kb] = channels(*k);
+                let d = |a: u8, b: u8| (a as i32 - b as i32).pow(2);
+                d(r, kr) + d(g, kg) + d(b, kb)
+            })
+            .map(|(i, _)| i as u8)
+            .expect("a kept colour");
+        index.insert(c, nearest);
+    }
+    let palette: Vec<u8> = by_count[..kept].iter().flat_map(|&(c, _)| channels(c)).collect();
+    let mut last = (u32::MAX, 0u8);
+    let indices: Vec<u8> = pixels()
         .map(|p| {
-            let key = [p[0], p[1], p[2]];
-            *cache
-                .entry(key)
-                .or_insert_with(|| quant.index_of(&[p[0], p[1], p[2], 255]) as u8)
+            if p != last.0 {
+                last = (p, index[&p]);
+            }
+            last.1
         })
         .collect();
     let mut out = Vec::new();
@@ -199,7 +239,7 @@ fn palette_png(rgb: &[u8], (w, h): (u32, u32)) -> Result<Vec<u8>, png::EncodingE
         encoder.set_color(png::ColorType::Indexed);
         encoder.set_depth(png::BitDepth::Eight);
         encoder.set_palette(palette);
-        encoder.set_compression(png::Compression::Best);
+        encoder.set_compression(png::Compression::Default);
         encoder.set_filter(png::FilterType::NoFilter);
         let mut writer = encoder.write_header()?;
         writer.write_image_data(&indices)?;
@@ -1188,6 +1228,78 @@ fn draw_index_panel(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    fn decoded(png_bytes: &[u8]) -> Vec<u8> {
+        let mut decoder = png::Decoder::new(png_bytes);
+        decoder.set_transformations(png::Transformations::EXPAND);
+        let mut reader = decoder.read_info().unwrap();
+        let mut buf = vec![0; reader.output_buffer_size()];
+        let info = reader.next_frame(&mut buf).unwrap();
+        assert_eq!(info.color_type, png::ColorType::Rgb);
+        buf.truncate(info.buffer_size());
+        buf
+    }
+
+    /// A deterministic image of `distinct` colours in runs, the first ones covering most pixels.
+    fn image(w: u32, h: u32, distinct: u32) -> Vec<u8> {
+        let mut state = 0x9e37_79b9_7f4a_7c15u64;
+        (0..w * h)
+            .flat_map(|i| {
+                state = state
+                    .wrapping_mul(6_364_136_223_846_793_005)
+                    .wrapping_add(1_442_695_040_888_963_407);
+                // Colour k with a weight falling as 1/(k+1); runs of 7 pixels.
+                let u = ((state >> 11) as f64 / (1u64 << 53) as f64).max(1e-300);
+                let k = if i % 7 == 0 {
+                    ((distinct as f64).powf(u) - 1.0) as u32 % distinct
+                } else {
+                    0
+                };
+                let c = k.wrapping_mul(2_654_435_761) & 0xff_ffff;
+                [(c >> 16) as u8, (c >> 8) as u8, c as u8]
+            })
+            .collect()
+    }
+
+    #[test]
+    fn a_figure_of_at_most_256_colours_is_stored_exactly() {
+        for distinct in [1, 2, 17, 256] {
+            let rgb = image(97, 61, distinct);
+            let bytes = palette_png(&rgb, (97, 61)).unwrap();
+            assert_eq!(decoded(&bytes), rgb, "{distinct} colours");
+            assert_eq!(
+                palette_png(&rgb, (97, 61)).unwrap(),
+                bytes,
+                "the same pixels, the same bytes"
+            );
+        }
+    }
+
+    #[test]
+    fn beyond_256_colours_the_most_frequent_are_kept_and_every_other_is_its_nearest() {
+        let (w, h) = (320, 200);
+        let rgb = image(w, h, 3000);
+        let out = decoded(&palette_png(&rgb, (w, h)).unwrap());
+        let mut counts: std::collections::HashMap<[u8; 3], usize> = std::collections::HashMap::new();
+        for p in rgb.chunks_exact(3) {
+            *counts.entry([p[0], p[1], p[2]]).or_default() += 1;
+        }
+        assert!(counts.len() > 256, "the test image has {} colours", counts.len());
+        let mut ranked: Vec<([u8; 3], usize)> = counts.into_iter().collect();
+        ranked.sort_by(|a, b| b.1.cmp(&a.1).then(a.0.cmp(&b.0)));
+        let kept: Vec<[u8; 3]> = ranked[..256].iter().map(|r| r.0).collect();
+        let distance = |a: [u8; 3], b: [u8; 3]| (0..3).map(|i| (a[i] as i32 - b[i] as i32).pow(2)).sum::<i32>();
+        for (p, q) in rgb.chunks_exact(3).zip(out.chunks_exact(3)) {
+            let (p, q) = ([p[0], p[1], p[2]], [q[0], q[1], q[2]]);
+            if kept.contains(&p) {
+                assert_eq!(q, p, "a kept colour is stored exactly");
+            } else {
+                assert!(kept.contains(&q), "{p:?} is drawn as a palette colour, not {q:?}");
+                let best = kept.iter().map(|&k| distance(p, k)).min().unwrap();
+                assert_eq!(distance(p, q), best, "{p:?} is drawn as its nearest kept colour");
+            }
+        }
+    }
 
     #[test]
     fn labels_are_compact() {
