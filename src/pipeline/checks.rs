@@ -97,16 +97,28 @@ impl CheckPlan {
 
 /// Judges the checks on the campaign's `samples.parquet` in `dir`.
 pub fn judge(dir: &Path, campaign: &Campaign, plan: &CheckPlan) -> Result<CheckReport, PipelineError> {
-    let table = SampleTable::read(
-        &dir.join("samples.parquet"),
+    Ok(judge_table(
+        &read_for_checks(&dir.join("samples.parquet"), campaign, plan)?,
+        plan,
+    ))
+}
+
+/// Judges the checks on samples already read (a sequential run's looks, chunk by chunk).
+pub fn judge_table(table: &SampleTable, plan: &CheckPlan) -> CheckReport {
+    let results = plan.checks.iter().map(|c| c.judge(table, plan.looks)).collect();
+    CheckReport::new(results, plan.fail_on_inconclusive)
+}
+
+/// The samples of a chunk file as the checks read them.
+pub fn read_for_checks(path: &Path, campaign: &Campaign, plan: &CheckPlan) -> Result<SampleTable, PipelineError> {
+    SampleTable::read(
+        path,
         campaign.controller_names(),
         usize::MAX / 8,
         &checks::metrics_needed(&plan.checks),
         &[],
     )
-    .map_err(|e| PipelineError::Input(e.to_string()))?;
-    let results = plan.checks.iter().map(|c| c.judge(&table, plan.looks)).collect();
-    Ok(CheckReport::new(results, plan.fail_on_inconclusive))
+    .map_err(|e| PipelineError::Input(e.to_string()))
 }
 
 /// Where `write_outputs` writes: `checks.json`, the JUnit and the Markdown file.

@@ -18,6 +18,7 @@ use crate::checks::Looks;
 use crate::results::files::{OutputError, write_bytes_atomic};
 use crate::results::manifest::{Manifest, RunStats};
 use crate::results::provenance::Provenance;
+use crate::results::table::SampleTable;
 use crate::results::{envelopes, parquet, samples};
 use crate::runner::{self, fly_samples};
 use crate::simulation::kernel::Kernel;
@@ -320,6 +321,8 @@ impl Job<'_> {
             samples_run: 0,
             last_chunk: chunks.end,
         };
+        // A sequential run's looks judge the chunks read so far, each chunk file read once.
+        let mut looked: Option<SampleTable> = None;
         for c in chunks {
             if !reuse[c as usize] {
                 let range = chunk_samples(campaign, c);
@@ -339,11 +342,22 @@ impl Job<'_> {
                 flown.chunks_run += 1;
                 flown.samples_run += range.end - range.start;
             }
-            if let (true, Some(plan)) = (self.settings.until_decided, self.checks)
-                && self.decided_after(plan, c, &kv)?
-            {
-                flown.last_chunk = c + 1;
-                break;
+            if let (true, Some(plan)) = (self.settings.until_decided, self.checks) {
+                let chunk = checks::read_for_checks(&self.store.chunk_file(c), campaign, plan)?;
+                let so_far = match looked.take() {
+                    Some(mut table) => {
+                        table.append(chunk);
+                        table
+                    }
+                    None => chunk,
+                };
+                let decided = checks::judge_table(&so_far, plan).decided();
+                log::debug!("look after chunk {c}: {} samples, decided: {decided}", so_far.n_samples);
+                if decided {
+                    flown.last_chunk = c + 1;
+                    break;
+                }
+                looked = Some(so_far);
             }
         }
         progress.finish();
@@ -377,17 +391,6 @@ impl Job<'_> {
         parquet::write(&env_path, &mut env, &md)?;
         parquet::write(&path, &mut df, &md)?;
         Ok(())
-    }
-
-    /// Whether every check is decided on the samples of chunks 0..=c.
-    fn decided_after(&self, plan: &CheckPlan, c: u64, kv: &[(String, String)]) -> Result<bool, PipelineError> {
-        let done: Vec<PathBuf> = (0..=c).map(|k| self.store.chunk_file(k)).collect();
-        parquet::concat_files(&done, &self.store.dir().join("samples.parquet"), kv)?;
-        let partial = self
-            .campaign
-            .with_samples(chunk_samples(self.campaign, c).end, self.campaign.design_samples())
-            .map_err(|e| PipelineError::Input(format!("{} = {}: {}", e.path, e.value, e.allowed)))?;
-        Ok(checks::judge(self.store.dir(), &partial, plan)?.decided())
     }
 
     /// The run's counts and timings, for the manifest.

@@ -107,6 +107,34 @@ impl SampleTable {
         })
     }
 
+    /// Appends the rows of `later` (the next chunk's samples, read with the same controllers,
+    /// metrics and parameter columns): the table of both files concatenated, without reading
+    /// either again.
+    pub fn append(&mut self, later: SampleTable) {
+        assert_eq!(self.controllers, later.controllers, "tables of one campaign");
+        self.n_samples = self.n_samples.max(later.n_samples);
+        self.sample.extend(later.sample);
+        self.controller.extend(later.controller);
+        self.outcome.extend(later.outcome);
+        self.bounded.extend(later.bounded);
+        self.fault.extend(later.fault);
+        assert_eq!(self.metrics.len(), later.metrics.len(), "the same metrics read");
+        for ((m, v), (n, w)) in self.metrics.iter_mut().zip(later.metrics) {
+            assert_eq!(*m, n, "the same metrics read");
+            v.extend(w);
+        }
+        // A parameter column is kept only where it varies, which can differ from file to file.
+        let names = |t: &[(String, Vec<f64>)]| t.iter().map(|p| p.0.clone()).collect::<Vec<_>>();
+        assert_eq!(
+            names(&self.parameters),
+            names(&later.parameters),
+            "the same parameters read"
+        );
+        for ((_, v), (_, w)) in self.parameters.iter_mut().zip(later.parameters) {
+            v.extend(w);
+        }
+    }
+
     /// A metric's column; it must have been read.
     pub fn metric(&self, m: Metric) -> &[f64] {
         &self
