@@ -113,9 +113,14 @@ impl CheckReport {
 
     /// Whether the results fail the job.
     pub fn failed(&self) -> bool {
+        self.failing().next().is_some()
+    }
+
+    /// The checks that fail the job: failed ones, and inconclusive ones when those fail it.
+    pub fn failing(&self) -> impl Iterator<Item = &CheckResult> {
         self.checks
             .iter()
-            .any(|r| r.verdict == Verdict::Fail || (self.fail_on_inconclusive && r.verdict == Verdict::Inconclusive))
+            .filter(|r| r.verdict == Verdict::Fail || (self.fail_on_inconclusive && r.verdict == Verdict::Inconclusive))
     }
 
     /// Whether every check is decided (none inconclusive).

@@ -119,6 +119,15 @@ impl CheckResult {
         }
         self
     }
+
+    /// Why the verdict is what it is, in one line: the estimate, its bounds, the bound and how
+    /// they were judged (JUnit, Markdown and the quiet terminal line all say this).
+    pub fn reason(&self) -> String {
+        format!(
+            "estimate {}, bounds {}, bound {}. {}",
+            self.estimate_text, self.interval_text, self.bound_text, self.message
+        )
+    }
 }
 
 /// Verdict of "value <= bound" given one-sided bounds [low, high] of the value.

@@ -8,11 +8,10 @@ use std::process::ExitCode;
 
 use super::args::CheckArgs;
 use super::error::CliError;
-use super::output::say;
+use super::output::say_checks;
 use crate::pipeline::checks::{CheckPlan, folder_looks, judge, write_outputs};
 use crate::pipeline::input::Input;
 use crate::report::data::ReportData;
-use crate::report::terminal;
 use crate::results::lock::FolderLock;
 
 pub fn run(args: &CheckArgs) -> Result<ExitCode, CliError> {
@@ -33,7 +32,7 @@ pub fn run(args: &CheckArgs) -> Result<ExitCode, CliError> {
     if let Some(data) = data {
         crate::report::rewrite_html(dir, &data)?;
     }
-    say(terminal::checks(&report));
+    say_checks(&report);
     Ok(if report.failed() {
         ExitCode::from(1)
     } else {

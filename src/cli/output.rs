@@ -84,3 +84,15 @@ pub fn wrote(files: &[std::path::PathBuf], folder: &std::path::Path) {
         say(format_args!("updated the campaign's report: {}", report.display()));
     }
 }
+
+/// A check report on standard output; with `-q`, each check that fails the job still gets one
+/// line on standard error, so a CI log says why the job failed.
+pub fn say_checks(report: &crate::checks::CheckReport) {
+    if quiet() {
+        for r in report.failing() {
+            log::error!("check {} [{}]: {}", r.name, r.verdict.as_str(), r.reason());
+        }
+    } else {
+        say(crate::report::terminal::checks(report));
+    }
+}

@@ -4,7 +4,7 @@ use std::process::ExitCode;
 
 use super::args::RunArgs;
 use super::error::CliError;
-use super::output::{quiet, say, thread_count, wrote};
+use super::output::{quiet, say, say_checks, thread_count, wrote};
 use crate::pipeline::Study;
 use crate::pipeline::chunks::Shard;
 use crate::pipeline::input::Input;
@@ -45,7 +45,9 @@ pub fn run(args: &RunArgs) -> Result<ExitCode, CliError> {
     wrote(&done.files, &plan.folder);
     let failed = assembled.checks.as_ref().is_some_and(|c| c.failed());
     if let Some(checks) = &assembled.checks {
-        say(terminal::checks(checks));
+        say_checks(checks);
     }
+    // The last line is where to look next.
+    say(format_args!("report: {}", plan.folder.join("index.html").display()));
     Ok(if failed { ExitCode::from(1) } else { ExitCode::SUCCESS })
 }

@@ -108,6 +108,7 @@ pub fn write_outputs(
         );
     }
     manifest.write(dir)?;
+    log::info!("drawing the figures and index.html");
     files.extend(crate::report::build_campaign_report(dir, assembled.checks.as_ref())?);
     if let (Some(plan), Some(report)) = (checks, &assembled.checks) {
         checks::write_outputs(dir, campaign.name(), report, plan)?;

@@ -657,15 +657,21 @@ fn junit_schema() -> PathBuf {
     PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/tests/junit/junit.xsd"))
 }
 
-/// xmllint's verdict on `xml` against the JUnit schema: Ok, or its complaint.
-fn schema_valid(xmllint: &std::path::Path, xml: &str) -> Result<(), String> {
+/// The Jenkins xUnit plugin's JUnit schema, where a copy sits beside the checkout.
+fn jenkins_schema() -> Option<PathBuf> {
+    let path = PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../shared/junit-10.xsd"));
+    path.is_file().then_some(path)
+}
+
+/// xmllint's verdict on `xml` against a schema: Ok, or its complaint.
+fn valid_against(xmllint: &std::path::Path, schema: &std::path::Path, xml: &str) -> Result<(), String> {
     let dir = tempfile::tempdir().unwrap();
     let file = dir.path().join("junit.xml");
     std::fs::write(&file, xml).unwrap();
     let out = std::process::Command::new(xmllint)
         .arg("--noout")
         .arg("--schema")
-        .arg(junit_schema())
+        .arg(schema)
         .arg(&file)
         .output()
         .unwrap();
@@ -674,6 +680,11 @@ fn schema_valid(xmllint: &std::path::Path, xml: &str) -> Result<(), String> {
     } else {
         Err(String::from_utf8_lossy(&out.stderr).into_owned())
     }
+}
+
+/// xmllint's verdict on `xml` against the project's JUnit schema.
+fn schema_valid(xmllint: &std::path::Path, xml: &str) -> Result<(), String> {
+    valid_against(xmllint, &junit_schema(), xml)
 }
 
 /// Count of `<tag` openings in `xml`, for agreement with the count attributes.
@@ -734,7 +745,27 @@ fn junit_is_schema_valid_and_hostile_check_names_stay_text() {
         let junit = std::fs::read_to_string(out.join("checks.junit.xml")).unwrap();
         if let Some(xmllint) = &xmllint {
             schema_valid(xmllint, &junit).unwrap_or_else(|e| panic!("{e}\n{junit}"));
+            if let Some(jenkins) = jenkins_schema() {
+                valid_against(xmllint, &jenkins, &junit).unwrap_or_else(|e| panic!("junit-10.xsd: {e}\n{junit}"));
+            }
         }
+        // The reason is the element's text too (GitLab shows only that), not only an attribute.
+        for tag in ["failure", "skipped"] {
+            assert_eq!(
+                junit.matches(&format!("</{tag}>")).count(),
+                count_elements(&junit, tag),
+                "every <{tag}> has a body: {junit}"
+            );
+        }
+        let body = |tag: &str| {
+            let start = junit.find(&format!("<{tag} "))?;
+            let open_end = start + junit[start..].find('>')? + 1;
+            Some(junit[open_end..open_end + junit[open_end..].find(&format!("</{tag}>"))?].to_string())
+        };
+        assert!(
+            body("failure").is_some_and(|b| b.starts_with("fail: estimate ")),
+            "{junit}"
+        );
         // The counts say what the test cases say, on the suite and on the document.
         assert_eq!(count_elements(&junit, "testcase"), 3, "{junit}");
         let timed = junit
@@ -795,6 +826,28 @@ fn junit_is_schema_valid_and_hostile_check_names_stay_text() {
         let negative_count = junit.replacen("tests=\"3\"", "tests=\"-3\"", 1);
         assert!(schema_valid(xmllint, &negative_count).is_err());
     }
+
+    // Quiet, a failing job still says why on standard error: one line per check that fails it.
+    let quiet = quadmc()
+        .args([
+            "-q",
+            "check",
+            out.to_str().unwrap(),
+            "--thresholds",
+            thresholds.to_str().unwrap(),
+        ])
+        .output()
+        .unwrap();
+    assert_eq!(quiet.status.code(), Some(1));
+    assert!(quiet.stdout.is_empty());
+    let said = String::from_utf8_lossy(&quiet.stderr);
+    let lines: Vec<&str> = said.lines().collect();
+    assert_eq!(lines.len(), 1, "{said}");
+    assert!(
+        lines[0].starts_with("error: check ") && lines[0].contains("[fail]"),
+        "{said}"
+    );
+    assert!(lines[0].contains("*star*"), "the failing check is named: {said}");
 }
 
 #[test]
@@ -833,4 +886,41 @@ fn check_names_that_xml_or_ci_cannot_carry_are_input_errors() {
         .assert()
         .code(2)
         .stderr(predicate::str::contains("is also the name of check["));
+}
+
+#[test]
+fn the_ci_recipes_of_the_docs_are_yaml_whose_quadmc_options_exist() {
+    let docs = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/docs/checks.md")).unwrap();
+    let blocks: Vec<&str> = docs
+        .split("```yaml\n")
+        .skip(1)
+        .map(|b| b.split("\n```").next().unwrap())
+        .collect();
+    assert_eq!(blocks.len(), 2, "a GitHub Actions and a GitLab CI recipe");
+    let help = quadmc().args(["run", "--help"]).output().unwrap();
+    let help = String::from_utf8_lossy(&help.stdout).into_owned();
+    for block in blocks {
+        let doc: serde_yaml_ng::Value = serde_yaml_ng::from_str(block).unwrap_or_else(|e| panic!("{e}\n{block}"));
+        // Every string in the document, where the commands are.
+        fn strings(v: &serde_yaml_ng::Value, out: &mut Vec<String>) {
+            match v {
+                serde_yaml_ng::Value::String(s) => out.push(s.clone()),
+                serde_yaml_ng::Value::Sequence(items) => items.iter().for_each(|i| strings(i, out)),
+                serde_yaml_ng::Value::Mapping(m) => m.values().for_each(|i| strings(i, out)),
+                _ => {}
+            }
+        }
+        let mut all = Vec::new();
+        strings(&doc, &mut all);
+        let runs: Vec<&String> = all.iter().filter(|s| s.contains("quadmc run ")).collect();
+        assert_eq!(runs.len(), 1, "one quadmc run in {block}");
+        for word in runs[0].split_whitespace().filter(|w| w.starts_with("--")) {
+            assert!(help.contains(&format!("{word} ")), "quadmc run has no {word}");
+        }
+        assert!(runs[0].contains("--check"), "{}", runs[0]);
+        assert!(
+            block.contains("checks.junit.xml"),
+            "the JUnit file is reported: {block}"
+        );
+    }
 }

@@ -14,14 +14,7 @@ use crate::checks::result::Verdict;
 pub fn to_bytes(campaign: &str, report: &CheckReport) -> Result<Vec<u8>, quick_junit::SerializeError> {
     let mut suite = TestSuite::new(format!("quadmc checks: {campaign}"));
     for r in &report.checks {
-        let message = format!(
-            "{}: estimate {}, bounds {}, bound {}. {}",
-            r.verdict.as_str(),
-            r.estimate_text,
-            r.interval_text,
-            r.bound_text,
-            r.message
-        );
+        let message = format!("{}: {}", r.verdict.as_str(), r.reason());
         let mut status = match r.verdict {
             Verdict::Pass => TestCaseStatus::success(),
             Verdict::Fail => TestCaseStatus::non_success(NonSuccessKind::Failure),
@@ -31,8 +24,11 @@ pub fn to_bytes(campaign: &str, report: &CheckReport) -> Result<Vec<u8>, quick_j
             Verdict::Inconclusive => TestCaseStatus::skipped(),
         };
         if r.verdict != Verdict::Pass {
+            // In the attribute for the one-line views, and in the body for those (GitLab's
+            // among them) that show only an element's text.
             status.set_message(message.clone());
             status.set_type(r.verdict.as_str());
+            status.set_description(message.clone());
         }
         let mut case = TestCase::new(r.name.clone(), status);
         case.set_classname(format!("quadmc.{campaign}.{}", r.controller));

@@ -51,9 +51,14 @@ pub fn render(results: &[CheckResult], style: Style) -> String {
 }
 
 /// `text` as a Markdown code span inside a table cell: shown literally (no `<b>`, `*` or `&`
-/// markup), with `|` escaped so it cannot end the cell. The fence is one backtick longer than
-/// any run of backticks in the text.
+/// markup), with `|` escaped so it cannot end the cell.
 fn markdown_code(text: &str) -> String {
+    code_span(&text.replace('|', "\\|"))
+}
+
+/// `text` as a Markdown code span: the fence is one backtick longer than any run of backticks in
+/// the text.
+pub fn code_span(text: &str) -> String {
     let longest_run = text.split(|ch| ch != '`').map(str::len).max().unwrap_or(0);
     let fence = "`".repeat(longest_run + 1);
     let pad = if text.starts_with('`') || text.ends_with('`') {
@@ -61,7 +66,7 @@ fn markdown_code(text: &str) -> String {
     } else {
         ""
     };
-    format!("{fence}{pad}{}{pad}{fence}", text.replace('|', "\\|"))
+    format!("{fence}{pad}{text}{pad}{fence}")
 }
 
 #[cfg(test)]
