@@ -204,10 +204,10 @@ fn palette_png(rgb: &[u8], (w, h): (u32, u32)) -> Result<Vec<u8>, png::EncodingE
     by_count.sort_unstable_by(|a, b| b.1.cmp(&a.1).then(a.0.cmp(&b.0)));
     let kept = by_count.len().min(256);
     let channels = |c: u32| [(c >> 16) as u8, (c >> 8) as u8, c as u8];
-    let mut index: std::collections::HashMap<u32, u8> = by_count
+    let mut index: std::collections::HashMap<u32, u8> = by_count[..kept]
         .iter()
         .enumerate()
-        .map(|(i, &(c, _))| (c, i.min(255) as u8))
+        .map(|(i, &(c, _))| (c, i as u8))
         .collect();
     for &(c, _) in &by_count[kept..] {
         let [r, g, b] = channels(c);
