@@ -152,6 +152,12 @@ impl Coordinate {
             Coordinate::Categorical { name, .. } => name,
         }
     }
+
+    /// The name in column names (`z_<column>`, `u_<column>`): the key with `_` for `.`, so that
+    /// SQL can name it unquoted (`z_payload_mass`).
+    pub fn column(&self) -> String {
+        self.name().replace('.', "_")
+    }
 }
 
 /// The coordinates of the campaign's unit cube, one per dimension.

@@ -48,7 +48,7 @@ for c in controllers:
         p = row("paired", c, m, worst)
         cells.append(f"{fmt(p.p50)} [{fmt(p.p50_ci_low)}, {fmt(p.p50_ci_high)}]")
         better &= p.p50_ci_high < 0
-    mc = row("paired", c, "divergence")
+    mc = row("paired", c, "divergence_rate")
     more_div = d.diverged > lqr_div.diverged and mc.p_value < 0.05
     sat = row("distribution", c, "saturation_fraction", worst)
     sat_pair = row("paired", c, "saturation_fraction", worst)

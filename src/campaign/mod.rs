@@ -183,6 +183,11 @@ impl Campaign {
         self.spec.campaign.chunk_size
     }
 
+    /// The smallest relative difference in tracking a verdict calls practical.
+    pub fn minimum_relevant_difference(&self) -> f64 {
+        self.spec.campaign.minimum_relevant_difference
+    }
+
     /// Samples whose full time series are kept (`traces.parquet`).
     pub fn trace_samples(&self) -> &[u64] {
         &self.trace_samples
@@ -585,6 +590,14 @@ fn check_sample_counts(c: &CampaignSection) -> Result<(u64, Vec<String>), Invali
             "campaign.chunk_size",
             c.chunk_size,
             format!("1 to {MAX_CHUNK_SIZE} (a chunk is held in memory while it flies)"),
+        ));
+    }
+    let mrd = c.minimum_relevant_difference;
+    if !(0.0..1.0).contains(&mrd) {
+        return Err(Invalid::new(
+            "campaign.minimum_relevant_difference",
+            mrd,
+            "0 to 1, excluding 1 (a share of the baseline's median RMSE: 0.05 is 5%)".to_string(),
         ));
     }
     if let Some(&s) = c.trace_samples.iter().find(|s| **s >= c.samples) {

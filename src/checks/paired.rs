@@ -15,9 +15,9 @@ use crate::stats;
 /// The event a McNemar check compares.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum PairedEvent {
-    /// The run diverged (`metric = "divergence"`).
+    /// The run diverged (`metric = "divergence_rate"`).
     Divergence,
-    /// The run did not end bounded (`metric = "bounded"`).
+    /// The run did not end bounded (`metric = "bounded_rate"`).
     Unbounded,
 }
 

@@ -128,7 +128,12 @@ fn parse_with(
             name: name.clone(),
             controller: s.controller.to_string(),
             index,
-            metric: s.metric.to_string(),
+            // The summary's spelling in every output, whichever the file used.
+            metric: match s.metric {
+                "divergence" => "divergence_rate".to_string(),
+                "bounded" => "bounded_rate".to_string(),
+                m => m.to_string(),
+            },
             confidence: s.confidence,
         };
         let check = match spec {
@@ -173,14 +178,34 @@ fn quantile(q: &QuantileSpec, common: Common) -> Parsed {
     }))
 }
 
+/// The rate a check's `metric` names: the summary's names (`divergence_rate`, `bounded_rate`), or
+/// the short ones of earlier versions (`divergence`, `bounded`), with a warning.
+fn rate_event(metric: &str) -> Option<RateEvent> {
+    let event = match metric {
+        "divergence_rate" | "divergence" => RateEvent::Divergence,
+        "bounded_rate" | "bounded" => RateEvent::Bounded,
+        _ => return None,
+    };
+    if metric != event.column() {
+        log::warn!(
+            "metric = {metric:?} is spelt {:?} (as in summary.parquet); the short name will go",
+            event.column()
+        );
+    }
+    Some(event)
+}
+
 fn rate(r: &RateSpec, common: Common) -> Parsed {
-    let (event, field, bound) = match r.metric.as_str() {
-        "divergence" => (RateEvent::Divergence, "max", r.max),
-        "bounded" => (RateEvent::Bounded, "min", r.min),
-        other => {
+    let (event, field, bound) = match rate_event(&r.metric) {
+        Some(RateEvent::Divergence) => (RateEvent::Divergence, "max", r.max),
+        Some(RateEvent::Bounded) => (RateEvent::Bounded, "min", r.min),
+        None => {
             return Err(bad(
                 "metric",
-                format!("{other:?} is not a metric this check can use (divergence or bounded)"),
+                format!(
+                    "{:?} is not a metric this check can use (divergence_rate or bounded_rate)",
+                    r.metric
+                ),
             ));
         }
     };
@@ -229,13 +254,16 @@ fn paired(p: &PairedSpec, common: Common, controllers: Controllers) -> Parsed {
             max: finite("max", needed("max", "median_difference", p.max)?)?,
         },
         PairedTest::Mcnemar => Test::McNemar {
-            event: match p.metric.as_str() {
-                "divergence" => PairedEvent::Divergence,
-                "bounded" => PairedEvent::Unbounded,
-                other => {
+            event: match rate_event(&p.metric) {
+                Some(RateEvent::Divergence) => PairedEvent::Divergence,
+                Some(RateEvent::Bounded) => PairedEvent::Unbounded,
+                None => {
                     return Err(bad(
                         "metric",
-                        format!("{other:?} is not a metric this check can use (divergence or bounded)"),
+                        format!(
+                            "{:?} is not a metric this check can use (divergence_rate or bounded_rate)",
+                            p.metric
+                        ),
                     ));
                 }
             },
@@ -253,11 +281,10 @@ fn paired(p: &PairedSpec, common: Common, controllers: Controllers) -> Parsed {
 
 fn regression(r: &RegressionSpec, common: Common, reference: &mut ReadReference) -> Parsed {
     let stat = r.statistic.as_deref().unwrap_or("p95");
-    let target = match r.metric.as_str() {
-        "divergence" => RegressionTarget::Rate(RateEvent::Divergence),
-        "bounded" => RegressionTarget::Rate(RateEvent::Bounded),
-        m => RegressionTarget::Quantile {
-            metric: metric(m, true)?,
+    let target = match rate_event(&r.metric) {
+        Some(event) => RegressionTarget::Rate(event),
+        None => RegressionTarget::Quantile {
+            metric: metric(&r.metric, true)?,
             quantile: Quantile::from_name(stat)
                 .ok_or_else(|| bad("statistic", format!("{stat:?}: use p50, p90, p95 or p99")))?,
             diverged: r.diverged,
@@ -292,12 +319,12 @@ fn reference_value(
     })
 }
 
-/// A metric column (or, where `events`, also `divergence` / `bounded` handled by the caller).
+/// A metric column (or, where `events`, also `divergence_rate` / `bounded_rate` handled by the caller).
 fn metric(column: &str, events: bool) -> Result<Metric, (&'static str, Problem)> {
     Metric::from_column(column).ok_or_else(|| {
         let mut allowed: Vec<&str> = Metric::ALL.iter().map(|m| m.column()).collect();
         if events {
-            allowed.extend(["divergence", "bounded"]);
+            allowed.extend(["divergence_rate", "bounded_rate"]);
         }
         bad(
             "metric",
@@ -358,7 +385,7 @@ fn check_name(name: &str, earlier: &std::collections::HashMap<String, usize>) ->
 pub fn default_name(spec: &CheckSpec) -> String {
     match spec {
         CheckSpec::Quantile(q) => format!("{}: p{} of {} <= {}", q.controller, q.quantile * 100.0, q.metric, q.max),
-        CheckSpec::Rate(r) if r.metric == "divergence" => {
+        CheckSpec::Rate(r) if rate_event(&r.metric) == Some(RateEvent::Divergence) => {
             format!("{}: divergence rate <= {}", r.controller, r.max.unwrap_or(f64::NAN))
         }
         CheckSpec::Rate(r) => format!("{}: bounded rate >= {}", r.controller, r.min.unwrap_or(f64::NAN)),
@@ -378,7 +405,7 @@ pub fn default_name(spec: &CheckSpec) -> String {
             PairedTest::Mcnemar => format!(
                 "{}: {} rate at most {} above the baseline's",
                 p.controller,
-                if p.metric == "bounded" {
+                if rate_event(&p.metric) == Some(RateEvent::Bounded) {
                     "not-bounded"
                 } else {
                     "divergence"

@@ -17,7 +17,11 @@ pub fn run(args: &MergeArgs) -> Result<ExitCode, CliError> {
     let plan = plan(&args.dirs, &destination, thread_count(args.threads)?, args.force)?;
     let done = plan.conduct()?;
     let c = &plan.campaign;
-    say(summary_table(&done.outcome.summary, c.controller_names(), c.baseline()));
+    say(summary_table(
+        &done.outcome.summary,
+        c.controller_names(),
+        &done.outcome.verdicts,
+    ));
     say(format_args!(
         "merged {} shards ({} chunks) into {} ({} files)",
         plan.shards,

@@ -41,7 +41,12 @@ pub fn run(args: &RunArgs) -> Result<ExitCode, CliError> {
         say(terminal::shard_run(&o.stats, &o.chunks, o.n_chunks, &plan.folder));
         return Ok(ExitCode::SUCCESS);
     };
-    say(terminal::campaign_run(&o.campaign, &o.stats, &assembled.summary));
+    say(terminal::campaign_run(
+        &o.campaign,
+        &o.stats,
+        &assembled.summary,
+        &assembled.verdicts,
+    ));
     wrote(&done.files, &plan.folder);
     let failed = assembled.checks.as_ref().is_some_and(|c| c.failed());
     if let Some(checks) = &assembled.checks {

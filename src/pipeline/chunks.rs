@@ -80,10 +80,11 @@ pub fn chunk_samples(campaign: &Campaign, c: u64) -> std::ops::Range<u64> {
 }
 
 /// The outputs derived from a campaign's chunks.
-pub const DERIVED_OUTPUTS: [&str; 10] = [
+pub const DERIVED_OUTPUTS: [&str; 11] = [
     "samples.parquet",
     "summary.parquet",
     "sensitivity.parquet",
+    "verdict.parquet",
     "envelopes.parquet",
     "traces.parquet",
     "worst.parquet",
@@ -119,18 +120,20 @@ impl ChunkStore {
 
     /// Chunk `c`'s samples file.
     pub fn chunk_file(&self, c: u64) -> PathBuf {
-        self.dir.join("chunks").join(chunk_name(c))
+        self.dir.join(SAMPLE_CHUNKS).join(chunk_name(c))
     }
 
     /// Chunk `c`'s envelope file.
     pub fn envelope_file(&self, c: u64) -> PathBuf {
-        self.dir.join("chunks").join(format!("envelope-{c:06}.parquet"))
+        self.dir.join(ENVELOPE_CHUNKS).join(chunk_name(c))
     }
 
-    /// Creates the folder of the chunks.
+    /// Creates the folders of the chunks.
     pub fn create(&self) -> Result<(), PipelineError> {
-        let chunks = self.dir.join("chunks");
-        std::fs::create_dir_all(&chunks).map_err(|e| OutputError::io(&chunks, e))?;
+        for sub in [SAMPLE_CHUNKS, ENVELOPE_CHUNKS] {
+            let dir = self.dir.join(sub);
+            std::fs::create_dir_all(&dir).map_err(|e| OutputError::io(&dir, e))?;
+        }
         Ok(())
     }
 
@@ -182,7 +185,7 @@ impl ChunkStore {
     /// left in the folder, its chunks and its plots. Only called with the folder locked, so none
     /// of them is being written.
     pub fn remove_temporary_files(&self) -> Result<(), PipelineError> {
-        for sub in ["", "chunks", "plots"] {
+        for sub in ["", "chunks", SAMPLE_CHUNKS, ENVELOPE_CHUNKS, "plots"] {
             let dir = self.dir.join(sub);
             let Ok(entries) = std::fs::read_dir(&dir) else {
                 continue;
@@ -218,7 +221,7 @@ impl ChunkStore {
 
     /// The chunk files of a folder by index, each checked to belong to the campaign of `sha256`.
     pub fn list(&self, sha256: &str) -> Result<Vec<(u64, PathBuf)>, PipelineError> {
-        let chunk_dir = self.dir.join("chunks");
+        let chunk_dir = self.dir.join(SAMPLE_CHUNKS);
         let entries = std::fs::read_dir(&chunk_dir)
             .map_err(|e| PipelineError::Input(format!("cannot read {}: {e}", chunk_dir.display())))?;
         let mut out = Vec::new();
@@ -246,26 +249,31 @@ impl ChunkStore {
     }
 }
 
-/// File name of chunk `c`.
+/// The folders of the chunks' two tables: one schema per folder, so that a reader given the
+/// folder (`pd.read_parquet("chunks/samples")`) reads one table.
+pub const SAMPLE_CHUNKS: &str = "chunks/samples";
+pub const ENVELOPE_CHUNKS: &str = "chunks/envelopes";
+
+/// File name of chunk `c` (the same in both folders).
 pub fn chunk_name(c: u64) -> String {
     format!("chunk-{c:06}.parquet")
 }
 
-/// The envelope file beside a chunk file.
+/// The envelope file of a samples chunk file: the same name in the envelopes' folder.
 pub fn envelope_beside(chunk: &Path) -> PathBuf {
-    let name = chunk
-        .file_name()
-        .and_then(|n| n.to_str())
-        .unwrap_or("")
-        .replace("chunk-", "envelope-");
-    chunk.with_file_name(name)
+    let name = chunk.file_name().unwrap_or_default();
+    chunk
+        .parent()
+        .and_then(Path::parent)
+        .map(|chunks| chunks.join("envelopes").join(name))
+        .unwrap_or_else(|| PathBuf::from(ENVELOPE_CHUNKS).join(name))
 }
 
 /// Metadata that identifies what a chunk holds: the design its samples were drawn from.
 pub fn design_metadata(campaign: &Campaign) -> Vec<(String, String)> {
     vec![
         ("quadmc_design_samples".into(), campaign.design_samples().to_string()),
-        ("quadmc_sampling".into(), format!("{:?}", campaign.sampling())),
+        ("quadmc_sampling".into(), campaign.sampling().as_str().into()),
     ]
 }
 

@@ -16,6 +16,7 @@ use crate::campaign::Campaign;
 use crate::results::analyses::EstimateSummary;
 use crate::results::files::OutputError;
 use crate::results::parquet;
+use crate::results::provenance::Provenance;
 use crate::sampling::unit_coordinate;
 use crate::simulation::kernel::Kernel;
 use crate::stats::subset::{SubsetResult, SubsetSettings, subset_simulation};
@@ -50,6 +51,8 @@ pub struct EstimatePlan {
     pub folder: PathBuf,
     /// The campaign folder whose report the estimate joins, when it was written into it.
     pub campaign_report: Option<PathBuf>,
+    /// Of the campaign file read: `estimate.parquet` carries it like every other output.
+    pub provenance: Provenance,
 }
 
 /// What an estimate found.
@@ -66,7 +69,7 @@ pub fn plan(
     options: EstimateOptions,
     destination: &Destination,
 ) -> Result<EstimatePlan, PipelineError> {
-    let campaign = input.campaign;
+    let (campaign, provenance) = (input.campaign, input.provenance);
     let controller = campaign
         .controller_index(&options.controller)
         .map_err(|allowed| PipelineError::setting("controller", &options.controller, allowed))?;
@@ -84,6 +87,7 @@ pub fn plan(
         controller,
         settings,
         options,
+        provenance,
     })
 }
 
@@ -146,13 +150,14 @@ impl Study for EstimatePlan {
         let path = self.folder.join("estimate.parquet");
         let mut df = levels_frame(campaign, &outcome.result).map_err(|e| OutputError::polars(&path, e))?;
         let json = serde_json::to_string(summary).map_err(|e| OutputError::format(&path, e.to_string()))?;
-        let kv = vec![
+        let mut kv = self.provenance.key_values();
+        kv.extend([
             (crate::results::analyses::SUMMARY_KEY.to_string(), json),
             ("quadmc_campaign".to_string(), campaign.name().to_string()),
             ("quadmc_controller".to_string(), summary.controller.clone()),
             ("quadmc_estimate".to_string(), format!("{:e}", summary.probability)),
             ("quadmc_seed".to_string(), summary.seed.to_string()),
-        ];
+        ]);
         parquet::write(&path, &mut df, &kv)?;
         let mut files = vec![path];
         if let Some(dir) = &self.campaign_report {
@@ -162,14 +167,16 @@ impl Study for EstimatePlan {
     }
 }
 
-/// One row per sample of every level: level, its threshold, the sample's margin, and its point
-/// (standard-normal `z_k` and unit-cube `u_k`, one pair per dimension of the campaign).
+/// One row per sample of every level: level, its threshold, the sample's margin, its point
+/// (standard-normal `z_<key>` and unit-cube `u_<key>` per dimension of the campaign, `.` written
+/// `_`) and the values the vehicle flew, in the columns of `samples.parquet`.
 fn levels_frame(campaign: &Campaign, r: &SubsetResult) -> PolarsResult<DataFrame> {
-    let dims = campaign.uncertainty().dimensions();
+    let coordinates = crate::sampling::coordinates(campaign);
     let mut level = Vec::new();
     let mut threshold = Vec::new();
     let mut margin = Vec::new();
-    let mut z: Vec<Vec<f64>> = vec![Vec::new(); dims];
+    let mut z: Vec<Vec<f64>> = vec![Vec::new(); coordinates.len()];
+    let mut cases = Vec::new();
     for (j, l) in r.levels.iter().enumerate() {
         for (point, g) in &l.samples {
             level.push(j as u32);
@@ -178,6 +185,8 @@ fn levels_frame(campaign: &Campaign, r: &SubsetResult) -> PolarsResult<DataFrame
             for (k, v) in point.iter().enumerate() {
                 z[k].push(*v);
             }
+            let u: Vec<f64> = point.iter().map(|&v| unit_coordinate(v)).collect();
+            cases.push(crate::sampling::case_at(campaign, &u));
         }
     }
     let mut columns = vec![
@@ -185,10 +194,12 @@ fn levels_frame(campaign: &Campaign, r: &SubsetResult) -> PolarsResult<DataFrame
         Column::new("threshold".into(), threshold),
         Column::new("margin".into(), margin),
     ];
-    for (k, zk) in z.into_iter().enumerate() {
+    for (coord, zk) in coordinates.iter().zip(z) {
         let u: Vec<f64> = zk.iter().map(|&v| unit_coordinate(v)).collect();
-        columns.push(Column::new(format!("z_{k}").into(), zk));
-        columns.push(Column::new(format!("u_{k}").into(), u));
+        columns.push(Column::new(format!("z_{}", coord.column()).into(), zk));
+        columns.push(Column::new(format!("u_{}", coord.column()).into(), u));
     }
-    DataFrame::new_infer_height(columns)
+    let mut df = DataFrame::new_infer_height(columns)?;
+    df.hstack_mut(crate::results::samples::parameter_frame(&cases)?.columns())?;
+    Ok(df)
 }

@@ -17,6 +17,7 @@ use crate::results::files::OutputError;
 use crate::results::manifest::Manifest;
 use crate::results::provenance::Provenance;
 use crate::results::summary::{self, Summary};
+use crate::results::verdict::ControllerVerdict;
 use crate::results::{envelopes, frames, parquet};
 use crate::simulation::envelope::Envelope;
 use crate::simulation::flight::TraceRow;
@@ -24,6 +25,8 @@ use crate::simulation::flight::TraceRow;
 /// The campaign's data assembled from its chunks: what its outputs are written from.
 pub struct Assembled {
     pub summary: Summary,
+    /// Each controller against the baseline (what the report's verdict says).
+    pub verdicts: Vec<ControllerVerdict>,
     /// The judged checks, when the run had any.
     pub checks: Option<CheckReport>,
 }
@@ -48,8 +51,15 @@ pub fn assemble(
     let samples_path = dir.join("samples.parquet");
     parquet::concat_files(chunks, &samples_path, &provenance.key_values())?;
     let summary = summary::summarize(&samples_path, campaign.controller_names(), campaign.baseline())?;
+    let table = crate::report::data::analysis_table(&samples_path, campaign)?;
+    let verdicts = crate::report::data::campaign_verdicts(campaign, &summary, &table);
+    drop(table);
     let checks = checks.map(|plan| checks::judge(dir, campaign, plan)).transpose()?;
-    Ok(Assembled { summary, checks })
+    Ok(Assembled {
+        summary,
+        verdicts,
+        checks,
+    })
 }
 
 /// Writes the outputs of an assembled campaign into `dir`: `summary.parquet`, `envelopes.parquet`,
@@ -98,6 +108,7 @@ pub fn write_outputs(
         .collect();
     manifest.outputs.push("index.html".into());
     manifest.outputs.push("sensitivity.parquet".into());
+    manifest.outputs.push("verdict.parquet".into());
     manifest.outputs.push("plots/".into());
     if let Some(plan) = checks {
         manifest.outputs.extend(

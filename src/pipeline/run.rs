@@ -6,7 +6,10 @@ use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant, SystemTime};
 
 use super::checks::{self, CheckPlan, CheckRequest};
-use super::chunks::{ChunkState, ChunkStore, Shard, chunk_count, chunk_name, chunk_samples, design_metadata};
+use super::chunks::{
+    ChunkState, ChunkStore, ENVELOPE_CHUNKS, SAMPLE_CHUNKS, Shard, chunk_count, chunk_name, chunk_samples,
+    design_metadata,
+};
 use super::finalize::{Assembled, assemble, write_outputs};
 use super::folders::Destination;
 use super::input::Input;
@@ -240,7 +243,7 @@ impl Study for RunPlan {
                 manifest.outputs = outcome
                     .chunks
                     .clone()
-                    .map(|c| format!("chunks/{}", chunk_name(c)))
+                    .flat_map(|c| [SAMPLE_CHUNKS, ENVELOPE_CHUNKS].map(|d| format!("{d}/{}", chunk_name(c))))
                     .collect();
                 manifest.write(out)?;
                 Ok(outcome.chunks.clone().map(|c| store.chunk_file(c)).collect())
@@ -449,7 +452,11 @@ fn trace_unfinished(campaign: &Campaign, results: &[runner::SampleResult]) {
                     ..
                 } => log::trace!("sample {} {name}: panicked: {why}", r.case.index),
                 Outcome::Diverged { reason, t_s } => {
-                    log::trace!("sample {} {name}: diverged at {t_s:.3} s ({reason:?})", r.case.index)
+                    log::trace!(
+                        "sample {} {name}: diverged at {t_s:.3} s ({})",
+                        r.case.index,
+                        reason.as_str()
+                    )
                 }
             }
         }

@@ -85,6 +85,8 @@ pub struct SearchPlan {
     pub folder: PathBuf,
     /// The campaign folder whose report the search joins, when it was written into it.
     pub campaign_report: Option<PathBuf>,
+    /// Of the campaign file read: `search.parquet` carries it like every other output.
+    pub provenance: Provenance,
 }
 
 /// The search of `options.controller` over `input`'s campaign, or why it cannot run (before
@@ -95,7 +97,7 @@ pub fn plan(
     options: SearchOptions,
     destination: &Destination,
 ) -> Result<SearchPlan, PipelineError> {
-    let campaign = input.campaign;
+    let (campaign, provenance) = (input.campaign, input.provenance);
     let controller = campaign
         .controller_index(&options.controller)
         .map_err(|allowed| PipelineError::setting("controller", &options.controller, allowed))?;
@@ -144,6 +146,7 @@ pub fn plan(
         categories,
         settings,
         options,
+        provenance,
     })
 }
 
@@ -295,11 +298,12 @@ impl Study for SearchPlan {
         let path = out.join("search.parquet");
         let mut df = frame(self, &outcome.points).map_err(|e| OutputError::polars(&path, e))?;
         let json = serde_json::to_string(summary).map_err(|e| OutputError::format(&path, e.to_string()))?;
-        let kv = vec![
+        let mut kv = self.provenance.key_values();
+        kv.extend([
             ("quadmc_campaign".to_string(), campaign.name().to_string()),
             ("quadmc_controller".to_string(), summary.controller.clone()),
             (analyses::SUMMARY_KEY.to_string(), json),
-        ];
+        ]);
         parquet::write(&path, &mut df, &kv)?;
         let mut files = vec![path];
         let figure = out.join("convergence.png");
@@ -609,11 +613,11 @@ fn frame(plan: &SearchPlan, points: &[Point]) -> PolarsResult<DataFrame> {
     ];
     for (k, coord) in plan.coordinates.iter().enumerate() {
         columns.push(Column::new(
-            format!("z_{}", coord.name()).into(),
+            format!("z_{}", coord.column()).into(),
             points.iter().map(|p| p.z[k]).collect::<Vec<_>>(),
         ));
         columns.push(Column::new(
-            format!("u_{}", coord.name()).into(),
+            format!("u_{}", coord.column()).into(),
             points.iter().map(|p| p.u[k]).collect::<Vec<_>>(),
         ));
     }

@@ -15,6 +15,7 @@ use crate::results::manifest::Manifest;
 use crate::results::parquet;
 use crate::results::summary::{Scope, Summary};
 use crate::results::table::SampleTable;
+use crate::results::verdict::{self, ControllerVerdict};
 use crate::simulation::envelope::Envelope;
 use crate::simulation::metrics::Metric;
 
@@ -37,6 +38,8 @@ pub struct ReportData {
     pub manifest: Manifest,
     pub summary: Summary,
     pub table: SampleTable,
+    /// Each controller against the baseline, in sentences and numbers (`verdict.parquet`).
+    pub verdicts: Vec<ControllerVerdict>,
     pub sensitivity: Vec<Sensitivity>,
     pub envelopes: Option<EnvelopeData>,
     /// Worst samples per controller (over all samples).
@@ -50,6 +53,28 @@ pub struct ReportData {
     pub estimates: Vec<(PathBuf, EstimateSummary)>,
     /// Sobol' sensitivity studies (`sobol*/`) of the campaign.
     pub sobol: Vec<(PathBuf, SensitivitySummary)>,
+}
+
+/// The rows the analyses and the verdict read: every metric and sampled parameter of the first
+/// [`analysis::ANALYSIS_SAMPLE_CAP`] samples.
+pub fn analysis_table(samples: &Path, campaign: &Campaign) -> Result<SampleTable, OutputError> {
+    SampleTable::read(
+        samples,
+        campaign.controller_names(),
+        analysis::ANALYSIS_SAMPLE_CAP,
+        &Metric::ALL,
+        &crate::results::samples::sampled_columns(campaign),
+    )
+}
+
+/// [`verdict::verdicts`] of a campaign's summary and analysis table.
+pub fn campaign_verdicts(campaign: &Campaign, summary: &Summary, table: &SampleTable) -> Vec<ControllerVerdict> {
+    verdict::verdicts(
+        summary,
+        table,
+        campaign.baseline(),
+        campaign.minimum_relevant_difference(),
+    )
 }
 
 impl ReportData {
@@ -66,14 +91,9 @@ impl ReportData {
             Summary::from_frame(&parquet::read(&summary_path)?).map_err(|e| OutputError::polars(&summary_path, e))?;
         let names = campaign.controller_names().to_vec();
         let samples = dir.join("samples.parquet");
-        let table = SampleTable::read(
-            &samples,
-            &names,
-            analysis::ANALYSIS_SAMPLE_CAP,
-            &Metric::ALL,
-            &crate::results::samples::sampled_columns(&campaign),
-        )?;
+        let table = analysis_table(&samples, &campaign)?;
         let sensitivity = analysis::sensitivity(&table);
+        let verdicts = campaign_verdicts(&campaign, &summary, &table);
         // Optional outputs of the run (a campaign may record neither): absent is none, but one
         // that is there must be what it says, or the report would drop its part silently.
         let envelopes_path = dir.join("envelopes.parquet");
@@ -136,6 +156,7 @@ impl ReportData {
             manifest,
             summary,
             table,
+            verdicts,
             sensitivity,
             envelopes,
             worst,

@@ -13,7 +13,7 @@ use super::data::ReportData;
 use crate::results::files::{OutputError, write_bytes_atomic};
 use crate::results::format;
 use crate::results::summary::{RateEvent, RateRow, Scope};
-use crate::results::verdict::{ControllerVerdict, format_p, verdicts};
+use crate::results::verdict::{ControllerVerdict, format_p};
 use crate::simulation::metrics::Metric;
 
 const TEMPLATE: &str = include_str!("templates/report.html");
@@ -525,6 +525,13 @@ pub fn render(data: &ReportData, figures: &[Figure]) -> Result<String, String> {
         .collect();
     let (paired_rows, mcnemar_rows) = paired_rows(data);
     let mut env = minijinja::Environment::new();
+    // Verdict sentences are written to follow a colon; as a sentence of their own they start upper-case.
+    env.add_filter("capitalize_first", |s: String| -> String {
+        let mut c = s.chars();
+        c.next()
+            .map(|f| f.to_uppercase().chain(c).collect())
+            .unwrap_or_default()
+    });
     env.add_template("report.html", TEMPLATE).map_err(|e| e.to_string())?;
     let tmpl = env.get_template("report.html").map_err(|e| e.to_string())?;
     #[derive(Serialize)]
@@ -540,7 +547,8 @@ pub fn render(data: &ReportData, figures: &[Figure]) -> Result<String, String> {
         paired_rows: Vec<PairedRow>,
         mcnemar_rows: Vec<McNemarRow>,
         checks: Option<&'a crate::checks::CheckReport>,
-        verdicts: Vec<ControllerVerdict>,
+        verdicts: &'a [ControllerVerdict],
+        minimum_relevant_difference: String,
         drivers: Vec<Driver>,
         analysis_cap: usize,
         sensitivity_rows: Vec<SensitivityRow>,
@@ -568,7 +576,8 @@ pub fn render(data: &ReportData, figures: &[Figure]) -> Result<String, String> {
         paired_rows,
         mcnemar_rows,
         checks: data.checks.as_ref(),
-        verdicts: verdicts(&data.summary, names, data.campaign.baseline()),
+        verdicts: &data.verdicts,
+        minimum_relevant_difference: format!("{}%", 100.0 * data.campaign.minimum_relevant_difference()),
         drivers: drivers(data),
         analysis_cap: analysis::ANALYSIS_SAMPLE_CAP,
         sensitivity_rows: sensitivity_rows(data),

@@ -33,11 +33,15 @@ pub fn build_campaign_report(dir: &Path, checks: Option<&CheckReport>) -> Result
 /// failure to write loads first).
 pub fn build_report(dir: &Path, data: &ReportData) -> Result<Vec<PathBuf>, OutputError> {
     let sensitivity = write_sensitivity(dir, data)?;
+    let verdict = dir.join("verdict.parquet");
+    let mut frame = crate::results::verdict::to_frame(&data.verdicts).map_err(|e| OutputError::polars(&verdict, e))?;
+    crate::results::parquet::write(&verdict, &mut frame, &data.manifest.provenance.key_values())?;
     let figures = campaign_figures::campaign_figures(dir, data)?;
     let list = serde_json::to_string_pretty(&figures).map_err(|e| OutputError::format(dir, e.to_string()))?;
     crate::results::files::write_bytes_atomic(&dir.join("plots").join("figures.json"), list.as_bytes())?;
     let mut files: Vec<PathBuf> = figures.iter().map(|f| dir.join(&f.file)).collect();
     files.push(sensitivity);
+    files.push(verdict);
     files.push(html::write_report(dir, data, &figures)?);
     Ok(files)
 }

@@ -12,7 +12,7 @@ use crate::checks::result::Verdict;
 use crate::results::analyses::{EstimateSummary, SearchSummary, SensitivitySummary};
 use crate::results::manifest::RunStats;
 use crate::results::summary::{RateEvent, RateRow, Scope, Summary};
-use crate::results::verdict::verdicts;
+use crate::results::verdict::ControllerVerdict;
 use crate::runner::traced::TracedFlight;
 use crate::sampling::SampledCase;
 use crate::simulation::metrics::{Metric, Outcome};
@@ -36,7 +36,7 @@ fn table(style: TableStyle) -> Table {
 /// The campaign summary: per controller, divergence and bounded rates with intervals and the
 /// median and p95 of the RMSEs, a diverged run counting as worse than any completed one, and the
 /// verdict of each controller against the baseline below.
-pub fn summary_table(summary: &Summary, controllers: &[String], baseline: &str) -> String {
+pub fn summary_table(summary: &Summary, controllers: &[String], verdicts: &[ControllerVerdict]) -> String {
     let mut t = table(TableStyle::Terminal);
     t.set_header(vec![
         "controller",
@@ -80,12 +80,12 @@ pub fn summary_table(summary: &Summary, controllers: &[String], baseline: &str) 
     }
     let mut out = t.to_string();
     out.push_str("\nRMSE quantiles over every flown run: a diverged run counts as worse than any completed one (∞).");
-    for v in verdicts(summary, controllers, baseline) {
-        out.push_str(&format!("\n\n{}", v.headline));
-        for c in &v.channels {
-            out.push_str(&format!("\n  {}.", c.sentence));
+    for v in verdicts {
+        let sentences = v.sentences();
+        out.push_str(&format!("\n\n{}", sentences[0]));
+        for s in &sentences[1..] {
+            out.push_str(&format!("\n  {s}."));
         }
-        out.push_str(&format!("\n  {}.", v.divergence.sentence));
     }
     out
 }
@@ -141,11 +141,16 @@ pub fn metrics_table(flights: &[TracedFlight], style: TableStyle) -> String {
 }
 
 /// A complete campaign run: the summary table with its verdicts and what was flown.
-pub fn campaign_run(campaign: &Campaign, stats: &RunStats, summary: &Summary) -> String {
+pub fn campaign_run(
+    campaign: &Campaign,
+    stats: &RunStats,
+    summary: &Summary,
+    verdicts: &[ControllerVerdict],
+) -> String {
     let c = campaign;
     format!(
         "{}\n{} samples x {} controllers: {} simulations in {:.1} s, {:.0} simulations/s ({:.0} per thread, {} threads)",
-        summary_table(summary, c.controller_names(), c.baseline()),
+        summary_table(summary, c.controller_names(), verdicts),
         c.samples(),
         c.controllers().len(),
         stats.simulations,

@@ -18,7 +18,7 @@ pub const SUMMARY_KEY: &str = "quadmc_summary";
 
 /// SHA-256 of what a flight of the campaign depends on: the resolved campaign without what only
 /// says which samples a run draws and how it stores them (`[campaign]` samples, seed, sampling,
-/// chunks, traces, description) and without its checks and sensitivity groups. A search or an estimate belongs in a
+/// chunks, traces, description, the minimum relevant difference) and without its checks and sensitivity groups. A search or an estimate belongs in a
 /// campaign folder's report when their fingerprints agree (e.g. a report of 2 000 samples and a
 /// search over the same model), and not when an override changed the model.
 pub fn fingerprint(campaign: &Campaign) -> String {
@@ -26,6 +26,7 @@ pub fn fingerprint(campaign: &Campaign) -> String {
     let c = &mut spec.campaign;
     (c.description, c.seed, c.samples, c.chunk_size) = (String::new(), 0, 1, 1);
     (c.sampling, c.design_samples, c.trace_samples) = (Default::default(), None, Vec::new());
+    c.minimum_relevant_difference = crate::campaign::spec::DEFAULT_MINIMUM_RELEVANT_DIFFERENCE;
     spec.checks = Vec::new();
     spec.sensitivity = Default::default();
     let text = toml::to_string(&spec).expect("a campaign spec always serialises");

@@ -4,16 +4,18 @@
 use polars::prelude::*;
 
 use crate::model::scenario::Scenario;
-use crate::simulation::envelope::{BINS, CHANNELS, Envelope, TIME_POINTS, grid_steps};
+use crate::simulation::envelope::{BINS, CHANNELS, Envelope, TIME_POINTS, bin_edges, grid_steps};
 
 /// The envelopes of every controller as a sparse long table: controller, channel, time point,
-/// time (s), bin, count (nonzero counts only).
+/// time (s), bin with its error range `[error_low, error_high)` and unit, count (nonzero counts
+/// only).
 pub fn to_frame(controllers: &[String], envelopes: &[Envelope], scenario: &Scenario) -> PolarsResult<DataFrame> {
     let steps = grid_steps(scenario);
     let (mut ctrl, mut chan, mut tp, mut ts, mut bin, mut count) =
         (Vec::new(), Vec::new(), Vec::new(), Vec::new(), Vec::new(), Vec::new());
+    let (mut low, mut high, mut unit) = (Vec::new(), Vec::new(), Vec::new());
     for (name, env) in controllers.iter().zip(envelopes) {
-        for (c, (cname, _, _)) in CHANNELS.iter().enumerate() {
+        for (c, (cname, _, cunit)) in CHANNELS.iter().enumerate() {
             for (t, &step) in steps.iter().enumerate() {
                 for b in 0..BINS + 2 {
                     let k = env.count(c, t, b);
@@ -23,6 +25,10 @@ pub fn to_frame(controllers: &[String], envelopes: &[Envelope], scenario: &Scena
                         tp.push(t as u32);
                         ts.push(step as f64 * scenario.dt_s);
                         bin.push(b as u32);
+                        let (lo, hi) = bin_edges(c, b);
+                        low.push(lo);
+                        high.push(hi);
+                        unit.push(*cunit);
                         count.push(k);
                     }
                 }
@@ -35,6 +41,9 @@ pub fn to_frame(controllers: &[String], envelopes: &[Envelope], scenario: &Scena
         Column::new("time_point".into(), tp),
         Column::new("t_s".into(), ts),
         Column::new("bin".into(), bin),
+        Column::new("error_low".into(), low),
+        Column::new("error_high".into(), high),
+        Column::new("unit".into(), unit),
         Column::new("count".into(), count),
     ])
 }

@@ -62,7 +62,7 @@ impl Manifest {
         Self {
             provenance: provenance.clone(),
             samples: campaign.samples(),
-            sampling: format!("{:?}", campaign.sampling()),
+            sampling: campaign.sampling().as_str().into(),
             chunk_size: campaign.chunk_size(),
             controllers: campaign.controller_names().to_vec(),
             baseline: campaign.baseline().to_string(),

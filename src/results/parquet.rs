@@ -21,7 +21,14 @@ use polars_parquet::write::{
 use super::files::{OutputError, write_bytes_atomic};
 
 /// Columns written as dictionaries (a handful of distinct strings each).
-const DICTIONARY_COLUMNS: [&str; 5] = ["outcome", "divergence_reason", "controller_type", "kind", "scope"];
+const DICTIONARY_COLUMNS: [&str; 6] = [
+    "outcome",
+    "divergence_reason",
+    "controller_type",
+    "kind",
+    "scope",
+    "unit",
+];
 
 /// Most rows in one row group: readers can then read a large file a row group at a time.
 pub const ROW_GROUP_ROWS: usize = 65_536;

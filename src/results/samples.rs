@@ -83,6 +83,16 @@ pub fn samples_frame(
     DataFrame::new_infer_height(columns)
 }
 
+/// The parameter columns of `samples.parquet` for points that were not flown as campaign samples
+/// (a rare-event estimate's chains): one row per case.
+pub fn parameter_frame(cases: &[SampledCase]) -> PolarsResult<DataFrame> {
+    let mut params = Parameters::with_capacity(cases.len());
+    for case in cases {
+        params.push(&parameter_values(case), &failed_motors(case));
+    }
+    DataFrame::new_infer_height(params.into_columns())
+}
+
 /// The parameters recorded per sample, in registry order.
 fn recorded() -> impl Iterator<Item = &'static Parameter> {
     PARAMETERS.iter().filter(|p| p.column.is_some())
@@ -111,11 +121,12 @@ fn parameter_values(case: &SampledCase) -> Vec<Option<f64>> {
 }
 
 /// The failing motors of a sample, 1-based and comma-separated ("" without a fault).
-fn failed_motors(case: &SampledCase) -> String {
-    let mut motors: Vec<usize> = case.scenario.faults.iter().map(|f| f.motor + 1).collect();
+/// The motors (1-based, ascending) that fail in the sample; None without a fault.
+fn failed_motors(case: &SampledCase) -> Option<Vec<u32>> {
+    let mut motors: Vec<u32> = case.scenario.faults.iter().map(|f| f.motor as u32 + 1).collect();
     motors.sort_unstable();
     motors.dedup();
-    motors.iter().map(|m| m.to_string()).collect::<Vec<_>>().join(",")
+    (!motors.is_empty()).then_some(motors)
 }
 
 /// Which sample and controller a row is: index, seed, name, type and settings.
@@ -181,7 +192,7 @@ impl<'a> Identity<'a> {
 /// The sampled parameters of each row, and which motors failed.
 struct Parameters {
     values: Vec<Vec<Option<f64>>>,
-    fault_motors: Vec<String>,
+    fault_motors: Vec<Option<Vec<u32>>>,
 }
 
 impl Parameters {
@@ -192,17 +203,27 @@ impl Parameters {
         }
     }
 
-    fn push(&mut self, values: &[Option<f64>], motors: &str) {
+    fn push(&mut self, values: &[Option<f64>], motors: &Option<Vec<u32>>) {
         for (col, v) in self.values.iter_mut().zip(values) {
             col.push(*v);
         }
-        self.fault_motors.push(motors.to_string());
+        self.fault_motors.push(motors.clone());
     }
 
     /// Parameters in registry order; which motors failed (not a parameter) follows the fault time.
     fn into_columns(self) -> Vec<Column> {
         let mut columns = Vec::new();
-        let mut fault_motors = Some(self.fault_motors);
+        // A list of motor numbers (UInt32), null without a fault.
+        let mut fault_motors = Some(
+            self.fault_motors
+                .into_iter()
+                .map(|m| m.map(|m| Series::new(PlSmallStr::EMPTY, m)))
+                .collect::<ListChunked>()
+                .with_name("fault_motors".into())
+                .into_series()
+                .cast(&DataType::List(Box::new(DataType::UInt32)))
+                .expect("a list of u32 casts to itself"),
+        );
         for (p, col) in recorded().zip(self.values) {
             let name = p.column.expect("recorded parameters have a column");
             columns.push(if p.nullable() {
@@ -214,10 +235,7 @@ impl Parameters {
                 )
             });
             if matches!(p.target, Target::FaultTime) {
-                columns.push(Column::new(
-                    "fault_motors".into(),
-                    fault_motors.take().expect("one fault time"),
-                ));
+                columns.push(fault_motors.take().expect("one fault time").into());
             }
         }
         columns

@@ -424,7 +424,7 @@ impl Summary {
                     ci_low: nan(ci_low[i]),
                     ci_high: nan(ci_high[i]),
                 }),
-                ("paired", "divergence", _, _) => SummaryRow::McNemar(McNemarRow {
+                ("paired", "divergence_rate", _, _) => SummaryRow::McNemar(McNemarRow {
                     controller: controller[i].clone(),
                     baseline: baseline[i].clone(),
                     pairs: pairs[i],
@@ -554,7 +554,7 @@ impl Frame {
                 scope: None,
                 controller: &m.controller,
                 baseline: Some(&m.baseline),
-                metric: "divergence",
+                metric: "divergence_rate",
                 n: m.discordant,
                 diverged: Some(m.diverged),
                 successes: Some(m.only_baseline),
@@ -632,6 +632,20 @@ pub fn summarize(path: &Path, controllers: &[String], baseline: &str) -> Result<
         }
     }
     Ok(summary)
+}
+
+/// The summary of a table in memory over the metrics it holds (controller `baseline` the
+/// baseline): what [`summarize`] gives for the same rows.
+pub fn summarize_table(idx: &SampleTable, baseline: usize) -> Summary {
+    let mut summary = Summary::default();
+    rates(idx, baseline, &mut summary);
+    for (metric, _) in &idx.metrics {
+        for scope in Scope::ALL {
+            distributions(idx, *metric, scope, &mut summary);
+            paired(idx, baseline, *metric, scope, &mut summary);
+        }
+    }
+    summary
 }
 
 /// Per controller: divergence and bounded rates, and McNemar's test on divergence against the

@@ -41,6 +41,19 @@ pub fn bin_of(c: usize, e: f64) -> usize {
     }
 }
 
+/// The error range `[low, high)` of bin `b` of channel `c`, in the channel's units: the end bins
+/// reach to -inf and +inf (the overflow bin also holds a NaN error, a diverged state).
+pub fn bin_edges(c: usize, b: usize) -> (f64, f64) {
+    let r = CHANNELS[c].1;
+    let width = 2.0 * r / BINS as f64;
+    let edge = |k: usize| -r + k as f64 * width;
+    match b {
+        0 => (f64::NEG_INFINITY, -r),
+        b if b > BINS => (r, f64::INFINITY),
+        b => (edge(b - 1), edge(b)),
+    }
+}
+
 /// Histograms of one controller: counts[channel][time point][bin].
 #[derive(Debug, Clone, PartialEq)]
 pub struct Envelope {

@@ -158,7 +158,7 @@ fn two_concurrent_runs_into_one_folder_cannot_mix_and_a_killed_runs_lock_is_take
     let lock = out.join(".quadmc.lock");
     let deadline = Instant::now() + Duration::from_secs(60);
     while !(std::fs::read_to_string(&lock).is_ok_and(|h| h.contains(&format!("pid {}", first.id())))
-        && out.join("chunks/chunk-000000.parquet").exists())
+        && out.join("chunks/samples/chunk-000000.parquet").exists())
     {
         assert!(Instant::now() < deadline, "the first run never started");
         std::thread::sleep(Duration::from_millis(20));
@@ -203,7 +203,7 @@ fn resume_removes_the_temporary_files_of_an_interrupted_run() {
     // What a kill -9 during atomic writes leaves: hidden temporary files beside the outputs.
     let leftovers = [
         out.join(".samples.parquet.Ab12Cd.tmp"),
-        out.join("chunks/.chunk-000002.parquet.Xy34Zw.tmp"),
+        out.join("chunks/samples/.chunk-000002.parquet.Xy34Zw.tmp"),
         out.join("plots/.rmse.png.Qr56St.tmp"),
     ];
     for f in &leftovers {
@@ -390,8 +390,10 @@ fn corrupt_shard_inputs_to_merge_are_input_errors_naming_the_file() {
     let (s0, s1) = (shard(0), shard(1));
     let copy = |name: &str| {
         let to = dir.path().join(name);
-        std::fs::create_dir_all(to.join("chunks")).unwrap();
-        for sub in ["", "chunks"] {
+        for sub in ["chunks/samples", "chunks/envelopes"] {
+            std::fs::create_dir_all(to.join(sub)).unwrap();
+        }
+        for sub in ["", "chunks/samples", "chunks/envelopes"] {
             for entry in std::fs::read_dir(s0.join(sub)).unwrap() {
                 let p = entry.unwrap().path();
                 if p.is_file() {
@@ -406,7 +408,7 @@ fn corrupt_shard_inputs_to_merge_are_input_errors_naming_the_file() {
         std::fs::write(p, &bytes[..bytes.len() / 3]).unwrap();
     };
     let chunk = copy("bad-chunk");
-    truncate(&chunk.join("chunks/chunk-000000.parquet"));
+    truncate(&chunk.join("chunks/samples/chunk-000000.parquet"));
     let manifest = copy("bad-manifest");
     truncate(&manifest.join("manifest.json"));
     let campaign = copy("bad-campaign");

@@ -292,7 +292,11 @@ fn links_planted_where_quadmc_writes_are_refused_and_nothing_is_written_through_
             "summary.parquet",
         ),
         (
-            plant("deep", "chunks/chunk-000000.parquet", &victim.join("precious.txt")),
+            plant(
+                "deep",
+                "chunks/samples/chunk-000000.parquet",
+                &victim.join("precious.txt"),
+            ),
             "chunk-000000.parquet",
         ),
     ];

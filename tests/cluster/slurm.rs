@@ -356,8 +356,9 @@ fn job_logs(work: &Path) -> Vec<PathBuf> {
 
 /// The modification time of every chunk file of a shard folder.
 fn chunk_times(shard: &Path) -> Vec<(PathBuf, SystemTime)> {
-    let mut files: Vec<(PathBuf, SystemTime)> = std::fs::read_dir(shard.join("chunks"))
-        .unwrap()
+    let mut files: Vec<(PathBuf, SystemTime)> = ["chunks/samples", "chunks/envelopes"]
+        .iter()
+        .flat_map(|d| std::fs::read_dir(shard.join(d)).unwrap())
         .map(|e| {
             let e = e.unwrap();
             (e.path(), e.metadata().unwrap().modified().unwrap())

@@ -168,7 +168,7 @@ fn an_interrupted_run_resumes_to_the_same_files() {
         .stderr(Stdio::null())
         .spawn()
         .unwrap();
-    let chunks = out.join("chunks");
+    let chunks = out.join("chunks/samples");
     let finished_chunks = || {
         std::fs::read_dir(&chunks)
             .map(|d| {

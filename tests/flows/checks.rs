@@ -104,8 +104,12 @@ fn quantile_checks_pass_fail_and_are_inconclusive_on_order_statistic_bounds() {
 
 #[test]
 fn rate_checks_use_clopper_pearson_bounds_and_say_how_many_samples_decide() {
-    let c = spec("kind = \"rate\"\nmetric = \"divergence\"\nmax = 0.01");
+    let c = spec("kind = \"rate\"\nmetric = \"divergence_rate\"\nmax = 0.01");
+    // The short spelling of earlier versions still reads, as the same check.
+    let legacy = spec("kind = \"rate\"\nmetric = \"divergence\"\nmax = 0.01");
     let ok = table(&uniform(299), &uniform(299));
+    let (a, b) = (verdict(&legacy, &ok), verdict(&c, &ok));
+    assert_eq!((a.0, &a.1.metric, &a.1.message), (b.0, &b.1.metric, &b.1.message));
     assert_eq!(
         verdict(&c, &ok).0,
         Verdict::Pass,
@@ -122,7 +126,7 @@ fn rate_checks_use_clopper_pearson_bounds_and_say_how_many_samples_decide() {
     }
     assert_eq!(verdict(&c, &table(&uniform(100), &bad)).0, Verdict::Fail);
     // bounded rate at least 0.95
-    let c = spec("kind = \"rate\"\nmetric = \"bounded\"\nmin = 0.95");
+    let c = spec("kind = \"rate\"\nmetric = \"bounded_rate\"\nmin = 0.95");
     assert_eq!(verdict(&c, &ok).0, Verdict::Pass);
     assert_eq!(verdict(&c, &table(&uniform(100), &bad)).0, Verdict::Fail);
     // 99 of 100: the one-sided lower bound 0.953 clears 0.95; 96 of 100 straddles it.
@@ -172,7 +176,7 @@ fn paired_checks_on_fraction_better_median_difference_and_mcnemar() {
             "kind = \"paired\"\nmetric = \"{metric}\"\ntest = \"mcnemar\"\nmax = {max:?}"
         ))
     };
-    let c = mcnemar("divergence", 0.0);
+    let c = mcnemar("divergence_rate", 0.0);
     // mrac diverges in 12 samples where lqr does not: significantly worse
     let mut m = uniform(100);
     for x in m.iter_mut().take(12) {
@@ -197,21 +201,21 @@ fn paired_checks_on_fraction_better_median_difference_and_mcnemar() {
     assert_eq!(v, Verdict::Inconclusive, "{r:?}");
     assert!((r.high - (1.0 - 0.025f64.powf(0.01))).abs() < 1e-12, "{}", r.high);
     assert_eq!(
-        verdict(&mcnemar("divergence", 0.05), &table(&base, &base)).0,
+        verdict(&mcnemar("divergence_rate", 0.05), &table(&base, &base)).0,
         Verdict::Pass
     );
 
-    // metric = "bounded": the event is ending unbounded, not diverging. 12 runs where only mrac
+    // metric = "bounded_rate": the event is ending unbounded, not diverging. 12 runs where only mrac
     // diverged fail as before; bounded flags alone (all completed) decide it too.
     let mut t = table(&base, &base);
     for s in 0..12 {
         t.bounded[2 * s + 1] = false; // row 2s + 1 is mrac's run of sample s
     }
-    let (v, r) = verdict(&mcnemar("bounded", 0.0), &t);
+    let (v, r) = verdict(&mcnemar("bounded_rate", 0.0), &t);
     assert_eq!(v, Verdict::Fail, "{r:?}");
     assert!(r.message.contains("unbounded"), "{}", r.message);
     assert_eq!(
-        verdict(&mcnemar("divergence", 0.0), &t).0,
+        verdict(&mcnemar("divergence_rate", 0.0), &t).0,
         Verdict::Inconclusive,
         "no divergence at all: the bounded flags must not leak into a divergence test"
     );
@@ -271,7 +275,7 @@ fn regression_checks_compare_against_a_reference_summary() {
     assert_eq!(judge(&p95(-0.1, "worst"), &t).verdict, Verdict::Fail);
     // bound 0.95 inside [0.91, 0.99]
     assert_eq!(judge(&p95(0.0, "worst"), &t).verdict, Verdict::Inconclusive);
-    let c = spec("kind = \"regression\"\nmetric = \"divergence\"\nmax_increase = 0.02");
+    let c = spec("kind = \"regression\"\nmetric = \"divergence_rate\"\nmax_increase = 0.02");
     let ok = table(&uniform(299), &uniform(299));
     assert_eq!(judge(&c, &ok).verdict, Verdict::Pass);
 
@@ -303,7 +307,7 @@ fn checks_are_parsed_with_their_field_paths() {
     };
     assert!(parse_error("kind = \"quantile\"\nmetric = \"rmse_z_m\"\nmax = 1.0").contains("missing field `quantile`"));
     assert!(
-        parse_error("kind = \"rate\"\nmetric = \"divergence\"\nmax = 0.1\ntest = \"mcnemar\"")
+        parse_error("kind = \"rate\"\nmetric = \"divergence_rate\"\nmax = 0.1\ntest = \"mcnemar\"")
             .contains("unknown field `test`")
     );
     for (fields, path) in [
@@ -320,16 +324,19 @@ fn checks_are_parsed_with_their_field_paths() {
             "check[0].max",
         ),
         (
-            "kind = \"quantile\"\nmetric = \"divergence\"\nquantile = 0.5\nmax = 1.0",
+            "kind = \"quantile\"\nmetric = \"divergence_rate\"\nquantile = 0.5\nmax = 1.0",
             "check[0].metric",
         ),
-        ("kind = \"rate\"\nmetric = \"divergence\"\nmin = 0.9", "check[0].max"),
         (
-            "kind = \"rate\"\nmetric = \"divergence\"\nmax = 0.1\nmin = 0.2",
+            "kind = \"rate\"\nmetric = \"divergence_rate\"\nmin = 0.9",
+            "check[0].max",
+        ),
+        (
+            "kind = \"rate\"\nmetric = \"divergence_rate\"\nmax = 0.1\nmin = 0.2",
             "check[0].min",
         ),
         (
-            "kind = \"rate\"\nmetric = \"divergence\"\nmax = 0.1\ndiverged = \"exclude\"",
+            "kind = \"rate\"\nmetric = \"divergence_rate\"\nmax = 0.1\ndiverged = \"exclude\"",
             "check[0].diverged",
         ),
         ("kind = \"paired\"\nmetric = \"rmse_z_m\"\nmax = 0.0", "check[0].min"),
@@ -346,7 +353,7 @@ fn checks_are_parsed_with_their_field_paths() {
             "check[0].statistic",
         ),
         (
-            "kind = \"rate\"\nmetric = \"divergence\"\nmax = 0.1\nconfidence = 0.4",
+            "kind = \"rate\"\nmetric = \"divergence_rate\"\nmax = 0.1\nconfidence = 0.4",
             "check[0].confidence",
         ),
     ] {
@@ -356,8 +363,9 @@ fn checks_are_parsed_with_their_field_paths() {
         }
     }
     let c = |controller: &str| {
-        let text =
-            format!("[[check]]\ncontroller = \"{controller}\"\nkind = \"rate\"\nmetric = \"bounded\"\nmin = 0.9\n");
+        let text = format!(
+            "[[check]]\ncontroller = \"{controller}\"\nkind = \"rate\"\nmetric = \"bounded_rate\"\nmin = 0.9\n"
+        );
         toml::from_str::<ThresholdsFile>(&text).unwrap().checks
     };
     assert!(validate(&c("mrac"), controllers).is_ok());
@@ -434,7 +442,7 @@ fn exit_codes_and_outputs_through_the_binary() {
     // inconclusive: passes unless told to fail
     let inconclusive = write(
         "inc.toml",
-        "[[check]]\nkind = \"rate\"\ncontroller = \"mrac\"\nmetric = \"divergence\"\nmax = 0.01\n",
+        "[[check]]\nkind = \"rate\"\ncontroller = \"mrac\"\nmetric = \"divergence_rate\"\nmax = 0.01\n",
     );
     quadmc()
         .args([
@@ -474,7 +482,7 @@ fn exit_codes_and_outputs_through_the_binary() {
         .stderr(predicate::str::contains("check[0].metric"));
     let unknown = write(
         "unk2.toml",
-        "[[check]]\nkind = \"rate\"\ncontroller = \"pid\"\nmetric = \"divergence\"\nmax = 0.1\n",
+        "[[check]]\nkind = \"rate\"\ncontroller = \"pid\"\nmetric = \"divergence_rate\"\nmax = 0.1\n",
     );
     quadmc()
         .args([
@@ -520,7 +528,7 @@ fn exit_codes_and_outputs_through_the_binary() {
     for (name, text, field) in [
         (
             "trivial.toml",
-            "[[check]]\nkind = \"rate\"\ncontroller = \"mrac\"\nmetric = \"divergence\"\nmax = 1.0\n",
+            "[[check]]\nkind = \"rate\"\ncontroller = \"mrac\"\nmetric = \"divergence_rate\"\nmax = 1.0\n",
             "check[0].max",
         ),
         (
@@ -546,7 +554,7 @@ fn until_decided_adds_chunks_of_a_bigger_campaign_until_every_check_is_decided()
     let thresholds = dir.path().join("t.toml");
     std::fs::write(
         &thresholds,
-        "[[check]]\nkind = \"rate\"\ncontroller = \"mrac\"\nmetric = \"divergence\"\nmax = 0.1\n",
+        "[[check]]\nkind = \"rate\"\ncontroller = \"mrac\"\nmetric = \"divergence_rate\"\nmax = 0.1\n",
     )
     .unwrap();
     let out = dir.path().join("u");
@@ -722,7 +730,7 @@ fn junit_is_schema_valid_and_hostile_check_names_stay_text() {
         format!(
             "[[check]]\nname = {}\nkind = \"quantile\"\ncontroller = \"mrac\"\nmetric = \"rmse_z_m\"\nquantile = 0.5\nmax = 10.0\n\n\
              [[check]]\nname = {}\nkind = \"quantile\"\ncontroller = \"mrac\"\nmetric = \"rmse_z_m\"\nquantile = 0.5\nmax = 0.1\n\n\
-             [[check]]\nname = {}\nkind = \"rate\"\ncontroller = \"mrac\"\nmetric = \"divergence\"\nmax = 0.01\n",
+             [[check]]\nname = {}\nkind = \"rate\"\ncontroller = \"mrac\"\nmetric = \"divergence_rate\"\nmax = 0.01\n",
             toml_string(hostile[0]),
             toml_string(hostile[1]),
             toml_string(hostile[2]),
@@ -864,7 +872,7 @@ fn check_names_that_xml_or_ci_cannot_carry_are_input_errors() {
         std::fs::write(
             &file,
             format!(
-                "{campaign}\n[[check]]\nname = {name}\nkind = \"rate\"\ncontroller = \"mrac\"\nmetric = \"divergence\"\nmax = 0.1\n"
+                "{campaign}\n[[check]]\nname = {name}\nkind = \"rate\"\ncontroller = \"mrac\"\nmetric = \"divergence_rate\"\nmax = 0.1\n"
             ),
         )
         .unwrap();
@@ -878,7 +886,7 @@ fn check_names_that_xml_or_ci_cannot_carry_are_input_errors() {
     }
     let file = dir.path().join("dup.toml");
     let check =
-        "[[check]]\nname = \"same\"\nkind = \"rate\"\ncontroller = \"mrac\"\nmetric = \"divergence\"\nmax = 0.1\n";
+        "[[check]]\nname = \"same\"\nkind = \"rate\"\ncontroller = \"mrac\"\nmetric = \"divergence_rate\"\nmax = 0.1\n";
     std::fs::write(&file, format!("{campaign}\n{check}\n{check}")).unwrap();
     let out = dir.path().join("never");
     quadmc()

@@ -90,7 +90,7 @@ fn a_controller_that_diverges_more_is_never_ranked_above_the_baseline() {
     }
 
     // The verdict, on the terminal and in the report, calls it worse everywhere.
-    let headline = format!("{FRAGILE} against {BASELINE}: tracks z, φ, θ, ψ worse; diverges more often.");
+    let headline = format!("{FRAGILE} against {BASELINE}: tracks z, φ, θ, ψ worse; diverges more often");
     assert!(stdout.contains(&headline), "{stdout}");
     assert!(!stdout.contains(&format!("{FRAGILE} tracks z better")), "{stdout}");
     let html = std::fs::read_to_string(out.join("index.html")).unwrap();
@@ -145,7 +145,7 @@ fn a_controller_that_diverges_more_is_never_ranked_above_the_baseline() {
         &regression,
         format!(
             "[[check]]\nkind = \"regression\"\ncontroller = \"{FRAGILE}\"\nmetric = \"rmse_z_m\"\nstatistic = \"p95\"\nmax_increase = 0.05\n\n\
-             [[check]]\nkind = \"regression\"\ncontroller = \"{FRAGILE}\"\nmetric = \"divergence\"\nmax_increase = 0.01\n"
+             [[check]]\nkind = \"regression\"\ncontroller = \"{FRAGILE}\"\nmetric = \"divergence_rate\"\nmax_increase = 0.01\n"
         ),
     )
     .unwrap();
@@ -226,7 +226,7 @@ fn values_that_do_not_apply_are_nulls_never_nan() {
     let mcnemar: Vec<Option<f64>> = metric
         .iter()
         .zip(p50.iter())
-        .filter(|(m, _)| *m == Some("divergence"))
+        .filter(|(m, _)| *m == Some("divergence_rate"))
         .map(|(_, v)| v)
         .collect();
     assert!(

@@ -310,7 +310,34 @@ fn estimate_writes_every_level_and_is_identical_for_any_thread_count() {
     // Smoke's MRAC never fails: the estimate climbs to --max-levels, 3 levels of 20.
     assert_eq!(df.height(), 60);
     let names: Vec<String> = df.get_column_names().iter().map(|n| n.to_string()).collect();
-    assert_eq!(&names[..4], ["level", "threshold", "margin", "z_0"]);
+    // Named by parameter key, with the physical values the vehicle flew and the provenance.
+    let first = quadmc::sampling::coordinates(
+        &quadmc::campaign::Campaign::load(std::path::Path::new(&bundled("smoke.toml"))).unwrap(),
+    )[0]
+    .column();
+    assert_eq!(
+        &names[..5],
+        [
+            "level",
+            "threshold",
+            "margin",
+            &format!("z_{first}"),
+            &format!("u_{first}")
+        ]
+    );
+    assert!(
+        names.iter().any(|n| n == "mass_kg") && names.iter().any(|n| n == "fault_motors"),
+        "{names:?}"
+    );
+    let md = quadmc::results::parquet::read_metadata(&one).unwrap();
+    for key in [
+        "quadmc_version",
+        "quadmc_git_revision",
+        "quadmc_campaign_sha256",
+        "quadmc_master_seed",
+    ] {
+        assert!(md.iter().any(|(k, _)| k == key), "{key} missing from estimate.parquet");
+    }
 }
 
 /// Every kernel this CPU runs gives the scalar kernel's estimate: the same estimate.parquet rows

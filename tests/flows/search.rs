@@ -243,6 +243,51 @@ fn the_random_baseline_is_the_campaigns_own_samples() {
     assert_eq!(baseline, campaign);
 }
 
+/// A second reader: DuckDB (Python), where installed, names search.parquet's columns unquoted
+/// and reads its physical values and provenance; skipped, saying so, where it is not.
+#[test]
+fn duckdb_reads_search_parquet_by_parameter_key() {
+    let probe = std::process::Command::new("python3")
+        .args(["-c", "import duckdb"])
+        .output();
+    if !probe.is_ok_and(|o| o.status.success()) {
+        eprintln!("skipped: python3 with duckdb is not installed");
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let settings = SearchSettings {
+        budget: 16,
+        ..Default::default()
+    };
+    let p = planned(
+        "payload_robustness.toml",
+        settings,
+        options("mrac", 1, true),
+        dir.path(),
+    );
+    conduct(&p);
+    let file = dir.path().join("search.parquet");
+    let sql = format!(
+        "import duckdb; c = duckdb.connect(); \
+         print(c.sql(\"select count(*), avg(z_payload_mass), min(u_payload_mass) > 0, max(payload_mass_kg) > 0 from '{f}'\").fetchall()); \
+         print(c.sql(\"select value from parquet_kv_metadata('{f}') where key = 'quadmc_campaign_sha256'\").fetchall())",
+        f = file.display()
+    );
+    let out = std::process::Command::new("python3")
+        .args(["-c", &sql])
+        .output()
+        .unwrap();
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let mut lines = text.lines();
+    let first = lines.next().unwrap();
+    assert!(
+        first.starts_with("[(32, ") && first.ends_with(", True, True)]"),
+        "{first}"
+    );
+    assert!(lines.next().unwrap().contains(&p.provenance.campaign_sha256), "{text}");
+}
+
 /// Which motors fail is categorical: each set is searched on its own with an equal share of the
 /// budget, and every point of a category flies that set.
 #[test]
@@ -258,7 +303,17 @@ fn categorical_uncertainties_are_searched_category_by_category() {
     let df = read(&dir.path().join("search.parquet"));
     assert_eq!(df.height(), 110);
     let category = strs(&df, "category");
-    let motors = strs(&df, "fault_motors");
+    // A list of motor numbers per row (null without a fault).
+    let lists = df.column("fault_motors").unwrap().list().unwrap().clone();
+    let motors: Vec<Option<String>> = (0..lists.len())
+        .map(|i| lists.get_as_series(i))
+        .map(|l| {
+            l.map(|s| {
+                let v: Vec<String> = s.u32().unwrap().into_no_null_iter().map(|m| m.to_string()).collect();
+                v.join(",")
+            })
+        })
+        .collect();
     let mut counts = std::collections::BTreeMap::new();
     for (cat, m) in category.iter().zip(&motors) {
         let cat = cat.clone().unwrap();

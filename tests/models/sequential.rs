@@ -44,7 +44,7 @@ const SCHEDULES: [Schedule; 2] = [
 /// A check judged on one count: its verdict for `k` counted outcomes of `n`.
 #[derive(Clone, Copy)]
 enum CountCheck {
-    /// kind = "rate", metric = "divergence", max = bound: k diverged runs.
+    /// kind = "rate", metric = "divergence_rate", max = bound: k diverged runs.
     Rate { bound: f64 },
     /// kind = "quantile", q, max: k runs at or below max (the others above it, e.g. diverged).
     Quantile { q: f64 },

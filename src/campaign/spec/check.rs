@@ -33,8 +33,8 @@ pub struct QuantileSpec {
     pub diverged: DivergedRuns,
 }
 
-/// `kind = "rate"`: the divergence rate at most `max` (`metric = "divergence"`), or the bounded
-/// rate at least `min` (`metric = "bounded"`).
+/// `kind = "rate"`: the divergence rate at most `max` (`metric = "divergence_rate"`), or the bounded
+/// rate at least `min` (`metric = "bounded_rate"`).
 #[derive(Debug, Clone, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct RateSpec {
@@ -269,8 +269,9 @@ mod tests {
         assert_eq!(q.kind(), CheckKind::Quantile);
         let e = parse("kind = \"quantile\"\ncontroller = \"mrac\"\nmetric = \"rmse_z_m\"\nquantile = 0.9").unwrap_err();
         assert!(e.contains("missing field `max`"), "{e}");
-        let e = parse("kind = \"rate\"\ncontroller = \"mrac\"\nmetric = \"divergence\"\nmax = 0.1\nquantile = 0.5")
-            .unwrap_err();
+        let e =
+            parse("kind = \"rate\"\ncontroller = \"mrac\"\nmetric = \"divergence_rate\"\nmax = 0.1\nquantile = 0.5")
+                .unwrap_err();
         assert!(e.contains("unknown field `quantile`"), "{e}");
         let e = parse("kind = \"median\"\ncontroller = \"mrac\"\nmetric = \"rmse_z_m\"").unwrap_err();
         assert!(e.contains("unknown variant `median`"), "{e}");

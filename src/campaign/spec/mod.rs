@@ -91,6 +91,24 @@ pub struct CampaignSection {
     /// with `quadmc rerun`.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub trace_samples: Vec<u64>,
+    /// The smallest difference in tracking that matters, as a share of the baseline's median RMSE:
+    /// a verdict calls smaller differences "no practical difference", however certain.
+    #[serde(
+        default = "default_minimum_relevant_difference",
+        skip_serializing_if = "is_default_minimum_relevant_difference"
+    )]
+    pub minimum_relevant_difference: f64,
+}
+
+/// 5% of the baseline's median RMSE.
+pub const DEFAULT_MINIMUM_RELEVANT_DIFFERENCE: f64 = 0.05;
+
+fn default_minimum_relevant_difference() -> f64 {
+    DEFAULT_MINIMUM_RELEVANT_DIFFERENCE
+}
+
+fn is_default_minimum_relevant_difference(v: &f64) -> bool {
+    *v == DEFAULT_MINIMUM_RELEVANT_DIFFERENCE
 }
 
 /// How the uniform vectors of the samples are laid out.
@@ -107,6 +125,17 @@ pub enum SamplingMethod {
     /// Owen-scrambled Sobol' points (Burley 2020, `sobol_burley`), point i for sample i; at most
     /// 65 536 samples, balanced for powers of two.
     Sobol,
+}
+
+impl SamplingMethod {
+    /// Its name in the campaign file, the manifest and the Parquet metadata.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            SamplingMethod::Random => "random",
+            SamplingMethod::LatinHypercube => "latin_hypercube",
+            SamplingMethod::Sobol => "sobol",
+        }
+    }
 }
 
 /// Largest sample count the Sobol' design supports (the points of `sobol_burley`).
