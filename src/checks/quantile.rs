@@ -57,7 +57,7 @@ impl QuantileCheck {
                 ));
             } else {
                 r.message.push_str(&format!(
-                    "; the order statistic that bounds p{} from above is a diverged run (+inf)",
+                    "; the order statistic that bounds p{} from above is a diverged run (∞)",
                     q * 100.0
                 ));
             }
@@ -83,7 +83,7 @@ pub fn quantile_values(t: &SampleTable, c: usize, metric: Metric, diverged: Dive
 /// How diverged runs count, in words.
 pub fn diverged_text(d: DivergedRuns) -> &'static str {
     match d {
-        DivergedRuns::Worst => "+inf",
+        DivergedRuns::Worst => "∞",
         DivergedRuns::Exclude => "excluded",
     }
 }

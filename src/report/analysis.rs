@@ -20,6 +20,9 @@ use crate::stats;
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Response {
     Diverged,
+    /// The robustness margin over flown runs: defined for every run, diverged ones included, and
+    /// falling continuously towards failure (`docs/analysis.md`).
+    Margin,
     Metric(Metric),
 }
 
@@ -28,14 +31,16 @@ impl Response {
     pub fn name(self) -> &'static str {
         match self {
             Response::Diverged => "diverged",
+            Response::Margin => "margin",
             Response::Metric(m) => m.column(),
         }
     }
 }
 
 /// The responses the sensitivity analysis covers.
-pub const SENSITIVITY_RESPONSES: [Response; 7] = [
+pub const SENSITIVITY_RESPONSES: [Response; 8] = [
     Response::Diverged,
+    Response::Margin,
     Response::Metric(Metric::RmseZ),
     Response::Metric(Metric::RmsePhi),
     Response::Metric(Metric::RmseTheta),
@@ -185,6 +190,7 @@ pub fn sensitivity(table: &SampleTable) -> Vec<Sensitivity> {
         for response_kind in SENSITIVITY_RESPONSES {
             let rows: Vec<usize> = match response_kind {
                 Response::Diverged => table.flown_rows(c).collect(),
+                Response::Margin => table.flown_rows(c).filter(|&i| table.margin[i].is_finite()).collect(),
                 Response::Metric(m) => table
                     .rows(c)
                     .filter(|&i| table.outcome[i].is_completed() && table.metric(m)[i].is_finite())
@@ -194,6 +200,7 @@ pub fn sensitivity(table: &SampleTable) -> Vec<Sensitivity> {
                 .iter()
                 .map(|&i| match response_kind {
                     Response::Diverged => (table.outcome[i].is_diverged()) as u8 as f64,
+                    Response::Margin => table.margin[i],
                     Response::Metric(m) => table.metric(m)[i],
                 })
                 .collect();
@@ -233,38 +240,29 @@ pub fn drivers<'a>(sens: &'a [Sensitivity], controller: &str, response: Response
     v
 }
 
-/// The two parameters of the failure map: the strongest drivers of divergence over the
-/// controllers with enough divergences to attribute, or of the final-window error when none has.
-pub fn failure_map_parameters(sens: &[Sensitivity], table: &SampleTable) -> Option<(String, String)> {
-    let attributable: Vec<&str> = (0..table.controllers.len())
-        .filter(|&c| {
-            let diverged = table.rows(c).filter(|&i| table.outcome[i].is_diverged()).count();
-            divergence_attributable(diverged, table.flown_rows(c).count())
-        })
-        .map(|c| table.controllers[c].as_str())
+/// The axes of a controller's failure map: the two parameters with the largest rank correlation
+/// with its margin (a response every flown run has, that falls continuously towards failure),
+/// and whether both are significant drivers (|PRCC| >= 0.1, p < 0.01). None without two varying
+/// parameters with a correlation.
+pub fn failure_map_axes(sens: &[Sensitivity], controller: &str) -> Option<(String, String, bool)> {
+    let mut v: Vec<&Sensitivity> = sens
+        .iter()
+        .filter(|s| s.controller == controller && s.response == Response::Margin && s.prcc.is_finite())
         .collect();
-    let by_divergence = !attributable.is_empty();
-    let counts = |s: &Sensitivity| {
-        if by_divergence {
-            s.response == Response::Diverged && attributable.contains(&s.controller.as_str())
-        } else {
-            s.response == Response::Metric(Metric::FinalWindowErrorMax)
-        }
-    };
-    let mut best: Vec<(String, f64)> = Vec::new();
-    for (p, _) in &table.parameters {
-        let m = sens
-            .iter()
-            .filter(|s| &s.parameter == p && counts(s) && s.prcc.is_finite())
-            .map(|s| s.prcc.abs())
-            .fold(0.0, f64::max);
-        best.push((p.clone(), m));
-    }
-    best.sort_by(|a, b| b.1.total_cmp(&a.1));
-    match best.len() {
-        0 => None,
-        1 => Some((best[0].0.clone(), best[0].0.clone())),
-        _ => Some((best[0].0.clone(), best[1].0.clone())),
+    v.sort_by(|a, b| {
+        b.prcc
+            .abs()
+            .total_cmp(&a.prcc.abs())
+            .then(a.parameter.cmp(&b.parameter))
+    });
+    let significant = |s: &Sensitivity| s.prcc.abs() >= 0.1 && s.p_value < 0.01;
+    match v.as_slice() {
+        [a, b, ..] => Some((
+            a.parameter.clone(),
+            b.parameter.clone(),
+            significant(a) && significant(b),
+        )),
+        _ => None,
     }
 }
 

@@ -101,7 +101,8 @@ pub fn campaign_figures(dir: &Path, data: &ReportData) -> Result<Vec<Figure>, Ou
                 parameters_vs_rmse(p, data, metric, label, unit).map(Some)
             }));
         }
-        jobs.push(Box::new(|p| parameters_vs_divergence(p, data).map(Some)));
+        jobs.push(Box::new(|p| parameters_vs_divergence(p, data, false)));
+        jobs.push(Box::new(|p| parameters_vs_divergence(p, data, true)));
         for c in 0..n {
             jobs.push(Box::new(move |p| sensitivity(p, data, c).map(Some)));
         }
@@ -299,7 +300,7 @@ fn metrics_boxplot(plots: &Path, data: &ReportData) -> Result<Figure, OutputErro
                     .summary
                     .distribution(cname, m, Scope::DivergedAsWorst)
                     .filter(|d| d.diverged > 0 && d.n > 0)
-                    .map(|d| format!(" ({:.0}% div.)", 100.0 * d.diverged_share()))
+                    .map(|d| format!(" ({} of {} diverged)", d.diverged, d.n))
                     .unwrap_or_default();
                 (
                     format!("{cname}{diverged}"),
@@ -407,45 +408,103 @@ fn parameters_vs_rmse(
     ))
 }
 
-/// Divergence rate in deciles of each sampled parameter.
-fn parameters_vs_divergence(plots: &Path, data: &ReportData) -> Result<Figure, OutputError> {
+/// Divergence rate in deciles of each sampled parameter; with `rare`, only the controllers whose
+/// rates are too small to see beside the others' (every interval below a tenth of the highest),
+/// on their own axis. None where there is no such controller.
+fn parameters_vs_divergence(plots: &Path, data: &ReportData, rare: bool) -> Result<Option<Figure>, OutputError> {
     let t = &data.table;
+    // Per controller and parameter: (bin centre, rate, low, high) per bin.
+    type Bins = Vec<(f64, f64, f64, f64)>;
+    let bins: Vec<Vec<Bins>> = (0..t.controllers.len())
+        .map(|c| {
+            t.parameters
+                .iter()
+                .map(|(_, pv)| analysis::divergence_by_bin(t, c, pv, 10))
+                .collect()
+        })
+        .collect();
+    let highest = |c: usize| -> f64 {
+        bins[c]
+            .iter()
+            .flatten()
+            .map(|p| p.3)
+            .filter(|v| v.is_finite())
+            .fold(0.0, f64::max)
+    };
+    let all_top = (0..t.controllers.len()).map(highest).fold(0.0, f64::max);
+    let shown: Vec<usize> = (0..t.controllers.len())
+        .filter(|&c| !rare || highest(c) < 0.1 * all_top)
+        .collect();
+    if rare && (shown.is_empty() || shown.len() == t.controllers.len()) {
+        return Ok(None);
+    }
+    let legend = |c: usize| {
+        let flown = t.flown_rows(c).count();
+        let diverged = t.rows(c).filter(|&i| t.outcome[i].is_diverged()).count();
+        format!("{} ({diverged} of {flown} diverged)", t.controllers[c])
+    };
     let panels: Vec<LinePanel> = t
         .parameters
         .iter()
-        .map(|(pname, pv)| LinePanel {
-            title: format!("divergence vs {}", parameter_label(pname)),
-            x_label: parameter_label(pname),
-            y_label: "divergence rate".into(),
-            error_bars: t
-                .controllers
+        .enumerate()
+        .map(|(k, (pname, _))| {
+            let error_bars: Vec<ErrorBars> = shown
                 .iter()
-                .enumerate()
-                .map(|(c, cname)| ErrorBars {
-                    label: cname.clone(),
+                .map(|&c| ErrorBars {
+                    label: legend(c),
                     color: plot::color(c),
-                    points: analysis::divergence_by_bin(t, c, pv, 10),
+                    points: bins[c][k].clone(),
                 })
-                .collect(),
-            y_range: Some((-0.02, 1.02)),
-            ..Default::default()
+                .collect();
+            // The axis reaches just above the highest interval, so that a rate of 0.15% is not
+            // drawn on the zero line; at least 1% and at most the whole 0-1 range.
+            let top = error_bars
+                .iter()
+                .flat_map(|e| e.points.iter().map(|p| p.3))
+                .filter(|v| v.is_finite())
+                .fold(0.01, f64::max)
+                .min(1.0)
+                * 1.05;
+            LinePanel {
+                title: format!("divergence vs {}", parameter_label(pname)),
+                x_label: parameter_label(pname),
+                y_label: "divergence rate".into(),
+                error_bars,
+                y_range: Some((-0.02 * top, top)),
+                ..Default::default()
+            }
         })
         .collect();
-    let path = plots.join("parameters_vs_divergence.png");
-    plot::line_grid(
+    let (file, title, caption) = if rare {
+        (
+            "parameters_vs_divergence_rare.png",
+            format!(
+                "{}: divergence rate of the controllers that rarely diverge, on their own axis",
+                data.campaign.name()
+            ),
+            "The same bins for the controllers whose rates the figure above draws on its zero line (every interval below a tenth of the highest), on an axis that reaches just above their intervals.",
+        )
+    } else {
+        (
+            "parameters_vs_divergence.png",
+            format!(
+                "{}: divergence rate in deciles of each parameter (95% Clopper-Pearson)",
+                data.campaign.name()
+            ),
+            "Divergence rate in ten equal-count bins of each parameter, with 95% Clopper-Pearson intervals; the legend counts each controller's divergences. The axis reaches just above the highest interval.",
+        )
+    };
+    let path = plots.join(file);
+    plot::line_grid(&path, &title, &panels, 3)?;
+    Ok(Some(Figure::new(
         &path,
-        &format!(
-            "{}: divergence rate in deciles of each parameter (95% Clopper-Pearson)",
-            data.campaign.name()
-        ),
-        &panels,
-        3,
-    )?;
-    Ok(Figure::new(
-        &path,
-        "Divergence against the parameters",
-        "Divergence rate in ten equal-count bins of each parameter, with 95% Clopper-Pearson intervals.",
-    ))
+        if rare {
+            "Divergence against the parameters: the rare ones"
+        } else {
+            "Divergence against the parameters"
+        },
+        caption,
+    )))
 }
 
 /// Controller `c`'s partial rank correlations of every parameter on every response, as signed
@@ -466,7 +525,7 @@ fn sensitivity(plots: &Path, data: &ReportData, c: usize) -> Result<Figure, Outp
                 .collect();
             let n = rows.first().map(|s| s.n).unwrap_or(0);
             let over = match r {
-                analysis::Response::Diverged => "flown runs",
+                analysis::Response::Diverged | analysis::Response::Margin => "flown runs",
                 analysis::Response::Metric(_) => "completed runs",
             };
             let title = format!("PRCC on {} ({n} {over})", r.name());
@@ -535,58 +594,76 @@ fn sensitivity(plots: &Path, data: &ReportData, c: usize) -> Result<Figure, Outp
     ))
 }
 
-/// Outcome of every sample over the two most influential parameters, when there are any.
+/// Outcome of every sample of each controller over the two parameters that drive its margin most
+/// (each controller its own axes), when there are any.
 fn failure_map(plots: &Path, data: &ReportData) -> Result<Option<Figure>, OutputError> {
     let t = &data.table;
-    let Some((px, py)) = analysis::failure_map_parameters(&data.sensitivity, t) else {
-        return Ok(None);
-    };
-    let xv = &t.parameters.iter().find(|(n, _)| *n == px).expect("a parameter").1;
-    let yv = &t.parameters.iter().find(|(n, _)| *n == py).expect("a parameter").1;
-    let panels: Vec<LinePanel> = t
-        .controllers
-        .iter()
-        .enumerate()
-        .map(|(c, cname)| {
-            let pick = |f: &dyn Fn(usize) -> bool| -> Vec<(f64, f64)> {
-                t.rows(c).filter(|&i| f(i)).take(4000).map(|i| (xv[i], yv[i])).collect()
-            };
-            LinePanel {
-                title: cname.clone(),
-                x_label: parameter_label(&px),
-                y_label: parameter_label(&py),
-                points: vec![
-                    PointSet {
-                        label: "bounded".into(),
-                        color: RGBColor(44, 160, 44),
-                        marker: Marker::Dot,
-                        size: 3,
-                        points: pick(&|i| t.outcome[i].is_completed() && t.bounded[i]),
-                    },
-                    PointSet {
-                        label: "completed, not bounded".into(),
-                        color: RGBColor(255, 127, 14),
-                        marker: Marker::Dot,
-                        size: 3,
-                        points: pick(&|i| t.outcome[i].is_completed() && !t.bounded[i]),
-                    },
-                    PointSet {
-                        label: "diverged".into(),
-                        color: DIVERGED,
-                        marker: Marker::Cross,
-                        size: 4,
-                        points: pick(&|i| t.outcome[i].is_diverged()),
-                    },
-                ],
-                ..Default::default()
+    let column = |name: &str| &t.parameters.iter().find(|(n, _)| n == name).expect("a parameter").1;
+    let mut said = Vec::new();
+    let mut panels = Vec::new();
+    for (c, cname) in t.controllers.iter().enumerate() {
+        let Some((px, py, significant)) = analysis::failure_map_axes(&data.sensitivity, cname) else {
+            continue;
+        };
+        let (xv, yv) = (column(&px), column(&py));
+        let pick = |f: &dyn Fn(usize) -> bool| -> Vec<(f64, f64)> {
+            t.rows(c).filter(|&i| f(i)).take(4000).map(|i| (xv[i], yv[i])).collect()
+        };
+        said.push(format!(
+            "{cname}: {} and {}{}",
+            parameter_label(&px),
+            parameter_label(&py),
+            if significant {
+                ""
+            } else {
+                " (not both significant drivers of its margin: |PRCC| >= 0.1 with p < 0.01; the axes show the largest correlations, which may be noise)"
             }
-        })
-        .collect();
+        ));
+        panels.push(LinePanel {
+            title: format!(
+                "{cname}{}",
+                if significant {
+                    ""
+                } else {
+                    " (no significant driver pair)"
+                }
+            ),
+            x_label: parameter_label(&px),
+            y_label: parameter_label(&py),
+            points: vec![
+                PointSet {
+                    label: "bounded".into(),
+                    color: RGBColor(44, 160, 44),
+                    marker: Marker::Dot,
+                    size: 3,
+                    points: pick(&|i| t.outcome[i].is_completed() && t.bounded[i]),
+                },
+                PointSet {
+                    label: "completed, not bounded".into(),
+                    color: RGBColor(255, 127, 14),
+                    marker: Marker::Dot,
+                    size: 3,
+                    points: pick(&|i| t.outcome[i].is_completed() && !t.bounded[i]),
+                },
+                PointSet {
+                    label: "diverged".into(),
+                    color: DIVERGED,
+                    marker: Marker::Cross,
+                    size: 4,
+                    points: pick(&|i| t.outcome[i].is_diverged()),
+                },
+            ],
+            ..Default::default()
+        });
+    }
+    if panels.is_empty() {
+        return Ok(None);
+    }
     let path = plots.join("failure_map.png");
     plot::line_grid(
         &path,
         &format!(
-            "{}: outcome over the two most influential parameters",
+            "{}: outcome over the two parameters that drive each controller's margin",
             data.campaign.name()
         ),
         &panels,
@@ -596,11 +673,8 @@ fn failure_map(plots: &Path, data: &ReportData) -> Result<Option<Figure>, Output
         &path,
         "Failure map",
         &format!(
-            "Outcome of each sample over {} and {}, the parameters with the largest rank correlation with divergence (with the final-window error when no controller has {} divergences and {} completions to rank by).",
-            parameter_label(&px),
-            parameter_label(&py),
-            analysis::MIN_ATTRIBUTED_EVENTS,
-            analysis::MIN_ATTRIBUTED_EVENTS
+            "Outcome of each sample, per controller over the two sampled parameters with the largest partial rank correlation with its robustness margin (defined for every flown run, diverged ones included, and falling towards failure): {}.",
+            said.join("; ")
         ),
     )))
 }

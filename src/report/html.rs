@@ -302,7 +302,8 @@ fn figure_contexts(data: &ReportData, figures: &[Figure]) -> Vec<FigureCtx> {
 
 /// The worst samples, with the command that flies each again.
 fn worst_rows(data: &ReportData) -> Vec<WorstRow> {
-    let campaign_file = data.dir.join("campaign.toml");
+    // Relative to the report's folder, so the command still works once the folder is moved (a CI
+    // artifact): run it there.
     data.worst
         .iter()
         .flatten()
@@ -313,7 +314,7 @@ fn worst_rows(data: &ReportData) -> Vec<WorstRow> {
             final_window: num(w.final_window_error_max),
             rmse_z: num(w.rmse_z_m),
             rmse_phi: num(w.rmse_phi_deg),
-            command: format!("quadmc rerun {} --sample {}", campaign_file.display(), w.sample),
+            command: format!("quadmc rerun campaign.toml --sample {}", w.sample),
         })
         .collect()
 }
@@ -392,7 +393,8 @@ fn search_rows(data: &ReportData) -> Vec<SearchRow> {
                     })
                     .unwrap_or_default(),
                 command: if w.is_some() {
-                    format!("quadmc simulate {}", dir.join("worst.toml").display())
+                    let sub = dir.strip_prefix(&data.dir).unwrap_or(dir);
+                    format!("quadmc simulate {}", sub.join("worst.toml").display())
                 } else {
                     "no worst point (no run had a margin)".into()
                 },

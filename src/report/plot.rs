@@ -413,8 +413,10 @@ fn legend_corner(panel: &LinePanel, (x0, x1, y0, y1): (f64, f64, f64, f64), size
     for e in &panel.error_bars {
         for &(x, est, lo, hi) in &e.points {
             add(x, est);
-            add(x, lo);
-            add(x, hi);
+            // Along the whole bar, not only its ends: a long interval crossing the box is hidden too.
+            for k in 0..=8 {
+                add(x, lo + (hi - lo) * k as f64 / 8.0);
+            }
         }
     }
     // Vertical place of a candidate box: 1 top, 0 middle, -1 bottom.

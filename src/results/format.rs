@@ -13,10 +13,11 @@ pub fn sig3(v: f64) -> String {
     format!("{v:.decimals$}")
 }
 
-/// [`sig3`], with infinities as `+inf` / `-inf` and NaN (no value) as `–`.
+/// [`sig3`], with infinities as `∞` / `−∞` (the notation of every table and figure) and NaN (no
+/// value) as `–`.
 pub fn bound(v: f64) -> String {
     if v.is_infinite() {
-        if v > 0.0 { "+inf".into() } else { "-inf".into() }
+        if v > 0.0 { "∞".into() } else { "−∞".into() }
     } else if v.is_nan() {
         "–".into()
     } else {
@@ -50,7 +51,7 @@ mod tests {
         assert_eq!(sig3(2.504), "2.50");
         assert_eq!(sig3(123.4), "123");
         assert_eq!(sig3(4.8828125e-4), "4.88e-4");
-        assert_eq!(bound(f64::INFINITY), "+inf");
+        assert_eq!(bound(f64::INFINITY), "∞");
         assert_eq!(finite(f64::NAN), "–");
     }
 }

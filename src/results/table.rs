@@ -24,6 +24,8 @@ pub struct SampleTable {
     pub bounded: Vec<bool>,
     /// Whether the row's sample has a motor fault (post-fault metrics exist only then).
     pub fault: Vec<bool>,
+    /// The robustness margin of each row (NaN where there is none: nothing flown).
+    pub margin: Vec<f64>,
     /// Metric columns read.
     pub metrics: Vec<(Metric, Vec<f64>)>,
     /// Parameter columns that vary across samples, by column name.
@@ -48,6 +50,7 @@ impl SampleTable {
             "divergence_time_s",
             "bounded",
             "fault_time_s",
+            "margin",
         ];
         for c in metrics
             .iter()
@@ -75,6 +78,7 @@ impl SampleTable {
             .map(|(o, (r, t))| Outcome::from_columns(o.as_deref(), r.as_deref(), t))
             .collect();
         let bounded = columns::bools(&df, "bounded").map_err(perr)?;
+        let margin = columns::f64s(&df, "margin").map_err(perr)?;
         let fault = columns::opt_f64s(&df, "fault_time_s")
             .map_err(perr)?
             .into_iter()
@@ -102,6 +106,7 @@ impl SampleTable {
             outcome,
             bounded,
             fault,
+            margin,
             metrics,
             parameters,
         })
@@ -118,6 +123,7 @@ impl SampleTable {
         self.outcome.extend(later.outcome);
         self.bounded.extend(later.bounded);
         self.fault.extend(later.fault);
+        self.margin.extend(later.margin);
         assert_eq!(self.metrics.len(), later.metrics.len(), "the same metrics read");
         for ((m, v), (n, w)) in self.metrics.iter_mut().zip(later.metrics) {
             assert_eq!(*m, n, "the same metrics read");

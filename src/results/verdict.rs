@@ -1018,6 +1018,7 @@ mod tests {
             outcome: Vec::new(),
             bounded: Vec::new(),
             fault: Vec::new(),
+            margin: Vec::new(),
             metrics: vec![(Metric::RmseZ, Vec::new())],
             parameters: ["payload_mass_kg", "k_m_p_n_m_s2_per_rad2", "z_g_m"]
                 .iter()
@@ -1038,6 +1039,7 @@ mod tests {
                 });
                 t.bounded.push(v.is_finite());
                 t.fault.push(false);
+                t.margin.push(if v.is_finite() { 1.0 / v } else { -1.0 });
                 t.metrics[0].1.push(if v.is_finite() { v } else { f64::NAN });
                 for (j, p) in t.parameters.iter_mut().enumerate() {
                     p.1.push(params[s][j]);

@@ -41,6 +41,7 @@ fn table(lqr: &[(u8, f64)], mrac: &[(u8, f64)]) -> SampleTable {
         controller,
         outcome,
         fault: vec![false; bounded.len()],
+        margin: vec![f64::NAN; bounded.len()],
         bounded,
         metrics: vec![(Metric::RmseZ, value)],
         parameters: vec![],
