@@ -93,6 +93,15 @@ fn num(v: f64) -> String {
     format::finite(v)
 }
 
+/// A metric as a reader names it, with its unit: `RMSE z (m)`, `saturated fraction`.
+fn metric_label(m: Metric) -> String {
+    let d = m.def();
+    match d.unit {
+        "1" => d.label.to_string(),
+        unit => format!("{} ({unit})", d.label),
+    }
+}
+
 /// A quantile: `∞` where diverged runs put it.
 fn quantile(v: Option<f64>) -> String {
     match v {
@@ -188,7 +197,7 @@ fn paired_rows(data: &ReportData) -> (Vec<PairedRow>, Vec<McNemarRow>) {
                 if let Some(p) = s.paired(c, m, scope).filter(|p| p.n > 0) {
                     paired.push(PairedRow {
                         controller: c.clone(),
-                        metric: m.column().into(),
+                        metric: metric_label(m),
                         completed_only: scope == Scope::CompletedOnly,
                         n: p.n.to_string(),
                         diverged: p.diverged.to_string(),
@@ -232,7 +241,11 @@ fn sensitivity_rows(data: &ReportData) -> Vec<SensitivityRow> {
         .filter(|x| x.response != Response::Diverged || attributable(&x.controller))
         .map(|x| SensitivityRow {
             controller: x.controller.clone(),
-            metric: x.response.name().into(),
+            metric: match x.response {
+                Response::Metric(m) => metric_label(m),
+                Response::Margin => "robustness margin".into(),
+                Response::Diverged => "diverged (0/1)".into(),
+            },
             parameter: parameter_label(&x.parameter),
             prcc: format!("{:+.3}", x.prcc),
             p: format_p(x.p_value),
