@@ -33,7 +33,7 @@ fn campaign(keep: Option<&str>) -> Campaign {
 }
 
 fn kernels(c: &mut Criterion) {
-    let best = Kernel::select(KernelChoice::Batched);
+    let best = Kernel::select(KernelChoice::Batched).expect("batched always runs");
     eprintln!("--kernel batched runs: {} ({} lanes)", best.name(), best.lanes());
     let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
     for (label, keep) in [("lqr", Some("lqr")), ("mrac", Some("mrac")), ("mixed", None)] {

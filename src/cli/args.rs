@@ -259,15 +259,17 @@ pub struct SimulateArgs {
 pub struct KernelArgs {
     /// Simulation kernel: `batched` flies eight samples per thread at once in AVX-512 lanes, or
     /// four in AVX2 lanes, where the CPU has them (the scalar kernel elsewhere), `scalar` one at a
-    /// time; all give the same bits.
+    /// time, `avx2` and `avx512` that kernel (an input error where the CPU lacks it); all give the
+    /// same bits. The manifest records the one that ran.
     #[arg(long, value_enum, default_value_t = KernelArg::Batched)]
     pub kernel: KernelArg,
 }
 
 impl KernelArgs {
-    /// The kernel asked for, as this CPU runs it.
-    pub fn select(self) -> crate::simulation::kernel::Kernel {
+    /// The kernel asked for, as this CPU runs it, or an input error where it cannot.
+    pub fn select(self) -> Result<crate::simulation::kernel::Kernel, super::error::CliError> {
         crate::simulation::kernel::Kernel::select(self.kernel.into())
+            .map_err(|e| super::error::input(anyhow::anyhow!("--kernel: {e}")))
     }
 }
 
@@ -275,6 +277,8 @@ impl KernelArgs {
 pub enum KernelArg {
     Scalar,
     Batched,
+    Avx2,
+    Avx512,
 }
 
 impl From<KernelArg> for crate::simulation::kernel::KernelChoice {
@@ -282,6 +286,8 @@ impl From<KernelArg> for crate::simulation::kernel::KernelChoice {
         match k {
             KernelArg::Scalar => Self::Scalar,
             KernelArg::Batched => Self::Batched,
+            KernelArg::Avx2 => Self::Avx2,
+            KernelArg::Avx512 => Self::Avx512,
         }
     }
 }

@@ -18,7 +18,7 @@ pub fn run(args: &EstimateArgs) -> Result<ExitCode, CliError> {
     let options = EstimateOptions {
         controller: args.controller.clone(),
         seed: args.seed.unwrap_or(input.campaign.seed()),
-        kernel: args.kernel.select(),
+        kernel: args.kernel.select()?,
         threads: thread_count(args.study.threads)?,
         quiet: quiet(),
         force: args.study.force,

@@ -23,7 +23,7 @@ pub fn run(args: &RunArgs) -> Result<ExitCode, CliError> {
         until_decided: args.until_decided,
         max_samples: args.max_samples,
         quiet: quiet(),
-        kernel: args.kernel.select(),
+        kernel: args.kernel.select()?,
         force: args.output.force,
     };
     let checks = args.check.then(|| args.check_options.request());

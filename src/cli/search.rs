@@ -23,7 +23,7 @@ pub fn run(args: &SearchArgs) -> Result<ExitCode, CliError> {
         baseline: !args.no_baseline,
         plots: !args.no_plots,
         quiet: quiet(),
-        kernel: args.kernel.select(),
+        kernel: args.kernel.select()?,
         threads: thread_count(args.study.threads)?,
         force: args.study.force,
     };

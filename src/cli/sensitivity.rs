@@ -19,7 +19,7 @@ pub fn run(args: &SensitivityArgs) -> Result<ExitCode, CliError> {
         rows: args.samples,
         seed: args.seed.unwrap_or(input.campaign.seed()),
         bootstrap: args.bootstrap,
-        kernel: args.kernel.select(),
+        kernel: args.kernel.select()?,
         threads: thread_count(args.study.threads)?,
         quiet: quiet(),
         resume: args.resume,

@@ -25,6 +25,10 @@ pub enum KernelChoice {
     /// kernel elsewhere.
     #[default]
     Batched,
+    /// Four samples per thread in AVX2 lanes (an error where the CPU has no AVX2).
+    Avx2,
+    /// Eight samples per thread in AVX-512 lanes (an error where the CPU has no AVX-512).
+    Avx512,
 }
 
 /// A kernel and the instruction set it runs with.
@@ -43,11 +47,27 @@ pub enum Kernel {
 
 impl Kernel {
     /// The kernel `choice` runs on this CPU.
-    pub fn select(choice: KernelChoice) -> Kernel {
-        match choice {
-            KernelChoice::Scalar => Kernel::Scalar,
-            KernelChoice::Batched => Self::best(),
-        }
+    /// The kernel asked for, or why this CPU cannot run it (naming the kernels it can).
+    pub fn select(choice: KernelChoice) -> Result<Kernel, String> {
+        let wanted = match choice {
+            KernelChoice::Scalar => return Ok(Kernel::Scalar),
+            KernelChoice::Batched => return Ok(Self::best()),
+            KernelChoice::Avx2 => "batched-avx2",
+            KernelChoice::Avx512 => "batched-avx512",
+        };
+        let available = Self::available();
+        available.iter().copied().find(|k| k.name() == wanted).ok_or_else(|| {
+            format!(
+                "this CPU cannot run the {} kernel; it runs {}",
+                wanted.trim_start_matches("batched-"),
+                available
+                    .iter()
+                    .filter(|k| **k != Kernel::Portable4)
+                    .map(|k| k.name().trim_start_matches("batched-"))
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            )
+        })
     }
 
     /// The fastest kernel this CPU runs: AVX-512 where the CPU has it, else AVX2, else the

@@ -106,3 +106,32 @@ fn an_invalid_campaign_exits_2_naming_the_field_before_simulating() {
         .assert()
         .code(2);
 }
+
+/// `--kernel avx2` and `--kernel avx512` fly that kernel where the CPU has it (the manifest names
+/// it) and are an input error, before anything is written, where it does not.
+#[test]
+fn a_named_vector_kernel_runs_where_the_cpu_has_it_and_is_refused_where_not() {
+    let dir = tempfile::tempdir().unwrap();
+    let avx2 = std::is_x86_feature_detected!("avx2");
+    let avx512 = avx2 && std::is_x86_feature_detected!("avx512f");
+    for (kernel, has) in [("avx2", avx2), ("avx512", avx512)] {
+        let out = dir.path().join(kernel);
+        let run = quadmc()
+            .args(["run", &crate::support::bundled("smoke.toml"), "-q", "--kernel", kernel])
+            .args(["--set", "campaign.samples=8", "--out", out.to_str().unwrap()])
+            .assert();
+        if has {
+            run.success();
+            let manifest = std::fs::read_to_string(out.join("manifest.json")).unwrap();
+            assert!(
+                manifest.contains(&format!("\"kernel\": \"batched-{kernel}\"")),
+                "{manifest}"
+            );
+        } else {
+            run.code(2).stderr(predicate::str::contains(format!(
+                "--kernel: this CPU cannot run the {kernel} kernel"
+            )));
+            assert!(!out.exists(), "nothing written for a kernel this CPU lacks");
+        }
+    }
+}

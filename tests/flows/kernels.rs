@@ -85,9 +85,9 @@ fn every_adaptive_law_gives_the_scalar_bits() {
 /// with the others on every CPU.
 #[test]
 fn dispatch_picks_avx512_then_avx2_or_falls_back_to_scalar() {
-    let best = Kernel::select(KernelChoice::Batched);
+    let best = Kernel::select(KernelChoice::Batched).unwrap();
     assert!(Kernel::available().contains(&best));
-    assert_eq!(Kernel::select(KernelChoice::Scalar), Kernel::Scalar);
+    assert_eq!(Kernel::select(KernelChoice::Scalar), Ok(Kernel::Scalar));
     let avx2 = std::is_x86_feature_detected!("avx2");
     let avx512 = avx2 && std::is_x86_feature_detected!("avx512f");
     let expected = match (avx512, avx2) {
@@ -97,4 +97,11 @@ fn dispatch_picks_avx512_then_avx2_or_falls_back_to_scalar() {
     };
     assert_eq!(best.name(), expected);
     assert!(Kernel::available().contains(&Kernel::Portable4));
+    // Each vector kernel by name, where the CPU has it; an error naming what it runs where not.
+    for (choice, has) in [(KernelChoice::Avx2, avx2), (KernelChoice::Avx512, avx512)] {
+        match Kernel::select(choice) {
+            Ok(k) => assert!(has && k.lanes() > 1, "{k:?}"),
+            Err(e) => assert!(!has && e.contains("this CPU cannot run") && e.contains("scalar"), "{e}"),
+        }
+    }
 }
