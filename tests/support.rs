@@ -47,3 +47,60 @@ pub fn run_campaign(campaign: &Path, out: &Path, extra: &[&str]) {
         .assert()
         .success();
 }
+
+/// One completed run's columns that its margin is computed from (docs/analysis.md).
+pub struct MarginColumns {
+    /// tilt, altitude error, rate, theta_hat (`*_use_max`).
+    pub limit_use: [f64; 4],
+    pub final_window_error: f64,
+    pub saturation_fraction: f64,
+    /// Each threshold's metric value and threshold.
+    pub thresholds: Vec<(f64, f64)>,
+}
+
+/// The margin of a completed run recomputed from its columns and the campaign, as docs/analysis.md
+/// defines it: each graded limit's use beyond the command's own (Θ̂ on a log scale), the
+/// final-window term, the thresholds; the smallest term when one is <= 0, else the product of
+/// every term with 1 - w x saturation. Terms multiply in the documented order.
+pub fn documented_margin(c: &quadmc::campaign::Campaign, m: &MarginColumns) -> f64 {
+    let s = c.scenario();
+    let r = c.requirement();
+    let tilt_cmd = s
+        .commands
+        .iter()
+        .map(|k| k.y_c[1].abs().max(k.y_c[2].abs()))
+        .fold(0.0, f64::max);
+    let mut z = 0.0;
+    let mut step: f64 = 0.0;
+    for k in &s.commands {
+        step = step.max((k.y_c[0] - z).abs());
+        z = k.y_c[0];
+    }
+    let need = [tilt_cmd / s.limits.max_tilt_rad, step / s.limits.max_altitude_error_m];
+    let beyond = |used: f64, need: f64| 1.0 - (used - need).max(0.0) / (1.0 - need);
+    let theta_max = s.limits.max_theta_hat_norm;
+    let all = [
+        beyond(m.limit_use[0], need[0]),
+        beyond(m.limit_use[1], need[1]),
+        1.0 - m.limit_use[2],
+        1.0 - (m.limit_use[3] * theta_max).ln_1p() / theta_max.ln_1p(),
+    ];
+    let mut terms: Vec<f64> = quadmc::simulation::metrics::Limit::ALL
+        .iter()
+        .zip(all)
+        .filter(|(l, _)| r.limits.contains(l))
+        .map(|(_, t)| t)
+        .collect();
+    if r.bounded {
+        terms.push(1.0 - m.final_window_error / s.boundedness.bound);
+    }
+    terms.extend(m.thresholds.iter().map(|(v, max)| 1.0 - v / max));
+    let worst = terms.iter().copied().fold(f64::INFINITY, f64::min);
+    if worst <= 0.0 {
+        worst
+    } else {
+        terms
+            .iter()
+            .fold(1.0 - r.saturation * m.saturation_fraction, |p, t| p * t)
+    }
+}

@@ -458,10 +458,18 @@ fn requirement(spec: &spec::RequirementSpec) -> Result<Requirement, Invalid> {
             limits
         }
     };
+    if !(0.0..1.0).contains(&spec.saturation) {
+        return Err(Invalid::new(
+            "scenario.requirement.saturation",
+            spec.saturation,
+            "must lie in [0, 1): saturation lowers the margin but cannot break the requirement",
+        ));
+    }
     Ok(Requirement {
         limits,
         bounded: spec.bounded,
         max,
+        saturation: spec.saturation,
     })
 }
 

@@ -104,7 +104,9 @@ impl RegressionCheck {
                 let (low, high, kind) = bounds::quantile(&v, q, conf, looks);
                 (r.low, r.high, r.bounds) = (low, high, Some(kind));
                 r.bound = old * (1.0 + inc);
-                r.verdict = if v.is_empty() {
+                // An infinite reference (its quantile fell on diverged runs) admits any value:
+                // nothing can be measured against it, so the check cannot pass.
+                r.verdict = if v.is_empty() || old.is_infinite() {
                     Verdict::Inconclusive
                 } else {
                     at_most(r.low, r.high, r.bound)
@@ -115,14 +117,22 @@ impl RegressionCheck {
                     format::bound(old),
                     inc * 100.0
                 );
-                r.message = format!(
-                    "{} of {} over {} runs (diverged {}) against the reference; {}",
-                    quantile.name(),
-                    self.common.metric,
-                    r.n,
-                    diverged_text(diverged),
-                    kind.phrase(&self.common.percent())
-                );
+                r.message = if old.is_infinite() {
+                    format!(
+                        "the reference's {} of {} is ∞ (it fell on diverged runs, which count as ∞), so no increase can be measured against it: check the divergence rate instead (kind = \"regression\", metric = \"divergence_rate\", or kind = \"rate\")",
+                        quantile.name(),
+                        self.common.metric,
+                    )
+                } else {
+                    format!(
+                        "{} of {} over {} runs (diverged {}) against the reference; {}",
+                        quantile.name(),
+                        self.common.metric,
+                        r.n,
+                        diverged_text(diverged),
+                        kind.phrase(&self.common.percent())
+                    )
+                };
             }
         }
         r.finish()

@@ -29,6 +29,7 @@ use super::input::Input;
 use super::progress::Progress;
 use super::{PipelineError, Study};
 use crate::campaign::Campaign;
+use crate::campaign::distribution::choice_index;
 use crate::results::analyses::{self, AtPoint, RandomBaseline, SearchSummary, WorstPoint};
 use crate::results::files::{OutputError, write_bytes_atomic};
 use crate::results::parquet;
@@ -38,7 +39,7 @@ use crate::runner::{Flight, SampleResult, fly_case, fly_cases, fly_points, margi
 use crate::sampling::{Coordinate, SampledCase, case_at, coordinates, fixed_spec, sample_seed, unit_coordinate};
 use crate::simulation::kernel::Kernel;
 use crate::stats::normal_quantile;
-use crate::stats::search::{Method, SearchSettings, minimise};
+use crate::stats::search::{Anchor, Ended, Method, SearchSettings, Start, minimise};
 
 /// At most this many combinations of categories are searched one by one.
 pub const MAX_CATEGORIES: usize = 256;
@@ -261,14 +262,21 @@ impl Study for SearchPlan {
         let o = &self.options;
         let total = self.settings.budget * if o.baseline { 2 } else { 1 };
         let progress = Progress::counting(Some(total as u64), 1, o.quiet, "simulations");
-        let (mut points, restarts) = self.search_points(&progress);
+        // The baseline flies first: its best point is where a search that is behind restarts.
+        let baseline = if o.baseline {
+            self.baseline_points(&progress)
+        } else {
+            Vec::new()
+        };
+        let (mut points, restarts, mut notes) = self.search_points(&progress, &baseline);
         let searched = points.len();
-        if o.baseline {
-            points.extend(self.baseline_points(&progress));
-        }
+        points.extend(baseline);
         progress.finish();
-        let worst = lowest(&points[..searched]);
-        let summary = self.summary(&points, searched, restarts, worst);
+        // The result is the lowest of the search and the baseline: never worse than random.
+        let worst = lowest(&points);
+        notes.extend(self.outcome_note(&points, searched, worst));
+        let mut summary = self.summary(&points, searched, restarts, worst);
+        summary.notes = notes;
         let worst = worst.map(|i| self.replay(i, &points[i]));
         Ok(SearchOutcome {
             summary,
@@ -336,14 +344,16 @@ impl Study for SearchPlan {
 }
 
 impl SearchPlan {
-    /// The search's points, category after category with an equal share of the budget, and the
-    /// restarts it made.
-    fn search_points(&self, progress: &Progress) -> (Vec<Point>, u32) {
+    /// The search's points, category after category with an equal share of the budget, the
+    /// restarts it made, and in words each restart from the baseline's best point of the category.
+    fn search_points(&self, progress: &Progress, baseline: &[Point]) -> (Vec<Point>, u32, Vec<String>) {
         let (campaign, settings, o) = (&self.campaign, &self.settings, &self.options);
         let mut points = Vec::new();
         let mut restarts = 0;
+        let mut notes = Vec::new();
         let k = self.categories.len();
         for (j, category) in self.categories.iter().enumerate() {
+            let anchor = self.anchor(category, baseline);
             let share = settings.budget / k + usize::from(j < settings.budget % k);
             let s = SearchSettings {
                 budget: share,
@@ -359,8 +369,11 @@ impl SearchPlan {
                     .map(|((z, u), (case, flight))| (margin_of(campaign, &case, &flight), (z.clone(), u, case, flight)))
                     .collect()
             };
-            let r = minimise(f, self.continuous.len(), &s, seed);
+            let r = minimise(f, self.continuous.len(), &s, seed, anchor.as_ref());
             restarts += r.restarts;
+            if let Some(a) = &anchor {
+                notes.extend(restart_notes(&r, a, settings.sigma0, points.len(), category));
+            }
             for e in r.evaluations {
                 let (z, u, case, flight) = e.data;
                 let mut searched = z.into_iter();
@@ -381,7 +394,52 @@ impl SearchPlan {
                 });
             }
         }
-        (points, restarts)
+        (points, restarts, notes)
+    }
+
+    /// The baseline's lowest-margin point of `category`, in the searched coordinates.
+    fn anchor(&self, category: &Category, baseline: &[Point]) -> Option<Anchor> {
+        let inside = |p: &Point| {
+            category.fixed.iter().all(|&(k, v)| match &self.coordinates[k] {
+                Coordinate::Categorical { cumulative, .. } => {
+                    choice_index(cumulative, p.u[k]) == choice_index(cumulative, v)
+                }
+                Coordinate::Continuous(_) => true,
+            })
+        };
+        let members: Vec<&Point> = baseline.iter().filter(|p| inside(p)).collect();
+        let best = members
+            .iter()
+            .filter(|p| !p.margin.is_nan())
+            .min_by(|a, b| a.margin.total_cmp(&b.margin))?;
+        Some(Anchor {
+            point: self
+                .continuous
+                .iter()
+                .map(|&k| best.z[k].expect("a searched coordinate"))
+                .collect(),
+            value: best.margin,
+        })
+    }
+
+    /// Which of the search and the baseline found the lowest margin, in words.
+    fn outcome_note(&self, points: &[Point], searched: usize, worst: Option<usize>) -> Option<String> {
+        let random = lowest(&points[searched..]).map(|i| points[searched + i].margin)?;
+        let search = lowest(&points[..searched]).map(|i| points[i].margin);
+        Some(match (worst, search) {
+            (Some(w), _) if w >= searched => format!(
+                "the lowest margin is the random samples' ({:+.4}, their simulation {}): the search did not go below it{}",
+                random,
+                w - searched + 1,
+                search.map(|v| format!(" (its lowest {v:+.4})")).unwrap_or_default()
+            ),
+            (_, Some(v)) if v < random => {
+                let (a, b) = distinct(v, random);
+                format!("the search went below the random samples' lowest margin ({a} against {b})")
+            }
+            (_, Some(v)) => format!("the search ended level with the random samples' lowest margin ({v:+.4})"),
+            _ => return None,
+        })
     }
 
     /// As many plain random draws of the campaign's distribution as the search spent.
@@ -436,10 +494,12 @@ impl SearchPlan {
             simulations: searched,
             failures: failures(search_points),
             first_failure: first(search_points),
+            best_margin: lowest(search_points).map(|i| search_points[i].margin),
             worst: worst.map(|i| {
-                let p = &search_points[i];
+                let p = &points[i];
                 WorstPoint {
-                    evaluation: i + 1,
+                    source: p.source.as_str().to_string(),
+                    evaluation: if i < searched { i + 1 } else { i - searched + 1 },
                     margin: p.margin,
                     outcome: p.flight.result.outcome,
                     category: p.category.clone(),
@@ -453,6 +513,7 @@ impl SearchPlan {
                 failures: failures(random_points),
                 first_failure: first(random_points),
             }),
+            notes: Vec::new(),
             kernel: o.kernel.name().to_string(),
             lanes: o.kernel.lanes(),
         }
@@ -496,6 +557,48 @@ impl SearchPlan {
             flights,
         })
     }
+}
+
+/// Each restart of `r` from the anchor, in words: when, why and from what. `before`: the search's
+/// simulations in earlier categories.
+fn restart_notes<T>(
+    r: &crate::stats::search::SearchResult<T>,
+    anchor: &Anchor,
+    sigma0: f64,
+    before: usize,
+    category: &Category,
+) -> Vec<String> {
+    r.runs
+        .iter()
+        .filter(|run| run.start == Start::Anchor)
+        .map(|run| {
+            let best = r.evaluations[..run.first]
+                .iter()
+                .map(|e| e.value)
+                .filter(|v| !v.is_nan())
+                .fold(f64::INFINITY, f64::min);
+            let why = match run.after {
+                Some(Ended::Flat) => "met a generation whose margins were all equal",
+                Some(Ended::Behind) => "had spent half its budget",
+                _ => "had converged",
+            };
+            format!(
+                "after {} simulations{} the search {why}, its lowest margin {} above the random samples' lowest {:+.4}: it restarted from the random samples' best point with its initial step {sigma0} again",
+                before + run.first,
+                category.label.as_ref().map(|l| format!(" of {l}")).unwrap_or_default(),
+                if best.is_finite() { format!("{best:+.4}") } else { "none".into() },
+                anchor.value,
+            )
+        })
+        .collect()
+}
+
+/// Two margins with enough decimals to tell them apart (4 at least, 12 at most).
+fn distinct(a: f64, b: f64) -> (String, String) {
+    (4..=12)
+        .map(|d| (format!("{a:+.d$}"), format!("{b:+.d$}")))
+        .find(|(x, y)| x != y)
+        .unwrap_or_else(|| (format!("{a:+e}"), format!("{b:+e}")))
 }
 
 /// The unit-cube point of a category and the searched coordinates z.

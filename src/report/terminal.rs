@@ -276,9 +276,14 @@ pub fn search(s: &SearchSummary, dimensions: usize, worst_file: Option<&std::pat
     match &s.worst {
         Some(w) => {
             lines.push(format!(
-                "lowest margin {:+.4} at simulation {}: {}{}",
+                "lowest margin {:+.4} at simulation {}{}: {}{}",
                 w.margin,
                 w.evaluation,
+                if w.source == "random" {
+                    " of the random samples"
+                } else {
+                    ""
+                },
                 w.outcome,
                 w.category.as_ref().map(|c| format!(" ({c})")).unwrap_or_default()
             ));
@@ -292,7 +297,8 @@ pub fn search(s: &SearchSummary, dimensions: usize, worst_file: Option<&std::pat
         None => lines.push("no point had a margin (every vehicle invalid)".into()),
     }
     lines.push(format!(
-        "search: {}",
+        "search: lowest margin {}, {}",
+        margin_text(s.best_margin),
         failures_text(s.failures, s.first_failure, s.simulations)
     ));
     if let Some(b) = &s.random {
@@ -302,6 +308,7 @@ pub fn search(s: &SearchSummary, dimensions: usize, worst_file: Option<&std::pat
             failures_text(b.failures, b.first_failure, b.simulations)
         ));
     }
+    lines.extend(s.notes.iter().cloned());
     if let Some(worst) = worst_file {
         lines.push(format!(
             "the worst point: {} (`quadmc simulate {}` flies it again)",

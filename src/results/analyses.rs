@@ -135,7 +135,10 @@ pub struct AtPoint {
 /// The lowest-margin point a search evaluated.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct WorstPoint {
-    /// 1-based: the simulations the search had spent when it evaluated the point.
+    /// Which found it: the search's method, or `random` (the baseline went lower).
+    #[serde(default)]
+    pub source: String,
+    /// 1-based: the simulations its source had spent when it evaluated the point.
     pub evaluation: usize,
     pub margin: f64,
     #[serde(with = "outcome_text")]
@@ -177,8 +180,15 @@ pub struct SearchSummary {
     pub failures: usize,
     /// 1-based index of the first failing evaluation.
     pub first_failure: Option<usize>,
+    /// The search's own lowest margin.
+    #[serde(default)]
+    pub best_margin: Option<f64>,
+    /// The lowest margin of the search and of the baseline together.
     pub worst: Option<WorstPoint>,
     pub random: Option<RandomBaseline>,
+    /// What happened, in words: restarts from the baseline's best point, and which went lowest.
+    #[serde(default)]
+    pub notes: Vec<String>,
     /// The kernel that flew the simulations and its lanes, as in [`EstimateSummary`].
     #[serde(default)]
     pub kernel: String,

@@ -288,7 +288,7 @@ impl Outcomes {
         }
         self.limit_use_max
             .push(Some(result.metrics.limit_use_max).filter(|v| !v.is_nan()));
-        let margin = margin(&result, requirement, scenario.duration_s, scenario.boundedness.bound);
+        let margin = margin(&result, requirement, scenario);
         self.margin.push(Some(margin).filter(|v| !v.is_nan()));
     }
 

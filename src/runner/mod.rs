@@ -145,13 +145,7 @@ fn batch_size(n: usize, lanes: usize, threads: usize) -> usize {
 /// The robustness margin (`simulation::margin`) of a flight of `case`. NaN when the case is not
 /// a physical vehicle or the flight panicked (neither counts as the controller failing).
 pub fn margin_of(campaign: &Campaign, case: &SampledCase, flight: &Flight) -> f64 {
-    let s = &case.scenario;
-    crate::simulation::margin::margin(
-        &flight.result,
-        campaign.requirement(),
-        s.duration_s,
-        s.boundedness.bound,
-    )
+    crate::simulation::margin::margin(&flight.result, campaign.requirement(), &case.scenario)
 }
 
 /// The margin of controller `controller` on the case at point `u` of the campaign's unit cube.

@@ -36,12 +36,7 @@ pub fn fly_all(
             let margin = if panic.is_some() {
                 f64::NAN
             } else {
-                crate::simulation::margin::margin(
-                    &result,
-                    campaign.requirement(),
-                    scenario.duration_s,
-                    scenario.boundedness.bound,
-                )
+                crate::simulation::margin::margin(&result, campaign.requirement(), scenario)
             };
             TracedFlight {
                 margin,

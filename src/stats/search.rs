@@ -139,6 +139,48 @@ pub struct SearchResult<T> {
     /// Index of the smallest value (the first of equals); None when every value is NaN.
     pub best: Option<usize>,
     pub restarts: u32,
+    /// Each run (the first, then each restart): where it started and why the one before ended.
+    pub runs: Vec<Run>,
+}
+
+/// A point evaluated elsewhere (the best of a random baseline), which the search restarts from
+/// when it is behind it, so that it cannot end above plain sampling by lack of a gradient.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Anchor {
+    pub point: Vec<f64>,
+    pub value: f64,
+}
+
+/// Where a run started.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Start {
+    /// The centre of the box (the first run).
+    Centre,
+    /// A uniform point of the box (an IPOP restart).
+    Random,
+    /// The anchor, with the initial step again.
+    Anchor,
+}
+
+/// Why a run ended.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Ended {
+    /// The optimiser's own stop (flat history, step or condition limits).
+    Converged,
+    /// Every value of a generation was the same: no direction to follow.
+    Flat,
+    /// Half the budget was spent and its best was still above the anchor's value.
+    Behind,
+}
+
+/// One run of the optimiser.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Run {
+    /// Index of its first evaluation.
+    pub first: usize,
+    pub start: Start,
+    /// Why the run before it ended (None for the first).
+    pub after: Option<Ended>,
 }
 
 /// How a candidate ranks: candidates without a value after every number, each class ordered by
@@ -179,25 +221,53 @@ pub fn default_population(method: Method, dim: usize) -> usize {
 /// Minimises `f` over [-radius, radius]^dim. `f` evaluates a population at once (so the caller
 /// decides how: in parallel, in SIMD lanes) and returns, in the population's order, each point's
 /// value and the data kept with the evaluation.
+///
+/// With an `anchor`, a run ends early when a generation is flat or when half the budget is spent
+/// with the best value still above the anchor's, and the next run (once) starts at the anchor.
 pub fn minimise<T>(
     f: impl Fn(&[Vec<f64>]) -> Vec<(f64, T)>,
     dim: usize,
     settings: &SearchSettings,
     seed: u64,
+    anchor: Option<&Anchor>,
 ) -> SearchResult<T> {
     assert!(check(settings, dim).is_ok(), "settings checked by the caller");
     let r = settings.radius;
     let mut evaluations: Vec<Evaluation<T>> = Vec::with_capacity(settings.budget);
     let mut restart = 0u32;
     let mut population = settings.population;
+    let mut runs: Vec<Run> = Vec::new();
+    let mut ended: Option<Ended> = None;
+    let mut anchor_left = anchor;
+    let mut best = f64::NAN;
     while evaluations.len() < settings.budget {
         let mut rng = ChaCha8Rng::seed_from_u64(splitmix64(seed ^ splitmix64(0x5345_4152_4348 ^ restart as u64)));
-        // The first run starts at the centre (the nominal vehicle); restarts anywhere in the box.
-        let mean: Vec<f64> = if restart == 0 {
-            vec![0.0; dim]
-        } else {
-            (0..dim).map(|_| r * (2.0 * rng.random::<f64>() - 1.0)).collect()
+        // The first run starts at the centre (the nominal vehicle); restarts at the anchor when the
+        // search is behind it, else anywhere in the box.
+        let behind = |best: f64, a: &Anchor| best.is_nan() || a.value < best;
+        let start = match anchor_left {
+            _ if restart == 0 => Start::Centre,
+            Some(a) if behind(best, a) => Start::Anchor,
+            _ => Start::Random,
         };
+        let mean: Vec<f64> = match start {
+            Start::Centre => vec![0.0; dim],
+            Start::Anchor => {
+                anchor_left = None;
+                anchor
+                    .expect("an anchor")
+                    .point
+                    .iter()
+                    .map(|v| v.clamp(-r, r))
+                    .collect()
+            }
+            Start::Random => (0..dim).map(|_| r * (2.0 * rng.random::<f64>() - 1.0)).collect(),
+        };
+        runs.push(Run {
+            first: evaluations.len(),
+            start,
+            after: ended,
+        });
         let mut opt: Box<dyn Optimiser> = match settings.method {
             Method::CmaEs => Box::new(CmaEs::new(mean, settings.sigma0, population)),
             Method::CrossEntropy => Box::new(CrossEntropy::new(mean, settings.sigma0, population)),
@@ -220,6 +290,9 @@ pub fn minimise<T>(
             let mut values = Vec::with_capacity(n);
             for (x, (v, data)) in repaired.iter().zip(results) {
                 values.push(v);
+                if !v.is_nan() && (best.is_nan() || v < best) {
+                    best = v;
+                }
                 evaluations.push(Evaluation {
                     point: x.clone(),
                     value: v,
@@ -242,7 +315,22 @@ pub fn minimise<T>(
                 .collect();
             let stop = opt.tell(&candidates, &ranked);
             generation += 1;
+            if anchor_left.is_some() {
+                let (lo, hi) = values
+                    .iter()
+                    .filter(|v| !v.is_nan())
+                    .fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), v| (l.min(*v), h.max(*v)));
+                if !(hi > lo) {
+                    ended = Some(Ended::Flat);
+                    break;
+                }
+                if 2 * evaluations.len() >= settings.budget && anchor_left.is_some_and(|a| behind(best, a)) {
+                    ended = Some(Ended::Behind);
+                    break;
+                }
+            }
             if stop {
+                ended = Some(Ended::Converged);
                 break;
             }
         }
@@ -261,6 +349,7 @@ pub fn minimise<T>(
         evaluations,
         best,
         restarts: restart.saturating_sub(1),
+        runs,
     }
 }
 
@@ -499,7 +588,7 @@ mod tests {
     }
 
     fn run(f: impl Fn(&[f64]) -> f64 + Sync, dim: usize, s: &SearchSettings, seed: u64) -> SearchResult<()> {
-        minimise(crate::stats::pointwise(|x| (f(x), ())), dim, s, seed)
+        minimise(crate::stats::pointwise(|x| (f(x), ())), dim, s, seed, None)
     }
 
     fn best(r: &SearchResult<()>) -> f64 {
@@ -596,6 +685,44 @@ mod tests {
         };
         assert_eq!(size(1), 2 * size(0));
         assert_eq!(size(2), 2 * size(1));
+    }
+
+    /// A plateau with one basin: the search sees no gradient until it is restarted from the
+    /// anchor (a random baseline's best point, inside the basin), and then goes below it.
+    #[test]
+    fn a_search_behind_its_anchor_restarts_there_and_goes_below_it() {
+        let c = [2.5, -2.5, 2.5, -2.5];
+        let f = |x: &[f64]| {
+            let d2: f64 = x.iter().zip(&c).map(|(a, b)| (a - b) * (a - b)).sum();
+            if d2 < 1.0 { d2 } else { 1.0 }
+        };
+        let s = settings(Method::CmaEs, 600);
+        let alone = run(f, 4, &s, 9);
+        assert_eq!(
+            best(&alone),
+            1.0,
+            "the plateau hides the basin from a search on its own"
+        );
+        let point = vec![2.1, -2.1, 2.1, -2.1];
+        let anchor = Anchor {
+            value: f(&point),
+            point,
+        };
+        let r = minimise(crate::stats::pointwise(|x| (f(x), ())), 4, &s, 9, Some(&anchor));
+        assert!(best(&r) < anchor.value / 10.0, "{} against {}", best(&r), anchor.value);
+        assert_eq!(r.evaluations.len(), 600);
+        let from_anchor: Vec<&Run> = r.runs.iter().filter(|run| run.start == Start::Anchor).collect();
+        assert_eq!(from_anchor.len(), 1, "{:?}", r.runs);
+        assert_eq!(from_anchor[0].after, Some(Ended::Flat));
+        // Once ahead of the anchor, a search is left alone.
+        let easy = |x: &[f64]| x.iter().map(|v| v * v).sum::<f64>();
+        let far = Anchor {
+            point: vec![2.0; 4],
+            value: 16.0,
+        };
+        let r = minimise(crate::stats::pointwise(|x| (easy(x), ())), 4, &s, 9, Some(&far));
+        assert!(r.runs.iter().all(|run| run.start != Start::Anchor), "{:?}", r.runs);
+        assert_eq!(r, run(easy, 4, &s, 9));
     }
 
     #[test]

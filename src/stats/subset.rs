@@ -14,13 +14,20 @@
 //! - Stop at the first level whose fraction of g <= 0 is at least p0, or at `max_levels`:
 //!   P = p0^m * (fraction at the last level).
 //!
+//! - Stop early, without a failure, when the levels stall: two levels in a row that each lower the
+//!   threshold by less than 1% of its value ([`STALL_FALL`]; the margin approaches a floor above
+//!   0). No failure reached is then said as such: [`SubsetResult::upper_bound`], the one-sided
+//!   Clopper-Pearson bound from level 0's N independent draws, is the only claim made.
+//!
 //! Its coefficient of variation comes from Au and Beck's eq. 29 per level:
 //! delta_j^2 = (1 - P_j) / (P_j N) (1 + gamma_j), with gamma_j from the autocorrelation of the
 //! indicator along the chains of level j (0 at level 0). Summed as sum delta_j^2 (levels
 //! uncorrelated, Au and Beck's estimate) it understates the spread measured over independent runs
 //! (the levels share seeds); summed as (sum delta_j)^2 (fully correlated) it overstates it. Both are
-//! reported; the interval, log-normal P exp(-+z sigma) with sigma^2 = ln(1 + delta^2), uses the
-//! upper one, and its coverage is measured by simulation in the tests, not assumed.
+//! reported; the interval, log-normal P exp(-+z sigma) with sigma^2 = ln(1 + delta^2), uses their
+//! geometric mean, the tightest of the three whose coverage holds: measured over 200 seeds on
+//! linear limit states (beta 3 to 5, 2 and 10 dimensions), a series system and a parabola, it
+//! covered 93.5% to 98.5% where the uncorrelated CoV covered 81% to 93% (tests/flows/rare_events.rs).
 //!
 //! Every chain draws from its own ChaCha8 stream seeded from (seed, level, chain), so a run is
 //! bit-identical whatever the number of threads or however `g` evaluates its points.
@@ -87,16 +94,28 @@ pub struct SubsetResult {
     pub cov: f64,
     /// The same with the levels fully correlated: sum delta_j, an upper estimate.
     pub cov_upper: f64,
-    /// Two-sided log-normal interval at `confidence` from `cov_upper`, so that it holds (measured:
-    /// see the tests and docs/analysis.md).
+    /// The CoV of the interval: sqrt(cov x cov_upper), whose coverage is measured.
+    pub cov_interval: f64,
+    /// Two-sided log-normal interval at `confidence` from `cov_interval` (NaN bounds when no
+    /// failure was reached).
     pub interval: (f64, f64),
     /// Evaluations of g.
     pub evaluations: u64,
-    /// Whether the last level reached g <= 0 (false: stopped at `max_levels`, `probability` is
-    /// then an upper estimate).
+    /// Whether the last level had at least N p0 failing samples (false: stopped at `max_levels`
+    /// or stalled; `probability` is then p0^m times the last level's fraction, which may be 0).
     pub converged: bool,
+    /// Whether the levels stalled (see [`STALL_FALL`]).
+    pub stalled: bool,
+    /// When no sample of the last level failed: the one-sided upper bound at `confidence` on the
+    /// failure probability from level 0's independent draws (Clopper-Pearson), the only valid
+    /// claim; `probability` and `interval` are then NaN.
+    pub upper_bound: Option<f64>,
     pub levels: Vec<Level>,
 }
+
+/// A level lowers the threshold by less than this share of its value: two in a row stall the
+/// levels (the margin has a floor above 0 where the chains move).
+pub const STALL_FALL: f64 = 0.01;
 
 /// Why settings cannot run.
 /// Most samples per level.
@@ -204,7 +223,11 @@ where
         };
         let failing = samples.iter().filter(|(_, gu)| *gu <= 0.0).count();
         let enough = failing as f64 >= settings.p0 * n as f64;
-        if enough || levels.len() == settings.max_levels {
+        let stalled = levels.len() >= 3 && {
+            let b: Vec<f64> = levels[levels.len() - 3..].iter().map(|l| l.threshold).collect();
+            (b[0] - b[1]) < STALL_FALL * b[1].abs() && (b[1] - b[2]) < STALL_FALL * b[2].abs()
+        };
+        if enough || stalled || levels.len() == settings.max_levels {
             let p = failing as f64 / n as f64;
             let gamma = gamma_at(0.0);
             let d2 = if p > 0.0 {
@@ -223,13 +246,26 @@ where
             });
             let cov = cov2.sqrt();
             let cov_upper = levels.iter().map(|l| l.cov).sum::<f64>();
+            let cov_interval = (cov * cov_upper).sqrt();
+            let (probability, interval, upper_bound) = if failing == 0 {
+                let level0 = &levels[0].samples;
+                let k = level0.iter().filter(|(_, gu)| *gu <= 0.0).count() as u64;
+                let bound = super::clopper_pearson_upper(k, level0.len() as u64, settings.confidence);
+                (f64::NAN, (f64::NAN, f64::NAN), Some(bound))
+            } else {
+                let interval = log_normal_interval(product, cov_interval, settings.confidence);
+                (product, interval, None)
+            };
             return Ok(SubsetResult {
-                probability: product,
+                probability,
                 cov,
                 cov_upper,
-                interval: log_normal_interval(product, cov_upper, settings.confidence),
+                cov_interval,
+                interval,
                 evaluations,
                 converged: enough,
+                stalled: stalled && !enough,
+                upper_bound,
                 levels,
             });
         }

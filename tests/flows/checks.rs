@@ -290,6 +290,28 @@ fn regression_checks_compare_against_a_reference_summary() {
     assert_eq!(r.verdict, Verdict::Fail, "{r:?}");
     let r = judge(&p95(0.05, "exclude"), &t);
     assert_eq!(r.verdict, Verdict::Pass, "excluded on request: {r:?}");
+
+    // A reference whose p95 is infinite (more than 5% of its runs diverged) admits anything: the
+    // check is inconclusive and names the check to use, whether the runs now diverge more or less.
+    let mut infinite = reference.clone();
+    for row in &mut infinite.rows {
+        if let SummaryRow::Distribution(d) = row {
+            d.stats.p95 = Some(f64::INFINITY);
+        }
+    }
+    let judge_inf = |c: &CheckSpec, t: &SampleTable| evaluate(std::slice::from_ref(c), t, &infinite).remove(0);
+    let nearly_all: Vec<(u8, f64)> = (0..100)
+        .map(|i| if i < 98 { (1, f64::NAN) } else { (0, 0.5) })
+        .collect();
+    for t in [
+        table(&uniform(100), &mostly_diverged),
+        table(&uniform(100), &nearly_all),
+        table(&uniform(100), &uniform(100)),
+    ] {
+        let r = judge_inf(&p95(0.05, "worst"), &t);
+        assert_eq!(r.verdict, Verdict::Inconclusive, "{r:?}");
+        assert!(r.message.contains("divergence_rate"), "{}", r.message);
+    }
 }
 
 /// Each kind's own fields are required, another kind's are refused, and bounds that can never

@@ -52,6 +52,71 @@ fn subset_simulation_covers_phi_minus_beta_in_2_and_10_dimensions() {
     eprintln!("{report}");
 }
 
+/// The interval's CoV, sqrt(cov x cov_upper), covers the exact probability in at least 186 of
+/// 200 seeds (93%; a 95% interval is expected to cover 190, with a binomial spread of 3) on four
+/// limit states: linear in 2 and 10 dimensions, a series system of two opposite failure modes and
+/// a parabola (Der Kiureghian and Dakessian 1998, P by quadrature). `--nocapture` prints it.
+#[test]
+fn subset_simulation_intervals_cover_over_200_seeds() {
+    let settings = SubsetSettings::default();
+    let parabola_p = {
+        // P = E[Phi(-(5 - 0.5 (u1 - 0.1)^2))] over u1 standard normal, by the midpoint rule.
+        let h = 1e-3;
+        (0..20_000)
+            .map(|i| {
+                let x = -10.0 + (i as f64 + 0.5) * h;
+                let phi = (-x * x / 2.0).exp() / (2.0 * std::f64::consts::PI).sqrt();
+                normal_cdf(-(5.0 - 0.5 * (x - 0.1f64).powi(2))) * phi * h
+            })
+            .sum::<f64>()
+    };
+    type Case = (&'static str, usize, f64, fn(&[f64]) -> f64);
+    let cases: [Case; 4] = [
+        ("linear, beta 4, d 2", 2, normal_cdf(-4.0), |u| {
+            4.0 - (u[0] + u[1]) / 2f64.sqrt()
+        }),
+        ("linear, beta 3, d 10", 10, normal_cdf(-3.0), |u| {
+            3.0 - u.iter().sum::<f64>() / 10f64.sqrt()
+        }),
+        ("series, beta 3.5", 2, 2.0 * normal_cdf(-3.5), |u| {
+            (3.5 - u[0]).min(3.5 + u[0])
+        }),
+        ("parabola", 2, parabola_p, |u| 5.0 - u[1] - 0.5 * (u[0] - 0.1).powi(2)),
+    ];
+    let mut report = String::new();
+    for (name, d, exact, g) in cases {
+        let runs: Vec<_> = (0..200u64)
+            .map(|seed| subset_simulation(pointwise(g), d, &settings, 5000 + seed).unwrap())
+            .collect();
+        let covered = runs
+            .iter()
+            .filter(|r| r.interval.0 <= exact && exact <= r.interval.1)
+            .count();
+        let narrower = runs.iter().filter(|r| r.cov_interval < r.cov_upper).count();
+        report += &format!("{name}: P = {exact:.3e}, covered {covered}/200\n");
+        assert!(covered >= 186, "{report}");
+        assert_eq!(narrower, 200, "tighter than the fully correlated CoV");
+    }
+    eprintln!("{report}");
+}
+
+/// A limit state with a floor above 0 (g = 1 + u1^2 never fails): the thresholds stall, the levels
+/// stop early, and the result is the one-sided bound of level 0's independent draws, not P = 0.
+#[test]
+fn a_limit_state_that_never_fails_stalls_and_states_an_upper_bound() {
+    let settings = SubsetSettings::default();
+    let r = subset_simulation(pointwise(|u: &[f64]| 1.0 + u[0] * u[0]), 3, &settings, 11).unwrap();
+    assert!(
+        r.stalled && !r.converged,
+        "{:?}",
+        r.levels.iter().map(|l| l.threshold).collect::<Vec<_>>()
+    );
+    assert!(r.levels.len() <= 6, "stopped early: {} levels", r.levels.len());
+    assert!(r.probability.is_nan() && r.interval.0.is_nan());
+    let bound = r.upper_bound.unwrap();
+    assert!((bound - (1.0 - 0.05f64.powf(1.0 / 1000.0))).abs() < 1e-12, "{bound}");
+}
+
 #[test]
 fn subset_simulation_is_bit_identical_for_any_thread_count() {
     let settings = SubsetSettings::default();
@@ -97,9 +162,9 @@ fn settings_that_cannot_split_into_whole_chains_are_refused() {
 }
 
 /// The margin column of samples.parquet follows its definition (docs/analysis.md) row by row:
-/// -(T - t_d)/T for a diverged run, the smallest of 1 - limit use, 1 - final-window error / bound
-/// and 1 - metric / threshold for a completed one; positive exactly when the run met the
-/// requirement.
+/// -(T - t_d)/T for a diverged run; for a completed one, recomputed from its columns (limit use
+/// beyond the command's, final-window error, thresholds, saturation); positive exactly when the
+/// run met the requirement.
 #[test]
 fn the_margin_is_positive_exactly_for_runs_that_meet_the_requirement_and_graded_on_both_sides() {
     use quadmc::campaign::Campaign;
@@ -140,14 +205,21 @@ fn the_margin_is_positive_exactly_for_runs_that_meet_the_requirement_and_graded_
         .iter()
         .map(|s| s.unwrap().to_string())
         .collect();
-    let (margin, t_div, fwe, rmse, used, bounded) = (
+    let (margin, t_div, fwe, rmse, bounded, sat) = (
         col("margin"),
         col("divergence_time_s"),
         col("final_window_error_max"),
         col("rmse_z_m"),
-        col("limit_use_max"),
         col("bounded"),
+        col("saturation_fraction"),
     );
+    let uses = [
+        "tilt_use_max",
+        "altitude_error_use_max",
+        "rate_use_max",
+        "theta_hat_use_max",
+    ]
+    .map(col);
     let t = c.scenario().duration_s;
     let (mut diverged, mut unbounded, mut over_threshold, mut passed) = (0, 0, 0, 0);
     for i in 0..df.height() {
@@ -158,12 +230,14 @@ fn the_margin_is_positive_exactly_for_runs_that_meet_the_requirement_and_graded_
             assert!((-1.0..0.0).contains(&m));
             continue;
         }
-        let terms = [
-            1.0 - used[i].unwrap(),
-            1.0 - fwe[i].unwrap() / 0.01,
-            1.0 - rmse[i].unwrap() / 0.3,
-        ];
-        assert_eq!(m, terms.into_iter().fold(1.0, f64::min), "row {i}");
+        let columns = crate::support::MarginColumns {
+            limit_use: [0, 1, 2, 3].map(|k| uses[k][i].unwrap()),
+            final_window_error: fwe[i].unwrap(),
+            saturation_fraction: sat[i].unwrap(),
+            thresholds: vec![(rmse[i].unwrap(), 0.3)],
+        };
+        let want = crate::support::documented_margin(&c, &columns);
+        assert!((m - want).abs() <= 1e-12, "row {i}: {m} against {want}");
         let met = bounded[i] == Some(1.0) && rmse[i].unwrap() <= 0.3;
         assert_eq!(m > 0.0, met, "row {i}: margin {m}");
         unbounded += (bounded[i] == Some(0.0)) as usize;

@@ -95,18 +95,21 @@ fn the_worst_point_replays_its_margin_bit_for_bit_under_simulate() {
     assert_eq!(df.height(), 80, "40 searched points and 40 random samples");
     let search = strs(&df, "search");
     let margin = f64s(&df, "margin");
-    let lowest = (0..df.height())
+    let searched_lowest = (0..df.height())
         .filter(|&i| search[i].as_deref() == Some("cmaes"))
         .filter_map(|i| margin[i])
         .fold(f64::INFINITY, f64::min);
+    // The worst point is the lowest of the search and the random samples.
+    let lowest = margin.iter().flatten().copied().fold(f64::INFINITY, f64::min);
     let summary: quadmc::results::analyses::SearchSummary =
         quadmc::results::analyses::read_summary(&out.join("search.parquet")).unwrap();
     let worst = summary.worst.expect("a worst point");
     assert_eq!(worst.margin.to_bits(), lowest.to_bits());
+    assert_eq!(summary.best_margin.map(f64::to_bits), Some(searched_lowest.to_bits()));
     assert_eq!(worst.controllers.len(), 2);
     // The best-so-far column is the running minimum of each kind.
     let best = f64s(&df, "best_margin");
-    assert_eq!(best[39].unwrap().to_bits(), lowest.to_bits());
+    assert_eq!(best[39].unwrap().to_bits(), searched_lowest.to_bits());
     // Replay.
     let sim = dir.path().join("sim");
     quadmc()
@@ -128,6 +131,66 @@ fn the_worst_point_replays_its_margin_bit_for_bit_under_simulate() {
     // The search's own replay of the point, written beside it, agrees with simulate's.
     let own = read(&out.join("worst").join("metrics.parquet"));
     assert!(own.equals_missing(&m));
+}
+
+/// A search that cannot move (a step of 0.001 from the nominal vehicle) is behind the random
+/// samples at half its budget: it restarts from their best point, says so, and its result is the
+/// lowest of both, never above the random samples'.
+#[test]
+fn a_search_behind_the_random_samples_restarts_from_their_best_point_and_says_so() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("s");
+    let text = quadmc()
+        .args([
+            "search",
+            &bundled("payload_robustness.toml"),
+            "--controller",
+            "lqr",
+            "--budget",
+            "40",
+            "--sigma0",
+            "0.001",
+            "--no-plots",
+        ])
+        .arg("--out")
+        .arg(&out)
+        .assert()
+        .success()
+        .get_output()
+        .stdout
+        .clone();
+    let text = String::from_utf8(text).unwrap();
+    assert!(
+        text.contains("after 20 simulations the search had spent half its budget")
+            && text.contains("it restarted from the random samples' best point"),
+        "{text}"
+    );
+    let summary: quadmc::results::analyses::SearchSummary =
+        quadmc::results::analyses::read_summary(&out.join("search.parquet")).unwrap();
+    let random = summary.random.as_ref().unwrap().best_margin.unwrap();
+    assert!(summary.best_margin.unwrap() <= random, "{summary:?}");
+    assert!(summary.worst.as_ref().unwrap().margin <= random);
+    assert_eq!(summary.notes.len(), 2, "{:?}", summary.notes);
+    // The restart's first population sits within a few steps of the random samples' best point.
+    let df = read(&out.join("search.parquet"));
+    let (search, restart, margin) = (
+        strs(&df, "search"),
+        df.column("restart").unwrap().clone(),
+        f64s(&df, "margin"),
+    );
+    let restart: Vec<Option<u32>> = restart.u32().unwrap().iter().collect();
+    let best = (0..df.height())
+        .filter(|&i| search[i].as_deref() == Some("random"))
+        .min_by(|&a, &b| margin[a].unwrap().total_cmp(&margin[b].unwrap()))
+        .unwrap();
+    let z = f64s(&df, "z_payload_mass");
+    let first = restart.iter().position(|r| *r == Some(1)).expect("a restart");
+    assert!(
+        (z[first].unwrap() - z[best].unwrap()).abs() < 0.01,
+        "{:?} {:?}",
+        z[first],
+        z[best]
+    );
 }
 
 /// The same seed gives the same search.parquet (and worst point) on 1 and 3 threads, for both
@@ -391,7 +454,7 @@ fn search_inputs_are_checked_before_anything_flies() {
 }
 
 /// `[scenario.requirement].limits` chooses the limits that grade a completed run: the margin is
-/// then 1 minus the largest use of those limits only (from their columns), and an unknown or
+/// then made of those limits' terms only (recomputed from their columns), and an unknown or
 /// repeated limit name is an input error naming its place in the list.
 #[test]
 fn the_graded_limits_are_the_ones_the_requirement_lists() {
@@ -421,9 +484,18 @@ fn the_graded_limits_are_the_ones_the_requirement_lists() {
         if outcome[i].as_deref() != Some("completed") {
             continue;
         }
-        let used = rate[i].unwrap().max(theta[i].unwrap());
-        assert_eq!(margin[i].unwrap(), 1.0 - used, "row {i}");
-        assert!(tilt[i].unwrap() > used, "the tilt limit would have graded it lower");
+        let columns = crate::support::MarginColumns {
+            limit_use: [tilt[i], f64s(&df, "altitude_error_use_max")[i], rate[i], theta[i]].map(Option::unwrap),
+            final_window_error: f64s(&df, "final_window_error_max")[i].unwrap(),
+            saturation_fraction: f64s(&df, "saturation_fraction")[i].unwrap(),
+            thresholds: Vec::new(),
+        };
+        let want = crate::support::documented_margin(&c, &columns);
+        assert!((margin[i].unwrap() - want).abs() <= 1e-12, "row {i}");
+        // Graded by all four limits, the product would hold the tilt and altitude terms too.
+        let every = Campaign::parse_with_overrides(&text, "smoke.toml", &[set("campaign.samples=6")]).unwrap();
+        let with_all = crate::support::documented_margin(&every, &columns);
+        assert!(with_all < want || columns.limit_use[0] <= 1.0 / 6.0, "row {i}");
         let largest = [tilt[i], f64s(&df, "altitude_error_use_max")[i], rate[i], theta[i]]
             .map(Option::unwrap)
             .into_iter()

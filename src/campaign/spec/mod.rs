@@ -183,6 +183,8 @@ pub struct RequirementSpec {
     /// Metric thresholds, metric column to its largest allowed value (e.g. `rmse_z_m = 0.35`).
     #[serde(skip_serializing_if = "std::collections::BTreeMap::is_empty")]
     pub max: std::collections::BTreeMap<String, f64>,
+    /// Weight w of motor saturation in the margin, 1 - w x the saturated share, in [0, 1).
+    pub saturation: f64,
 }
 
 impl Default for RequirementSpec {
@@ -191,6 +193,7 @@ impl Default for RequirementSpec {
             limits: LimitSelection::All(true),
             bounded: true,
             max: Default::default(),
+            saturation: crate::simulation::margin::DEFAULT_SATURATION_WEIGHT,
         }
     }
 }
