@@ -11,7 +11,9 @@ use clap::{Args, Parser, Subcommand};
 
 use crate::pipeline::checks::CheckRequest;
 use crate::pipeline::chunks::Shard;
+use crate::pipeline::estimate::Estimator;
 use crate::pipeline::folders::Destination;
+use crate::stats::importance::ImportanceSettings;
 use crate::stats::search::{Method, SearchSettings};
 use crate::stats::subset::SubsetSettings;
 
@@ -373,6 +375,15 @@ impl SearchArgs {
     }
 }
 
+/// `quadmc estimate --method`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum EstimateMethodArg {
+    /// Subset simulation (Markov chains through nested levels).
+    Subset,
+    /// Cross-entropy adaptive importance sampling with a Gaussian mixture.
+    Importance,
+}
+
 #[derive(Debug, Args)]
 pub struct EstimateArgs {
     #[command(flatten)]
@@ -380,15 +391,26 @@ pub struct EstimateArgs {
     /// The controller whose failure probability is estimated.
     #[arg(long, value_name = "NAME")]
     pub controller: String,
-    /// Samples per level (N; N p0 must be whole).
+    /// The estimator.
+    #[arg(long, value_enum, default_value_t = EstimateMethodArg::Subset)]
+    pub method: EstimateMethodArg,
+    /// Samples per level (N; with subset simulation N p0 must be whole).
     #[arg(long, default_value_t = 1000, value_name = "N", value_parser = count, allow_negative_numbers = true)]
     pub samples_per_level: usize,
-    /// Conditional probability of each intermediate level (1 / p0 must be whole).
+    /// Share of a level's samples below its threshold: subset simulation's conditional
+    /// probability p0 (1 / p0 must be whole), importance sampling's quantile rho.
     #[arg(long, default_value_t = 0.1, value_name = "P", value_parser = number, allow_hyphen_values = true)]
     pub p0: f64,
-    /// Levels after the first at most.
+    /// Levels after the first at most (subset simulation), or adaptation levels at most
+    /// (importance sampling).
     #[arg(long, default_value_t = 12, value_name = "N", value_parser = count, allow_negative_numbers = true)]
     pub max_levels: usize,
+    /// Importance sampling: independent samples of the final density, the estimate's.
+    #[arg(long, default_value_t = 1000, value_name = "N", value_parser = count, allow_negative_numbers = true)]
+    pub final_samples: usize,
+    /// Importance sampling: mixture components at most.
+    #[arg(long, default_value_t = 8, value_name = "K", value_parser = count, allow_negative_numbers = true)]
+    pub components: usize,
     /// Seed of the chains (default: the campaign's seed).
     #[arg(long, value_name = "N", value_parser = whole, allow_negative_numbers = true)]
     pub seed: Option<u64>,
@@ -402,12 +424,22 @@ pub struct EstimateArgs {
 }
 
 impl EstimateArgs {
-    pub fn settings(&self) -> SubsetSettings {
-        SubsetSettings {
-            n: self.samples_per_level,
-            p0: self.p0,
-            max_levels: self.max_levels,
-            ..Default::default()
+    pub fn estimator(&self) -> Estimator {
+        match self.method {
+            EstimateMethodArg::Subset => Estimator::Subset(SubsetSettings {
+                n: self.samples_per_level,
+                p0: self.p0,
+                max_levels: self.max_levels,
+                ..Default::default()
+            }),
+            EstimateMethodArg::Importance => Estimator::Importance(ImportanceSettings {
+                n: self.samples_per_level,
+                rho: self.p0,
+                max_levels: self.max_levels,
+                n_final: self.final_samples,
+                components: self.components,
+                ..Default::default()
+            }),
         }
     }
 

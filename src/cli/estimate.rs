@@ -23,7 +23,7 @@ pub fn run(args: &EstimateArgs) -> Result<ExitCode, CliError> {
         quiet: quiet(),
         force: args.study.force,
     };
-    let plan = plan(input, args.settings(), options, &args.destination())?;
+    let plan = plan(input, args.estimator(), options, &args.destination())?;
     let done = plan.conduct()?;
     let file = plan.folder.join("estimate.parquet");
     say(terminal::estimate(&done.outcome.summary, &file));

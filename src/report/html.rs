@@ -345,6 +345,8 @@ struct SearchRow {
     others: String,
     command: String,
     parameters: String,
+    /// What happened, in words (restarts from the random samples, which went lowest).
+    notes: Vec<String>,
     figure: String,
 }
 
@@ -405,6 +407,7 @@ fn search_rows(data: &ReportData) -> Vec<SearchRow> {
                             .join("; ")
                     })
                     .unwrap_or_default(),
+                notes: s.notes.clone(),
                 command: if w.is_some() {
                     let sub = dir.strip_prefix(&data.dir).unwrap_or(dir);
                     format!("quadmc simulate {}", sub.join("worst.toml").display())
@@ -515,14 +518,29 @@ fn estimate_rows(data: &ReportData) -> Vec<EstimateRow> {
         .iter()
         .map(|(_, e)| EstimateRow {
             controller: e.controller.clone(),
-            probability: format!("{:.3e}{}", e.probability, if e.converged { "" } else { " (upper)" }),
-            interval: format!(
-                "{:.0}% [{:.2e}, {:.2e}]",
-                100.0 * e.confidence,
-                e.interval_low,
-                e.interval_high
-            ),
-            cov: format!("{:.2} to {:.2}", e.cov, e.cov_upper),
+            probability: match e.upper_bound {
+                Some(b) => format!("≤ {b:.2e} (no failure reached)"),
+                None if e.claim == "not_estimated" => "not estimated (no failure reached)".into(),
+                None => format!("{:.3e}", e.probability),
+            },
+            interval: match e.upper_bound {
+                Some(_) => format!(
+                    "{:.0}% one-sided, from {} independent draws",
+                    100.0 * e.confidence,
+                    e.bound_draws
+                ),
+                None => format!(
+                    "{:.0}% [{:.2e}, {:.2e}]",
+                    100.0 * e.confidence,
+                    e.interval_low,
+                    e.interval_high
+                ),
+            },
+            cov: match (e.cov_interval, e.ess) {
+                (Some(c), Some(ess)) => format!("{c:.2} (ESS {ess:.0})"),
+                (Some(c), None) => format!("{c:.2}"),
+                _ => "–".into(),
+            },
             levels: format!("{} × {}", e.levels, e.samples_per_level),
             simulations: e.simulations,
             method: e.method.clone(),

@@ -384,45 +384,51 @@ fn legend_corner(panel: &LinePanel, (x0, x1, y0, y1): (f64, f64, f64, f64), size
         ((labels.len() as f64 * 24.0 + 16.0) / size.1).min(1.0),
     );
     // Every drawn point in plotting-area fractions (0..1 from the left and from the bottom).
-    let mut at: Vec<(f64, f64)> = Vec::new();
-    let mut add = |x: f64, y: f64| {
+    let mut at: Vec<(f64, f64, f64)> = Vec::new();
+    let mut weight = 1.0;
+    let mut add = |x: f64, y: f64, w: f64| {
         if x.is_finite() && y.is_finite() {
-            at.push(((x - x0) / (x1 - x0), (y.clamp(y0, y1) - y0) / (y1 - y0)));
+            at.push(((x - x0) / (x1 - x0), (y.clamp(y0, y1) - y0) / (y1 - y0), w));
         }
     };
     for s in &panel.series {
         for (i, &(x, y)) in s.points.iter().enumerate() {
-            add(x, y);
+            add(x, y, weight);
             if let Some(&(xn, yn)) = s.points.get(i + 1) {
-                add(0.5 * (x + xn), 0.5 * (y + yn));
+                add(0.5 * (x + xn), 0.5 * (y + yn), weight);
             }
         }
     }
     for b in &panel.bands {
         for &(x, lo, hi) in &b.points {
-            add(x, lo);
-            add(x, hi);
-            add(x, 0.5 * (lo + hi));
+            add(x, lo, weight);
+            add(x, hi, weight);
+            add(x, 0.5 * (lo + hi), weight);
         }
     }
+    // A marker set weighs as much as the largest one, however few its points: the 3 diverged
+    // vehicles among 2 000 are what a reader looks for, not a detail to cover.
+    let largest = panel.points.iter().map(|p| p.points.len()).max().unwrap_or(1).max(1);
     for p in &panel.points {
+        weight = largest as f64 / p.points.len().max(1) as f64;
         for &(x, y) in &p.points {
-            add(x, y);
+            add(x, y, weight);
         }
     }
+    weight = 1.0;
     for e in &panel.error_bars {
         for &(x, est, lo, hi) in &e.points {
-            add(x, est);
+            add(x, est, weight);
             // Along the whole bar, not only its ends: a long interval crossing the box is hidden too.
             for k in 0..=8 {
-                add(x, lo + (hi - lo) * k as f64 / 8.0);
+                add(x, lo + (hi - lo) * k as f64 / 8.0, weight);
             }
         }
     }
     // Vertical place of a candidate box: 1 top, 0 middle, -1 bottom.
     let covered = |left: bool, place: i8| {
         at.iter()
-            .filter(|(u, v)| {
+            .filter(|(u, v, _)| {
                 let in_x = if left { *u <= bw } else { *u >= 1.0 - bw };
                 let in_y = match place {
                     1 => *v >= 1.0 - bh,
@@ -431,7 +437,8 @@ fn legend_corner(panel: &LinePanel, (x0, x1, y0, y1): (f64, f64, f64, f64), size
                 };
                 in_x && in_y
             })
-            .count()
+            .map(|(_, _, w)| w)
+            .sum::<f64>()
     };
     use SeriesLabelPosition::*;
     let first = if panel.legend_lower_right {
@@ -447,7 +454,7 @@ fn legend_corner(panel: &LinePanel, (x0, x1, y0, y1): (f64, f64, f64, f64), size
         (MiddleRight, false, 0),
         (MiddleLeft, true, 0),
     ];
-    let mut best = (usize::MAX, UpperRight);
+    let mut best = (f64::INFINITY, UpperRight);
     for (corner, left, place) in std::iter::once(first).chain(others) {
         let n = covered(left, place);
         if n < best.0 {
@@ -1230,6 +1237,40 @@ fn draw_index_panel(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// 3 failures among 2 000 points spread evenly: the legend goes where it covers none of the
+    /// failures, though every corner covers about as many of the others.
+    #[test]
+    fn the_legend_does_not_cover_a_rare_marker_set() {
+        let grid: Vec<(f64, f64)> = (0..2000)
+            .map(|i| ((i % 50) as f64 / 49.0, (i / 50) as f64 / 39.0))
+            .collect();
+        let set = |label: &str, points: Vec<(f64, f64)>| PointSet {
+            label: label.into(),
+            color: RGBColor(0, 0, 0),
+            marker: Marker::Dot,
+            size: 3,
+            points,
+        };
+        for rare in [
+            vec![(0.97, 0.03), (0.95, 0.05), (0.99, 0.01)],
+            vec![(0.97, 0.97), (0.02, 0.98)],
+        ] {
+            let panel = LinePanel {
+                points: vec![set("bounded", grid.clone()), set("diverged", rare.clone())],
+                ..Default::default()
+            };
+            let corner = legend_corner(&panel, (0.0, 1.0, 0.0, 1.0), (600.0, 400.0));
+            let covers = |(x, y): (f64, f64)| match corner {
+                SeriesLabelPosition::LowerRight => x > 0.6 && y < 0.3,
+                SeriesLabelPosition::UpperRight => x > 0.6 && y > 0.7,
+                SeriesLabelPosition::UpperLeft => x < 0.4 && y > 0.7,
+                SeriesLabelPosition::LowerLeft => x < 0.4 && y < 0.3,
+                _ => false,
+            };
+            assert!(rare.iter().all(|p| !covers(*p)), "{corner:?} covers {rare:?}");
+        }
+    }
 
     fn decoded(png_bytes: &[u8]) -> Vec<u8> {
         let mut decoder = png::Decoder::new(png_bytes);

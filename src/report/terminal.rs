@@ -319,27 +319,69 @@ pub fn search(s: &SearchSummary, dimensions: usize, worst_file: Option<&std::pat
     lines.join("\n")
 }
 
-/// A rare-event estimate: the probability with its interval, and what it cost.
+/// What a rare-event estimate claims, in one line: the probability with its interval, or, when
+/// no failure was reached, the one-sided bound and where it comes from.
+pub fn estimate_claim(s: &EstimateSummary) -> String {
+    let conf = 100.0 * s.confidence;
+    if s.claim == "not_estimated" {
+        return format!(
+            "P({} fails): not estimated (no failure reached, and no independent draws of the campaign's distribution to bound it)",
+            s.controller
+        );
+    }
+    match s.upper_bound {
+        Some(bound) => format!(
+            "P({} fails) <= {bound:.2e} ({conf:.0}% one-sided bound from the {} independent draws of the first level); no failure reached: not estimated",
+            s.controller, s.bound_draws
+        ),
+        None => format!(
+            "P({} fails) = {:.3e}, {conf:.0}% interval [{:.3e}, {:.3e}], CoV {:.2}",
+            s.controller,
+            s.probability,
+            s.interval_low,
+            s.interval_high,
+            s.cov_interval.unwrap_or(s.cov_upper),
+        ),
+    }
+}
+
+/// A rare-event estimate: what it claims, how the levels went, and what it cost.
 pub fn estimate(s: &EstimateSummary, file: &std::path::Path) -> String {
-    format!(
-        "P({} fails) = {:.3e}, {:.0}% interval [{:.3e}, {:.3e}], CoV {:.2} to {:.2}{}\n{} levels of {} samples, {} simulations; every sample in {}",
-        s.controller,
-        s.probability,
-        100.0 * s.confidence,
-        s.interval_low,
-        s.interval_high,
-        s.cov,
-        s.cov_upper,
-        if s.converged {
-            ""
-        } else {
-            " (stopped at the level cap, max_levels: an upper estimate)"
-        },
-        s.levels,
-        s.samples_per_level,
+    let mut lines = vec![estimate_claim(s)];
+    let levels = if s.stalled {
+        format!(
+            "{}: the thresholds stalled after {} levels of {} samples (the margin reached a floor above 0)",
+            s.method, s.levels, s.samples_per_level
+        )
+    } else if !s.converged {
+        format!(
+            "{}: {} levels of {} samples, stopped at the level cap (--max-levels) before enough samples failed",
+            s.method, s.levels, s.samples_per_level
+        )
+    } else {
+        format!("{}: {} levels of {} samples", s.method, s.levels, s.samples_per_level)
+    };
+    lines.push(levels);
+    if let (Some(n), Some(0)) = (s.final_samples, s.final_failures) {
+        lines.push(format!("final stage: none of {n} independent samples failed"));
+    } else if let (Some(n), Some(k)) = (s.final_samples, s.final_failures) {
+        lines.push(format!(
+            "final stage: {k} of {n} independent samples failed; effective sample size of their weights {}, weight CoV {}",
+            s.ess.map_or("–".into(), |e| format!("{e:.1}")),
+            s.weight_cov.map_or("–".into(), |c| format!("{c:.2}")),
+        ));
+    } else if s.upper_bound.is_none() && s.levels > 1 {
+        lines.push(format!(
+            "CoV {:.2} with the levels uncorrelated, {:.2} fully correlated; the interval uses their geometric mean",
+            s.cov, s.cov_upper
+        ));
+    }
+    lines.push(format!(
+        "{} simulations; every sample in {}",
         s.simulations,
         file.display()
-    )
+    ));
+    lines.join("\n")
 }
 
 /// A sensitivity study: its design and cost (with the chunks of `chunks` kept from an earlier

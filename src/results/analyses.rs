@@ -61,6 +61,28 @@ mod float {
     }
 }
 
+/// An optional float with ∞ and NaN as text, like [`float`].
+mod optional_float {
+    use serde::{Deserialize, Deserializer, Serializer};
+
+    pub fn serialize<S: Serializer>(v: &Option<f64>, s: S) -> Result<S::Ok, S::Error> {
+        match v {
+            Some(v) => super::float::serialize(v, s),
+            None => s.serialize_none(),
+        }
+    }
+
+    pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<Option<f64>, D::Error> {
+        #[derive(Deserialize)]
+        struct Wrapped(#[serde(with = "super::float")] f64);
+        Ok(Option::<Wrapped>::deserialize(d)?.map(|w| w.0))
+    }
+}
+
+fn estimate_claim() -> String {
+    "estimate".into()
+}
+
 /// An outcome kept as its words (`completed`, `diverged at 3.214 s (attitude_limit)`,
 /// `panicked`, `invalid`), as files of earlier versions hold it: JSON has no NaN for a panic's
 /// unknown time, and the words are what the report shows.
@@ -217,10 +239,38 @@ pub struct EstimateSummary {
     pub cov_upper: f64,
     pub levels: usize,
     pub samples_per_level: usize,
+    /// Subset simulation's p0, or importance sampling's rho (the share of a level kept).
     pub p0: f64,
     pub simulations: usize,
-    /// False when the last level allowed still had too few failures: an upper estimate.
+    /// False when the last level allowed still had too few failures.
     pub converged: bool,
+    /// What the result claims: `estimate` (probability and interval), `upper_bound` (no
+    /// failure reached: only the one-sided bound holds; probability and interval NaN), or
+    /// `not_estimated` (no failure reached and nothing to bound it with).
+    #[serde(default = "estimate_claim")]
+    pub claim: String,
+    /// The one-sided upper bound at `confidence` when the claim is `upper_bound`.
+    #[serde(default, with = "optional_float")]
+    pub upper_bound: Option<f64>,
+    /// The independent draws of the standard-normal distribution the bound comes from.
+    #[serde(default)]
+    pub bound_draws: usize,
+    /// Whether the levels stalled (the margin reached a floor above 0).
+    #[serde(default)]
+    pub stalled: bool,
+    /// The CoV of the interval (subset: sqrt(cov x cov_upper); importance sampling: cov).
+    #[serde(default, with = "optional_float")]
+    pub cov_interval: Option<f64>,
+    /// Importance sampling: independent points of the final stage, how many failed, the Kish
+    /// effective sample size of the failing points' weights and the CoV of those weights.
+    #[serde(default)]
+    pub final_samples: Option<usize>,
+    #[serde(default)]
+    pub final_failures: Option<usize>,
+    #[serde(default, with = "optional_float")]
+    pub ess: Option<f64>,
+    #[serde(default, with = "optional_float")]
+    pub weight_cov: Option<f64>,
     pub seed: u64,
     /// The kernel that flew the simulations (`simulation::kernel::Kernel::name`; every kernel
     /// gives the same bits) and its lanes; empty and 0 in files written before it was recorded.

@@ -4,10 +4,11 @@
 //! linear-interpolation sample quantile (Hyndman-Fan type 7, the default of NumPy and polars).
 //! Distribution functions come from statrs. [`confseq`] holds the anytime-valid bounds of the
 //! sequential mode, [`search`] the worst-case optimisers (CMA-ES, cross-entropy), [`subset`]
-//! subset simulation for rare failure probabilities and [`sobol`] variance-based sensitivity
-//! indices.
+//! subset simulation and [`importance`] cross-entropy importance sampling for rare failure
+//! probabilities, and [`sobol`] variance-based sensitivity indices.
 
 pub mod confseq;
+pub mod importance;
 pub mod search;
 pub mod sobol;
 pub mod subset;

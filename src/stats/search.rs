@@ -320,7 +320,8 @@ pub fn minimise<T>(
                     .iter()
                     .filter(|v| !v.is_nan())
                     .fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), v| (l.min(*v), h.max(*v)));
-                if !(hi > lo) {
+                // Every value equal, or none at all (lo and hi still at their infinities).
+                if hi <= lo {
                     ended = Some(Ended::Flat);
                     break;
                 }

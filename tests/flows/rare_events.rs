@@ -390,11 +390,13 @@ fn estimate_writes_every_level_and_is_identical_for_any_thread_count() {
     )[0]
     .column();
     assert_eq!(
-        &names[..5],
+        &names[..7],
         [
             "level",
+            "final_stage",
             "threshold",
             "margin",
+            "weight",
             &format!("z_{first}"),
             &format!("u_{first}")
         ]
@@ -414,6 +416,42 @@ fn estimate_writes_every_level_and_is_identical_for_any_thread_count() {
     }
 }
 
+/// A controller that never fails (the LQR of the payload campaign): the levels stall above 0, and
+/// the estimate says so with the one-sided bound of the first level's independent draws, never
+/// P = 0 with an interval [0, 1]. The same for importance sampling.
+#[test]
+fn an_estimate_that_reaches_no_failure_states_a_bound_and_says_so() {
+    let dir = tempfile::tempdir().unwrap();
+    for method in ["subset", "importance"] {
+        let out = dir.path().join(method);
+        let assert = quadmc()
+            .args(["estimate", &bundled("payload_robustness.toml"), "--controller", "lqr"])
+            .args(["--method", method])
+            .args(["--samples-per-level", "100", "--final-samples", "100", "--out"])
+            .arg(&out)
+            .assert()
+            .success();
+        let text = String::from_utf8(assert.get_output().stdout.clone()).unwrap();
+        let summary: quadmc::results::analyses::EstimateSummary =
+            quadmc::results::analyses::read_summary(&out.join("estimate.parquet")).unwrap();
+        let bound = 1.0 - 0.05f64.powf(1.0 / 100.0);
+        assert_eq!(summary.claim, "upper_bound", "{method}: {text}");
+        assert!(
+            (summary.upper_bound.unwrap() - bound).abs() < 1e-12,
+            "{method}: {summary:?}"
+        );
+        assert!(summary.probability.is_nan(), "{method}");
+        assert!(
+            text.contains("P(lqr fails) <= 2.95e-2") && text.contains("no failure reached"),
+            "{method}: {text}"
+        );
+        assert!(!text.contains("P(lqr fails) = 0"), "{method}: {text}");
+        if method == "subset" {
+            assert!(summary.stalled && summary.levels < 13, "stopped early: {summary:?}");
+        }
+    }
+}
+
 /// Every kernel this CPU runs gives the scalar kernel's estimate: the same estimate.parquet rows
 /// and summary (only the recorded kernel differs), through the chains of three levels of the
 /// rare-failure MRAC and on the payload campaign's Gamma = 500 MRAC, which diverges in most runs.
@@ -428,41 +466,54 @@ fn an_estimate_is_identical_for_every_kernel() {
         use quadmc::pipeline::estimate::{EstimateOptions, plan};
         use quadmc::pipeline::folders::Destination;
         let input = quadmc::pipeline::input::Input::load(std::path::Path::new(&bundled(file)), &[]).unwrap();
-        let settings = SubsetSettings {
+        use quadmc::pipeline::estimate::Estimator;
+        let subset = Estimator::Subset(SubsetSettings {
             n: 40,
             p0: 0.25,
             max_levels: levels,
             ..Default::default()
-        };
-        let run = |kernel: Kernel| {
-            let dir = tempfile::tempdir().unwrap();
-            let options = EstimateOptions {
-                controller: controller.into(),
-                seed: 3,
-                kernel,
-                threads: 2,
-                quiet: true,
-                force: false,
+        });
+        let importance = Estimator::Importance(quadmc::stats::importance::ImportanceSettings {
+            n: 40,
+            rho: 0.25,
+            max_levels: levels,
+            n_final: 40,
+            ..Default::default()
+        });
+        for settings in [subset, importance] {
+            let run = |kernel: Kernel| {
+                let dir = tempfile::tempdir().unwrap();
+                let options = EstimateOptions {
+                    controller: controller.into(),
+                    seed: 3,
+                    kernel,
+                    threads: 2,
+                    quiet: true,
+                    force: false,
+                };
+                let destination = Destination::Exactly(dir.path().to_path_buf());
+                let done = plan(input.clone(), settings, options, &destination)
+                    .unwrap()
+                    .conduct()
+                    .unwrap();
+                let df = quadmc::results::parquet::read(&dir.path().join("estimate.parquet")).unwrap();
+                (done.outcome.summary, df)
             };
-            let destination = Destination::Exactly(dir.path().to_path_buf());
-            let done = plan(input.clone(), settings, options, &destination)
-                .unwrap()
-                .conduct()
-                .unwrap();
-            let df = quadmc::results::parquet::read(&dir.path().join("estimate.parquet")).unwrap();
-            (done.outcome.summary, df)
-        };
-        let (reference, df) = run(Kernel::Scalar);
-        assert_eq!(df.height(), 40 * (reference.levels), "{file}");
-        for kernel in Kernel::available().into_iter().skip(1) {
-            let (mut summary, d) = run(kernel);
-            assert_eq!(
-                (summary.kernel.as_str(), summary.lanes),
-                (kernel.name(), kernel.lanes())
-            );
-            (summary.kernel, summary.lanes) = (reference.kernel.clone(), reference.lanes);
-            assert_eq!(summary, reference, "{file} {kernel:?}");
-            assert!(d.equals_missing(&df), "{file} {kernel:?}");
+            let (reference, df) = run(Kernel::Scalar);
+            let final_stage = usize::from(matches!(settings, Estimator::Importance(_)));
+            assert_eq!(df.height(), 40 * (reference.levels + final_stage), "{file}");
+            // As JSON: a NaN field (no interval when no failure was reached) equals itself there.
+            let json = |s: &quadmc::results::analyses::EstimateSummary| serde_json::to_string(s).unwrap();
+            for kernel in Kernel::available().into_iter().skip(1) {
+                let (mut summary, d) = run(kernel);
+                assert_eq!(
+                    (summary.kernel.as_str(), summary.lanes),
+                    (kernel.name(), kernel.lanes())
+                );
+                (summary.kernel, summary.lanes) = (reference.kernel.clone(), reference.lanes);
+                assert_eq!(json(&summary), json(&reference), "{file} {kernel:?}");
+                assert!(d.equals_missing(&df), "{file} {kernel:?}");
+            }
         }
     }
     assert_eq!(quadmc::simulation::kernel::fallbacks(), 0);
