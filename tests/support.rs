@@ -60,8 +60,8 @@ pub struct MarginColumns {
 
 /// The margin of a completed run recomputed from its columns and the campaign, as docs/analysis.md
 /// defines it: each graded limit's use beyond the command's own (Θ̂ on a log scale), the
-/// final-window term, the thresholds; the smallest term when one is <= 0, else the product of
-/// every term with 1 - w x saturation. Terms multiply in the documented order.
+/// final-window term, the thresholds; the smallest term when one is <= 0, else the product that
+/// starts from 1 - w x saturation and multiplies the terms in the documented order.
 pub fn documented_margin(c: &quadmc::campaign::Campaign, m: &MarginColumns) -> f64 {
     let s = c.scenario();
     let r = c.requirement();
@@ -94,7 +94,12 @@ pub fn documented_margin(c: &quadmc::campaign::Campaign, m: &MarginColumns) -> f
     if r.bounded {
         terms.push(1.0 - m.final_window_error / s.boundedness.bound);
     }
-    terms.extend(m.thresholds.iter().map(|(v, max)| 1.0 - v / max));
+    terms.extend(
+        m.thresholds
+            .iter()
+            .map(|(v, max)| 1.0 - v / max)
+            .filter(|t| !t.is_nan()),
+    );
     let worst = terms.iter().copied().fold(f64::INFINITY, f64::min);
     if worst <= 0.0 {
         worst

@@ -145,16 +145,18 @@ impl Study for EstimatePlan {
         let o = &self.options;
         let dims = campaign.uncertainty().dimensions();
         let progress = super::progress::Progress::counting(None, 1, o.quiet, "simulations");
-        // Every call of g is one level's points (importance sampling's last, its final stage):
-        // kept for estimate.parquet.
+        // Importance sampling's calls of g are its levels (the last, its final stage): kept for
+        // estimate.parquet (subset simulation keeps its own levels).
         let calls: Mutex<Vec<Level>> = Mutex::new(Vec::new());
         let g = |zs: &[Vec<f64>]| {
             let us: Vec<Vec<f64>> = zs.iter().map(|z| to_unit_cube(z)).collect();
             let margins = crate::runner::margins_at(campaign, index, &us, o.kernel, &|| progress.inc());
-            calls
-                .lock()
-                .expect("no panic holds it")
-                .push((zs.to_vec(), margins.clone()));
+            if matches!(self.estimator, Estimator::Importance(_)) {
+                calls
+                    .lock()
+                    .expect("no panic holds it")
+                    .push((zs.to_vec(), margins.clone()));
+            }
             margins
         };
         let outcome = match &self.estimator {
@@ -228,6 +230,7 @@ impl EstimatePlan {
             claim: "estimate".into(),
             upper_bound: None,
             bound_draws: 0,
+            bound_failures: 0,
             stalled: false,
             cov_interval: None,
             final_samples: None,
@@ -298,7 +301,11 @@ impl EstimatePlan {
             p0: settings.rho,
             simulations: r.evaluations as usize,
             converged: r.converged,
-            stalled: !r.converged && r.levels.len() < settings.max_levels,
+            // Stopped early with points below every threshold: not an all-NaN level.
+            stalled: !r.converged
+                && r.levels.len() < settings.max_levels
+                && r.levels.last().is_some_and(|l| l.samples > 0),
+            bound_failures: r.level0_failures.unwrap_or(0) as usize,
             claim: claim.into(),
             upper_bound,
             bound_draws: settings.n,

@@ -372,7 +372,13 @@ impl SearchPlan {
             let r = minimise(f, self.continuous.len(), &s, seed, anchor.as_ref());
             restarts += r.restarts;
             if let Some(a) = &anchor {
-                notes.extend(restart_notes(&r, a, settings.sigma0, points.len(), category));
+                notes.extend(restart_notes(
+                    &r,
+                    a,
+                    (settings.sigma0, settings.radius),
+                    points.len(),
+                    category,
+                ));
             }
             for e in r.evaluations {
                 let (z, u, case, flight) = e.data;
@@ -564,7 +570,7 @@ impl SearchPlan {
 fn restart_notes<T>(
     r: &crate::stats::search::SearchResult<T>,
     anchor: &Anchor,
-    sigma0: f64,
+    (sigma0, radius): (f64, f64),
     before: usize,
     category: &Category,
 ) -> Vec<String> {
@@ -582,12 +588,14 @@ fn restart_notes<T>(
                 Some(Ended::Behind) => "had spent half its budget",
                 _ => "had converged",
             };
+            let clamped = anchor.point.iter().any(|z| z.abs() > radius);
             format!(
-                "after {} simulations{} the search {why}, its lowest margin {} above the random samples' lowest {:+.4}: it restarted from the random samples' best point with its initial step {sigma0} again",
+                "after {} simulations{} the search {why}, its lowest margin {} above the random samples' lowest {:+.4}: it restarted from the random samples' best point{} with its initial step {sigma0} again",
                 before + run.first,
                 category.label.as_ref().map(|l| format!(" of {l}")).unwrap_or_default(),
                 if best.is_finite() { format!("{best:+.4}") } else { "none".into() },
                 anchor.value,
+                if clamped { " (moved onto the search box, which it lay outside)" } else { "" },
             )
         })
         .collect()

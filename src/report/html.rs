@@ -384,7 +384,10 @@ fn search_rows(data: &ReportData) -> Vec<SearchRow> {
                 controller: s.controller.clone(),
                 method: s.method.clone(),
                 simulations: s.simulations,
-                margin: signed(w.map(|w| w.margin)),
+                margin: match w {
+                    Some(w) if w.source == "random" => format!("{} (a random sample)", signed(Some(w.margin))),
+                    _ => signed(w.map(|w| w.margin)),
+                },
                 outcome: w
                     .map(|w| match &w.category {
                         Some(c) => format!("{} ({c})", w.outcome),
@@ -529,6 +532,7 @@ fn estimate_rows(data: &ReportData) -> Vec<EstimateRow> {
                     100.0 * e.confidence,
                     e.bound_draws
                 ),
+                None if e.claim == "not_estimated" => "–".into(),
                 None => format!(
                     "{:.0}% [{:.2e}, {:.2e}]",
                     100.0 * e.confidence,

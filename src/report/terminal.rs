@@ -330,6 +330,10 @@ pub fn estimate_claim(s: &EstimateSummary) -> String {
         );
     }
     match s.upper_bound {
+        Some(bound) if s.bound_failures > 0 => format!(
+            "P({} fails) <= {bound:.2e} ({conf:.0}% one-sided bound from the {} of {} independent draws of the first level that failed); the final stage had no failure: not estimated",
+            s.controller, s.bound_failures, s.bound_draws
+        ),
         Some(bound) => format!(
             "P({} fails) <= {bound:.2e} ({conf:.0}% one-sided bound from the {} independent draws of the first level); no failure reached: not estimated",
             s.controller, s.bound_draws

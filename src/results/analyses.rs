@@ -252,9 +252,12 @@ pub struct EstimateSummary {
     /// The one-sided upper bound at `confidence` when the claim is `upper_bound`.
     #[serde(default, with = "optional_float")]
     pub upper_bound: Option<f64>,
-    /// The independent draws of the standard-normal distribution the bound comes from.
+    /// The independent draws of the standard-normal distribution the bound comes from, and how
+    /// many of them failed.
     #[serde(default)]
     pub bound_draws: usize,
+    #[serde(default)]
+    pub bound_failures: usize,
     /// Whether the levels stalled (the margin reached a floor above 0).
     #[serde(default)]
     pub stalled: bool,

@@ -85,7 +85,14 @@ pub fn limit_term(limit: Limit, used: f64, need: f64, scenario: &Scenario) -> f6
             let max = scenario.limits.max_theta_hat_norm;
             1.0 - libm::log1p(used * max) / libm::log1p(max)
         }
-        _ if need >= 1.0 => 1.0 - used,
+        // A command that itself needs the whole limit: only reaching the limit counts.
+        _ if need >= 1.0 => {
+            if used < 1.0 {
+                1.0
+            } else {
+                1.0 - used
+            }
+        }
         _ => 1.0 - (used - need).max(0.0) / (1.0 - need),
     }
 }
@@ -113,15 +120,18 @@ pub fn margin(run: &RunResult, requirement: &Requirement, scenario: &Scenario) -
                 push(1.0 - m[Metric::FinalWindowErrorMax] / scenario.boundedness.bound);
             }
             let thresholds = requirement.max.iter().map(|(metric, max)| 1.0 - metric.of(m) / max);
-            let required = terms[..n].iter().copied().chain(thresholds);
+            // A metric without a value (an after-fault RMSE of a sample without a fault) does
+            // not grade the run.
+            let required = terms[..n].iter().copied().chain(thresholds).filter(|t| !t.is_nan());
             let precursor = 1.0 - requirement.saturation * m[Metric::SaturationFraction];
             combine(required, precursor)
         }
     }
 }
 
-/// The smallest requirement term when one is <= 0 (broken), else the product of every term
-/// with the precursor. A completed run with no requirement and no saturation passes fully (1).
+/// The smallest requirement term when one is <= 0 (broken), else the product of the precursor
+/// with every term, in order. A completed run with no requirement and no saturation passes
+/// fully (1).
 fn combine(required: impl Iterator<Item = f64> + Clone, precursor: f64) -> f64 {
     let worst = required.clone().fold(f64::INFINITY, f64::min);
     if worst <= 0.0 {
@@ -181,6 +191,9 @@ mod tests {
         let max = s.limits.max_theta_hat_norm;
         assert_eq!(limit_term(Limit::ThetaHat, 0.0, 0.0, &s), 1.0);
         assert!(limit_term(Limit::ThetaHat, 1.0, 0.0, &s).abs() < 1e-15);
+        // A command that needs the whole limit: 1 below it, 0 on it.
+        assert_eq!(limit_term(Limit::Tilt, 0.99, 1.0, &s), 1.0);
+        assert_eq!(limit_term(Limit::Tilt, 1.0, 1.0, &s), 0.0);
         let t = limit_term(Limit::ThetaHat, 10.0 / max, 0.0, &s);
         assert!((t - (1.0 - 11f64.ln() / (1.0 + max).ln())).abs() < 1e-12);
     }

@@ -210,14 +210,14 @@ pub fn check(s: &ImportanceSettings, dim: usize) -> Result<(), SettingError> {
     }
     if !(s.rho > 0.0 && s.rho <= 0.5) {
         return Err(SettingError::new(
-            "rho",
+            "p0",
             s.rho,
-            "must lie in (0, 0.5] (the fraction of each level the next density is fitted to)",
+            "must lie in (0, 0.5] (rho, the fraction of each level the next density is fitted to)",
         ));
     }
     if s.n > MAX_SAMPLES {
         return Err(SettingError::new(
-            "n",
+            "samples_per_level",
             s.n,
             format!("at most {MAX_SAMPLES} (a level's points are held in memory)"),
         ));
@@ -225,10 +225,10 @@ pub fn check(s: &ImportanceSettings, dim: usize) -> Result<(), SettingError> {
     // rho x n up to rounding (0.35 x 180 is 62.99999999999999).
     if (s.rho * s.n as f64) < MIN_ELITE as f64 - 1e-9 {
         return Err(SettingError::new(
-            "n",
+            "samples_per_level",
             s.n,
             format!(
-                "at least {} with rho = {}: rho x n, the elite points of a level, must be at least {MIN_ELITE}",
+                "at least {} with p0 = {}: p0 x samples_per_level, the elite points of a level, must be at least {MIN_ELITE}",
                 (MIN_ELITE as f64 / s.rho - 1e-9).ceil(),
                 crate::numerics::shown(s.rho)
             ),
@@ -243,7 +243,7 @@ pub fn check(s: &ImportanceSettings, dim: usize) -> Result<(), SettingError> {
     }
     if !(2..=MAX_SAMPLES).contains(&s.n_final) {
         return Err(SettingError::new(
-            "n_final",
+            "final_samples",
             s.n_final,
             format!("must be in [2, {MAX_SAMPLES}] (two points at least for a standard error)"),
         ));
@@ -954,10 +954,10 @@ mod tests {
         let refused = |s: ImportanceSettings, dim: usize| check(&s, dim).unwrap_err().setting;
         assert_eq!(refused(ok, 0), "dimensions");
         assert_eq!(refused(ok, MAX_DIMENSIONS + 1), "dimensions");
-        assert_eq!(refused(ImportanceSettings { rho: 0.0, ..ok }, 2), "rho");
-        assert_eq!(refused(ImportanceSettings { rho: 0.6, ..ok }, 2), "rho");
-        assert_eq!(refused(ImportanceSettings { rho: f64::NAN, ..ok }, 2), "rho");
-        assert_eq!(refused(ImportanceSettings { n: 99, ..ok }, 2), "n");
+        assert_eq!(refused(ImportanceSettings { rho: 0.0, ..ok }, 2), "p0");
+        assert_eq!(refused(ImportanceSettings { rho: 0.6, ..ok }, 2), "p0");
+        assert_eq!(refused(ImportanceSettings { rho: f64::NAN, ..ok }, 2), "p0");
+        assert_eq!(refused(ImportanceSettings { n: 99, ..ok }, 2), "samples_per_level");
         assert_eq!(
             refused(
                 ImportanceSettings {
@@ -966,16 +966,16 @@ mod tests {
                 },
                 2
             ),
-            "n"
+            "samples_per_level"
         );
         assert_eq!(refused(ImportanceSettings { max_levels: 0, ..ok }, 2), "max_levels");
-        assert_eq!(refused(ImportanceSettings { n_final: 1, ..ok }, 2), "n_final");
+        assert_eq!(refused(ImportanceSettings { n_final: 1, ..ok }, 2), "final_samples");
         assert_eq!(refused(ImportanceSettings { components: 0, ..ok }, 2), "components");
         assert_eq!(refused(ImportanceSettings { confidence: 1.0, ..ok }, 2), "confidence");
         // 0.1 x 100 is 10 elite points up to rounding: allowed.
         assert!(check(&ImportanceSettings { n: 100, ..ok }, 2).is_ok());
         let e = check(&ImportanceSettings { n: 99, ..ok }, 2).unwrap_err().to_string();
-        assert!(e.contains("at least 100 with rho = 0.1"), "{e}");
+        assert!(e.contains("at least 100 with p0 = 0.1"), "{e}");
         // The estimator refuses them too, and start points of the wrong dimension.
         let g = each(linear(3.0, 2));
         assert!(importance_sampling(&g, 2, &ImportanceSettings { n: 10, ..ok }, &[], 1).is_err());

@@ -336,7 +336,10 @@ pub fn minimise<T>(
             }
         }
         restart += 1;
-        if settings.method == Method::CmaEs {
+        // IPOP doubles the population of a restart anywhere in the box; a restart at the anchor
+        // keeps it, to adapt within the budget left (at most half).
+        let to_anchor = anchor_left.is_some_and(|a| best.is_nan() || a.value < best);
+        if settings.method == Method::CmaEs && !to_anchor {
             population = Some((2 * lambda).min(MAX_POPULATION.max(lambda)));
         }
     }

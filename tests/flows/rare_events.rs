@@ -502,6 +502,21 @@ fn an_estimate_is_identical_for_every_kernel() {
             let (reference, df) = run(Kernel::Scalar);
             let final_stage = usize::from(matches!(settings, Estimator::Importance(_)));
             assert_eq!(df.height(), 40 * (reference.levels + final_stage), "{file}");
+            // The weights phi / h belong to the final stage's 40 points, in (0, 20] (the defensive
+            // component bounds them), and to no other row.
+            let column = |name: &str| df.column(name).unwrap().clone();
+            let stage: Vec<bool> = column("final_stage")
+                .bool()
+                .unwrap()
+                .iter()
+                .map(|b| b.unwrap())
+                .collect();
+            let weight: Vec<Option<f64>> = column("weight").f64().unwrap().iter().collect();
+            assert_eq!(stage.iter().filter(|b| **b).count(), 40 * final_stage, "{file}");
+            for (s, w) in stage.iter().zip(&weight) {
+                assert_eq!(*s, w.is_some(), "{file}");
+                assert!(w.is_none_or(|w| w > 0.0 && w <= 20.0 + 1e-9), "{file}: {w:?}");
+            }
             // As JSON: a NaN field (no interval when no failure was reached) equals itself there.
             let json = |s: &quadmc::results::analyses::EstimateSummary| serde_json::to_string(s).unwrap();
             for kernel in Kernel::available().into_iter().skip(1) {
