@@ -88,7 +88,7 @@ pub fn draw_case(campaign: &Campaign, index: u64) -> SampledCase {
     let seed = sample_seed(campaign.seed(), index);
     let u = uniforms(campaign, seed, index);
     let mut case = case_at(campaign, &u);
-    (case.index, case.seed) = (index, seed);
+    (case.index, case.seed, case.scenario.seed) = (index, seed, seed);
     case
 }
 
@@ -249,6 +249,7 @@ pub fn case_at(campaign: &Campaign, u: &[f64]) -> SampledCase {
     let mut initial = campaign.scenario().initial;
     let mut payload_mass = 0.0;
     let mut payload_pos = [0.0; 3];
+    let mut environment = campaign.scenario().environment;
     for (p, value) in values {
         match p.def.target {
             Target::Vehicle { set, .. } => set(&mut plant, value),
@@ -258,6 +259,7 @@ pub fn case_at(campaign: &Campaign, u: &[f64]) -> SampledCase {
             Target::InitialRate(i) => initial.rates[i] = value.to_radians(),
             Target::PayloadMass => payload_mass = value,
             Target::PayloadPosition(i) => payload_pos[i] = value,
+            Target::Environment { set, .. } => set(&mut environment, value),
         }
     }
     let mut payload = None;
@@ -270,6 +272,7 @@ pub fn case_at(campaign: &Campaign, u: &[f64]) -> SampledCase {
     }
     let mut scenario = campaign.scenario().clone();
     scenario.initial = initial;
+    scenario.environment = environment;
     let mut fault = None;
     if unc.samples_fault() {
         let motors: Vec<usize> = match (&unc.fault_motors, set) {
@@ -329,6 +332,7 @@ pub fn fixed_spec(campaign: &Campaign, u: &[f64], name: &str) -> CampaignSpec {
             })
             .collect();
     }
+    spec.scenario.set_environment(&case.scenario.environment);
     spec.uncertainty = Default::default();
     spec.checks = Vec::new();
     spec

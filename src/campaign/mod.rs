@@ -4,11 +4,12 @@
 //! Every error names the field path (`plant.mass`, `scenario.commands[2].t_s`), the value and what
 //! is allowed, with the TOML line and column.
 //!
-//! [`spec`] -> [`scenario`], [`controllers`] ([`sweep`]), [`uncertainty`] ([`distribution`]) ->
-//! [`Campaign`]; [`paths`] resolves field paths (overrides, error locations).
+//! [`spec`] -> [`scenario`], [`controllers`] ([`sweep`]), [`uncertainty`] ([`distribution`]),
+//! [`environment`] -> [`Campaign`]; [`paths`] resolves field paths (overrides, error locations).
 
 pub mod controllers;
 pub mod distribution;
+pub mod environment;
 pub mod error;
 pub mod paths;
 pub mod scenario;
@@ -307,7 +308,7 @@ impl TryFrom<CampaignSpec> for Campaign {
                 ),
             ));
         }
-        let scenario = scenario::from_spec(
+        let mut scenario = scenario::from_spec(
             &spec.scenario,
             &spec.plant,
             spec.uncertainty.parameters.contains_key("tau_motor"),
@@ -315,6 +316,7 @@ impl TryFrom<CampaignSpec> for Campaign {
         let requirement = requirement(&spec.scenario.requirement)?;
         let controllers = controllers::from_spec(&spec)?;
         let uncertainty = Uncertainty::from_spec(&spec.uncertainty, &scenario, &spec.plant)?;
+        scenario.parts = environment::validate(&scenario, &uncertainty)?;
         let (design_samples, mut warnings) = check_sample_counts(c)?;
         let plant_lift = spec.plant.max_thrust() * spec.plant.gamma.iter().sum::<f64>();
         if plant_lift <= spec.plant.mass * spec.plant.gravity || plant_lift.is_nan() {

@@ -6,6 +6,7 @@ use nalgebra::{Vector3, Vector4};
 
 use super::error::{Invalid, finite_positive};
 use super::spec::{BoundednessSpec, CommandSpec, FaultSpec, InitialSpec, LimitsSpec, ScenarioSpec};
+use crate::model::environment::Parts;
 use crate::model::scenario::{Boundedness, CommandStep, FaultEvent, InitialConditions, Limits, Scenario};
 use crate::model::vehicle::{MOTORS, VehicleParams};
 
@@ -30,6 +31,9 @@ pub fn from_spec(s: &ScenarioSpec, plant: &VehicleParams, tau_sampled: bool) -> 
         initial,
         limits,
         boundedness,
+        environment: s.environment(),
+        parts: Parts::given(&s.environment()),
+        seed: 0,
     })
 }
 

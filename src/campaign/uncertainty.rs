@@ -93,8 +93,8 @@ fn has_gamma(spec: &UncertaintySpec, m: usize) -> bool {
 
 /// The parameters sampled directly under `[uncertainty]`, in registry order.
 fn sampled_parameters(spec: &UncertaintySpec, scenario: &Scenario) -> Result<Vec<UncertainParam>, Invalid> {
-    if let Some(key) = spec
-        .parameters
+    let keyed = spec.keyed();
+    if let Some(key) = keyed
         .keys()
         .find(|k| !parameters::uncertainty_keys().any(|p| p.key == k.as_str()))
     {
@@ -103,14 +103,14 @@ fn sampled_parameters(spec: &UncertaintySpec, scenario: &Scenario) -> Result<Vec
             format!("uncertainty.{key}"),
             key,
             format!(
-                "unknown parameter; the parameters that can be sampled are {}, and the tables fault_motors and payload",
+                "unknown parameter; the parameters that can be sampled are {}, and the tables fault_motors and payload (wind, gust, turbulence and sensing.<group> hold the keys after their prefix)",
                 allowed.join(", ")
             ),
         ));
     }
     let mut params = Vec::new();
     for def in parameters::uncertainty_keys() {
-        let Some(dspec) = spec.parameters.get(def.key) else {
+        let Some(dspec) = keyed.get(def.key) else {
             continue;
         };
         let path = format!("uncertainty.{}", def.key);

@@ -11,6 +11,7 @@ use serde::de::{self, DeserializeSeed, Deserializer, MapAccess, Visitor};
 use serde::ser::{SerializeMap, Serializer};
 use serde::{Deserialize, Serialize};
 
+use super::environment::{Environment, Group, Part};
 use super::vehicle::{MOTORS, VehicleParams};
 
 /// Where a parameter's value goes.
@@ -33,6 +34,13 @@ pub enum Target {
     PayloadMass,
     /// Payload position component i (m), under `[uncertainty.payload]`.
     PayloadPosition(usize),
+    /// A value of the wind or the sensing, in the file's units, under `[scenario.<part>]` and
+    /// `[uncertainty.<part>]`.
+    Environment {
+        part: Part,
+        get: fn(&Environment) -> f64,
+        set: fn(&mut Environment, f64),
+    },
 }
 
 /// Values a parameter may take: `low <= v <= high` (strict at `low` when `low_open`), always finite.
@@ -185,6 +193,25 @@ macro_rules! scenario {
     };
 }
 
+/// A value of the environment: `[path]` is its field in [`Environment`].
+macro_rules! environment {
+    ($key:literal, $unit:literal, $column:literal, $part:expr, [$($path:tt)+], $range:expr) => {
+        Parameter {
+            key: $key,
+            unit: $unit,
+            column: Some($column),
+            range: $range,
+            target: Target::Environment {
+                part: $part,
+                get: |e| e.$($path)+,
+                set: |e, v| e.$($path)+ = v,
+            },
+            sampled: true,
+            payload_derived: false,
+        }
+    };
+}
+
 /// Every parameter, in the order of sampling dimensions and Parquet columns. The vehicle fields come
 /// first, in the field order of [`VehicleParams`] (the order `[design]` and `[plant]` are written).
 pub const PARAMETERS: &[Parameter] = &[
@@ -278,6 +305,267 @@ pub const PARAMETERS: &[Parameter] = &[
     scenario!("payload.x", "m", "payload_x_m", Target::PayloadPosition(0), ANY),
     scenario!("payload.y", "m", "payload_y_m", Target::PayloadPosition(1), ANY),
     scenario!("payload.z", "m", "payload_z_m", Target::PayloadPosition(2), ANY),
+    // The environment (docs/model.md §3.5 and §3.6), after every earlier parameter so that the
+    // sampling dimensions of campaigns without it keep their order.
+    environment!(
+        "wind.speed",
+        "m/s",
+        "wind_speed_m_s",
+        Part::Wind,
+        [wind.speed],
+        NON_NEGATIVE
+    ),
+    environment!("wind.from", "deg", "wind_from_deg", Part::Wind, [wind.from], ANY),
+    environment!(
+        "wind.vertical",
+        "m/s",
+        "wind_vertical_m_s",
+        Part::Wind,
+        [wind.vertical],
+        ANY
+    ),
+    environment!(
+        "gust.amplitude",
+        "m/s",
+        "gust_amplitude_m_s",
+        Part::Gust,
+        [gust.amplitude],
+        NON_NEGATIVE
+    ),
+    environment!(
+        "gust.rise_time",
+        "s",
+        "gust_rise_time_s",
+        Part::Gust,
+        [gust.rise_time],
+        POSITIVE
+    ),
+    environment!(
+        "gust.onset",
+        "s",
+        "gust_onset_s",
+        Part::Gust,
+        [gust.onset],
+        NON_NEGATIVE
+    ),
+    environment!("gust.hold", "s", "gust_hold_s", Part::Gust, [gust.hold], NON_NEGATIVE),
+    environment!("gust.from", "deg", "gust_from_deg", Part::Gust, [gust.from], ANY),
+    environment!(
+        "gust.elevation",
+        "deg",
+        "gust_elevation_deg",
+        Part::Gust,
+        [gust.elevation],
+        Range::closed(-90.0, 90.0)
+    ),
+    environment!(
+        "turbulence.w20",
+        "m/s",
+        "turbulence_w20_m_s",
+        Part::Turbulence,
+        [turbulence.w20],
+        NON_NEGATIVE
+    ),
+    environment!(
+        "turbulence.sigma_u",
+        "m/s",
+        "turbulence_sigma_u_m_s",
+        Part::Turbulence,
+        [turbulence.sigma_u],
+        NON_NEGATIVE
+    ),
+    environment!(
+        "turbulence.sigma_v",
+        "m/s",
+        "turbulence_sigma_v_m_s",
+        Part::Turbulence,
+        [turbulence.sigma_v],
+        NON_NEGATIVE
+    ),
+    environment!(
+        "turbulence.sigma_w",
+        "m/s",
+        "turbulence_sigma_w_m_s",
+        Part::Turbulence,
+        [turbulence.sigma_w],
+        NON_NEGATIVE
+    ),
+    environment!(
+        "turbulence.altitude",
+        "m",
+        "turbulence_altitude_m",
+        Part::Turbulence,
+        [turbulence.altitude],
+        Range::closed(0.0, 304.8)
+    ),
+    environment!(
+        "turbulence.airspeed",
+        "m/s",
+        "turbulence_airspeed_m_s",
+        Part::Turbulence,
+        [turbulence.airspeed],
+        NON_NEGATIVE
+    ),
+    environment!(
+        "sensing.altitude.noise",
+        "m",
+        "sensing_altitude_noise_m",
+        Part::Sensing(Group::Altitude),
+        [sensing.altitude.noise],
+        NON_NEGATIVE
+    ),
+    environment!(
+        "sensing.altitude.bias",
+        "m",
+        "sensing_altitude_bias_m",
+        Part::Sensing(Group::Altitude),
+        [sensing.altitude.bias],
+        ANY
+    ),
+    environment!(
+        "sensing.climb_rate.noise",
+        "m/s",
+        "sensing_climb_rate_noise_m_s",
+        Part::Sensing(Group::ClimbRate),
+        [sensing.climb_rate.noise],
+        NON_NEGATIVE
+    ),
+    environment!(
+        "sensing.climb_rate.bias",
+        "m/s",
+        "sensing_climb_rate_bias_m_s",
+        Part::Sensing(Group::ClimbRate),
+        [sensing.climb_rate.bias],
+        ANY
+    ),
+    environment!(
+        "sensing.attitude.noise",
+        "deg",
+        "sensing_attitude_noise_deg",
+        Part::Sensing(Group::Attitude),
+        [sensing.attitude.noise],
+        NON_NEGATIVE
+    ),
+    environment!(
+        "sensing.attitude.bias_phi",
+        "deg",
+        "sensing_attitude_bias_phi_deg",
+        Part::Sensing(Group::Attitude),
+        [sensing.attitude.bias[0]],
+        ANY
+    ),
+    environment!(
+        "sensing.attitude.bias_theta",
+        "deg",
+        "sensing_attitude_bias_theta_deg",
+        Part::Sensing(Group::Attitude),
+        [sensing.attitude.bias[1]],
+        ANY
+    ),
+    environment!(
+        "sensing.attitude.bias_psi",
+        "deg",
+        "sensing_attitude_bias_psi_deg",
+        Part::Sensing(Group::Attitude),
+        [sensing.attitude.bias[2]],
+        ANY
+    ),
+    environment!(
+        "sensing.rates.noise",
+        "deg/s",
+        "sensing_rates_noise_deg_s",
+        Part::Sensing(Group::Rates),
+        [sensing.rates.noise],
+        NON_NEGATIVE
+    ),
+    environment!(
+        "sensing.rates.bias_p",
+        "deg/s",
+        "sensing_rates_bias_p_deg_s",
+        Part::Sensing(Group::Rates),
+        [sensing.rates.bias[0]],
+        ANY
+    ),
+    environment!(
+        "sensing.rates.bias_q",
+        "deg/s",
+        "sensing_rates_bias_q_deg_s",
+        Part::Sensing(Group::Rates),
+        [sensing.rates.bias[1]],
+        ANY
+    ),
+    environment!(
+        "sensing.rates.bias_r",
+        "deg/s",
+        "sensing_rates_bias_r_deg_s",
+        Part::Sensing(Group::Rates),
+        [sensing.rates.bias[2]],
+        ANY
+    ),
+    environment!(
+        "sensing.velocity.noise",
+        "m/s",
+        "sensing_velocity_noise_m_s",
+        Part::Sensing(Group::Velocity),
+        [sensing.velocity.noise],
+        NON_NEGATIVE
+    ),
+    environment!(
+        "sensing.velocity.bias_u",
+        "m/s",
+        "sensing_velocity_bias_u_m_s",
+        Part::Sensing(Group::Velocity),
+        [sensing.velocity.bias[0]],
+        ANY
+    ),
+    environment!(
+        "sensing.velocity.bias_v",
+        "m/s",
+        "sensing_velocity_bias_v_m_s",
+        Part::Sensing(Group::Velocity),
+        [sensing.velocity.bias[1]],
+        ANY
+    ),
+    environment!(
+        "sensing.velocity.bias_w",
+        "m/s",
+        "sensing_velocity_bias_w_m_s",
+        Part::Sensing(Group::Velocity),
+        [sensing.velocity.bias[2]],
+        ANY
+    ),
+    environment!(
+        "sensing.specific_force.noise",
+        "m/s^2",
+        "sensing_specific_force_noise_m_s2",
+        Part::Sensing(Group::SpecificForce),
+        [sensing.specific_force.noise],
+        NON_NEGATIVE
+    ),
+    environment!(
+        "sensing.specific_force.bias_x",
+        "m/s^2",
+        "sensing_specific_force_bias_x_m_s2",
+        Part::Sensing(Group::SpecificForce),
+        [sensing.specific_force.bias[0]],
+        ANY
+    ),
+    environment!(
+        "sensing.specific_force.bias_y",
+        "m/s^2",
+        "sensing_specific_force_bias_y_m_s2",
+        Part::Sensing(Group::SpecificForce),
+        [sensing.specific_force.bias[1]],
+        ANY
+    ),
+    environment!(
+        "sensing.specific_force.bias_z",
+        "m/s^2",
+        "sensing_specific_force_bias_z_m_s2",
+        Part::Sensing(Group::SpecificForce),
+        [sensing.specific_force.bias[2]],
+        ANY
+    ),
 ];
 
 /// The parameter with this key.

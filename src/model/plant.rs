@@ -269,7 +269,16 @@ impl Plant {
     /// See [`Dynamics::rigid_body_rates`].
     #[inline]
     pub fn rigid_body_rates(&self, x: &PlantState, gamma: &Vector4<f64>) -> RigidBodyRates {
-        self.dynamics.rigid_body_rates(x, gamma)
+        self.dynamics.rigid_body_rates(x, gamma, None)
+    }
+
+    /// See [`Dynamics::rigid_body_rates`]: in a wind `wind` (NED, m/s).
+    pub fn rigid_body_rates_in(&self, x: &PlantState, gamma: &Vector4<f64>, wind: &Vector3<f64>) -> RigidBodyRates {
+        let air = Air {
+            wind: *wind,
+            moves: true,
+        };
+        self.dynamics.rigid_body_rates(x, gamma, Some(&air))
     }
 
     /// Full plant derivative for given motor effectiveness and clipped thrust commands.
@@ -365,9 +374,10 @@ impl<T: Real> Dynamics<T> {
         (f, cross(&self.r_g, &f))
     }
 
-    /// Rigid-body derivative of a state with motor effectiveness `gamma`.
+    /// Rigid-body derivative of a state with motor effectiveness `gamma`, in still air or in
+    /// `air`.
     #[inline(always)]
-    pub fn rigid_body_rates(&self, x: &PlantState<T>, gamma: &Vector4<T>) -> RigidBodyRates<T> {
+    pub fn rigid_body_rates(&self, x: &PlantState<T>, gamma: &Vector4<T>, air: Option<&Air<T>>) -> RigidBodyRates<T> {
         let xs = x.as_slice();
         let v = rows::<3, _>(xs, VEL);
         let q = rows::<4, _>(xs, QUAT);
@@ -378,10 +388,29 @@ impl<T: Real> Dynamics<T> {
         let (f_g, m_g) = self.gravity_wrench(&rot);
         let (f_t, m_t) = self.thrust_wrench(&thrust, gamma);
         let (k_f, k_m) = (&self.k_f, &self.k_m);
+        // The drag sees the velocity relative to the air, v - R^T w (docs/model.md §3.5); in
+        // still air v itself, so that a calm run keeps its bits.
+        let v_a = match air {
+            Some(a) => {
+                let r = &rot;
+                let (n, e, d) = (a.wind.x, a.wind.y, a.wind.z);
+                let w_b = Vector3::new(
+                    r[(0, 0)] * n + r[(1, 0)] * e + r[(2, 0)] * d,
+                    r[(0, 1)] * n + r[(1, 1)] * e + r[(2, 1)] * d,
+                    r[(0, 2)] * n + r[(1, 2)] * e + r[(2, 2)] * d,
+                );
+                Vector3::new(
+                    T::select(a.moves, v.x - w_b.x, v.x),
+                    T::select(a.moves, v.y - w_b.y, v.y),
+                    T::select(a.moves, v.z - w_b.z, v.z),
+                )
+            }
+            None => v,
+        };
         let f_a = Vector3::new(
-            -k_f.x * v.x.abs() * v.x,
-            -k_f.y * v.y.abs() * v.y,
-            -k_f.z * v.z.abs() * v.z,
+            -k_f.x * v_a.x.abs() * v_a.x,
+            -k_f.y * v_a.y.abs() * v_a.y,
+            -k_f.z * v_a.z.abs() * v_a.z,
         );
         let m_a = Vector3::new(
             -k_m.x * w.x.abs() * w.x,
@@ -423,6 +452,14 @@ impl<T: Real> Dynamics<T> {
             specific_force: sub(&add(&vel_dot, &w_x_v), &g_b),
         }
     }
+}
+
+/// The wind as the plant sees it, of one run or one per lane: the air's NED velocity (m/s) and
+/// the lanes where it moves (elsewhere the drag sees the body velocity itself, bit for bit).
+#[derive(Debug, Clone, Copy)]
+pub struct Air<T: Real = f64> {
+    pub wind: Vector3<T>,
+    pub moves: T::Mask,
 }
 
 /// Stacks the rigid-body and motor derivatives into a plant-state derivative.
@@ -485,6 +522,56 @@ impl<T: Real> Measurement<T> {
     #[inline(always)]
     pub fn outputs(&self) -> Vector4<T> {
         Vector4::new(self.z, self.euler.x, self.euler.y, self.euler.z)
+    }
+
+    /// Lane `i`'s measurement.
+    #[inline(always)]
+    pub fn lane(&self, i: usize) -> Measurement {
+        let v3 = |v: &Vector3<T>| Vector3::new(v.x.lane(i), v.y.lane(i), v.z.lane(i));
+        Measurement {
+            z: self.z.lane(i),
+            euler: v3(&self.euler),
+            z_dot: self.z_dot.lane(i),
+            velocity: v3(&self.velocity),
+            rates: v3(&self.rates),
+            specific_force: v3(&self.specific_force),
+        }
+    }
+
+    /// Puts `m` into lane `i`.
+    #[inline(always)]
+    pub fn set_lane(&mut self, i: usize, m: &Measurement) {
+        let v3 = |o: &mut Vector3<T>, v: &Vector3<f64>| {
+            o.x.set_lane(i, v.x);
+            o.y.set_lane(i, v.y);
+            o.z.set_lane(i, v.z);
+        };
+        self.z.set_lane(i, m.z);
+        v3(&mut self.euler, &m.euler);
+        self.z_dot.set_lane(i, m.z_dot);
+        v3(&mut self.velocity, &m.velocity);
+        v3(&mut self.rates, &m.rates);
+        v3(&mut self.specific_force, &m.specific_force);
+    }
+
+    /// `a` in the lanes where `mask` holds, else `b`.
+    #[inline(always)]
+    pub fn select(mask: T::Mask, a: &Self, b: &Self) -> Self {
+        let v3 = |a: &Vector3<T>, b: &Vector3<T>| {
+            Vector3::new(
+                T::select(mask, a.x, b.x),
+                T::select(mask, a.y, b.y),
+                T::select(mask, a.z, b.z),
+            )
+        };
+        Self {
+            z: T::select(mask, a.z, b.z),
+            euler: v3(&a.euler, &b.euler),
+            z_dot: T::select(mask, a.z_dot, b.z_dot),
+            velocity: v3(&a.velocity, &b.velocity),
+            rates: v3(&a.rates, &b.rates),
+            specific_force: v3(&a.specific_force, &b.specific_force),
+        }
     }
 }
 

@@ -1,8 +1,11 @@
 //! A scenario as the simulation consumes it: duration and step, the piecewise-constant command
-//! profile, motor fault events, initial conditions, divergence limits and the boundedness test.
+//! profile, motor fault events, initial conditions, divergence limits, the boundedness test and
+//! the environment (wind, sensing).
 //! All quantities SI with angles in radians; the campaign layer converts from the file's degrees.
 
 use nalgebra::{Vector3, Vector4};
+
+use super::environment::{Environment, Parts};
 
 /// From `t_s` on, the command is `y_c` = [z (m, altitude up), phi, theta, psi (rad)].
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -85,6 +88,13 @@ pub struct Scenario {
     pub initial: InitialConditions,
     pub limits: Limits,
     pub boundedness: Boundedness,
+    /// The wind and the sensing (of this sample: sampled values applied).
+    pub environment: Environment,
+    /// Which parts of the environment the campaign uses (the same for all its samples).
+    pub parts: Parts,
+    /// Seed of the run's random processes (turbulence, sensor noise): the sample's seed, 0 for
+    /// a vehicle that is not a campaign sample.
+    pub seed: u64,
 }
 
 impl Scenario {

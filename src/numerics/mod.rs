@@ -2,11 +2,15 @@
 //! controller designs ([`linalg`]), fixed-size copies ([`small`]) and the fixed-step RK4
 //! integrator ([`integrator`]), the number type the simulation is generic over ([`real`]: `f64`
 //! for one sample, one `f64` per SIMD lane for several), and the Euler angles' inverse
-//! trigonometry for several samples at once, bit for bit libm's ([`lanes`]).
+//! trigonometry for several samples at once, bit for bit libm's ([`lanes`]), standard-normal
+//! draws that are the same on every platform ([`gauss`]) and the exact discretisation of linear
+//! stochastic systems ([`lti`]).
 
+pub mod gauss;
 pub mod integrator;
 pub mod lanes;
 pub mod linalg;
+pub mod lti;
 pub mod real;
 pub mod small;
 

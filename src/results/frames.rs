@@ -41,7 +41,8 @@ impl Columns {
 }
 
 /// One row per recorded grid point and controller: time, states, commands, reference model
-/// outputs, virtual input, motor commands, thrusts, PWM and motor effectiveness.
+/// outputs, virtual input, motor commands, thrusts, PWM and motor effectiveness; with an
+/// environment, the wind and what the controller measured beside the true values.
 pub fn timeseries(runs: &[(&str, &[TraceRow])]) -> PolarsResult<DataFrame> {
     let mut controller: Vec<&str> = Vec::new();
     let mut cols = Columns::new();
@@ -92,6 +93,29 @@ pub fn timeseries(runs: &[(&str, &[TraceRow])]) -> PolarsResult<DataFrame> {
                 cols.push(&format!("gamma_{}", i + 1), r.gamma[i]);
             }
             cols.push("theta_hat_norm", r.theta_hat_norm);
+            if let Some(e) = &r.environment {
+                cols.push("wind_n_m_s", e.wind_ned.x);
+                cols.push("wind_e_m_s", e.wind_ned.y);
+                cols.push("wind_d_m_s", e.wind_ned.z);
+                cols.push("f_x_m_s2", e.specific_force.x);
+                cols.push("f_y_m_s2", e.specific_force.y);
+                cols.push("f_z_m_s2", e.specific_force.z);
+                let m = &e.seen;
+                cols.push("z_meas_m", m.z);
+                cols.push("z_dot_meas_m_s", m.z_dot);
+                cols.push("phi_meas_deg", m.euler.x.to_degrees());
+                cols.push("theta_meas_deg", m.euler.y.to_degrees());
+                cols.push("psi_meas_deg", m.euler.z.to_degrees());
+                cols.push("p_meas_deg_s", m.rates.x.to_degrees());
+                cols.push("q_meas_deg_s", m.rates.y.to_degrees());
+                cols.push("r_meas_deg_s", m.rates.z.to_degrees());
+                cols.push("u_meas_m_s", m.velocity.x);
+                cols.push("v_meas_m_s", m.velocity.y);
+                cols.push("w_meas_m_s", m.velocity.z);
+                cols.push("f_x_meas_m_s2", m.specific_force.x);
+                cols.push("f_y_meas_m_s2", m.specific_force.y);
+                cols.push("f_z_meas_m_s2", m.specific_force.z);
+            }
         }
     }
     let mut columns = vec![Column::new("controller".into(), controller)];

@@ -9,6 +9,7 @@ use crate::campaign::controllers::NamedController;
 use crate::control::ControllerSettings;
 use crate::control::lqr::GainSource;
 use crate::control::mrac::{LvSource, RegressorStructure};
+use crate::model::environment::Parts;
 use crate::model::parameters::{PARAMETERS, Parameter, Target};
 use crate::model::scenario::Scenario;
 use crate::runner::{Flight, SampleResult};
@@ -66,7 +67,8 @@ pub fn samples_frame(
 ) -> PolarsResult<DataFrame> {
     let n = results.len() * controllers.len();
     let mut ids = Identity::with_capacity(n);
-    let mut params = Parameters::with_capacity(n);
+    let parts = results.first().map_or_else(Parts::default, |r| r.case.scenario.parts);
+    let mut params = Parameters::with_capacity(n, parts);
     let mut outcomes = Outcomes::with_capacity(n);
     for r in results {
         let values = parameter_values(&r.case);
@@ -86,16 +88,24 @@ pub fn samples_frame(
 /// The parameter columns of `samples.parquet` for points that were not flown as campaign samples
 /// (a rare-event estimate's chains): one row per case.
 pub fn parameter_frame(cases: &[SampledCase]) -> PolarsResult<DataFrame> {
-    let mut params = Parameters::with_capacity(cases.len());
+    let parts = cases.first().map_or_else(Parts::default, |c| c.scenario.parts);
+    let mut params = Parameters::with_capacity(cases.len(), parts);
     for case in cases {
         params.push(&parameter_values(case), &failed_motors(case));
     }
     DataFrame::new_infer_height(params.into_columns())
 }
 
-/// The parameters recorded per sample, in registry order.
-fn recorded() -> impl Iterator<Item = &'static Parameter> {
-    PARAMETERS.iter().filter(|p| p.column.is_some())
+/// The parameters recorded per sample, in registry order: all with a column, except the
+/// environment's parts the campaign does not use (`parts`, the same for all its samples).
+fn recorded(parts: Parts) -> impl Iterator<Item = &'static Parameter> {
+    PARAMETERS.iter().filter(move |p| {
+        p.column.is_some()
+            && match p.target {
+                Target::Environment { part, .. } => parts.uses(part),
+                _ => true,
+            }
+    })
 }
 
 /// Every recorded parameter's value as the sample's plant and scenario hold it (faults and initial
@@ -107,7 +117,7 @@ fn parameter_values(case: &SampledCase) -> Vec<Option<f64>> {
     }
     let first_fault = case.scenario.first_fault_s();
     let init = &case.scenario.initial;
-    recorded()
+    recorded(case.scenario.parts)
         .map(|p| match p.target {
             Target::Vehicle { get, .. } => Some(get(&case.plant)),
             Target::FaultGamma(i) => Some(gamma_after[i]),
@@ -116,6 +126,7 @@ fn parameter_values(case: &SampledCase) -> Vec<Option<f64>> {
             Target::InitialRate(i) => Some(init.rates[i].to_degrees()),
             Target::PayloadMass => case.payload.map(|p| p.mass_kg),
             Target::PayloadPosition(i) => case.payload.map(|p| p.position_m[i]),
+            Target::Environment { get, .. } => Some(get(&case.scenario.environment)),
         })
         .collect()
 }
@@ -191,14 +202,16 @@ impl<'a> Identity<'a> {
 
 /// The sampled parameters of each row, and which motors failed.
 struct Parameters {
+    parts: Parts,
     values: Vec<Vec<Option<f64>>>,
     fault_motors: Vec<Option<Vec<u32>>>,
 }
 
 impl Parameters {
-    fn with_capacity(n: usize) -> Self {
+    fn with_capacity(n: usize, parts: Parts) -> Self {
         Self {
-            values: recorded().map(|_| Vec::with_capacity(n)).collect(),
+            parts,
+            values: recorded(parts).map(|_| Vec::with_capacity(n)).collect(),
             fault_motors: Vec::with_capacity(n),
         }
     }
@@ -224,7 +237,7 @@ impl Parameters {
                 .cast(&DataType::List(Box::new(DataType::UInt32)))
                 .expect("a list of u32 casts to itself"),
         );
-        for (p, col) in recorded().zip(self.values) {
+        for (p, col) in recorded(self.parts).zip(self.values) {
             let name = p.column.expect("recorded parameters have a column");
             columns.push(if p.nullable() {
                 Column::new(name.into(), col)

@@ -10,8 +10,9 @@ use nalgebra::{Vector3, Vector4};
 
 use crate::control::BuiltController;
 use crate::control::controller::{ControlOutput, Controller, Mixer};
-use crate::model::plant::{self, Dynamics, Measurement, Plant, PlantState};
+use crate::model::plant::{self, Air, Dynamics, Measurement, Plant, PlantState};
 use crate::model::scenario::Scenario;
+use crate::model::surroundings::Surroundings;
 use crate::numerics::integrator::{LaneState, OdeState, Rk4, VectorField};
 use crate::numerics::real::{Mask, Real};
 use crate::numerics::small;
@@ -53,7 +54,12 @@ pub struct GridPoint<'a> {
     pub k: usize,
     pub t_s: f64,
     pub plant: &'a PlantState,
+    /// The true outputs and rates.
     pub meas: Measurement,
+    /// What the controller measured (the true values without sensing).
+    pub seen: Measurement,
+    /// The wind (NED, m/s; zero in still air).
+    pub wind: Vector3<f64>,
     /// Command [z (m), phi, theta, psi (rad)].
     pub y_c: Vector4<f64>,
     /// Reference model outputs, when the controller has one.
@@ -78,7 +84,7 @@ pub fn closed_loop_derivative<C: Controller>(
     gamma: &Vector4<f64>,
     dx: &mut ClosedLoopState<C::State<f64>>,
 ) {
-    evaluate(plant.dynamics(), mixer, ctrl, x, y_c, gamma, dx);
+    evaluate(plant.dynamics(), mixer, ctrl, x, y_c, gamma, None, |m| *m, dx);
 }
 
 /// Receives the grid points of a run (and decides itself what to keep).
@@ -114,6 +120,7 @@ pub struct RunResult {
 #[derive(Debug, Clone, Copy)]
 struct Evaluation<T: Real = f64> {
     meas: Measurement<T>,
+    seen: Measurement<T>,
     control: ControlOutput<T>,
     thrust_cmd_raw: Vector4<T>,
     thrust_cmd: Vector4<T>,
@@ -123,6 +130,7 @@ struct Evaluation<T: Real = f64> {
 /// An evaluation of several lanes with each quantity's lanes read out once, from which each
 /// lane's evaluation is gathered.
 struct LaneReadout<T: Real> {
+    seen: Measurement<T>,
     z: T::Array,
     z_dot: T::Array,
     euler: [T::Array; 3],
@@ -143,6 +151,7 @@ impl<T: Real> LaneReadout<T> {
         let v4 = |v: &Vector4<T>| [v[0].to_lanes(), v[1].to_lanes(), v[2].to_lanes(), v[3].to_lanes()];
         let m = &e.meas;
         Self {
+            seen: e.seen,
             z: m.z.to_lanes(),
             z_dot: m.z_dot.to_lanes(),
             euler: v3(&m.euler),
@@ -172,6 +181,7 @@ impl<T: Real> LaneReadout<T> {
                 rates: v3(&self.rates),
                 specific_force: v3(&self.specific_force),
             },
+            seen: self.seen.lane(i),
             control: ControlOutput {
                 u: v4(&self.u),
                 u_bl: v4(&self.u_bl),
@@ -183,7 +193,9 @@ impl<T: Real> LaneReadout<T> {
     }
 }
 
-/// The closed-loop derivative at `x`, written into `dx`, and what the metrics see of it.
+/// The closed-loop derivative at `x` in the wind `air`, written into `dx`, and what the metrics
+/// see of it; `sense` gives what the controller measures of the true measurement.
+#[allow(clippy::too_many_arguments)]
 #[inline(always)]
 fn evaluate<T: Real, C: Controller>(
     plant: &Dynamics<T>,
@@ -192,13 +204,16 @@ fn evaluate<T: Real, C: Controller>(
     x: &ClosedLoopState<C::State<T>>,
     y_c: &Vector4<T>,
     gamma: &Vector4<T>,
+    air: Option<&Air<T>>,
+    sense: impl FnOnce(&Measurement<T>) -> Measurement<T>,
     dx: &mut ClosedLoopState<C::State<T>>,
 ) -> Evaluation<T> {
     // The rigid-body accelerations depend on the motor-lag state only, so the specific force the
     // regressor needs is known before the controller runs: no algebraic loop.
-    let rb = plant.rigid_body_rates(&x.plant, gamma);
+    let rb = plant.rigid_body_rates(&x.plant, gamma, air);
     let meas = Measurement::new(&x.plant, &rb);
-    let control = ctrl.evaluate(&meas, y_c, &x.ctrl, &mut dx.ctrl);
+    let seen = sense(&meas);
+    let control = ctrl.evaluate(&seen, y_c, &x.ctrl, &mut dx.ctrl);
     let thrust_cmd_raw = mixer.thrusts(&control.u);
     let (thrust_cmd, saturated) = plant.saturate(&thrust_cmd_raw);
     if saturated.any() {
@@ -207,6 +222,7 @@ fn evaluate<T: Real, C: Controller>(
     plant::assemble_derivative(&rb, &plant.motor_rates(&x.plant, &thrust_cmd), &mut dx.plant);
     Evaluation {
         meas,
+        seen,
         control,
         thrust_cmd_raw,
         thrust_cmd,
@@ -214,20 +230,31 @@ fn evaluate<T: Real, C: Controller>(
     }
 }
 
-/// The closed loop with the command and motor effectiveness held over a step: what RK4
-/// integrates.
+/// The closed loop with the command, motor effectiveness, wind and measurement held over a
+/// step: what RK4 integrates.
 struct ClosedLoop<'a, T: Real, C> {
     plant: &'a Dynamics<T>,
     mixer: &'a Mixer,
     ctrl: &'a C,
     y_c: &'a Vector4<T>,
     gamma: &'a Vector4<T>,
+    air: Option<&'a Air<T>>,
+    /// The measurement of the step's start and the lanes whose controller sees it (a sampled
+    /// controller holds its measurement over the step); elsewhere each stage's true state.
+    held: Option<(&'a Measurement<T>, T::Mask)>,
 }
 
 impl<T: Real, C: Controller> VectorField<ClosedLoopState<C::State<T>>> for ClosedLoop<'_, T, C> {
     #[inline(always)]
     fn derivative(&mut self, x: &ClosedLoopState<C::State<T>>, dx: &mut ClosedLoopState<C::State<T>>) {
-        evaluate(self.plant, self.mixer, self.ctrl, x, self.y_c, self.gamma, dx);
+        let held = self.held;
+        let sense = |m: &Measurement<T>| match held {
+            Some((h, mask)) => Measurement::select(mask, h, m),
+            None => *m,
+        };
+        evaluate(
+            self.plant, self.mixer, self.ctrl, x, self.y_c, self.gamma, self.air, sense, dx,
+        );
     }
 }
 
@@ -352,6 +379,10 @@ struct Run<'a, R> {
     next_event_k: usize,
     y_c: Vector4<f64>,
     gamma: Vector4<f64>,
+    /// The run's wind and sensors, when its campaign has any.
+    surroundings: Option<Surroundings>,
+    /// The wind at the current grid point.
+    wind: Vector3<f64>,
     recorder: R,
 }
 
@@ -406,6 +437,11 @@ impl<'a, R: Recorder> Run<'a, R> {
             next_event_k: 0,
             y_c: Vector4::zeros(),
             gamma,
+            surroundings: scenario.parts.any().then(|| {
+                Surroundings::new(&scenario.environment, scenario.seed, scenario.dt_s)
+                    .unwrap_or_else(|e| panic!("the validated environment cannot be simulated: {e}"))
+            }),
+            wind: Vector3::zeros(),
             recorder,
         };
         let start = Start {
@@ -467,6 +503,8 @@ impl<'a, R: Recorder> Run<'a, R> {
             t_s: self.k as f64 * self.scenario.dt_s,
             plant: &plant,
             meas: eval.meas,
+            seen: eval.seen,
+            wind: self.wind,
             y_c: self.y_c,
             y_ref,
             control: eval.control,
@@ -490,6 +528,35 @@ impl<'a, R: Recorder> Run<'a, R> {
         }
     }
 
+    /// Whether the wind can move in this run.
+    fn moves(&self) -> bool {
+        self.surroundings.as_ref().is_some_and(Surroundings::moves)
+    }
+
+    /// Whether this run's controller sees measured signals.
+    fn senses(&self) -> bool {
+        self.surroundings.as_ref().is_some_and(Surroundings::senses)
+    }
+
+    /// Advances the wind to the current grid point (when it moves).
+    #[inline]
+    fn step_wind(&mut self) {
+        if let Some(s) = &mut self.surroundings
+            && s.moves()
+        {
+            self.wind = s.wind();
+        }
+    }
+
+    /// What the controller measures at the current grid point of `truth`.
+    #[inline]
+    fn measure(&mut self, truth: &Measurement) -> Measurement {
+        match &mut self.surroundings {
+            Some(s) if s.senses() => s.measure(truth),
+            _ => *truth,
+        }
+    }
+
     fn finish(self, outcome: Outcome, acc: &MetricsAccumulator) -> (RunResult, R) {
         let result = RunResult {
             outcome,
@@ -505,12 +572,12 @@ impl<'a, R: Recorder> Run<'a, R> {
 /// x_k (RK4's k1, which also yields what the metrics and the recorder see), check the divergence
 /// limits, take the RK4 step with the command and motor effectiveness held, renormalise the
 /// quaternion.
-pub fn simulate<C: Controller, R: Recorder>(
+pub fn simulate<C: Controller>(
     plant: &Plant,
     mixer: &Mixer,
     ctrl: &C,
     scenario: &Scenario,
-    recorder: &mut R,
+    recorder: &mut dyn Recorder,
 ) -> RunResult {
     let dynamics = plant.dynamics();
     let (mut run, start) = Run::start(plant, mixer, ctrl, scenario, recorder);
@@ -523,10 +590,30 @@ pub fn simulate<C: Controller, R: Recorder>(
     } = start;
     let mut k1 = x;
     let mut rk4 = Rk4::new(&x);
+    let (moves, senses) = (run.moves(), run.senses());
     loop {
         run.apply_events();
         let (y_c, gamma) = (run.y_c, run.gamma);
-        let eval = evaluate(dynamics, mixer, ctrl, &x, &y_c, &gamma, &mut k1);
+        run.step_wind();
+        let air = moves.then_some(Air {
+            wind: run.wind,
+            moves: true,
+        });
+        let eval = if senses {
+            evaluate(
+                dynamics,
+                mixer,
+                ctrl,
+                &x,
+                &y_c,
+                &gamma,
+                air.as_ref(),
+                |m| run.measure(m),
+                &mut k1,
+            )
+        } else {
+            evaluate(dynamics, mixer, ctrl, &x, &y_c, &gamma, air.as_ref(), |m| *m, &mut k1)
+        };
         let theta_hat_norm = ctrl.theta_hat_norm(&x.ctrl);
         let finite = x.is_finite() && k1.is_finite();
         let broken = observe(&mut acc, &limits, run.k as f64, &eval, &y_c, theta_hat_norm, finite);
@@ -542,6 +629,8 @@ pub fn simulate<C: Controller, R: Recorder>(
             ctrl,
             y_c: &y_c,
             gamma: &gamma,
+            air: air.as_ref(),
+            held: senses.then_some((&eval.seen, true)),
         };
         rk4.step(&mut x, &k1, dt, field);
         plant::normalize_attitude(&mut x.plant);
@@ -623,8 +712,17 @@ pub fn simulate_lanes<'a, T: Real, C: Controller, R: Recorder>(
     let Some((_, first)) = jobs.peek() else {
         return;
     };
+    let parts = first.scenario.parts;
+    let (any_wind, any_sensing) = (parts.any_wind(), parts.any_sensing());
     let (_, mut idle) = Run::start(first.plant, mixer, ctrl, first.scenario, NoRecorder);
     let mut s = Lanes::<T, C>::splat(&idle);
+    // The wind of each lane and the lanes where it moves, or whose controller measures (1.0).
+    let mut air = Air {
+        wind: Vector3::<T>::zeros(),
+        moves: T::zero().gt(T::zero()),
+    };
+    let (mut moves, mut senses) = (T::zero(), T::zero());
+    let mut held = idle_measurement::<T>();
     let (mut y_c, mut gamma) = (Vector4::<T>::zeros(), Vector4::<T>::repeat(T::splat(1.0)));
     let mut k1 = s.x;
     let mut rk4 = Rk4::new(&s.x);
@@ -641,6 +739,9 @@ pub fn simulate_lanes<'a, T: Real, C: Controller, R: Recorder>(
                 idle = start;
                 s.load(i, &idle);
                 fresh[i] = true;
+                moves.set_lane(i, if run.moves() { 1.0 } else { 0.0 });
+                senses.set_lane(i, if run.senses() { 1.0 } else { 0.0 });
+                air.wind.load(i, &Vector3::zeros());
                 *lane = Some((index, run));
             }
         }
@@ -655,7 +756,36 @@ pub fn simulate_lanes<'a, T: Real, C: Controller, R: Recorder>(
                 gamma.load(i, &run.gamma);
             }
         }
-        let eval = evaluate(&s.dynamics, mixer, ctrl, &s.x, &y_c, &gamma, &mut k1);
+        if any_wind {
+            for (i, (_, run)) in lanes
+                .iter_mut()
+                .enumerate()
+                .filter_map(|(i, l)| l.as_mut().map(|l| (i, l)))
+            {
+                if run.moves() {
+                    run.step_wind();
+                    air.wind.load(i, &run.wind);
+                }
+            }
+            air.moves = moves.gt(T::zero());
+        }
+        let wind = any_wind.then_some(&air);
+        let sensed = senses.gt(T::zero());
+        let eval = if any_sensing {
+            let sense = |truth: &Measurement<T>| {
+                for (i, lane) in lanes.iter_mut().enumerate() {
+                    if let Some((_, run)) = lane
+                        && run.senses()
+                    {
+                        held.set_lane(i, &run.measure(&truth.lane(i)));
+                    }
+                }
+                Measurement::select(sensed, &held, truth)
+            };
+            evaluate(&s.dynamics, mixer, ctrl, &s.x, &y_c, &gamma, wind, sense, &mut k1)
+        } else {
+            evaluate(&s.dynamics, mixer, ctrl, &s.x, &y_c, &gamma, wind, |m| *m, &mut k1)
+        };
         let theta_hat_norm = ctrl.theta_hat_norm(&s.x.ctrl);
         let finite = s.x.is_finite() & k1.is_finite();
         let broken = observe(&mut s.acc, &s.limits, s.k, &eval, &y_c, theta_hat_norm, finite);
@@ -698,6 +828,8 @@ pub fn simulate_lanes<'a, T: Real, C: Controller, R: Recorder>(
             ctrl,
             y_c: &y_c,
             gamma: &gamma,
+            air: wind,
+            held: any_sensing.then_some((&eval.seen, sensed)),
         };
         rk4.step(&mut s.x, &k1, s.dt, field);
         plant::normalize_attitude(&mut s.x.plant);
@@ -709,13 +841,27 @@ pub fn simulate_lanes<'a, T: Real, C: Controller, R: Recorder>(
     }
 }
 
-/// Flies `plant` under a built controller of either kind.
-pub fn simulate_built<R: Recorder>(
+/// A measurement of zeros, in every lane (the held measurement of lanes that sense nothing).
+fn idle_measurement<T: Real>() -> Measurement<T> {
+    Measurement {
+        z: T::zero(),
+        euler: Vector3::zeros(),
+        z_dot: T::zero(),
+        velocity: Vector3::zeros(),
+        rates: Vector3::zeros(),
+        specific_force: Vector3::zeros(),
+    }
+}
+
+/// Flies `plant` under a built controller of either kind. The recorder is dynamic: the kernel is
+/// generated once per controller, not once per recorder type (it asks the recorder once per grid
+/// point whether it wants the point, an indirect call beside microseconds of arithmetic).
+pub fn simulate_built(
     plant: &Plant,
     mixer: &Mixer,
     ctrl: &BuiltController,
     scenario: &Scenario,
-    recorder: &mut R,
+    recorder: &mut dyn Recorder,
 ) -> RunResult {
     match ctrl {
         BuiltController::Lqr(c) => simulate(plant, mixer, c.as_ref(), scenario, recorder),
@@ -753,12 +899,26 @@ pub struct TraceRow {
     pub pwm: Vector4<f64>,
     pub gamma: Vector4<f64>,
     pub theta_hat_norm: f64,
+    /// The wind and what the controller measured, when the campaign has an environment.
+    pub environment: Option<TraceEnvironment>,
+}
+
+/// The environment at a recorded grid point.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TraceEnvironment {
+    /// Wind (NED, m/s).
+    pub wind_ned: Vector3<f64>,
+    /// The true specific force (m/s^2), beside its measurement.
+    pub specific_force: Vector3<f64>,
+    /// What the controller measured.
+    pub seen: Measurement,
 }
 
 /// Records every `every`-th grid point into memory (for `simulate` and `rerun`).
 pub struct TraceRecorder<'p> {
     plant: &'p Plant,
     every: usize,
+    environment: bool,
     pub rows: Vec<TraceRow>,
 }
 
@@ -769,6 +929,7 @@ impl<'p> TraceRecorder<'p> {
         Self {
             plant,
             every,
+            environment: scenario.parts.any(),
             rows: Vec::with_capacity(scenario.steps() / every + 2),
         }
     }
@@ -796,18 +957,23 @@ impl Recorder for TraceRecorder<'_> {
             pwm: g.thrust_cmd.map(|t| self.plant.pwm(t)),
             gamma: g.gamma,
             theta_hat_norm: g.theta_hat_norm,
+            environment: self.environment.then_some(TraceEnvironment {
+                wind_ned: g.wind,
+                specific_force: g.meas.specific_force,
+                seen: g.seen,
+            }),
         });
     }
 }
 
 /// Like [`simulate_built`], but a panic inside the simulation becomes a diverged run with reason
 /// `panic` (metrics NaN) and its message, so one bad sample never aborts a campaign.
-pub fn simulate_catching<R: Recorder>(
+pub fn simulate_catching(
     plant: &Plant,
     mixer: &Mixer,
     ctrl: &BuiltController,
     scenario: &Scenario,
-    recorder: &mut R,
+    recorder: &mut dyn Recorder,
 ) -> (RunResult, Option<String>) {
     catch_simulation(|| simulate_built(plant, mixer, ctrl, scenario, recorder))
 }

@@ -150,13 +150,19 @@ pub fn fly_runs<R: Recorder>(
     recorder: impl Fn(usize) -> R,
 ) -> Vec<((RunResult, Option<String>), R)> {
     if kernel != Kernel::Scalar {
-        let batched = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| match ctrl {
-            BuiltController::Lqr(c) => fly_lanes(kernel, mixer, c.as_ref(), runs, &recorder),
-            BuiltController::MracBlock(c) => fly_lanes(kernel, mixer, c.as_ref(), runs, &recorder),
-            BuiltController::MracDense(c) => fly_lanes(kernel, mixer, c.as_ref(), runs, &recorder),
+        let mut recorders: Vec<R> = (0..runs.len()).map(&recorder).collect();
+        let batched = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+            let mut dynamic: Vec<&mut dyn Recorder> = recorders.iter_mut().map(|r| r as &mut dyn Recorder).collect();
+            fly_batched(kernel, mixer, ctrl, runs, &mut dynamic)
         }));
         match batched {
-            Ok(results) => return results.into_iter().map(|(r, rec)| ((r, None), rec)).collect(),
+            Ok(results) => {
+                return results
+                    .into_iter()
+                    .zip(recorders)
+                    .map(|(r, rec)| ((r, None), rec))
+                    .collect();
+            }
             Err(_) => {
                 FALLBACKS.fetch_add(1, Ordering::Relaxed);
                 log::warn!(
@@ -177,6 +183,22 @@ pub fn fly_runs<R: Recorder>(
         .collect()
 }
 
+/// The batched kernel over `runs` with their recorders, dynamic so that the kernel is generated
+/// once per controller and instruction set, whatever records.
+fn fly_batched(
+    kernel: Kernel,
+    mixer: &Mixer,
+    ctrl: &BuiltController,
+    runs: &[(&Plant, &Scenario)],
+    recorders: &mut [&mut dyn Recorder],
+) -> Vec<RunResult> {
+    match ctrl {
+        BuiltController::Lqr(c) => fly_lanes(kernel, mixer, c.as_ref(), runs, recorders),
+        BuiltController::MracBlock(c) => fly_lanes(kernel, mixer, c.as_ref(), runs, recorders),
+        BuiltController::MracDense(c) => fly_lanes(kernel, mixer, c.as_ref(), runs, recorders),
+    }
+}
+
 /// Batches that panicked and were flown again with the scalar kernel, since the process started.
 static FALLBACKS: AtomicU64 = AtomicU64::new(0);
 
@@ -186,23 +208,26 @@ pub fn fallbacks() -> u64 {
     FALLBACKS.load(Ordering::Relaxed)
 }
 
-fn fly_lanes<C: Controller, R: Recorder>(
+fn fly_lanes<C: Controller>(
     kernel: Kernel,
     mixer: &Mixer,
     ctrl: &C,
     runs: &[(&Plant, &Scenario)],
-    recorder: &impl Fn(usize) -> R,
-) -> Vec<(RunResult, R)> {
-    let jobs = runs.iter().enumerate().map(|(i, (plant, scenario))| Job {
-        plant,
-        scenario,
-        recorder: recorder(i),
-    });
-    let mut out: Vec<Option<(RunResult, R)>> = (0..runs.len()).map(|_| None).collect();
-    let done = |i: usize, r: RunResult, rec: R| out[i] = Some((r, rec));
+    recorders: &mut [&mut dyn Recorder],
+) -> Vec<RunResult> {
+    let jobs = runs
+        .iter()
+        .zip(recorders.iter_mut())
+        .map(|((plant, scenario), recorder)| Job {
+            plant,
+            scenario,
+            recorder: &mut **recorder,
+        });
+    let mut out: Vec<Option<RunResult>> = vec![None; runs.len()];
+    let done = |i: usize, r: RunResult, _| out[i] = Some(r);
     match kernel {
         Kernel::Scalar => unreachable!("the scalar kernel flies runs one at a time"),
-        Kernel::Portable4 => flight::simulate_lanes::<Wide<4, Portable>, C, R>(mixer, ctrl, jobs, done),
+        Kernel::Portable4 => flight::simulate_lanes::<Wide<4, Portable>, C, _>(mixer, ctrl, jobs, done),
         #[cfg(target_arch = "x86_64")]
         // SAFETY: `Kernel::Avx2` is only selected (`best`, `available`) when the CPU has AVX2.
         Kernel::Avx2 => unsafe { x86::avx2(mixer, ctrl, jobs, done) },

@@ -170,6 +170,9 @@ mod tests {
             initial: Default::default(),
             limits: Default::default(),
             boundedness: Default::default(),
+            environment: Default::default(),
+            parts: Default::default(),
+            seed: 0,
         };
         let need = command_need(&s);
         // The default profile commands 10 degrees of tilt against the 60 degree limit and 1 m

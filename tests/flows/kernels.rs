@@ -102,6 +102,28 @@ fn every_adaptive_law_gives_the_scalar_bits() {
     assert!(diverged(&r) > 0);
 }
 
+/// Wind (steady, a sampled gust, Dryden turbulence) and noisy, biased, held and delayed sensors:
+/// each lane draws from its own sample's streams, so every sample's bits equal the scalar
+/// kernel's in whatever lane it lands, and a range started mid-campaign changes nothing.
+#[test]
+fn wind_and_sensing_give_the_scalar_bits_in_any_lane() {
+    let text = crate::flows::environment::three_controllers(&bundled_text("wind_and_sensing"))
+        + "\n[uncertainty.gust]\namplitude = { dist = \"uniform\", low = 0.0, high = 4.0 }\nonset = { dist = \"uniform\", low = 2.0, high = 12.0 }\nfrom = { dist = \"uniform\", low = 0.0, high = 360.0 }\n";
+    let overrides: Vec<(String, toml::Value)> = [
+        ("campaign.samples", toml::Value::Integer(12)),
+        ("scenario.sensing.velocity.noise", toml::Value::Float(0.1)),
+        ("scenario.sensing.velocity.delay_steps", toml::Value::Integer(5)),
+    ]
+    .into_iter()
+    .map(|(k, v)| (k.to_string(), v))
+    .collect();
+    let c = Campaign::parse_with_overrides(&text, "wind_and_sensing.toml", &overrides).unwrap();
+    assert!(c.scenario().parts.any_wind() && c.scenario().parts.any_sensing());
+    let whole = bits(&same_bits_on_every_kernel(&c, 0..12));
+    let shifted = bits(&fly_samples(&c, 3..12, Kernel::best(), &|| {}));
+    assert_eq!(whole[3..], shifted[..]);
+}
+
 /// The dispatch picks AVX2 where the CPU has it and falls back to the scalar kernel elsewhere;
 /// the portable 4-lane kernel (the batched code without vector instructions) is compared above
 /// with the others on every CPU.

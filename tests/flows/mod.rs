@@ -3,6 +3,7 @@
 mod campaign_files;
 mod campaign_runner;
 mod checks;
+pub(crate) mod environment;
 mod failure_aware;
 mod kernels;
 mod rare_events;

@@ -2,6 +2,7 @@
 
 pub(crate) mod closed_loop;
 mod design;
+mod environment;
 mod physics;
 mod robust_laws;
 mod sequential;

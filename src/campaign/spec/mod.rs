@@ -9,6 +9,7 @@ pub mod uncertainty;
 use serde::{Deserialize, Serialize};
 
 use crate::control::ControllerSettings;
+use crate::model::environment::{Environment, GustSpec, SensingSpec, SteadyWindSpec, TurbulenceSpec};
 use crate::model::vehicle::VehicleParams;
 use check::CheckSpec;
 use uncertainty::UncertaintySpec;
@@ -169,6 +170,43 @@ pub struct ScenarioSpec {
     /// What a run must do for a positive robustness margin (docs/analysis.md).
     #[serde(skip_serializing_if = "RequirementSpec::is_default")]
     pub requirement: RequirementSpec,
+    /// The steady wind (none by default).
+    #[serde(skip_serializing_if = "is_default")]
+    pub wind: SteadyWindSpec,
+    /// A 1-cosine gust (none by default).
+    #[serde(skip_serializing_if = "is_default")]
+    pub gust: GustSpec,
+    /// Dryden turbulence (none by default).
+    #[serde(skip_serializing_if = "is_default")]
+    pub turbulence: TurbulenceSpec,
+    /// What the controllers measure (the true state by default).
+    #[serde(skip_serializing_if = "is_default")]
+    pub sensing: SensingSpec,
+}
+
+/// Whether a value is its type's default (tables left out of a written campaign).
+fn is_default<T: Default + PartialEq>(v: &T) -> bool {
+    *v == T::default()
+}
+
+impl ScenarioSpec {
+    /// The environment's values as `[scenario]` gives them.
+    pub fn environment(&self) -> Environment {
+        Environment {
+            wind: self.wind,
+            gust: self.gust,
+            turbulence: self.turbulence,
+            sensing: self.sensing,
+        }
+    }
+
+    /// Writes the environment's values back into `[scenario]`.
+    pub fn set_environment(&mut self, env: &Environment) {
+        self.wind = env.wind;
+        self.gust = env.gust;
+        self.turbulence = env.turbulence;
+        self.sensing = env.sensing;
+    }
 }
 
 /// `[scenario.requirement]`: the terms of the robustness margin of a completed run.
@@ -261,6 +299,10 @@ impl Default for ScenarioSpec {
             limits: LimitsSpec::default(),
             boundedness: BoundednessSpec::default(),
             requirement: RequirementSpec::default(),
+            wind: Default::default(),
+            gust: Default::default(),
+            turbulence: Default::default(),
+            sensing: Default::default(),
         }
     }
 }

@@ -79,7 +79,38 @@ pub struct UncertaintySpec {
     pub fault_motors: Option<FaultMotorsSpec>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub payload: Option<PayloadSpec>,
+    /// `[uncertainty.wind]`, `[uncertainty.gust]`, `[uncertainty.turbulence]`: the keys of
+    /// `[scenario.<table>]` to their distributions.
+    #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
+    pub wind: BTreeMap<String, DistributionSpec>,
+    #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
+    pub gust: BTreeMap<String, DistributionSpec>,
+    #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
+    pub turbulence: BTreeMap<String, DistributionSpec>,
+    /// `[uncertainty.sensing.<group>]`: noise and biases to their distributions.
+    #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
+    pub sensing: BTreeMap<String, BTreeMap<String, DistributionSpec>>,
     /// Parameter key (see [`crate::model::parameters::PARAMETERS`]) to distribution.
     #[serde(flatten)]
     pub parameters: BTreeMap<String, DistributionSpec>,
+}
+
+impl UncertaintySpec {
+    /// Every distribution under its registry key: the flat keys as written, the nested tables'
+    /// as `wind.speed`, `sensing.rates.noise`.
+    pub fn keyed(&self) -> BTreeMap<String, &DistributionSpec> {
+        let mut all: BTreeMap<String, &DistributionSpec> =
+            self.parameters.iter().map(|(k, d)| (k.clone(), d)).collect();
+        for (table, map) in [
+            ("wind", &self.wind),
+            ("gust", &self.gust),
+            ("turbulence", &self.turbulence),
+        ] {
+            all.extend(map.iter().map(|(k, d)| (format!("{table}.{k}"), d)));
+        }
+        for (group, map) in &self.sensing {
+            all.extend(map.iter().map(|(k, d)| (format!("sensing.{group}.{k}"), d)));
+        }
+        all
+    }
 }
