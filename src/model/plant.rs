@@ -538,20 +538,26 @@ impl<T: Real> Measurement<T> {
         }
     }
 
-    /// Puts `m` into lane `i`.
+    /// The components in a fixed order: z, φ, θ, ψ, ż, u, v, w, p, q, r, f_x, f_y, f_z.
     #[inline(always)]
-    pub fn set_lane(&mut self, i: usize, m: &Measurement) {
-        let v3 = |o: &mut Vector3<T>, v: &Vector3<f64>| {
-            o.x.set_lane(i, v.x);
-            o.y.set_lane(i, v.y);
-            o.z.set_lane(i, v.z);
-        };
-        self.z.set_lane(i, m.z);
-        v3(&mut self.euler, &m.euler);
-        self.z_dot.set_lane(i, m.z_dot);
-        v3(&mut self.velocity, &m.velocity);
-        v3(&mut self.rates, &m.rates);
-        v3(&mut self.specific_force, &m.specific_force);
+    pub fn components(&self) -> [T; 14] {
+        let (e, v, r, f) = (&self.euler, &self.velocity, &self.rates, &self.specific_force);
+        [
+            self.z, e.x, e.y, e.z, self.z_dot, v.x, v.y, v.z, r.x, r.y, r.z, f.x, f.y, f.z,
+        ]
+    }
+
+    /// The measurement of [`Measurement::components`].
+    #[inline(always)]
+    pub fn from_components(c: &[T; 14]) -> Self {
+        Self {
+            z: c[0],
+            euler: Vector3::new(c[1], c[2], c[3]),
+            z_dot: c[4],
+            velocity: Vector3::new(c[5], c[6], c[7]),
+            rates: Vector3::new(c[8], c[9], c[10]),
+            specific_force: Vector3::new(c[11], c[12], c[13]),
+        }
     }
 
     /// `a` in the lanes where `mask` holds, else `b`.

@@ -197,14 +197,22 @@ impl<const K: usize> Sensor<K> {
     #[inline]
     pub fn step(&mut self, y: &[f64; K], normals: &[f64; K]) -> [f64; K] {
         let k = self.k;
-        if k == 0 {
-            // y(j) = y(0) for j < 0.
-            self.ring = [*y; RING];
-        } else {
-            self.ring[(k as usize) & (RING - 1)] = *y;
+        let delayed = self.cfg.delay_steps > 0;
+        // Without a delay the ring is never read: y(k - 0) is y(k).
+        if delayed {
+            if k == 0 {
+                // y(j) = y(0) for j < 0.
+                self.ring = [*y; RING];
+            } else {
+                self.ring[(k as usize) & (RING - 1)] = *y;
+            }
         }
         if self.until_sample == 0 {
-            let src = self.ring[(k.wrapping_sub(u64::from(self.cfg.delay_steps)) as usize) & (RING - 1)];
+            let src = if delayed {
+                self.ring[(k.wrapping_sub(u64::from(self.cfg.delay_steps)) as usize) & (RING - 1)]
+            } else {
+                *y
+            };
             for i in 0..K {
                 self.held[i] = if self.exact[i] {
                     src[i]

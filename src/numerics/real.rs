@@ -78,6 +78,9 @@ pub trait Real:
     fn to_lanes(self) -> Self::Array;
     /// Sets lane `i`.
     fn set_lane(&mut self, i: usize, v: f64);
+    /// Every lane from `lanes[..LANES]` (one load, where `set_lane` per lane would be a store and
+    /// a reload each).
+    fn from_lanes(lanes: &[f64]) -> Self;
     fn abs(self) -> Self;
     fn sqrt(self) -> Self;
     /// `f64::clamp` per lane (NaN stays NaN).
@@ -116,6 +119,10 @@ impl Real for f64 {
     #[inline(always)]
     fn set_lane(&mut self, _i: usize, v: f64) {
         *self = v;
+    }
+    #[inline(always)]
+    fn from_lanes(lanes: &[f64]) -> Self {
+        lanes[0]
     }
     #[inline(always)]
     fn abs(self) -> Self {
@@ -332,6 +339,10 @@ impl<const N: usize, I: Isa> Real for Wide<N, I> {
     #[inline(always)]
     fn set_lane(&mut self, i: usize, v: f64) {
         self.0[i] = v;
+    }
+    #[inline(always)]
+    fn from_lanes(lanes: &[f64]) -> Self {
+        Self::new(core::array::from_fn(|i| lanes[i]))
     }
     #[inline(always)]
     fn abs(self) -> Self {

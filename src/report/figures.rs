@@ -1,5 +1,6 @@
 //! The single-vehicle figures of `simulate` and `rerun`, like the paper's Figs 3-7: altitude and
-//! Euler angles against the command, RMSE bars, PWM per motor, and the adaptive-parameter norm.
+//! Euler angles against the command, RMSE bars, PWM per motor, the adaptive-parameter norm, and
+//! with an environment the wind and the measured signals beside the true ones.
 //! Input is the time-series and metrics tables (as written to Parquet), so the figures can be
 //! rebuilt from files alone.
 
@@ -75,6 +76,7 @@ pub fn single_run_figures(
         pwm(dir, title, &run)?,
     ];
     written.extend(adaptation(dir, title, &run)?);
+    written.extend(environment(dir, title, &run)?);
     Ok(written)
 }
 
@@ -229,5 +231,55 @@ fn adaptation(dir: &Path, title: &str, run: &Run) -> Result<Option<PathBuf>, Out
     };
     let path = dir.join("fig_adaptation.png");
     plot::line_grid(&path, &format!("{title}: adaptive parameter norm"), &[panel], 1)?;
+    Ok(Some(path))
+}
+
+/// The wind and what the first controller measured against the true values, when the run has an
+/// environment (the wind is the same for every controller of a sample: it depends on the sample
+/// and the time alone).
+fn environment(dir: &Path, title: &str, run: &Run) -> Result<Option<PathBuf>, OutputError> {
+    if run.ts.column("wind_n_m_s").is_err() {
+        return Ok(None);
+    }
+    let perr = polars_err(dir);
+    let first = &run.traces.controllers[0];
+    let line = |label: &str, i: usize, style: LineStyle, column: &str| -> Result<Series, OutputError> {
+        Ok(Series {
+            label: label.into(),
+            color: plot::color(i),
+            style,
+            width: if style == LineStyle::Solid { 1 } else { 2 },
+            points: run.traces.series(run.ts, column, 0).map_err(&perr)?,
+        })
+    };
+    let mut panels = vec![LinePanel {
+        title: "Wind (NED)".into(),
+        x_label: "time (s)".into(),
+        y_label: "wind (m/s)".into(),
+        series: vec![
+            line("north", 0, LineStyle::Solid, "wind_n_m_s")?,
+            line("east", 1, LineStyle::Solid, "wind_e_m_s")?,
+            line("down", 2, LineStyle::Solid, "wind_d_m_s")?,
+        ],
+        ..Default::default()
+    }];
+    for (true_col, meas_col, name, unit) in [
+        ("p_deg_s", "p_meas_deg_s", "Roll rate p", "p (deg/s)"),
+        ("phi_deg", "phi_meas_deg", "Roll angle φ", "φ (deg)"),
+        ("z_m", "z_meas_m", "Altitude z", "z (m, up)"),
+    ] {
+        panels.push(LinePanel {
+            title: format!("{name}, {first}: measured and true"),
+            x_label: "time (s)".into(),
+            y_label: unit.into(),
+            series: vec![
+                line("measured", 3, LineStyle::Solid, meas_col)?,
+                line("true", 0, LineStyle::Dashed, true_col)?,
+            ],
+            ..Default::default()
+        });
+    }
+    let path = dir.join("fig_environment.png");
+    plot::line_grid(&path, &format!("{title}: wind and measurements"), &panels, 2)?;
     Ok(Some(path))
 }

@@ -772,14 +772,24 @@ pub fn simulate_lanes<'a, T: Real, C: Controller, R: Recorder>(
         let wind = any_wind.then_some(&air);
         let sensed = senses.gt(T::zero());
         let eval = if any_sensing {
+            // Each component's lanes read out once, each sensing lane measured, and each
+            // component loaded back once (lanes that do not sense keep their true values).
             let sense = |truth: &Measurement<T>| {
+                let mut c: [[f64; MAX_LANES]; 14] = [[0.0; MAX_LANES]; 14];
+                for (o, v) in c.iter_mut().zip(truth.components()) {
+                    o[..T::LANES].copy_from_slice(v.to_lanes().as_ref());
+                }
                 for (i, lane) in lanes.iter_mut().enumerate() {
                     if let Some((_, run)) = lane
                         && run.senses()
                     {
-                        held.set_lane(i, &run.measure(&truth.lane(i)));
+                        let m = run.measure(&Measurement::from_components(&c.map(|v| v[i])));
+                        for (o, v) in c.iter_mut().zip(m.components()) {
+                            o[i] = v;
+                        }
                     }
                 }
+                held = Measurement::from_components(&c.map(|v| T::from_lanes(&v[..T::LANES])));
                 Measurement::select(sensed, &held, truth)
             };
             evaluate(&s.dynamics, mixer, ctrl, &s.x, &y_c, &gamma, wind, sense, &mut k1)
@@ -840,6 +850,9 @@ pub fn simulate_lanes<'a, T: Real, C: Controller, R: Recorder>(
         }
     }
 }
+
+/// The most lanes a kernel has (AVX-512: 8 doubles).
+const MAX_LANES: usize = 8;
 
 /// A measurement of zeros, in every lane (the held measurement of lanes that sense nothing).
 fn idle_measurement<T: Real>() -> Measurement<T> {

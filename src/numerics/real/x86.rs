@@ -265,6 +265,10 @@ impl Real for Avx2x4 {
         *self = Self::from_array(a);
     }
     #[inline(always)]
+    fn from_lanes(lanes: &[f64]) -> Self {
+        Self::from_array(lanes[..Self::LANES].try_into().expect("a value per lane"))
+    }
+    #[inline(always)]
     fn abs(self) -> Self {
         Self(unsafe { _mm256_andnot_pd(_mm256_set1_pd(-0.0), self.0) })
     }
@@ -335,6 +339,10 @@ impl Real for Avx512x8 {
         let mut a = self.to_array();
         a[i] = v;
         *self = Self::from_array(a);
+    }
+    #[inline(always)]
+    fn from_lanes(lanes: &[f64]) -> Self {
+        Self::from_array(lanes[..Self::LANES].try_into().expect("a value per lane"))
     }
     #[inline(always)]
     fn abs(self) -> Self {
