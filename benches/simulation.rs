@@ -1,5 +1,7 @@
 //! Criterion benchmarks of the simulation inner loop: one closed-loop derivative evaluation, one
-//! RK4 step, and one full 20 s simulation at 1 ms per controller, on paper scenario 2.
+//! RK4 step, and one full 20 s simulation at 1 ms per controller, on paper scenario 2; and the
+//! environment's per-step work: one standard normal, one Dryden step with its five normals, and
+//! one grid point of a run of `campaigns/wind_and_sensing.toml` (wind and every sensor).
 //!
 //!     cargo bench --bench simulation
 
@@ -94,5 +96,38 @@ fn benches(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(simulation, benches);
+/// The environment's work per grid point of one run.
+fn environment(c: &mut Criterion) {
+    use quadmc::model::surroundings::Surroundings;
+    use quadmc::model::wind::dryden::{Dryden, DrydenParams};
+    use quadmc::numerics::gauss::NormalStream;
+    let mut group = c.benchmark_group("environment");
+    let mut normals = NormalStream::for_process(7, 7);
+    group.bench_function("standard normal", |b| b.iter(|| normals.next_normal()));
+    let p = DrydenParams::low_altitude(10.0, 15.43, 5.0).unwrap();
+    let mut dryden = Dryden::stationary(p, 0.001, &mut normals).unwrap();
+    group.bench_function("dryden step", |b| b.iter(|| dryden.step(&normals.array::<5>())));
+    let windy = Campaign::load(std::path::Path::new(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/campaigns/wind_and_sensing.toml"
+    )))
+    .unwrap();
+    let case = quadmc::sampling::draw_case(&windy, 0);
+    let s = &case.scenario;
+    let mut run = Surroundings::new(&s.environment, s.seed, s.dt_s).unwrap();
+    let plant = Plant::new(case.plant).unwrap();
+    let x = Plant::initial_state(
+        Vector3::zeros(),
+        Vector3::zeros(),
+        Vector3::zeros(),
+        Vector4::repeat(4.0),
+    );
+    let truth = Measurement::new(&x, &plant.rigid_body_rates(&x, &Vector4::repeat(1.0)));
+    group.bench_function("wind and sensors of a grid point", |b| {
+        b.iter(|| (run.wind(), run.measure(black_box(&truth))))
+    });
+    group.finish();
+}
+
+criterion_group!(simulation, benches, environment);
 criterion_main!(simulation);

@@ -409,33 +409,4 @@ mod tests {
         let mut r2 = SplitMix64::new(splitmix64(5 ^ splitmix64(9)));
         assert_eq!(r1.next_u64(), r2.next_u64());
     }
-
-    /// ns per draw, release build: `cargo test --release -- --ignored bench --nocapture`.
-    #[test]
-    #[ignore]
-    fn bench_normal_draw() {
-        let mut s = NormalStream::for_process(7, 7);
-        let n = 200_000_000u64;
-        let mut acc = 0.0;
-        for _ in 0..1_000_000 {
-            acc += s.next_normal();
-        }
-        let t = std::time::Instant::now();
-        for _ in 0..n {
-            acc += s.next_normal();
-        }
-        let el = t.elapsed().as_secs_f64();
-        let mut r = stream(7, 8);
-        let mut x = 0u64;
-        let t2 = std::time::Instant::now();
-        for _ in 0..n {
-            x ^= r.next_u64();
-        }
-        let el2 = t2.elapsed().as_secs_f64();
-        println!(
-            "bench: {:.2} ns per normal draw; {:.2} ns per SplitMix64 next_u64 ({acc:.3} {x})",
-            el / n as f64 * 1e9,
-            el2 / n as f64 * 1e9
-        );
-    }
 }

@@ -757,16 +757,27 @@ pub fn simulate_lanes<'a, T: Real, C: Controller, R: Recorder>(
             }
         }
         if any_wind {
-            for (i, (_, run)) in lanes
-                .iter_mut()
-                .enumerate()
-                .filter_map(|(i, l)| l.as_mut().map(|l| (i, l)))
-            {
-                if run.moves() {
+            // Each component's lanes read out and loaded back once (a lane whose air is still
+            // keeps its zero wind).
+            let mut w = [[0.0; MAX_LANES]; 3];
+            for (o, v) in w.iter_mut().zip([air.wind.x, air.wind.y, air.wind.z]) {
+                o[..T::LANES].copy_from_slice(v.to_lanes().as_ref());
+            }
+            for (i, lane) in lanes.iter_mut().enumerate() {
+                if let Some((_, run)) = lane
+                    && run.moves()
+                {
                     run.step_wind();
-                    air.wind.load(i, &run.wind);
+                    for (o, v) in w.iter_mut().zip(run.wind.iter()) {
+                        o[i] = *v;
+                    }
                 }
             }
+            air.wind = Vector3::new(
+                T::from_lanes(&w[0][..T::LANES]),
+                T::from_lanes(&w[1][..T::LANES]),
+                T::from_lanes(&w[2][..T::LANES]),
+            );
             air.moves = moves.gt(T::zero());
         }
         let wind = any_wind.then_some(&air);

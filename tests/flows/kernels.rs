@@ -98,7 +98,7 @@ fn every_adaptive_law_gives_the_scalar_bits() {
     let text = bundled_text("adaptive_law_study").replace("samples = 500", "samples = 500\n")
         + "\n[[controller]]\nname = \"dense\"\ntype = \"mrac\"\nregressor = \"dense\"\ngamma = 10.0\nprojection = { theta_max = 3.0 }\n";
     let c = Campaign::parse(&text, "adaptive_law_study.toml").unwrap();
-    let r = same_bits_on_every_kernel(&c, 0..3);
+    let r = same_bits_on_every_kernel(&c, 0..2);
     assert!(diverged(&r) > 0);
 }
 

@@ -736,34 +736,4 @@ mod tests {
         let u = TurbulenceFrame::from_wind_direction(dir).to_ned([4.0, 0.0, 0.0]);
         assert!((u[0] - w[0]).abs() < 1e-14 && (u[1] - w[1]).abs() < 1e-14);
     }
-
-    /// ns per Dryden step with its 5 draws, and without (normals given): release build,
-    /// `cargo test --release -- --ignored bench --nocapture`.
-    #[test]
-    #[ignore]
-    fn bench_dryden_step() {
-        let p = DrydenParams::low_altitude(50.0, 15.0, 15.0).unwrap();
-        let mut s = NormalStream::for_process(5, 5);
-        let mut d = Dryden::stationary(p, 1e-3, &mut s).unwrap();
-        let n = 50_000_000u64;
-        let mut acc = [0.0; 3];
-        let t = std::time::Instant::now();
-        for _ in 0..n {
-            let y = d.step(&s.array::<5>());
-            acc[0] += y[0];
-            acc[1] += y[1];
-            acc[2] += y[2];
-        }
-        let with = t.elapsed().as_secs_f64() / n as f64 * 1e9;
-        let normals: Vec<[f64; 5]> = (0..1024).map(|_| s.array::<5>()).collect();
-        let t = std::time::Instant::now();
-        for i in 0..n {
-            let y = d.step(std::hint::black_box(&normals[(i & 1023) as usize]));
-            acc[0] += y[0];
-            acc[1] += y[1];
-            acc[2] += y[2];
-        }
-        let without = t.elapsed().as_secs_f64() / n as f64 * 1e9;
-        println!("bench: {with:.2} ns per Dryden step with its 5 normal draws, {without:.2} ns without ({acc:?})");
-    }
 }
