@@ -31,6 +31,7 @@
 
 use crate::model::wind::WindError;
 use crate::numerics::gauss::NormalStream;
+use crate::numerics::real::{MAX_LANES, Mask, Real};
 
 /// The largest transport delay, in steps.
 pub const D_MAX: u32 = 255;
@@ -236,6 +237,119 @@ impl<const K: usize> Sensor<K> {
             [0.0; K]
         };
         self.step(y, &n)
+    }
+}
+
+/// One channel group's sensors in every lane of the batched kernel: [`Sensor::step_drawing`]'s
+/// operations on each lane, in the same order, so each lane's measurement has the bits the scalar
+/// sensor gives its run. Each lane holds its own run's configuration, noise stream and age (steps
+/// since the run started); a lane without a sensor passes its true signal through unchanged.
+#[derive(Clone)]
+pub struct SensorLanes<T: Real, const K: usize> {
+    bias: [T; K],
+    sigma: [T; K],
+    /// 1.0 where a component passes through unchanged (b = 0 and sigma = 0).
+    exact: [T; K],
+    period: T,
+    /// Steps until each lane's next sample instant (0: this step is one).
+    until: T,
+    held: [T; K],
+    delay: [u32; MAX_LANES],
+    /// Steps each lane's run has flown (saturating: only compared with delays <= 255).
+    age: [u32; MAX_LANES],
+    normals: [Option<NormalStream>; MAX_LANES],
+    /// The true signals of the last [`RING`] steps, indexed by this bank's step: allocated when a
+    /// lane first has a delay (a lane's own history is the last `age` slots, so a run started in
+    /// a lane reads its y(0) until its delay has elapsed, as [`Sensor`] does).
+    ring: Option<Box<[[T; K]; RING]>>,
+    j: usize,
+}
+
+impl<T: Real, const K: usize> Default for SensorLanes<T, K> {
+    fn default() -> Self {
+        Self {
+            bias: [T::zero(); K],
+            sigma: [T::zero(); K],
+            exact: [T::splat(1.0); K],
+            period: T::splat(1.0),
+            until: T::zero(),
+            held: [T::zero(); K],
+            delay: [0; MAX_LANES],
+            age: [0; MAX_LANES],
+            normals: std::array::from_fn(|_| None),
+            ring: None,
+            j: 0,
+        }
+    }
+}
+
+impl<T: Real, const K: usize> SensorLanes<T, K> {
+    /// Puts a run's sensor (or none: the true signal) into lane `i`, at the run's step 0.
+    pub fn load(&mut self, i: usize, sensor: Option<(SensorConfig<K>, NormalStream)>) {
+        let (cfg, normals) = match sensor {
+            Some((cfg, n)) => (cfg, Some(n)),
+            None => (SensorConfig::ideal(), None),
+        };
+        for c in 0..K {
+            self.bias[c].set_lane(i, cfg.bias[c]);
+            self.sigma[c].set_lane(i, cfg.sigma[c]);
+            let exact = cfg.bias[c] == 0.0 && cfg.sigma[c] == 0.0;
+            self.exact[c].set_lane(i, if exact { 1.0 } else { 0.0 });
+            self.held[c].set_lane(i, 0.0);
+        }
+        self.period.set_lane(i, f64::from(cfg.period_steps));
+        self.until.set_lane(i, 0.0);
+        self.delay[i] = cfg.delay_steps;
+        self.age[i] = 0;
+        self.normals[i] = normals;
+        if cfg.delay_steps > 0 && self.ring.is_none() {
+            self.ring = Some(Box::new([[T::zero(); K]; RING]));
+        }
+    }
+
+    /// Step of every lane: records the true signals `y` and returns the measurements.
+    #[inline(always)]
+    pub fn step(&mut self, y: &[T; K]) -> [T; K] {
+        let slot = self.j & (RING - 1);
+        if let Some(ring) = &mut self.ring {
+            ring[slot] = *y;
+        }
+        let sample = self.until.le(T::zero());
+        if sample.any() {
+            let src = match &self.ring {
+                None => *y,
+                Some(ring) => std::array::from_fn(|c| {
+                    let mut v = [0.0; MAX_LANES];
+                    for (i, v) in v.iter_mut().enumerate().take(T::LANES) {
+                        let back = self.delay[i].min(self.age[i]) as usize;
+                        *v = ring[self.j.wrapping_sub(back) & (RING - 1)][c].lane(i);
+                    }
+                    T::from_lanes(&v[..T::LANES])
+                }),
+            };
+            let mut n = [[0.0; MAX_LANES]; K];
+            for (i, normals) in self.normals.iter_mut().enumerate().take(T::LANES) {
+                if let Some(s) = normals
+                    && sample.lane(i)
+                {
+                    for (n, d) in n.iter_mut().zip(s.array::<K>()) {
+                        n[i] = d;
+                    }
+                }
+            }
+            for c in 0..K {
+                let v = (src[c] + self.bias[c]) + self.sigma[c] * T::from_lanes(&n[c][..T::LANES]);
+                let m = T::select(self.exact[c].gt(T::zero()), src[c], v);
+                self.held[c] = T::select(sample, m, self.held[c]);
+            }
+            self.until = T::select(sample, self.period, self.until);
+        }
+        self.until -= T::splat(1.0);
+        self.j = self.j.wrapping_add(1);
+        for a in &mut self.age[..T::LANES] {
+            *a = a.saturating_add(1);
+        }
+        self.held
     }
 }
 
@@ -452,5 +566,52 @@ mod tests {
         let out: Vec<f64> = (0..6).map(|k| s.step(&[k as f64], &[0.0])[0]).collect();
         // k_s = 0,0,2,2,4,4; y(k_s - 1) = y(0), y(0), y(1), y(1), y(3), y(3).
         assert_eq!(out, vec![0.5, 0.5, 1.5, 1.5, 3.5, 3.5]);
+    }
+
+    /// Every lane of the lane-wise sensors gives its run the bits of the scalar sensor: lanes with
+    /// different noise, bias, rates and delays, an ideal lane, and a lane that starts a new run
+    /// mid-way (its delay reads the new run's y(0), not the old run's history).
+    #[test]
+    fn lanes_give_each_run_the_scalar_sensor_bits() {
+        use crate::numerics::real::{Portable, Real, Wide};
+        type W = Wide<4, Portable>;
+        let cfgs = [
+            Some(SensorConfig::new([0.1, -0.2, 0.0], [0.5, 0.0, 2.0], 1, 0).unwrap()),
+            Some(SensorConfig::new([0.0; 3], [0.3; 3], 4, 2).unwrap()),
+            None,
+            Some(SensorConfig::new([1.0, 0.0, -0.5], [0.0, 0.1, 0.0], 3, 255).unwrap()),
+        ];
+        let restart_at = 700u64;
+        let restart_cfg = SensorConfig::new([0.0, 0.25, 0.0], [0.2; 3], 5, 7).unwrap();
+        let signal = |lane: usize, run: u64, k: u64| truth(k + 1000 * lane as u64 + 5000 * run);
+        let mut lanes = SensorLanes::<W, 3>::default();
+        let mut scalar: Vec<Sensor<3>> = Vec::new();
+        let mut streams: Vec<NormalStream> = Vec::new();
+        for (i, c) in cfgs.iter().enumerate() {
+            let c = c.unwrap_or_else(SensorConfig::ideal);
+            lanes.load(i, cfgs[i].map(|c| (c, NormalStream::for_process(9, i as u64))));
+            scalar.push(Sensor::new(c));
+            streams.push(NormalStream::for_process(9, i as u64));
+        }
+        let mut run = [0u64; 4];
+        let mut k = [0u64; 4];
+        for step in 0..2000u64 {
+            if step == restart_at {
+                lanes.load(2, Some((restart_cfg, NormalStream::for_process(9, 42))));
+                scalar[2] = Sensor::new(restart_cfg);
+                streams[2] = NormalStream::for_process(9, 42);
+                run[2] = 1;
+                k[2] = 0;
+            }
+            let y: [[f64; 3]; 4] = std::array::from_fn(|i| signal(i, run[i], k[i]));
+            let yw: [W; 3] = std::array::from_fn(|c| W::from_lanes(&y.map(|v| v[c])));
+            let m = lanes.step(&yw);
+            for i in 0..4 {
+                let want = scalar[i].step_drawing(&y[i], &mut streams[i]);
+                let got = [m[0].lane(i), m[1].lane(i), m[2].lane(i)];
+                assert!(same_bits(&got, &want), "step {step}, lane {i}: {got:?} vs {want:?}");
+            }
+            k.iter_mut().for_each(|k| *k += 1);
+        }
     }
 }

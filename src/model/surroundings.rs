@@ -4,14 +4,15 @@
 
 use nalgebra::Vector3;
 
-use super::environment::{Environment, Group, period_steps};
+use super::environment::{Environment, Group, Parts, period_steps};
 use super::plant::Measurement;
-use super::sensing::{Sensor, SensorConfig};
+use super::sensing::{Sensor, SensorConfig, SensorLanes};
 use super::wind::WindError;
 use super::wind::dryden::{Dryden, TurbulenceFrame};
 use super::wind::gust::{Gust, GustSteps};
 use super::wind::steady::SteadyWind;
 use crate::numerics::gauss::NormalStream;
+use crate::numerics::real::Real;
 
 /// Random-stream ids (the `process` of [`crate::numerics::gauss::stream`]): the turbulence,
 /// then each channel group in [`Group::ALL`] order.
@@ -87,31 +88,18 @@ impl Surroundings {
             None
         };
         let mut channels = Vec::new();
-        for (i, group) in Group::ALL.into_iter().enumerate() {
-            let (noise, bias, rate_hz, delay_steps) = group.spec(&env.sensing);
-            if noise == 0.0 && bias == [0.0; 3] && rate_hz == 0.0 && delay_steps == 0 {
+        for group in Group::ALL {
+            let Some(probe) = sensor_of(env, group, dt)? else {
                 continue;
-            }
-            let k = group.to_si();
-            let period_steps = period_steps(rate_hz, dt)?;
-            let probe = match group {
-                Group::Altitude | Group::ClimbRate => Probe::One(Box::new(Sensor::new(SensorConfig::new(
-                    [bias[0] * k],
-                    [noise * k],
-                    period_steps,
-                    delay_steps,
-                )?))),
-                _ => Probe::Three(Box::new(Sensor::new(SensorConfig::new(
-                    bias.map(|b| b * k),
-                    [noise * k; 3],
-                    period_steps,
-                    delay_steps,
-                )?))),
+            };
+            let probe = match probe {
+                SensorOf::One(cfg) => Probe::One(Box::new(Sensor::new(cfg))),
+                SensorOf::Three(cfg) => Probe::Three(Box::new(Sensor::new(cfg))),
             };
             channels.push(Channel {
                 group,
                 probe,
-                normals: NormalStream::for_process(seed, SENSOR_STREAM ^ ((i as u64) << 32)),
+                normals: sensor_stream(seed, group),
             });
         }
         Ok(Self {
@@ -162,6 +150,136 @@ impl Surroundings {
                 Group::Velocity => m.velocity = c.three(&truth.velocity),
                 Group::SpecificForce => m.specific_force = c.three(&truth.specific_force),
             }
+        }
+        m
+    }
+}
+
+/// A channel group's sensor configuration, of one or three components.
+enum SensorOf {
+    One(SensorConfig<1>),
+    Three(SensorConfig<3>),
+}
+
+/// The sensor of `group` in `env` at step `dt` (s), in SI units; None when it measures the true
+/// signal (no noise, bias, sample rate or delay).
+fn sensor_of(env: &Environment, group: Group, dt: f64) -> Result<Option<SensorOf>, WindError> {
+    let (noise, bias, rate_hz, delay_steps) = group.spec(&env.sensing);
+    if noise == 0.0 && bias == [0.0; 3] && rate_hz == 0.0 && delay_steps == 0 {
+        return Ok(None);
+    }
+    let k = group.to_si();
+    let period_steps = period_steps(rate_hz, dt)?;
+    Ok(Some(match group {
+        Group::Altitude | Group::ClimbRate => SensorOf::One(SensorConfig::new(
+            [bias[0] * k],
+            [noise * k],
+            period_steps,
+            delay_steps,
+        )?),
+        _ => SensorOf::Three(SensorConfig::new(
+            bias.map(|b| b * k),
+            [noise * k; 3],
+            period_steps,
+            delay_steps,
+        )?),
+    }))
+}
+
+/// The noise stream of `group`'s sensor in the sample with seed `seed`.
+fn sensor_stream(seed: u64, group: Group) -> NormalStream {
+    NormalStream::for_process(seed, SENSOR_STREAM ^ ((group as u64) << 32))
+}
+
+/// What the controllers measure, in every lane of the batched kernel: each lane's run's sensors
+/// ([`SensorLanes`]), with the bits [`Surroundings::measure`] gives that run. Only the groups
+/// the campaign uses are kept.
+pub struct SensingLanes<T: Real> {
+    altitude: Option<SensorLanes<T, 1>>,
+    climb_rate: Option<SensorLanes<T, 1>>,
+    attitude: Option<SensorLanes<T, 3>>,
+    rates: Option<SensorLanes<T, 3>>,
+    velocity: Option<SensorLanes<T, 3>>,
+    specific_force: Option<SensorLanes<T, 3>>,
+}
+
+impl<T: Real> SensingLanes<T> {
+    /// Lanes for a campaign using the sensing groups `parts.sensing` (every lane measuring the
+    /// true signals until a run is loaded).
+    pub fn new(parts: &Parts) -> Self {
+        let used = |g: Group| parts.sensing[g as usize];
+        Self {
+            altitude: used(Group::Altitude).then(SensorLanes::default),
+            climb_rate: used(Group::ClimbRate).then(SensorLanes::default),
+            attitude: used(Group::Attitude).then(SensorLanes::default),
+            rates: used(Group::Rates).then(SensorLanes::default),
+            velocity: used(Group::Velocity).then(SensorLanes::default),
+            specific_force: used(Group::SpecificForce).then(SensorLanes::default),
+        }
+    }
+
+    /// Puts the sensors of a run of the sample with seed `seed` (environment `env`, step `dt`)
+    /// into lane `i`.
+    pub fn load(&mut self, i: usize, env: &Environment, seed: u64, dt: f64) -> Result<(), WindError> {
+        fn one<T: Real>(l: &mut Option<SensorLanes<T, 1>>, i: usize, s: Option<SensorOf>, n: NormalStream) {
+            if let Some(l) = l {
+                l.load(
+                    i,
+                    s.map(|s| match s {
+                        SensorOf::One(c) => (c, n),
+                        SensorOf::Three(_) => unreachable!("a one-component group"),
+                    }),
+                );
+            }
+        }
+        fn three<T: Real>(l: &mut Option<SensorLanes<T, 3>>, i: usize, s: Option<SensorOf>, n: NormalStream) {
+            if let Some(l) = l {
+                l.load(
+                    i,
+                    s.map(|s| match s {
+                        SensorOf::Three(c) => (c, n),
+                        SensorOf::One(_) => unreachable!("a three-component group"),
+                    }),
+                );
+            }
+        }
+        for group in Group::ALL {
+            let s = sensor_of(env, group, dt)?;
+            let n = sensor_stream(seed, group);
+            match group {
+                Group::Altitude => one(&mut self.altitude, i, s, n),
+                Group::ClimbRate => one(&mut self.climb_rate, i, s, n),
+                Group::Attitude => three(&mut self.attitude, i, s, n),
+                Group::Rates => three(&mut self.rates, i, s, n),
+                Group::Velocity => three(&mut self.velocity, i, s, n),
+                Group::SpecificForce => three(&mut self.specific_force, i, s, n),
+            }
+        }
+        Ok(())
+    }
+
+    /// What every lane measures of `truth` at this step, advancing the sensors to the next.
+    #[inline(always)]
+    pub fn measure(&mut self, truth: &Measurement<T>) -> Measurement<T> {
+        let v3 = |v: &Vector3<T>| [v.x, v.y, v.z];
+        let mut m = *truth;
+        if let Some(s) = &mut self.altitude {
+            m.z = s.step(&[truth.z])[0];
+        }
+        if let Some(s) = &mut self.climb_rate {
+            m.z_dot = s.step(&[truth.z_dot])[0];
+        }
+        if let Some(s) = &mut self.attitude {
+            m.euler = Vector3::from(s.step(&v3(&truth.euler)));
+        }
+        if let Some(s) = &mut self.rates {
+            m.rates = Vector3::from(s.step(&v3(&truth.rates)));
+        }
+        if let Some(s) = &mut self.velocity {
+            m.velocity = Vector3::from(s.step(&v3(&truth.velocity)));
+        }
+        if let Some(s) = &mut self.specific_force {
+            m.specific_force = Vector3::from(s.step(&v3(&truth.specific_force)));
         }
         m
     }

@@ -19,6 +19,9 @@ pub(crate) mod trig;
 #[cfg(target_arch = "x86_64")]
 pub(crate) mod x86;
 
+/// The most lanes a lane type has (AVX-512: 8 doubles).
+pub const MAX_LANES: usize = 8;
+
 /// Per-lane truth values.
 pub trait Mask: Copy + Debug + BitAnd<Output = Self> + BitOr<Output = Self> + Not<Output = Self> {
     /// True when any lane holds.

@@ -12,9 +12,9 @@ use crate::control::BuiltController;
 use crate::control::controller::{ControlOutput, Controller, Mixer};
 use crate::model::plant::{self, Air, Dynamics, Measurement, Plant, PlantState};
 use crate::model::scenario::Scenario;
-use crate::model::surroundings::Surroundings;
+use crate::model::surroundings::{SensingLanes, Surroundings};
 use crate::numerics::integrator::{LaneState, OdeState, Rk4, VectorField};
-use crate::numerics::real::{Mask, Real};
+use crate::numerics::real::{MAX_LANES, Mask, Real};
 use crate::numerics::small;
 use crate::simulation::metrics::{
     DivergenceReason, GridObservation, MetricsAccumulator, Outcome, RunMetrics, running_max,
@@ -84,7 +84,7 @@ pub fn closed_loop_derivative<C: Controller>(
     gamma: &Vector4<f64>,
     dx: &mut ClosedLoopState<C::State<f64>>,
 ) {
-    evaluate(plant.dynamics(), mixer, ctrl, x, y_c, gamma, None, |m| *m, dx);
+    evaluate(plant.dynamics(), mixer, ctrl, x, y_c, gamma, None, &mut Truth, dx);
 }
 
 /// Receives the grid points of a run (and decides itself what to keep).
@@ -193,6 +193,52 @@ impl<T: Real> LaneReadout<T> {
     }
 }
 
+/// What a controller measures of the true measurement. A trait rather than a closure, so that
+/// it is inlined into the kernel and generated for its instruction set (a closure was compiled
+/// apart, without AVX).
+trait Sense<T: Real> {
+    fn sense(&mut self, truth: &Measurement<T>) -> Measurement<T>;
+}
+
+/// The true measurement.
+struct Truth;
+
+impl<T: Real> Sense<T> for Truth {
+    #[inline(always)]
+    fn sense(&mut self, truth: &Measurement<T>) -> Measurement<T> {
+        *truth
+    }
+}
+
+/// A measurement held over an RK4 step in the lanes of the mask (elsewhere, the truth).
+struct Held<'a, T: Real>(Option<(&'a Measurement<T>, T::Mask)>);
+
+impl<T: Real> Sense<T> for Held<'_, T> {
+    #[inline(always)]
+    fn sense(&mut self, truth: &Measurement<T>) -> Measurement<T> {
+        match self.0 {
+            Some((h, mask)) => Measurement::select(mask, h, truth),
+            None => *truth,
+        }
+    }
+}
+
+/// The scalar kernel's run: its sensors.
+impl<R: Recorder> Sense<f64> for Run<'_, R> {
+    #[inline(always)]
+    fn sense(&mut self, truth: &Measurement) -> Measurement {
+        self.measure(truth)
+    }
+}
+
+/// Each lane's sensors.
+impl<T: Real> Sense<T> for SensingLanes<T> {
+    #[inline(always)]
+    fn sense(&mut self, truth: &Measurement<T>) -> Measurement<T> {
+        self.measure(truth)
+    }
+}
+
 /// The closed-loop derivative at `x` in the wind `air`, written into `dx`, and what the metrics
 /// see of it; `sense` gives what the controller measures of the true measurement.
 #[allow(clippy::too_many_arguments)]
@@ -205,14 +251,14 @@ fn evaluate<T: Real, C: Controller>(
     y_c: &Vector4<T>,
     gamma: &Vector4<T>,
     air: Option<&Air<T>>,
-    sense: impl FnOnce(&Measurement<T>) -> Measurement<T>,
+    sense: &mut impl Sense<T>,
     dx: &mut ClosedLoopState<C::State<T>>,
 ) -> Evaluation<T> {
     // The rigid-body accelerations depend on the motor-lag state only, so the specific force the
     // regressor needs is known before the controller runs: no algebraic loop.
     let rb = plant.rigid_body_rates(&x.plant, gamma, air);
     let meas = Measurement::new(&x.plant, &rb);
-    let seen = sense(&meas);
+    let seen = sense.sense(&meas);
     let control = ctrl.evaluate(&seen, y_c, &x.ctrl, &mut dx.ctrl);
     let thrust_cmd_raw = mixer.thrusts(&control.u);
     let (thrust_cmd, saturated) = plant.saturate(&thrust_cmd_raw);
@@ -247,13 +293,9 @@ struct ClosedLoop<'a, T: Real, C> {
 impl<T: Real, C: Controller> VectorField<ClosedLoopState<C::State<T>>> for ClosedLoop<'_, T, C> {
     #[inline(always)]
     fn derivative(&mut self, x: &ClosedLoopState<C::State<T>>, dx: &mut ClosedLoopState<C::State<T>>) {
-        let held = self.held;
-        let sense = |m: &Measurement<T>| match held {
-            Some((h, mask)) => Measurement::select(mask, h, m),
-            None => *m,
-        };
+        let mut held = Held(self.held);
         evaluate(
-            self.plant, self.mixer, self.ctrl, x, self.y_c, self.gamma, self.air, sense, dx,
+            self.plant, self.mixer, self.ctrl, x, self.y_c, self.gamma, self.air, &mut held, dx,
         );
     }
 }
@@ -600,6 +642,8 @@ pub fn simulate<C: Controller>(
             moves: true,
         });
         let eval = if senses {
+            evaluate(dynamics, mixer, ctrl, &x, &y_c, &gamma, air.as_ref(), &mut run, &mut k1)
+        } else {
             evaluate(
                 dynamics,
                 mixer,
@@ -608,11 +652,9 @@ pub fn simulate<C: Controller>(
                 &y_c,
                 &gamma,
                 air.as_ref(),
-                |m| run.measure(m),
+                &mut Truth,
                 &mut k1,
             )
-        } else {
-            evaluate(dynamics, mixer, ctrl, &x, &y_c, &gamma, air.as_ref(), |m| *m, &mut k1)
         };
         let theta_hat_norm = ctrl.theta_hat_norm(&x.ctrl);
         let finite = x.is_finite() && k1.is_finite();
@@ -722,7 +764,7 @@ pub fn simulate_lanes<'a, T: Real, C: Controller, R: Recorder>(
         moves: T::zero().gt(T::zero()),
     };
     let (mut moves, mut senses) = (T::zero(), T::zero());
-    let mut held = idle_measurement::<T>();
+    let mut sensing = SensingLanes::<T>::new(&parts);
     let (mut y_c, mut gamma) = (Vector4::<T>::zeros(), Vector4::<T>::repeat(T::splat(1.0)));
     let mut k1 = s.x;
     let mut rk4 = Rk4::new(&s.x);
@@ -739,6 +781,12 @@ pub fn simulate_lanes<'a, T: Real, C: Controller, R: Recorder>(
                 idle = start;
                 s.load(i, &idle);
                 fresh[i] = true;
+                if any_sensing {
+                    let sc = job.scenario;
+                    sensing
+                        .load(i, &sc.environment, sc.seed, sc.dt_s)
+                        .unwrap_or_else(|e| panic!("the validated environment cannot be simulated: {e}"));
+                }
                 moves.set_lane(i, if run.moves() { 1.0 } else { 0.0 });
                 senses.set_lane(i, if run.senses() { 1.0 } else { 0.0 });
                 air.wind.load(i, &Vector3::zeros());
@@ -783,29 +831,20 @@ pub fn simulate_lanes<'a, T: Real, C: Controller, R: Recorder>(
         let wind = any_wind.then_some(&air);
         let sensed = senses.gt(T::zero());
         let eval = if any_sensing {
-            // Each component's lanes read out once, each sensing lane measured, and each
-            // component loaded back once (lanes that do not sense keep their true values).
-            let sense = |truth: &Measurement<T>| {
-                let mut c: [[f64; MAX_LANES]; 14] = [[0.0; MAX_LANES]; 14];
-                for (o, v) in c.iter_mut().zip(truth.components()) {
-                    o[..T::LANES].copy_from_slice(v.to_lanes().as_ref());
-                }
-                for (i, lane) in lanes.iter_mut().enumerate() {
-                    if let Some((_, run)) = lane
-                        && run.senses()
-                    {
-                        let m = run.measure(&Measurement::from_components(&c.map(|v| v[i])));
-                        for (o, v) in c.iter_mut().zip(m.components()) {
-                            o[i] = v;
-                        }
-                    }
-                }
-                held = Measurement::from_components(&c.map(|v| T::from_lanes(&v[..T::LANES])));
-                Measurement::select(sensed, &held, truth)
-            };
-            evaluate(&s.dynamics, mixer, ctrl, &s.x, &y_c, &gamma, wind, sense, &mut k1)
+            // Lanes that do not sense measure the true signals, bit for bit.
+            evaluate(
+                &s.dynamics,
+                mixer,
+                ctrl,
+                &s.x,
+                &y_c,
+                &gamma,
+                wind,
+                &mut sensing,
+                &mut k1,
+            )
         } else {
-            evaluate(&s.dynamics, mixer, ctrl, &s.x, &y_c, &gamma, wind, |m| *m, &mut k1)
+            evaluate(&s.dynamics, mixer, ctrl, &s.x, &y_c, &gamma, wind, &mut Truth, &mut k1)
         };
         let theta_hat_norm = ctrl.theta_hat_norm(&s.x.ctrl);
         let finite = s.x.is_finite() & k1.is_finite();
@@ -859,21 +898,6 @@ pub fn simulate_lanes<'a, T: Real, C: Controller, R: Recorder>(
         for (_, run) in lanes.iter_mut().flatten() {
             run.k += 1;
         }
-    }
-}
-
-/// The most lanes a kernel has (AVX-512: 8 doubles).
-const MAX_LANES: usize = 8;
-
-/// A measurement of zeros, in every lane (the held measurement of lanes that sense nothing).
-fn idle_measurement<T: Real>() -> Measurement<T> {
-    Measurement {
-        z: T::zero(),
-        euler: Vector3::zeros(),
-        z_dot: T::zero(),
-        velocity: Vector3::zeros(),
-        rates: Vector3::zeros(),
-        specific_force: Vector3::zeros(),
     }
 }
 
