@@ -83,6 +83,7 @@ fn benches(c: &mut Criterion) {
         // SAFETY: as above.
         assert_eq!(unsafe { euler_intrinsics(&v) }.to_bits(), euler_libm(&v).to_bits());
         g.bench_function("lanes_avx2_intrinsics", |b| {
+            // SAFETY: as above.
             b.iter(|| unsafe { euler_intrinsics(black_box(&v)) })
         });
     }

@@ -214,69 +214,82 @@ pub mod avx2 {
 
     #[inline(always)]
     fn splat(v: f64) -> __m256d {
+        // SAFETY: called only from functions compiled with AVX2, after the CPU was checked.
         unsafe { _mm256_set1_pd(v) }
     }
 
     /// `b` where `m` holds, else `a`.
     #[inline(always)]
     fn blend(a: __m256d, b: __m256d, m: __m256d) -> __m256d {
+        // SAFETY: called only from functions compiled with AVX2, after the CPU was checked.
         unsafe { _mm256_blendv_pd(a, b, m) }
     }
 
     #[inline(always)]
     fn add(a: __m256d, b: __m256d) -> __m256d {
+        // SAFETY: called only from functions compiled with AVX2, after the CPU was checked.
         unsafe { _mm256_add_pd(a, b) }
     }
 
     #[inline(always)]
     fn sub(a: __m256d, b: __m256d) -> __m256d {
+        // SAFETY: called only from functions compiled with AVX2, after the CPU was checked.
         unsafe { _mm256_sub_pd(a, b) }
     }
 
     #[inline(always)]
     fn mul(a: __m256d, b: __m256d) -> __m256d {
+        // SAFETY: called only from functions compiled with AVX2, after the CPU was checked.
         unsafe { _mm256_mul_pd(a, b) }
     }
 
     #[inline(always)]
     fn div(a: __m256d, b: __m256d) -> __m256d {
+        // SAFETY: called only from functions compiled with AVX2, after the CPU was checked.
         unsafe { _mm256_div_pd(a, b) }
     }
 
     #[inline(always)]
     fn lt(a: __m256d, b: __m256d) -> __m256d {
+        // SAFETY: called only from functions compiled with AVX2, after the CPU was checked.
         unsafe { _mm256_cmp_pd::<_CMP_LT_OQ>(a, b) }
     }
 
     #[inline(always)]
     fn gt(a: __m256d, b: __m256d) -> __m256d {
+        // SAFETY: called only from functions compiled with AVX2, after the CPU was checked.
         unsafe { _mm256_cmp_pd::<_CMP_GT_OQ>(a, b) }
     }
 
     #[inline(always)]
     fn and(a: __m256d, b: __m256d) -> __m256d {
+        // SAFETY: called only from functions compiled with AVX2, after the CPU was checked.
         unsafe { _mm256_and_pd(a, b) }
     }
 
     #[inline(always)]
     fn abs(a: __m256d) -> __m256d {
+        // SAFETY: called only from functions compiled with AVX2, after the CPU was checked.
         unsafe { _mm256_andnot_pd(splat(-0.0), a) }
     }
 
     #[inline(always)]
     fn all(m: __m256d) -> bool {
+        // SAFETY: called only from functions compiled with AVX2, after the CPU was checked.
         unsafe { _mm256_movemask_pd(m) == 0b1111 }
     }
 
     #[inline(always)]
     fn to_array(v: __m256d) -> Lanes {
         let mut out = [0.0; LANES];
+        // SAFETY: called only from functions compiled with AVX2, after the CPU was checked; the pointer is to an array of the register's length.
         unsafe { _mm256_storeu_pd(out.as_mut_ptr(), v) };
         out
     }
 
     #[inline(always)]
     fn from_array(a: Lanes) -> __m256d {
+        // SAFETY: called only from functions compiled with AVX2, after the CPU was checked; the pointer is to an array of the register's length.
         unsafe { _mm256_loadu_pd(a.as_ptr()) }
     }
 
@@ -351,6 +364,7 @@ pub mod avx2 {
         let tiny = lt(t, splat(TINY));
         let z = blend(atan_general(t), t, tiny);
         // Quadrants by the signs of x and y.
+        // SAFETY: called only from functions compiled with AVX2, after the CPU was checked.
         let r = unsafe {
             let x_neg = _mm256_castsi256_pd(_mm256_srai_epi32::<31>(_mm256_castpd_si256(vx)));
             let x_neg = _mm256_castsi256_pd(_mm256_shuffle_epi32::<0xf5>(_mm256_castpd_si256(x_neg)));
@@ -415,6 +429,7 @@ pub mod avx2 {
         );
         let general = add(v, mul(v, div(p, q)));
         let a = abs(v);
+        // SAFETY: called only from functions compiled with AVX2, after the CPU was checked.
         let itself = and(lt(a, splat(ASIN_TINY)), unsafe {
             _mm256_cmp_pd::<_CMP_GE_OQ>(a, splat(f64::MIN_POSITIVE))
         });
@@ -438,6 +453,7 @@ pub mod avx2 {
     #[inline]
     #[target_feature(enable = "avx2")]
     pub unsafe fn atan2(y: Lanes, x: Lanes) -> Lanes {
+        // SAFETY: this function is compiled with AVX2, and its caller checked that the CPU has it.
         unsafe { to_array(atan2_m256(from_array(y), from_array(x))) }
     }
 
@@ -448,6 +464,7 @@ pub mod avx2 {
     #[inline]
     #[target_feature(enable = "avx2")]
     pub unsafe fn asin(x: Lanes) -> Lanes {
+        // SAFETY: this function is compiled with AVX2, and its caller checked that the CPU has it.
         unsafe { to_array(asin_m256(from_array(x))) }
     }
 }

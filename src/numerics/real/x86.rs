@@ -40,11 +40,13 @@ impl Avx2x4 {
     #[inline(always)]
     fn to_array(self) -> [f64; 4] {
         let mut a = [0.0; 4];
+        // SAFETY: executed only inside a kernel compiled for this instruction set, after the CPU was checked (module docs); the pointer is to an array of the register's length.
         unsafe { _mm256_storeu_pd(a.as_mut_ptr(), self.0) };
         a
     }
     #[inline(always)]
     fn from_array(a: [f64; 4]) -> Self {
+        // SAFETY: executed only inside a kernel compiled for this instruction set, after the CPU was checked (module docs); the pointer is to an array of the register's length.
         Self(unsafe { _mm256_loadu_pd(a.as_ptr()) })
     }
 }
@@ -53,11 +55,13 @@ impl Avx512x8 {
     #[inline(always)]
     fn to_array(self) -> [f64; 8] {
         let mut a = [0.0; 8];
+        // SAFETY: executed only inside a kernel compiled for this instruction set, after the CPU was checked (module docs); the pointer is to an array of the register's length.
         unsafe { _mm512_storeu_pd(a.as_mut_ptr(), self.0) };
         a
     }
     #[inline(always)]
     fn from_array(a: [f64; 8]) -> Self {
+        // SAFETY: executed only inside a kernel compiled for this instruction set, after the CPU was checked (module docs); the pointer is to an array of the register's length.
         Self(unsafe { _mm512_loadu_pd(a.as_ptr()) })
     }
 }
@@ -78,6 +82,7 @@ macro_rules! common {
             type Output = Self;
             #[inline(always)]
             fn add(self, o: Self) -> Self {
+                // SAFETY: executed only inside a kernel compiled for this instruction set, after the CPU was checked (module docs).
                 Self(unsafe { $add(self.0, o.0) })
             }
         }
@@ -85,6 +90,7 @@ macro_rules! common {
             type Output = Self;
             #[inline(always)]
             fn sub(self, o: Self) -> Self {
+                // SAFETY: executed only inside a kernel compiled for this instruction set, after the CPU was checked (module docs).
                 Self(unsafe { $sub(self.0, o.0) })
             }
         }
@@ -92,6 +98,7 @@ macro_rules! common {
             type Output = Self;
             #[inline(always)]
             fn mul(self, o: Self) -> Self {
+                // SAFETY: executed only inside a kernel compiled for this instruction set, after the CPU was checked (module docs).
                 Self(unsafe { $mul(self.0, o.0) })
             }
         }
@@ -99,6 +106,7 @@ macro_rules! common {
             type Output = Self;
             #[inline(always)]
             fn div(self, o: Self) -> Self {
+                // SAFETY: executed only inside a kernel compiled for this instruction set, after the CPU was checked (module docs).
                 Self(unsafe { $div(self.0, o.0) })
             }
         }
@@ -151,6 +159,7 @@ impl Neg for Avx2x4 {
     type Output = Self;
     #[inline(always)]
     fn neg(self) -> Self {
+        // SAFETY: executed only inside a kernel compiled for this instruction set, after the CPU was checked (module docs).
         Self(unsafe { _mm256_xor_pd(self.0, _mm256_set1_pd(-0.0)) })
     }
 }
@@ -160,6 +169,7 @@ impl Neg for Avx512x8 {
     #[inline(always)]
     fn neg(self) -> Self {
         // xor of the sign bit through the integer unit (AVX-512F has no f64 xor without DQ).
+        // SAFETY: executed only inside a kernel compiled for this instruction set, after the CPU was checked (module docs).
         Self(unsafe {
             _mm512_castsi512_pd(_mm512_xor_si512(
                 _mm512_castpd_si512(self.0),
@@ -173,6 +183,7 @@ impl BitAnd for Avx2Mask {
     type Output = Self;
     #[inline(always)]
     fn bitand(self, o: Self) -> Self {
+        // SAFETY: executed only inside a kernel compiled for this instruction set, after the CPU was checked (module docs).
         Self(unsafe { _mm256_and_pd(self.0, o.0) })
     }
 }
@@ -180,6 +191,7 @@ impl BitOr for Avx2Mask {
     type Output = Self;
     #[inline(always)]
     fn bitor(self, o: Self) -> Self {
+        // SAFETY: executed only inside a kernel compiled for this instruction set, after the CPU was checked (module docs).
         Self(unsafe { _mm256_or_pd(self.0, o.0) })
     }
 }
@@ -187,20 +199,24 @@ impl Not for Avx2Mask {
     type Output = Self;
     #[inline(always)]
     fn not(self) -> Self {
+        // SAFETY: executed only inside a kernel compiled for this instruction set, after the CPU was checked (module docs).
         Self(unsafe { _mm256_xor_pd(self.0, _mm256_castsi256_pd(_mm256_set1_epi64x(-1))) })
     }
 }
 impl Mask for Avx2Mask {
     #[inline(always)]
     fn any(self) -> bool {
+        // SAFETY: executed only inside a kernel compiled for this instruction set, after the CPU was checked (module docs).
         unsafe { _mm256_movemask_pd(self.0) != 0 }
     }
     #[inline(always)]
     fn all(self) -> bool {
+        // SAFETY: executed only inside a kernel compiled for this instruction set, after the CPU was checked (module docs).
         unsafe { _mm256_movemask_pd(self.0) == 0b1111 }
     }
     #[inline(always)]
     fn lane(self, i: usize) -> bool {
+        // SAFETY: executed only inside a kernel compiled for this instruction set, after the CPU was checked (module docs).
         unsafe { (_mm256_movemask_pd(self.0) >> i) & 1 != 0 }
     }
 }
@@ -248,6 +264,7 @@ impl Real for Avx2x4 {
 
     #[inline(always)]
     fn splat(v: f64) -> Self {
+        // SAFETY: executed only inside a kernel compiled for this instruction set, after the CPU was checked (module docs).
         Self(unsafe { _mm256_set1_pd(v) })
     }
     #[inline(always)]
@@ -270,10 +287,12 @@ impl Real for Avx2x4 {
     }
     #[inline(always)]
     fn abs(self) -> Self {
+        // SAFETY: executed only inside a kernel compiled for this instruction set, after the CPU was checked (module docs).
         Self(unsafe { _mm256_andnot_pd(_mm256_set1_pd(-0.0), self.0) })
     }
     #[inline(always)]
     fn sqrt(self) -> Self {
+        // SAFETY: executed only inside a kernel compiled for this instruction set, after the CPU was checked (module docs).
         Self(unsafe { _mm256_sqrt_pd(self.0) })
     }
     #[inline(always)]
@@ -281,30 +300,37 @@ impl Real for Avx2x4 {
         // f64::clamp: below lo becomes lo, then above hi becomes hi; NaN compares false and stays.
         // maxpd(a, b) is `a > b ? a : b` and minpd(a, b) `a < b ? a : b`, signed zeros and NaN
         // included: exactly these two selects, in two instructions instead of four.
+        // SAFETY: executed only inside a kernel compiled for this instruction set, after the CPU was checked (module docs).
         Self(unsafe { _mm256_min_pd(hi.0, _mm256_max_pd(lo.0, self.0)) })
     }
     #[inline(always)]
     fn atan2(self, x: Self) -> Self {
+        // SAFETY: executed only inside a kernel compiled for this instruction set, after the CPU was checked (module docs).
         Self(unsafe { lanes::avx2::atan2_m256(self.0, x.0) })
     }
     #[inline(always)]
     fn asin(self) -> Self {
+        // SAFETY: executed only inside a kernel compiled for this instruction set, after the CPU was checked (module docs).
         Self(unsafe { lanes::avx2::asin_m256(self.0) })
     }
     #[inline(always)]
     fn lt(self, o: Self) -> Avx2Mask {
+        // SAFETY: executed only inside a kernel compiled for this instruction set, after the CPU was checked (module docs).
         Avx2Mask(unsafe { _mm256_cmp_pd::<_CMP_LT_OQ>(self.0, o.0) })
     }
     #[inline(always)]
     fn gt(self, o: Self) -> Avx2Mask {
+        // SAFETY: executed only inside a kernel compiled for this instruction set, after the CPU was checked (module docs).
         Avx2Mask(unsafe { _mm256_cmp_pd::<_CMP_GT_OQ>(self.0, o.0) })
     }
     #[inline(always)]
     fn le(self, o: Self) -> Avx2Mask {
+        // SAFETY: executed only inside a kernel compiled for this instruction set, after the CPU was checked (module docs).
         Avx2Mask(unsafe { _mm256_cmp_pd::<_CMP_LE_OQ>(self.0, o.0) })
     }
     #[inline(always)]
     fn ne(self, o: Self) -> Avx2Mask {
+        // SAFETY: executed only inside a kernel compiled for this instruction set, after the CPU was checked (module docs).
         Avx2Mask(unsafe { _mm256_cmp_pd::<_CMP_NEQ_UQ>(self.0, o.0) })
     }
     #[inline(always)]
@@ -313,6 +339,7 @@ impl Real for Avx2x4 {
     }
     #[inline(always)]
     fn select(m: Avx2Mask, a: Self, b: Self) -> Self {
+        // SAFETY: executed only inside a kernel compiled for this instruction set, after the CPU was checked (module docs).
         Self(unsafe { _mm256_blendv_pd(b.0, a.0, m.0) })
     }
 }
@@ -324,6 +351,7 @@ impl Real for Avx512x8 {
 
     #[inline(always)]
     fn splat(v: f64) -> Self {
+        // SAFETY: executed only inside a kernel compiled for this instruction set, after the CPU was checked (module docs).
         Self(unsafe { _mm512_set1_pd(v) })
     }
     #[inline(always)]
@@ -346,15 +374,18 @@ impl Real for Avx512x8 {
     }
     #[inline(always)]
     fn abs(self) -> Self {
+        // SAFETY: executed only inside a kernel compiled for this instruction set, after the CPU was checked (module docs).
         Self(unsafe { _mm512_abs_pd(self.0) })
     }
     #[inline(always)]
     fn sqrt(self) -> Self {
+        // SAFETY: executed only inside a kernel compiled for this instruction set, after the CPU was checked (module docs).
         Self(unsafe { _mm512_sqrt_pd(self.0) })
     }
     #[inline(always)]
     fn clamp(self, lo: Self, hi: Self) -> Self {
         // As Avx2x4's: maxpd and minpd are exactly f64::clamp's two selects.
+        // SAFETY: executed only inside a kernel compiled for this instruction set, after the CPU was checked (module docs).
         Self(unsafe { _mm512_min_pd(hi.0, _mm512_max_pd(lo.0, self.0)) })
     }
     #[inline(always)]
@@ -367,18 +398,22 @@ impl Real for Avx512x8 {
     }
     #[inline(always)]
     fn lt(self, o: Self) -> Avx512Mask {
+        // SAFETY: executed only inside a kernel compiled for this instruction set, after the CPU was checked (module docs).
         Avx512Mask(unsafe { _mm512_cmp_pd_mask::<_CMP_LT_OQ>(self.0, o.0) })
     }
     #[inline(always)]
     fn gt(self, o: Self) -> Avx512Mask {
+        // SAFETY: executed only inside a kernel compiled for this instruction set, after the CPU was checked (module docs).
         Avx512Mask(unsafe { _mm512_cmp_pd_mask::<_CMP_GT_OQ>(self.0, o.0) })
     }
     #[inline(always)]
     fn le(self, o: Self) -> Avx512Mask {
+        // SAFETY: executed only inside a kernel compiled for this instruction set, after the CPU was checked (module docs).
         Avx512Mask(unsafe { _mm512_cmp_pd_mask::<_CMP_LE_OQ>(self.0, o.0) })
     }
     #[inline(always)]
     fn ne(self, o: Self) -> Avx512Mask {
+        // SAFETY: executed only inside a kernel compiled for this instruction set, after the CPU was checked (module docs).
         Avx512Mask(unsafe { _mm512_cmp_pd_mask::<_CMP_NEQ_UQ>(self.0, o.0) })
     }
     #[inline(always)]
@@ -387,6 +422,7 @@ impl Real for Avx512x8 {
     }
     #[inline(always)]
     fn select(m: Avx512Mask, a: Self, b: Self) -> Self {
+        // SAFETY: executed only inside a kernel compiled for this instruction set, after the CPU was checked (module docs).
         Self(unsafe { _mm512_mask_blend_pd(m.0, b.0, a.0) })
     }
 }
