@@ -48,6 +48,47 @@ pub fn run_campaign(campaign: &Path, out: &Path, extra: &[&str]) {
         .success();
 }
 
+/// `quadmc rerun <campaign> --sample <n>` into `rerun`, asserted to give the rows of sample `n`
+/// in the campaign's `samples.parquet` (folder `out`) bit for bit: every metric and `bounded`.
+/// Returns the number of rows (one per controller).
+pub fn assert_rerun_reproduces(campaign: &Path, out: &Path, n: u64, rerun: &Path) -> usize {
+    use polars::prelude::*;
+    quadmc()
+        .arg("rerun")
+        .arg(campaign)
+        .args(["--sample", &n.to_string(), "--no-plots", "--quiet", "--out"])
+        .arg(rerun)
+        .assert()
+        .success();
+    let samples = frame(&out.join("samples.parquet"));
+    let metrics = frame(&rerun.join("metrics.parquet"));
+    let mask = samples
+        .column("sample")
+        .unwrap()
+        .as_materialized_series()
+        .equal(n)
+        .unwrap();
+    let rows = samples.filter(&mask).unwrap();
+    assert_eq!(rows.height(), metrics.height(), "rows of sample {n}");
+    let columns = quadmc::simulation::metrics::METRICS.iter().map(|d| d.column);
+    for name in columns.chain(["bounded"]) {
+        let a = rows.column(name).unwrap().as_materialized_series();
+        let b = metrics.column(name).unwrap().as_materialized_series();
+        if name == "bounded" {
+            assert!(a.equals_missing(b), "{name}");
+            continue;
+        }
+        for (x, y) in a.f64().unwrap().iter().zip(b.f64().unwrap().iter()) {
+            let (x, y) = (x.unwrap_or(f64::NAN), y.unwrap_or(f64::NAN));
+            assert!(
+                x.to_bits() == y.to_bits() || (x.is_nan() && y.is_nan()),
+                "{name}: {x} vs {y}"
+            );
+        }
+    }
+    rows.height()
+}
+
 /// One completed run's columns that its margin is computed from (docs/analysis.md).
 pub struct MarginColumns {
     /// tilt, altitude error, rate, theta_hat (`*_use_max`).

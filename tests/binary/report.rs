@@ -188,13 +188,24 @@ fn the_report_renders_in_headless_chromium() {
         "--disable-component-update",
         "--disable-sync",
     ];
-    let dom = std::process::Command::new(&chromium)
-        .args(flags)
-        .arg(format!("--user-data-dir={}", profile.display()))
-        .args(["--dump-dom", &url])
-        .output()
-        .unwrap();
-    let dom = String::from_utf8_lossy(&dom.stdout);
+    // A browser starting on a loaded machine now and then exits with an empty document: up to
+    // three tries, and what it said on stderr if none gives one.
+    let mut dom = String::new();
+    let mut said = String::new();
+    for _ in 0..3 {
+        let o = std::process::Command::new(&chromium)
+            .args(flags)
+            .arg(format!("--user-data-dir={}", profile.display()))
+            .args(["--dump-dom", &url])
+            .output()
+            .unwrap();
+        dom = String::from_utf8_lossy(&o.stdout).into_owned();
+        said = String::from_utf8_lossy(&o.stderr).into_owned();
+        if dom.contains("</html>") {
+            break;
+        }
+    }
+    assert!(dom.contains("</html>"), "chromium gave no document; it said:\n{said}");
     for text in [
         "quadmc campaign report: smoke",
         "Paired comparisons against",

@@ -5,8 +5,7 @@ use std::path::Path;
 use std::process::Stdio;
 use std::time::{Duration, Instant};
 
-use crate::support::{frame, quadmc, run_campaign, smoke};
-use polars::prelude::*;
+use crate::support::{assert_rerun_reproduces, frame, quadmc, run_campaign, smoke};
 use predicates::prelude::*;
 use quadmc::campaign::Campaign;
 use quadmc::campaign::spec::SamplingMethod;
@@ -97,51 +96,10 @@ fn rerun_reproduces_a_campaign_row_bit_for_bit() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("c");
     run(&out, &[]);
-    let samples = frame(&out.join("samples.parquet"));
-    let n = 37u64;
-    let rerun = dir.path().join("rerun");
-    quadmc()
-        .args([
-            "rerun",
-            smoke().to_str().unwrap(),
-            "--sample",
-            &n.to_string(),
-            "--out",
-            rerun.to_str().unwrap(),
-            "--no-plots",
-            "--quiet",
-        ])
-        .assert()
-        .success();
-    let metrics = frame(&rerun.join("metrics.parquet"));
-    let rows = samples
-        .filter(
-            &samples
-                .column("sample")
-                .unwrap()
-                .as_materialized_series()
-                .equal(n)
-                .unwrap(),
-        )
-        .unwrap();
-    assert_eq!(rows.height(), 2);
-    let columns = quadmc::simulation::metrics::METRICS.iter().map(|d| d.column);
-    for name in columns.chain(["bounded"]) {
-        let a = rows.column(name).unwrap().as_materialized_series();
-        let b = metrics.column(name).unwrap().as_materialized_series();
-        if name == "bounded" {
-            assert!(a.equals(b), "{name}");
-            continue;
-        }
-        let (a, b) = (a.f64().unwrap(), b.f64().unwrap());
-        for i in 0..2 {
-            let (x, y) = (a.get(i).unwrap(), b.get(i).unwrap());
-            assert!(
-                x.to_bits() == y.to_bits() || (x.is_nan() && y.is_nan()),
-                "{name}: {x} vs {y}"
-            );
-        }
-    }
+    assert_eq!(
+        assert_rerun_reproduces(&smoke(), &out, 37, &dir.path().join("rerun")),
+        2
+    );
 }
 
 #[test]

@@ -5,8 +5,7 @@
 
 use std::path::Path;
 
-use crate::support::{frame, quadmc, repo, run_campaign};
-use polars::prelude::*;
+use crate::support::{assert_rerun_reproduces, frame, quadmc, repo, run_campaign};
 use predicates::prelude::*;
 
 /// The bundled campaign with three of its controllers: the LQR, the unmodified MRAC and the
@@ -98,46 +97,8 @@ fn rerun_reproduces_a_noisy_turbulent_row_and_records_the_wind_and_the_measureme
     let campaign = campaign_file(dir.path());
     let out = dir.path().join("c");
     small(&campaign, &out, &["--threads", "2"]);
-    let samples = frame(&out.join("samples.parquet"));
-    let n = 5u64;
     let rerun = dir.path().join("rerun");
-    quadmc()
-        .args(["rerun", campaign.to_str().unwrap()])
-        .args([
-            "--sample",
-            &n.to_string(),
-            "--out",
-            rerun.to_str().unwrap(),
-            "--no-plots",
-            "--quiet",
-        ])
-        .assert()
-        .success();
-    let metrics = frame(&rerun.join("metrics.parquet"));
-    let mask = samples
-        .column("sample")
-        .unwrap()
-        .as_materialized_series()
-        .equal(n)
-        .unwrap();
-    let rows = samples.filter(&mask).unwrap();
-    assert_eq!(rows.height(), metrics.height());
-    for name in [
-        "rmse_z_m",
-        "rmse_phi_deg",
-        "saturation_fraction",
-        "thrust_cmd_variation_n_per_s",
-    ] {
-        let a = rows.column(name).unwrap().f64().unwrap().clone();
-        let b = metrics.column(name).unwrap().f64().unwrap().clone();
-        for (x, y) in a.iter().zip(b.iter()) {
-            let (x, y) = (x.unwrap_or(f64::NAN), y.unwrap_or(f64::NAN));
-            assert!(
-                x.to_bits() == y.to_bits() || (x.is_nan() && y.is_nan()),
-                "{name}: {x} vs {y}"
-            );
-        }
-    }
+    assert_eq!(assert_rerun_reproduces(&campaign, &out, 5, &rerun), 3);
     // The time series: the wind beside the state, each measured signal beside the true one.
     let ts = frame(&rerun.join("timeseries.parquet"));
     let col = |name: &str| ts.column(name).unwrap().f64().unwrap().clone();
