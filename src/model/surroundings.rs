@@ -161,6 +161,22 @@ enum SensorOf {
     Three(SensorConfig<3>),
 }
 
+impl SensorOf {
+    fn one(self) -> SensorConfig<1> {
+        match self {
+            SensorOf::One(c) => c,
+            SensorOf::Three(_) => unreachable!("a one-component group"),
+        }
+    }
+
+    fn three(self) -> SensorConfig<3> {
+        match self {
+            SensorOf::Three(c) => c,
+            SensorOf::One(_) => unreachable!("a three-component group"),
+        }
+    }
+}
+
 /// The sensor of `group` in `env` at step `dt` (s), in SI units; None when it measures the true
 /// signal (no noise, bias, sample rate or delay).
 fn sensor_of(env: &Environment, group: Group, dt: f64) -> Result<Option<SensorOf>, WindError> {
@@ -221,38 +237,26 @@ impl<T: Real> SensingLanes<T> {
     /// Puts the sensors of a run of the sample with seed `seed` (environment `env`, step `dt`)
     /// into lane `i`.
     pub fn load(&mut self, i: usize, env: &Environment, seed: u64, dt: f64) -> Result<(), WindError> {
-        fn one<T: Real>(l: &mut Option<SensorLanes<T, 1>>, i: usize, s: Option<SensorOf>, n: NormalStream) {
+        fn put<T: Real, const K: usize>(
+            l: &mut Option<SensorLanes<T, K>>,
+            i: usize,
+            cfg: Option<SensorConfig<K>>,
+            n: NormalStream,
+        ) {
             if let Some(l) = l {
-                l.load(
-                    i,
-                    s.map(|s| match s {
-                        SensorOf::One(c) => (c, n),
-                        SensorOf::Three(_) => unreachable!("a one-component group"),
-                    }),
-                );
-            }
-        }
-        fn three<T: Real>(l: &mut Option<SensorLanes<T, 3>>, i: usize, s: Option<SensorOf>, n: NormalStream) {
-            if let Some(l) = l {
-                l.load(
-                    i,
-                    s.map(|s| match s {
-                        SensorOf::Three(c) => (c, n),
-                        SensorOf::One(_) => unreachable!("a three-component group"),
-                    }),
-                );
+                l.load(i, cfg.map(|c| (c, n)));
             }
         }
         for group in Group::ALL {
             let s = sensor_of(env, group, dt)?;
             let n = sensor_stream(seed, group);
             match group {
-                Group::Altitude => one(&mut self.altitude, i, s, n),
-                Group::ClimbRate => one(&mut self.climb_rate, i, s, n),
-                Group::Attitude => three(&mut self.attitude, i, s, n),
-                Group::Rates => three(&mut self.rates, i, s, n),
-                Group::Velocity => three(&mut self.velocity, i, s, n),
-                Group::SpecificForce => three(&mut self.specific_force, i, s, n),
+                Group::Altitude => put(&mut self.altitude, i, s.map(SensorOf::one), n),
+                Group::ClimbRate => put(&mut self.climb_rate, i, s.map(SensorOf::one), n),
+                Group::Attitude => put(&mut self.attitude, i, s.map(SensorOf::three), n),
+                Group::Rates => put(&mut self.rates, i, s.map(SensorOf::three), n),
+                Group::Velocity => put(&mut self.velocity, i, s.map(SensorOf::three), n),
+                Group::SpecificForce => put(&mut self.specific_force, i, s.map(SensorOf::three), n),
             }
         }
         Ok(())
